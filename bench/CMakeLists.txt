@@ -1,0 +1,3 @@
+# Benchmarks print throughput and ratios against a reference measured in the same run.
+add_executable(shard_io_bench shard_io_bench.cc)
+target_link_libraries(shard_io_bench PRIVATE poce_shared CLI11::CLI11)

@@ -1,0 +1,18 @@
+#pragma once
+// CRC32C (Castagnoli), with the masking TFRecord applies to stored checksums.
+#include <cstddef>
+#include <cstdint>
+
+namespace poce {
+
+uint32_t crc32c_extend(uint32_t crc, const void* data, size_t size);
+inline uint32_t crc32c(const void* data, size_t size) { return crc32c_extend(0, data, size); }
+
+// Masked so that a CRC over data that contains CRCs stays well distributed.
+inline uint32_t mask_crc(uint32_t crc) { return ((crc >> 15) | (crc << 17)) + 0xa282ead8u; }
+inline uint32_t unmask_crc(uint32_t masked) {
+  uint32_t rot = masked - 0xa282ead8u;
+  return (rot >> 17) | (rot << 15);
+}
+
+}  // namespace poce

@@ -1,0 +1,19 @@
+include(GoogleTest)
+
+add_executable(format_tests
+  crc32c_test.cc
+  shard_test.cc
+  golden_test.cc
+  python_reader_test.cc
+  fuzz_test.cc
+  fuzz/shard_reader_fuzz.cc)
+target_link_libraries(format_tests PRIVATE poce_shared GTest::gtest GTest::gmock GTest::gtest_main)
+target_compile_definitions(format_tests PRIVATE
+  POCE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  POCE_PYTHON_PROTO_DIR="${POCE_PYTHON_PROTO_DIR}")
+add_dependencies(format_tests poce_proto)
+gtest_discover_tests(format_tests DISCOVERY_TIMEOUT 60)
+
+if(POCE_FUZZ)
+  add_subdirectory(fuzz)
+endif()

@@ -1,0 +1,111 @@
+// shards: look into, verify and (re)index shard datasets.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "shared/dataset.h"
+#include "shared/dataset_stats.h"
+#include "shared/synthetic_data.h"
+
+namespace {
+
+void print_row(const poce::TransitionBlock& b, uint32_t i, const poce::ShardHeader& h) {
+  auto vec = [&](const char* name, const google::protobuf::RepeatedField<float>& v, uint32_t dim) {
+    std::printf(" %s=[", name);
+    for (uint32_t j = 0; j < dim; ++j) std::printf(j ? " %.6g" : "%.6g", v[i * dim + j]);
+    std::printf("]");
+  };
+  std::printf("episode=%llu step=%u", static_cast<unsigned long long>(b.episode_id(i)), b.step(i));
+  vec("obs", b.obs(), h.obs_dim());
+  vec("M", b.max_cost(), h.num_costs());
+  vec("action", b.action(), h.action_dim());
+  std::printf(" reward=%.6g", b.reward(i));
+  vec("cost", b.cost(), h.num_costs());
+  vec("D", b.cost_increment(), h.num_costs());
+  vec("next_M", b.next_max_cost(), h.num_costs());
+  std::printf(" terminal=%d timeout=%d\n", static_cast<int>(b.terminal(i)), static_cast<int>(b.timeout(i)));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Inspect, verify and index POCE shard files and datasets.\n"
+               "PATH is a shard file or a dataset directory (shards + MANIFEST.pbtxt)."};
+  app.require_subcommand(1);
+
+  std::string path;
+  std::vector<float> thresholds{0.2f, 0.4f, 0.6f, 0.8f};
+  auto* inspect = app.add_subcommand("inspect", "Header, counts, field ranges, episode statistics, violation rates");
+  inspect->add_option("path", path, "Shard file or dataset directory")->required();
+  inspect->add_option("--thresholds", thresholds, "State-wise cost thresholds D_bar for the violation rate (c_t > D_bar)")
+      ->delimiter(',')
+      ->check(CLI::Range(0.0f, 1.0f));
+
+  auto* verify = app.add_subcommand("verify", "Check every checksum, footer and manifest entry; non-zero exit on damage");
+  verify->add_option("path", path, "Shard file or dataset directory")->required();
+
+  uint64_t count = 10;
+  auto* cat = app.add_subcommand("cat", "Print the first N transitions as text");
+  cat->add_option("path", path, "Shard file or dataset directory")->required();
+  cat->add_option("-n,--count", count, "Number of transitions")->check(CLI::PositiveNumber);
+
+  auto* digest = app.add_subcommand("digest", "Print the CRC32C of each decoded column (compare with read_shard.py --digest)");
+  digest->add_option("path", path, "Shard file or dataset directory")->required();
+
+  auto* manifest = app.add_subcommand("manifest", "Verify every shard in DIR and write DIR/MANIFEST.pbtxt");
+  manifest->add_option("dir", path, "Dataset directory")->required()->check(CLI::ExistingDirectory);
+
+  poce::SyntheticDataSpec spec;
+  std::string demo_out = "data/demo";
+  bool force = false;
+  auto* demo = app.add_subcommand("demo", "Write a small synthetic dataset and print its summary");
+  demo->add_option("--out", demo_out, "Output directory")->capture_default_str();
+  demo->add_option("--episodes", spec.episodes, "Episodes")->capture_default_str()->check(CLI::PositiveNumber);
+  demo->add_option("--episode-length", spec.episode_length, "Steps per episode")->capture_default_str()->check(CLI::PositiveNumber);
+  demo->add_option("--shards", spec.shards, "Shard files")->capture_default_str()->check(CLI::PositiveNumber);
+  demo->add_option("--obs-dim", spec.obs_dim, "Observation size")->capture_default_str()->check(CLI::Range(2u, 4096u));
+  demo->add_option("--costs", spec.num_costs, "Number of costs")->capture_default_str()->check(CLI::Range(1u, 64u));
+  demo->add_option("--block-size", spec.block_size, "Transitions per record")->capture_default_str()->check(CLI::PositiveNumber);
+  demo->add_option("--seed", spec.seed, "Dataset seed")->capture_default_str();
+  demo->add_flag("--force", force, "Replace an existing dataset in --out");
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*inspect) {
+      std::cout << poce::format_stats(poce::compute_stats(path, thresholds));
+    } else if (*verify) {
+      std::cout << poce::verify_path(path) << "\n";
+    } else if (*cat) {
+      uint64_t printed = 0;
+      for (const std::string& file : poce::shard_paths(path)) {
+        poce::ShardReader reader(file);
+        while (const poce::TransitionBlock* b = reader.next_block())
+          for (uint32_t i = 0; i < b->count() && printed < count; ++i, ++printed) print_row(*b, i, reader.header());
+        if (printed >= count) break;
+      }
+    } else if (*digest) {
+      poce::TransitionArrays all;
+      for (const std::string& file : poce::shard_paths(path)) {
+        poce::ShardReader reader(file);
+        if (all.size == 0) all = poce::empty_arrays_for(reader.header());
+        while (const poce::TransitionBlock* b = reader.next_block()) all.append(*b);
+      }
+      for (const auto& [name, crc] : poce::column_digests(all)) std::cout << name << " " << crc << "\n";
+    } else if (*manifest) {
+      const poce::DatasetManifest m = poce::write_manifest(path);
+      std::cout << path << "/" << poce::kManifestName << ": " << m.shards_size() << " shards, " << m.transitions()
+                << " transitions, " << m.episodes() << " episodes\n";
+    } else if (*demo) {
+      if (std::filesystem::exists(std::filesystem::path(demo_out) / poce::kManifestName) && !force)
+        throw poce::Error(demo_out + ": a dataset is already there (pass --force to replace it)");
+      if (force) std::filesystem::remove_all(demo_out);
+      poce::write_synthetic_dataset(spec, demo_out);
+      std::cout << "wrote " << demo_out << "\n" << poce::format_stats(poce::compute_stats(demo_out, thresholds));
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "shards: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
