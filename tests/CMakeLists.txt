@@ -6,12 +6,14 @@ add_executable(format_tests
   golden_test.cc
   python_reader_test.cc
   fuzz_test.cc
+  shards_tool_test.cc
   fuzz/shard_reader_fuzz.cc)
 target_link_libraries(format_tests PRIVATE poce_shared GTest::gtest GTest::gmock GTest::gtest_main)
 target_compile_definitions(format_tests PRIVATE
   POCE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  POCE_PYTHON_PROTO_DIR="${POCE_PYTHON_PROTO_DIR}")
-add_dependencies(format_tests poce_proto)
+  POCE_PYTHON_PROTO_DIR="${POCE_PYTHON_PROTO_DIR}"
+  POCE_SHARDS_BINARY="$<TARGET_FILE:shards>")
+add_dependencies(format_tests poce_proto shards)
 gtest_discover_tests(format_tests DISCOVERY_TIMEOUT 60)
 
 if(POCE_FUZZ)
