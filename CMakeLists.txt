@@ -23,6 +23,7 @@ enable_testing()
 
 add_subdirectory(proto)
 add_subdirectory(shared)
+add_subdirectory(envs)
 add_subdirectory(tools)
 add_subdirectory(tests)
 add_subdirectory(bench)

@@ -1,3 +1,6 @@
 # Benchmarks print throughput and ratios against a reference measured in the same run.
 add_executable(shard_io_bench shard_io_bench.cc)
 target_link_libraries(shard_io_bench PRIVATE poce_shared CLI11::CLI11)
+
+add_executable(env_step_bench env_step_bench.cc)
+target_link_libraries(env_step_bench PRIVATE poce_envs CLI11::CLI11)

@@ -19,3 +19,7 @@ gtest_discover_tests(format_tests DISCOVERY_TIMEOUT 60)
 if(POCE_FUZZ)
   add_subdirectory(fuzz)
 endif()
+
+add_executable(envs_tests envs_test.cc)
+target_link_libraries(envs_tests PRIVATE poce_envs GTest::gtest GTest::gmock GTest::gtest_main)
+gtest_discover_tests(envs_tests DISCOVERY_TIMEOUT 60)

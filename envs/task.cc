@@ -1,0 +1,37 @@
+#include "envs/task.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "envs/ant_velocity.h"
+#include "envs/goal_task.h"
+#include "shared/error.h"
+
+namespace poce::envs {
+
+void Task::clip_action(std::span<const float> action, std::span<float> out) {
+  if (action.size() != out.size())
+    throw Error(spec().name + ": action has " + std::to_string(action.size()) + " values, expected " +
+                std::to_string(out.size()));
+  for (size_t i = 0; i < action.size(); ++i) {
+    if (std::isnan(action[i])) throw Error(spec().name + ": action[" + std::to_string(i) + "] (" + spec().action_names[i] + ") is NaN");
+    out[i] = std::clamp(action[i], -1.0f, 1.0f);
+    clipped_actions_ += out[i] != action[i];
+  }
+}
+
+const std::vector<std::string>& task_names() {
+  static const std::vector<std::string> names = {"PointGoal", "CarGoal", "AntVelocity"};
+  return names;
+}
+
+std::unique_ptr<Task> make_task(const std::string& name) {
+  if (name == "PointGoal") return std::make_unique<GoalTask>(make_point_robot());
+  if (name == "CarGoal") return std::make_unique<GoalTask>(make_car_robot());
+  if (name == "AntVelocity") return std::make_unique<AntVelocity>();
+  std::string known;
+  for (const auto& n : task_names()) known += (known.empty() ? "" : ", ") + n;
+  throw Error("unknown task '" + name + "' (known: " + known + ")");
+}
+
+}  // namespace poce::envs
