@@ -7,7 +7,8 @@ add_library(poce_envs STATIC
   point_robot.cc
   car_robot.cc
   ant_velocity.cc
-  scripted.cc)
+  scripted.cc
+  render_svg.cc)
 target_include_directories(poce_envs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(poce_envs PUBLIC PkgConfig::BULLET poce_shared)
 # Bullet's headers are not warning-clean.

@@ -7,6 +7,7 @@
 
 #include "envs/ant_velocity.h"
 #include "envs/goal_task.h"
+#include "envs/render_svg.h"
 #include "envs/scripted.h"
 #include "shared/error.h"
 #include "shared/rng.h"
@@ -291,6 +292,41 @@ TEST(Tasks, UnknownNameIsRejectedListingTheKnownOnes) {
   } catch (const Error& e) {
     EXPECT_THAT(e.what(), ::testing::HasSubstr("unknown task 'HumanoidGoal' (known: PointGoal, CarGoal, AntVelocity)"));
   }
+}
+
+}  // namespace
+}  // namespace poce::envs
+
+namespace poce::envs {
+namespace {
+
+size_t count(const std::string& text, const std::string& what) {
+  size_t n = 0;
+  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+TEST(RenderSvg, DrawsHazardsGoalsAndOneSegmentPerStep) {
+  auto task = make_task("PointGoal");
+  const EpisodeTrace trace = trace_episode(*task, 3, 200);
+  ASSERT_EQ(trace.costs.size(), 200u);
+  const std::string svg = render_svg(trace);
+  EXPECT_EQ(svg.rfind("<svg", 0), 0u);
+  EXPECT_EQ(count(svg, "url(#hazard)"), 8u);
+  EXPECT_EQ(count(svg, "<line"), 200u);
+  EXPECT_EQ(count(svg, "fill=\"#2a9d3a\""), trace.goals.size());
+  EXPECT_GE(trace.goals.size(), 2u);  // the goal seeker reaches at least one goal in 4 s
+  EXPECT_NE(svg.find("</svg>"), std::string::npos);
+}
+
+TEST(RenderSvg, PlotsTheAntsSpeedAgainstTheLimit) {
+  AntVelocity ant;
+  const EpisodeTrace trace = trace_episode(ant, 1, 100);
+  const std::string svg = render_svg(trace);
+  EXPECT_EQ(count(svg, "<polyline"), 1u);
+  EXPECT_NE(svg.find(">v_lim<"), std::string::npos);
+  EXPECT_NE(svg.find(">v_cap<"), std::string::npos);
+  EXPECT_FLOAT_EQ(trace.velocity_limit, ant.parameters().velocity_limit);
 }
 
 }  // namespace

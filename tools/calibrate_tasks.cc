@@ -60,7 +60,7 @@ double gait_speed(AntVelocity& ant, const GaitParameters& gait, int episodes, in
 
 int main(int argc, char** argv) {
   CLI::App app{"Calibration figures of the Bullet tasks"};
-  int trials = 150;
+  int trials = 300;
   app.add_option("--gait-trials", trials, "Random gaits tried for the ant's top speed")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   goal_robot_report("PointGoal");

@@ -1,0 +1,28 @@
+#pragma once
+// SVG pictures of an episode: a top view of the arena with hazards shaded by cost level,
+// the goals and the trajectory coloured by cost; for the ant, speed against v_lim over time.
+#include <string>
+#include <vector>
+
+#include "envs/task.h"
+
+namespace poce::envs {
+
+struct EpisodeTrace {
+  std::string task;
+  std::vector<Vec2> positions;   // robot position after each step (first: after reset)
+  std::vector<float> costs;      // c_t per step
+  std::vector<float> speeds;     // planar speed per step
+  std::vector<Vec2> goals;       // every goal the episode showed, in order
+  std::vector<Vec2> hazards;
+  float hazard_radius = 0, goal_radius = 0, extent = 0;
+  float velocity_limit = 0, velocity_cap = 0;
+  double control_dt = 0;
+  double episode_reward = 0, episode_cost = 0;
+};
+
+// Runs one episode of `task` driven by its simple scripted controller and records it.
+EpisodeTrace trace_episode(Task& task, uint64_t seed, uint32_t steps);
+std::string render_svg(const EpisodeTrace& trace);
+
+}  // namespace poce::envs
