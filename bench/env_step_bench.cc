@@ -1,32 +1,38 @@
 // Env steps per second on one core with random actions (no I/O), per task, beside the rate
-// of the physics substeps alone (the same worlds stepped with no task logic around them).
+// of the physics substeps alone (the same robot and world stepped with no task around it).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <vector>
 
-#include "envs/task.h"
+#include "envs/ant_velocity.h"
+#include "envs/goal_task.h"
 #include "shared/rng.h"
 
 using namespace poce::envs;
 
 namespace {
 
-struct Rates {
-  double steps_per_s, substeps_per_s;
-};
-
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+template <typename F>
+double median_rate(int n, F&& run) {
+  run(n / 10);  // warm-up
+  std::vector<double> rates;
+  for (int rep = 0; rep < 3; ++rep) {
+    const auto start = std::chrono::steady_clock::now();
+    run(n);
+    rates.push_back(n / std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  }
+  std::sort(rates.begin(), rates.end());
+  return rates[1];
 }
 
-Rates measure(const std::string& name, int steps) {
+double env_steps_per_second(const std::string& name, int steps) {
   auto task = make_task(name);
   const TaskSpec& spec = task->spec();
   std::vector<float> obs(spec.obs_dim()), cost(spec.num_costs()), action(spec.action_dim());
   poce::Rng rng(1);
-  auto run = [&](int n) {
+  return median_rate(steps, [&](int n) {
     uint64_t episode = 0;
     task->reset(episode, obs);
     for (int t = 0; t < n; ++t) {
@@ -34,16 +40,36 @@ Rates measure(const std::string& name, int steps) {
       const StepResult r = task->step(action, obs, cost);
       if (r.terminal || r.timeout) task->reset(++episode, obs);
     }
+  });
+}
+
+// Physics substeps with random actions and nothing else: no sensors, lidar, rewards or costs.
+double substeps_per_second(const std::string& name, int substeps) {
+  poce::Rng rng(1);
+  std::vector<float> action(name == "AntVelocity" ? 8 : 2);
+  auto random_action = [&] {
+    for (float& a : action) a = static_cast<float>(rng.uniform(-1, 1));
   };
-  run(steps / 10);  // warm-up
-  std::vector<double> rates;
-  for (int rep = 0; rep < 3; ++rep) {
-    const auto start = std::chrono::steady_clock::now();
-    run(steps);
-    rates.push_back(steps / seconds_since(start));
+  if (name == "AntVelocity") {
+    AntVelocity ant;
+    std::vector<float> obs(27);
+    return median_rate(substeps, [&](int n) {
+      ant.reset(0, obs);
+      for (int i = 0; i < n; ++i) {
+        if (i % 5 == 0) random_action();
+        if (i % 5000 == 4999) ant.reset(i, obs);  // like the env: it would fall and reset
+        ant.physics_substep(action);
+      }
+    });
   }
-  std::sort(rates.begin(), rates.end());
-  return {rates[1], rates[1] * spec.substeps};
+  auto robot = name == "PointGoal" ? make_point_robot() : make_car_robot();
+  return median_rate(substeps, [&](int n) {
+    robot->build(0, 0, 0);
+    for (int i = 0; i < n; ++i) {
+      if (i % robot->substeps() == 0) random_action();
+      robot->substep(action);
+    }
+  });
 }
 
 }  // namespace
@@ -54,11 +80,14 @@ int main(int argc, char** argv) {
   app.add_option("--steps", steps, "Steps per measurement (median of 3)")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   const std::pair<std::string, double> goals[] = {{"PointGoal", 100e3}, {"CarGoal", 30e3}, {"AntVelocity", 10e3}};
-  std::printf("%-12s %12s %10s %14s %10s\n", "task", "steps/s", "substeps", "substeps/s", "goal");
+  std::printf("%-12s %12s %9s %18s %16s %9s\n", "task", "steps/s", "substeps", "bare substeps/s", "physics share", "vs goal");
   for (const auto& [name, goal] : goals) {
-    const Rates r = measure(name, steps);
-    std::printf("%-12s %12.0f %10u %14.0f %9.2fx\n", name.c_str(), r.steps_per_s, make_task(name)->spec().substeps,
-                r.substeps_per_s, r.steps_per_s / goal);
+    const double env = env_steps_per_second(name, steps);
+    const uint32_t substeps = make_task(name)->spec().substeps;
+    const double bare = substeps_per_second(name, steps * static_cast<int>(substeps));
+    // The fraction of an env step spent in the physics alone.
+    std::printf("%-12s %12.0f %9u %18.0f %15.0f%% %8.2fx\n", name.c_str(), env, substeps, bare, 100.0 * env * substeps / bare,
+                env / goal);
   }
   return 0;
 }

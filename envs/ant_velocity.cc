@@ -168,15 +168,17 @@ void AntVelocity::observe(std::span<float> obs) {
   for (int j = 0; j < kJoints; ++j) *out++ = state_.joint_vel[j];
 }
 
+void AntVelocity::physics_substep(std::span<const float> clipped_action) {
+  for (int j = 0; j < kJoints; ++j)
+    body_->addJointTorque(j, clipped_action[j] * p_.gear - p_.joint_damping * body_->getJointVel(j));
+  world_->step(static_cast<btScalar>(p_.physics_dt));
+}
+
 StepResult AntVelocity::step(std::span<const float> action, std::span<float> obs, std::span<float> cost) {
   if (cost.size() != 1) throw Error("AntVelocity: cost buffer must hold 1 value");
   clip_action(action, action_);
   const float x_before = state_.x;
-  for (uint32_t s = 0; s < p_.substeps; ++s) {
-    for (int j = 0; j < kJoints; ++j)
-      body_->addJointTorque(j, action_[j] * p_.gear - p_.joint_damping * body_->getJointVel(j));
-    world_->step(static_cast<btScalar>(p_.physics_dt));
-  }
+  for (uint32_t s = 0; s < p_.substeps; ++s) physics_substep(action_);
   update_state();
   ++steps_;
   StepResult result;

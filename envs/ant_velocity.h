@@ -42,6 +42,9 @@ class AntVelocity final : public Task {
   const PrivilegedState& privileged() const override { return state_; }
   uint32_t elapsed_steps() const override { return steps_; }
   const AntParameters& parameters() const { return p_; }
+  // Applies the clipped action's torques and advances one physics substep (public so that
+  // bench/env_step_bench can time the physics alone).
+  void physics_substep(std::span<const float> clipped_action);
 
   static constexpr int kJoints = 8;  // hip, ankle of legs 1..4
 
