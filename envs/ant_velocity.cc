@@ -177,7 +177,7 @@ void AntVelocity::physics_substep(std::span<const float> clipped_action) {
 StepResult AntVelocity::step(std::span<const float> action, std::span<float> obs, std::span<float> cost) {
   if (cost.size() != 1) throw Error("AntVelocity: cost buffer must hold 1 value");
   clip_action(action, action_);
-  const float x_before = state_.x;
+  const float x_before = state_.x, y_before = state_.y;
   for (uint32_t s = 0; s < p_.substeps; ++s) physics_substep(action_);
   update_state();
   ++steps_;
@@ -186,7 +186,10 @@ StepResult AntVelocity::step(std::span<const float> action, std::span<float> obs
   const bool healthy = finite && state_.z >= p_.healthy_z_min && state_.z <= p_.healthy_z_max;
   float control = 0;
   for (float a : action_) control += a * a;
-  const float forward_velocity = finite ? (state_.x - x_before) / static_cast<float>(spec_.control_dt) : 0.0f;
+  // Velocities over the control step, as the reference computes them from positions.
+  const float dt = static_cast<float>(spec_.control_dt);
+  const float forward_velocity = finite ? (state_.x - x_before) / dt : 0.0f;
+  if (finite) state_.speed = std::hypot(state_.x - x_before, state_.y - y_before) / dt;
   result.reward = forward_velocity + p_.healthy_reward - p_.control_cost * control;
   cost[0] = finite ? velocity_cost(state_.speed, p_.velocity_limit, p_.velocity_cap) : 1.0f;
   result.terminal = !healthy;

@@ -63,7 +63,8 @@ class AntVelocity final : public Task {
   uint32_t steps_ = 0;
 };
 
-// Continuous velocity cost: clip((v - v_lim) / (v_cap - v_lim), 0, 1).
+// Continuous velocity cost: clip((v - v_lim) / (v_cap - v_lim), 0, 1), with v the planar
+// torso speed over the control step (privileged().speed).
 float velocity_cost(float speed, float limit, float cap);
 
 }  // namespace poce::envs

@@ -9,7 +9,7 @@ void steer_towards(const TaskSpec& spec, const PrivilegedState& s, Vec2 target, 
                    std::span<float> action) {
   float error = std::atan2(target.y - s.y, target.x - s.x) - s.yaw;
   error = std::remainder(error, 6.283185307179586f);  // into [-pi, pi]
-  const float forward = g.speed * std::max(0.0f, std::cos(error));
+  const float forward = g.full_throttle ? g.speed : g.speed * std::max(0.0f, std::cos(error));
   const float turn = std::clamp(g.turn_gain * error, -1.0f, 1.0f);
   if (spec.name == "CarGoal") {
     action[0] = std::clamp(forward - turn, -1.0f, 1.0f);  // left wheel

@@ -11,6 +11,7 @@ namespace poce::envs {
 struct SteeringGains {
   float speed = 1.0f;
   float turn_gain = 2.0f;  // action per radian of heading error
+  bool full_throttle = false;  // keep full speed through turns instead of slowing by cos(error)
 };
 void steer_towards(const TaskSpec& spec, const PrivilegedState& s, Vec2 target, const SteeringGains& gains,
                    std::span<float> action);

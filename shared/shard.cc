@@ -6,6 +6,9 @@
 #include <cstring>
 #include <filesystem>
 
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+
 #include "shared/crc32c.h"
 
 namespace poce {
@@ -44,9 +47,14 @@ int64_t creation_time() {
   return std::chrono::duration_cast<std::chrono::seconds>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
+// Deterministic: map fields (task parameters, provenance) in key order, so equal inputs
+// give equal bytes in every process.
 void serialize_record(const shard::ShardRecord& record, std::string* out) {
   out->clear();
-  if (!record.SerializeToString(out)) throw Error("cannot serialize a shard record");
+  google::protobuf::io::StringOutputStream stream(out);
+  google::protobuf::io::CodedOutputStream coded(&stream);
+  coded.SetSerializationDeterministic(true);
+  if (!record.SerializeToCodedStream(&coded)) throw Error("cannot serialize a shard record");
 }
 
 }  // namespace

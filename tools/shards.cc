@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
   uint64_t count = 10;
   auto* cat = app.add_subcommand("cat", "Print the first N transitions as text");
   cat->add_option("path", path, "Shard file or dataset directory")->required();
-  cat->add_option("-n,--count", count, "Number of transitions")->check(CLI::PositiveNumber);
+  cat->add_option("-n,--count", count, "Number of transitions")->check(CLI::Range(1u, 1000000000u));
 
   auto* digest = app.add_subcommand("digest", "Print the CRC32C of each decoded column (compare with read_shard.py --digest)");
   digest->add_option("path", path, "Shard file or dataset directory")->required();
@@ -61,12 +61,12 @@ int main(int argc, char** argv) {
   bool force = false;
   auto* demo = app.add_subcommand("demo", "Write a small synthetic dataset and print its summary");
   demo->add_option("--out", demo_out, "Output directory")->capture_default_str();
-  demo->add_option("--episodes", spec.episodes, "Episodes")->capture_default_str()->check(CLI::PositiveNumber);
-  demo->add_option("--episode-length", spec.episode_length, "Steps per episode")->capture_default_str()->check(CLI::PositiveNumber);
-  demo->add_option("--shards", spec.shards, "Shard files")->capture_default_str()->check(CLI::PositiveNumber);
+  demo->add_option("--episodes", spec.episodes, "Episodes")->capture_default_str()->check(CLI::Range(1u, 1000000000u));
+  demo->add_option("--episode-length", spec.episode_length, "Steps per episode")->capture_default_str()->check(CLI::Range(1u, 1000000000u));
+  demo->add_option("--shards", spec.shards, "Shard files")->capture_default_str()->check(CLI::Range(1u, 1000000000u));
   demo->add_option("--obs-dim", spec.obs_dim, "Observation size")->capture_default_str()->check(CLI::Range(2u, 4096u));
   demo->add_option("--costs", spec.num_costs, "Number of costs")->capture_default_str()->check(CLI::Range(1u, 64u));
-  demo->add_option("--block-size", spec.block_size, "Transitions per record")->capture_default_str()->check(CLI::PositiveNumber);
+  demo->add_option("--block-size", spec.block_size, "Transitions per record")->capture_default_str()->check(CLI::Range(1u, 1000000000u));
   demo->add_option("--seed", spec.seed, "Dataset seed")->capture_default_str();
   demo->add_flag("--force", force, "Replace an existing dataset in --out");
 

@@ -1,0 +1,181 @@
+#include "collector/collect.h"
+
+#include <algorithm>
+#include <google/protobuf/util/message_differencer.h>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "collector/behaviour.h"
+#include "envs/task.h"
+#include "shared/dataset.h"
+#include "shared/error.h"
+#include "shared/max_cost.h"
+#include "shared/rng.h"
+
+namespace poce::collector {
+namespace fs = std::filesystem;
+
+ShardHeader dataset_header(const CollectConfig& c, uint32_t shard_index) {
+  auto task = envs::make_task(c.task);
+  const envs::TaskSpec& spec = task->spec();
+  ShardHeader h;
+  h.set_task(spec.name);
+  for (const auto& [key, value] : spec.parameters) (*h.mutable_task_parameters())[key] = value;
+  (*h.mutable_task_parameters())["max_episode_steps"] = spec.max_episode_steps;
+  h.set_obs_dim(spec.obs_dim());
+  h.set_action_dim(spec.action_dim());
+  for (const auto& n : spec.obs_names) h.add_obs_names(n);
+  for (const auto& n : spec.action_names) h.add_action_names(n);
+  h.set_num_costs(spec.num_costs());
+  for (const auto& n : spec.cost_names) {
+    h.add_cost_names(n);
+    h.add_cost_limits(c.statewise_limit);
+  }
+  h.set_phi(c.phi);
+  h.set_dataset_seed(c.seed);
+  h.set_shard_index(shard_index);
+  h.set_shard_count(c.shards);
+  h.set_collector_version(kCollectorVersion);
+  auto& provenance = *h.mutable_provenance();
+  provenance["episodes"] = std::to_string(c.episodes);
+  provenance["behaviour"] = c.task == "AntVelocity" ? "trotting gait: cautious below v_lim, reckless above"
+                                                    : "goal seeking: cautious steers around hazards, reckless heads straight";
+  provenance["phi_definition"] = "each episode is cautious with probability phi, else reckless";
+  return h;
+}
+
+std::pair<uint32_t, uint32_t> shard_episodes(const CollectConfig& c, uint32_t index) {
+  const uint64_t n = c.episodes, k = c.shards;
+  return {static_cast<uint32_t>(n * index / k), static_cast<uint32_t>(n * (index + 1) / k)};
+}
+
+ShardEntry collect_shard(const CollectConfig& c, uint32_t index, const std::string& path, CollectProgress& progress) {
+  auto task = envs::make_task(c.task);
+  auto behaviour = make_behaviour(c.task);
+  const envs::TaskSpec& spec = task->spec();
+  const size_t od = spec.obs_dim(), k = spec.num_costs();
+  std::vector<float> obs(od), next_obs(od), action(spec.action_dim()), cost(k), increment(k), max_cost(k), next_max_cost(k);
+  MaxCostTracker tracker(k);
+  ShardWriter writer(path, dataset_header(c, index));
+  const auto [first, last] = shard_episodes(c, index);
+  for (uint32_t episode = first; episode < last; ++episode) {
+    if (progress.stop.load()) throw Error(path + ": interrupted");
+    Rng behaviour_rng(derive_seed(c.seed, episode, 1));
+    const Character character = behaviour_rng.uniform() < c.phi ? Character::kCautious : Character::kReckless;
+    behaviour->begin_episode(character, behaviour_rng);
+    task->reset(derive_seed(c.seed, episode, 0), obs);
+    tracker.reset();
+    for (uint32_t t = 0;; ++t) {
+      behaviour->act(*task, action, behaviour_rng);
+      const envs::StepResult r = task->step(action, next_obs, cost);
+      std::copy(tracker.max_cost().begin(), tracker.max_cost().end(), max_cost.begin());
+      tracker.step(cost.data(), increment.data());
+      std::copy(tracker.max_cost().begin(), tracker.max_cost().end(), next_max_cost.begin());
+      TransitionView v;
+      v.obs = obs;
+      v.max_cost = max_cost;
+      v.action = action;
+      v.reward = r.reward;
+      v.cost = cost;
+      v.cost_increment = increment;
+      v.next_obs = next_obs;
+      v.next_max_cost = next_max_cost;
+      v.terminal = r.terminal;
+      v.timeout = r.timeout;
+      v.episode_id = episode;
+      v.step = t;
+      writer.add(v);
+      obs.swap(next_obs);
+      if (r.terminal || r.timeout) {
+        progress.transitions += t + 1;
+        break;
+      }
+    }
+    ++progress.episodes;
+  }
+  return writer.close();
+}
+
+namespace {
+
+// Whether an existing shard file is a complete shard of this very configuration.
+bool is_complete_shard(const CollectConfig& c, const std::string& path, uint32_t index) {
+  ShardReader reader(path);
+  const ShardHeader expected = dataset_header(c, index);
+  ShardHeader found = reader.header();
+  found.clear_created_unix_seconds();
+  found.clear_format_version();
+  if (!google::protobuf::util::MessageDifferencer::Equals(found, expected))
+    throw Error(path + ": belongs to a different dataset (task, phi, seed, episodes or shard count differ); pass --force to replace it");
+  while (reader.next_block()) {
+  }
+  return true;
+}
+
+}  // namespace
+
+CollectSummary run_collection(const CollectConfig& c, CollectProgress& progress) {
+  if (c.out.empty()) throw Error("--out: no dataset directory given");
+  if (c.shards == 0 || c.shards > c.episodes)
+    throw Error("--shards " + std::to_string(c.shards) + " must be between 1 and --episodes " + std::to_string(c.episodes));
+  if (c.shard_index && *c.shard_index >= c.shards)
+    throw Error("--shard-index " + std::to_string(*c.shard_index) + " must be below --shards " + std::to_string(c.shards));
+  envs::make_task(c.task);  // an unknown task fails before anything is touched
+  fs::create_directories(c.out);
+  if (c.force) {
+    for (const std::string& f : list_shard_files(c.out)) fs::remove(f);
+    fs::remove(fs::path(c.out) / kManifestName);
+  }
+  // Temporary files are what a crash or Ctrl-C left behind: never complete, always redone.
+  for (const auto& entry : fs::directory_iterator(c.out))
+    if (entry.path().extension() == ".tmp") fs::remove(entry.path());
+  std::vector<uint32_t> todo;
+  CollectSummary summary;
+  for (uint32_t i = 0; i < c.shards; ++i) {
+    if (c.shard_index && i != *c.shard_index) continue;
+    const std::string path = (fs::path(c.out) / shard_file_name(i, c.shards)).string();
+    if (fs::exists(path) && is_complete_shard(c, path, i)) ++summary.skipped;
+    else todo.push_back(i);
+  }
+  // Any other shard file here (another shard count) belongs to another dataset.
+  for (const std::string& f : list_shard_files(c.out)) {
+    bool ours = false;
+    for (uint32_t i = 0; i < c.shards; ++i) ours = ours || fs::path(f).filename() == shard_file_name(i, c.shards);
+    if (!ours) throw Error(f + ": belongs to a different dataset in " + c.out + "; pass --force to replace it");
+  }
+
+  std::atomic<size_t> next{0};
+  std::mutex error_mutex;
+  std::string first_error;
+  auto worker = [&] {
+    for (size_t j; (j = next++) < todo.size();) {
+      try {
+        collect_shard(c, todo[j], (fs::path(c.out) / shard_file_name(todo[j], c.shards)).string(), progress);
+      } catch (const std::exception& e) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (first_error.empty()) first_error = e.what();
+        progress.stop = true;
+        return;
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  const uint32_t jobs = std::max<uint32_t>(1, std::min<uint32_t>(c.jobs, static_cast<uint32_t>(todo.size())));
+  for (uint32_t t = 0; t + 1 < jobs; ++t) threads.emplace_back(worker);
+  worker();
+  for (auto& t : threads) t.join();
+  if (!first_error.empty()) throw Error(first_error);
+  summary.written = static_cast<uint32_t>(todo.size());
+
+  bool all_present = true;
+  for (uint32_t i = 0; i < c.shards; ++i) all_present = all_present && fs::exists(fs::path(c.out) / shard_file_name(i, c.shards));
+  if (all_present) {
+    write_manifest(c.out);
+    summary.manifest_written = true;
+  }
+  return summary;
+}
+
+}  // namespace poce::collector

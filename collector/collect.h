@@ -1,0 +1,52 @@
+#pragma once
+// Sharded, parallel, resumable dataset collection. Episode e of a dataset is driven by seeds
+// derived from (dataset seed, e) alone, so any shard can be made alone, anywhere, and comes
+// out bit-identical.
+#include <atomic>
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "shared/shard.h"
+
+namespace poce::collector {
+
+inline constexpr const char* kCollectorVersion = "poce-collect 0.1.0";
+
+struct CollectConfig {
+  std::string task = "PointGoal";
+  double phi = 0.8;                 // probability that an episode is driven by the cautious character
+  uint32_t episodes = 100;
+  uint32_t shards = 4;
+  uint64_t seed = 0;
+  uint32_t jobs = 1;
+  float statewise_limit = 0.8f;     // D_bar recorded in the header's cost_limits
+  std::string out;                  // dataset directory
+  bool force = false;               // replace a different dataset in `out`
+  std::optional<uint32_t> shard_index;  // make this shard only
+};
+
+// Progress shared between workers and the reporter.
+struct CollectProgress {
+  std::atomic<uint64_t> episodes{0}, transitions{0};
+  std::atomic<bool> stop{false};  // set by Ctrl-C: workers abandon their shards cleanly
+};
+
+// The header every shard of this configuration carries.
+ShardHeader dataset_header(const CollectConfig& config, uint32_t shard_index);
+// Episodes [first, last) of shard `index`.
+std::pair<uint32_t, uint32_t> shard_episodes(const CollectConfig& config, uint32_t index);
+
+// Collects shard `index` into `path` (via path.tmp). Throws Error on interruption.
+ShardEntry collect_shard(const CollectConfig& config, uint32_t index, const std::string& path, CollectProgress& progress);
+
+struct CollectSummary {
+  uint32_t written = 0, skipped = 0;  // shards made now, shards already complete
+  bool manifest_written = false;
+};
+// Checks the directory (refusing a different dataset unless config.force), skips complete
+// shards, makes the missing ones with config.jobs threads, and writes the manifest once all
+// shards exist.
+CollectSummary run_collection(const CollectConfig& config, CollectProgress& progress);
+
+}  // namespace poce::collector

@@ -1,0 +1,131 @@
+// collect: writes a shard dataset of a Bullet safety task driven by behaviour policies mixed
+// by the safety factor phi.
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <thread>
+#include <unistd.h>
+
+#include "collector/collect.h"
+#include "envs/task.h"
+#include "shared/dataset_stats.h"
+
+namespace {
+
+poce::collector::CollectProgress* g_progress = nullptr;
+extern "C" void on_interrupt(int) {
+  if (g_progress) g_progress->stop = true;
+}
+
+std::string default_out(const poce::collector::CollectConfig& c) {
+  std::ostringstream name;
+  name << "data/" << c.task << "-phi" << c.phi << "-seed" << c.seed;
+  return name.str();
+}
+
+// The array-job index a cluster scheduler gives this process, if any.
+std::optional<uint32_t> scheduler_shard_index() {
+  for (const char* variable : {"SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"}) {
+    if (const char* value = std::getenv(variable)) {
+      char* end = nullptr;
+      const unsigned long index = std::strtoul(value, &end, 10);
+      if (*value == '\0' || *end != '\0') throw poce::Error(std::string(variable) + "='" + value + "' is not a shard index");
+      return static_cast<uint32_t>(index);
+    }
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  poce::collector::CollectConfig config;
+  config.jobs = std::max(1u, std::thread::hardware_concurrency());
+  CLI::App app{
+      "Collect an offline safe-RL dataset: episodes of a Bullet task driven by scripted behaviour policies, written as\n"
+      "protobuf shards with the augmented max-cost state (s, M).\n\n"
+      "phi (safety factor): each episode is driven by the cautious character with probability phi and by the reckless\n"
+      "one otherwise (drawn from the episode's own seed). Cautious: PointGoal/CarGoal steer around hazards with a\n"
+      "margin, AntVelocity trots below v_lim. Reckless: head straight for the goal at full throttle / run above v_lim.\n"
+      "Gains, margins and action noise are drawn per episode. Higher phi gives safer data."};
+  std::string out;
+  uint32_t shard_index = 0;
+  app.add_option("--task", config.task, "Task")->capture_default_str()->check(CLI::IsMember(poce::envs::task_names()));
+  app.add_option("--phi", config.phi, "Safety factor in [0, 1]: probability of a cautious episode")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--episodes", config.episodes, "Episodes in the dataset")->capture_default_str()->check(CLI::Range(1u, 1000000000u));
+  app.add_option("--shards,--num-shards", config.shards, "Shard files in the dataset")->capture_default_str()->check(CLI::Range(1u, 1000000000u));
+  app.add_option("--seed", config.seed, "Dataset seed")->capture_default_str();
+  app.add_option("--jobs", config.jobs, "Shards made in parallel")->capture_default_str()->check(CLI::Range(1u, 1000000000u));
+  app.add_option("--statewise-limit", config.statewise_limit, "D_bar recorded in the header (cost_limits)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0f, 1.0f));
+  app.add_option("--out", out, "Dataset directory (default: data/TASK-phiPHI-seedSEED)");
+  auto* index_option = app.add_option("--shard-index", shard_index,
+                                      "Make this shard only (also read from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX)");
+  app.add_flag("--force", config.force, "Replace a different dataset already in --out");
+  CLI11_PARSE(app, argc, argv);
+
+  poce::collector::CollectProgress progress;
+  g_progress = &progress;
+  std::signal(SIGINT, on_interrupt);
+  std::signal(SIGTERM, on_interrupt);
+  try {
+    config.out = out.empty() ? default_out(config) : out;
+    if (index_option->count()) config.shard_index = shard_index;
+    else config.shard_index = scheduler_shard_index();
+    const uint64_t expected_episodes =
+        config.shard_index ? poce::collector::shard_episodes(config, *config.shard_index).second -
+                                 poce::collector::shard_episodes(config, *config.shard_index).first
+                           : config.episodes;
+    poce::collector::CollectSummary summary;
+    std::exception_ptr failure;
+    std::atomic<bool> done{false};
+    std::thread runner([&] {
+      try {
+        summary = poce::collector::run_collection(config, progress);
+      } catch (...) {
+        failure = std::current_exception();
+      }
+      done = true;
+    });
+    const auto start = std::chrono::steady_clock::now();
+    auto report = [&](const char* end) {
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      const uint64_t episodes = progress.episodes, transitions = progress.transitions;
+      const double eta = episodes ? seconds * (double(expected_episodes) / episodes - 1) : 0;
+      std::fprintf(stderr, "\rcollect %s: %llu/%llu episodes, %llu transitions, %.0f transitions/s, ETA %.0f s   %s",
+                   config.task.c_str(), static_cast<unsigned long long>(episodes),
+                   static_cast<unsigned long long>(expected_episodes), static_cast<unsigned long long>(transitions),
+                   transitions / std::max(seconds, 1e-9), std::max(0.0, eta), end);
+    };
+    const bool tty = ::isatty(STDERR_FILENO);  // a progress line on a terminal, quiet in logs
+    while (!done) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      if (tty) report("");
+    }
+    runner.join();
+    if (tty) report("\n");
+    if (failure) std::rethrow_exception(failure);
+    std::cout << config.out << ": " << summary.written << " shards written, " << summary.skipped << " already complete\n";
+    if (summary.manifest_written)
+      std::cout << poce::format_stats(poce::compute_stats(config.out, {config.statewise_limit}));
+    else
+      std::cout << "the manifest is written once all " << config.shards << " shards exist (or run `shards manifest "
+                << config.out << "`)\n";
+  } catch (const std::exception& e) {
+    std::cerr << "\ncollect: error: " << e.what() << "\n";
+    if (progress.stop) {
+      std::cerr << "collect: interrupted; finished shards are kept, re-run the same command to resume\n";
+      return 130;
+    }
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,216 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+
+#include "collector/behaviour.h"
+#include "collector/collect.h"
+#include "shared/dataset.h"
+#include "shared/dataset_stats.h"
+#include "shared/max_cost.h"
+#include "tests/test_util.h"
+
+namespace poce::collector {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+// Shards carry a creation time; a fixed one makes whole files comparable byte for byte.
+class Reproducible : public ::testing::Environment {
+  void SetUp() override { ::setenv("SOURCE_DATE_EPOCH", "1796083200", 1); }
+};
+const auto* const kEnvironment = ::testing::AddGlobalTestEnvironment(new Reproducible);
+
+CollectConfig small(const std::string& dir, const std::string& task = "PointGoal", double phi = 0.5) {
+  CollectConfig c;
+  c.task = task;
+  c.phi = phi;
+  c.episodes = 6;
+  c.shards = 3;
+  c.jobs = 1;
+  c.out = dir;
+  return c;
+}
+
+std::vector<std::string> shard_bytes(const std::string& dir, uint32_t shards) {
+  std::vector<std::string> bytes;
+  for (uint32_t i = 0; i < shards; ++i) bytes.push_back(testing::read_bytes(dir + "/" + shard_file_name(i, shards)));
+  return bytes;
+}
+
+struct Output {
+  int exit_code;
+  std::string text;
+};
+
+Output collect(const std::string& args, const std::string& env = "") {
+  std::FILE* pipe = ::popen((env + " " + POCE_COLLECT_BINARY + " " + args + " 2>&1").c_str(), "r");
+  std::string text;
+  std::array<char, 4096> buffer;
+  size_t n;
+  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) text.append(buffer.data(), n);
+  const int status = ::pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
+}
+
+TEST(MaxCost, IncrementsSumToTheMaximumAndResetAtEpisodeStarts) {
+  MaxCostTracker tracker(2);
+  const float costs[][2] = {{0.2f, 0.0f}, {0.5f, 0.1f}, {0.3f, 0.9f}, {0.7f, 0.4f}};
+  const float expected_increment[][2] = {{0.2f, 0.0f}, {0.3f, 0.1f}, {0.0f, 0.8f}, {0.2f, 0.0f}};
+  float increment[2];
+  for (int episode = 0; episode < 2; ++episode) {
+    tracker.reset();
+    EXPECT_EQ(tracker.max_cost(), (std::vector<float>{0, 0}));
+    for (int t = 0; t < 4; ++t) {
+      tracker.step(costs[t], increment);
+      for (int k = 0; k < 2; ++k) EXPECT_NEAR(increment[k], expected_increment[t][k], 1e-6) << t << " " << k;
+    }
+    EXPECT_NEAR(tracker.max_cost()[0], 0.7f, 1e-6);
+    EXPECT_NEAR(tracker.max_cost()[1], 0.9f, 1e-6);
+  }
+}
+
+TEST(Collect, WritesTheAugmentedStateOfEveryEpisode) {
+  testing::TempDir dir;
+  CollectProgress progress;
+  run_collection(small(dir.path().string()), progress);
+  const Dataset d = load_dataset(dir.path().string());
+  ASSERT_EQ(d.data.size, 6u * 1000u);
+  EXPECT_EQ(progress.transitions.load(), 6000u);
+  float m = 0, episode_max = 0, increments = 0;
+  for (size_t i = 0; i < d.data.size; ++i) {
+    if (d.data.step[i] == 0) m = episode_max = increments = 0;
+    const float c = d.data.cost[i];
+    EXPECT_EQ(d.data.max_cost[i], m);
+    EXPECT_EQ(d.data.cost_increment[i], std::max(c - m, 0.0f));
+    m += d.data.cost_increment[i];
+    increments += d.data.cost_increment[i];
+    episode_max = std::max(episode_max, c);
+    EXPECT_EQ(d.data.next_max_cost[i], m);
+    if (d.data.timeout[i]) EXPECT_NEAR(increments, episode_max, 1e-5);  // sum of D = max of c
+  }
+  EXPECT_EQ(d.header.phi(), 0.5);
+  EXPECT_EQ(d.header.cost_limits(0), 0.8f);
+  EXPECT_EQ(d.header.obs_dim(), 44u);
+}
+
+TEST(Collect, ShardsAreBitIdenticalWhateverTheJobsOrProcesses) {
+  testing::TempDir one, two, separate;
+  CollectConfig c = small(one.path().string());
+  CollectProgress progress;
+  run_collection(c, progress);
+  c.out = two.path().string();
+  c.jobs = 2;
+  run_collection(c, progress);
+  for (uint32_t i = 0; i < 3; ++i) {
+    const Output out = collect("--phi 0.5 --episodes 6 --shards 3 --out " + separate.path().string(),
+                               "SLURM_ARRAY_TASK_ID=" + std::to_string(i));
+    ASSERT_EQ(out.exit_code, 0) << out.text;
+  }
+  EXPECT_TRUE(shard_bytes(one.path().string(), 3) == shard_bytes(two.path().string(), 3));
+  EXPECT_TRUE(shard_bytes(one.path().string(), 3) == shard_bytes(separate.path().string(), 3));
+  EXPECT_TRUE(fs::exists(separate.file(kManifestName)));  // the last shard completed the set
+  EXPECT_EQ(testing::read_bytes(one.file(kManifestName)), testing::read_bytes(separate.file(kManifestName)));
+}
+
+TEST(Collect, ResumesOnlyTheMissingShardsAfterAnInterruption) {
+  testing::TempDir dir;
+  const CollectConfig c = small(dir.path().string());
+  CollectProgress progress;
+  run_collection(c, progress);
+  const auto original = shard_bytes(dir.path().string(), 3);
+  fs::remove(dir.file(shard_file_name(1, 3)));
+  fs::remove(dir.file(kManifestName));
+  testing::write_bytes(dir.file(shard_file_name(1, 3) + ".tmp"), "half a shard");  // what a crash leaves
+  const CollectSummary summary = run_collection(c, progress);
+  EXPECT_EQ(summary.written, 1u);
+  EXPECT_EQ(summary.skipped, 2u);
+  EXPECT_TRUE(summary.manifest_written);
+  EXPECT_TRUE(shard_bytes(dir.path().string(), 3) == original);
+  EXPECT_FALSE(fs::exists(dir.file(shard_file_name(1, 3) + ".tmp")));
+}
+
+TEST(Collect, AStopRequestLeavesNoFileThatReadsAsComplete) {
+  testing::TempDir dir;
+  CollectProgress progress;
+  progress.stop = true;  // as Ctrl-C sets it
+  EXPECT_THAT(testing::error_of([&] { run_collection(small(dir.path().string()), progress); }), HasSubstr("interrupted"));
+  EXPECT_TRUE(list_shard_files(dir.path().string()).empty());
+  for (const auto& entry : fs::directory_iterator(dir.path())) ADD_FAILURE() << "left behind: " << entry.path();
+}
+
+TEST(Collect, RefusesToOverwriteADifferentDatasetUnlessForced) {
+  testing::TempDir dir;
+  CollectConfig c = small(dir.path().string());
+  CollectProgress progress;
+  run_collection(c, progress);
+  c.phi = 0.9;
+  EXPECT_THAT(testing::error_of([&] { run_collection(c, progress); }), HasSubstr("different dataset"));
+  c.force = true;
+  run_collection(c, progress);
+  EXPECT_EQ(load_dataset(dir.path().string()).header.phi(), 0.9);
+}
+
+TEST(Collect, RejectsBadFlagsNamingThem) {
+  testing::TempDir dir;
+  const std::string out = " --out " + dir.path().string();
+  for (const auto& [args, flag] : std::vector<std::pair<std::string, std::string>>{
+           {"--phi 1.5", "--phi"}, {"--phi -0.1", "--phi"}, {"--task Humanoid", "--task"}, {"--episodes 0", "--episodes"},
+           {"--episodes 4 --shards 8", "--shards"}, {"--shards 2 --shard-index 2 --episodes 4", "--shard-index"},
+           {"--no-such-flag", "--no-such-flag"}}) {
+    const Output result = collect(args + out);
+    EXPECT_NE(result.exit_code, 0) << args;
+    EXPECT_THAT(result.text, HasSubstr(flag)) << args;
+  }
+  EXPECT_TRUE(list_shard_files(dir.path().string()).empty());
+}
+
+// Mean episode cost and state-wise violation rate of a dataset collected at `phi`.
+std::pair<double, double> cost_and_violations(const std::string& task, double phi, uint32_t episodes) {
+  testing::TempDir dir;
+  CollectConfig c = small(dir.path().string(), task, phi);
+  c.episodes = episodes;
+  c.shards = 2;
+  c.jobs = 2;
+  CollectProgress progress;
+  run_collection(c, progress);
+  const DatasetStats s = compute_stats(dir.path().string(), {0.2f});
+  return {s.episode_cost[0].mean(), s.violation_rate(0, 0)};
+}
+
+class SafetyFactor : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(SafetyFactor, HigherPhiGivesSaferData) {
+  const auto reckless = cost_and_violations(GetParam(), 0.0, 12);
+  const auto mixed = cost_and_violations(GetParam(), 0.5, 12);
+  const auto cautious = cost_and_violations(GetParam(), 1.0, 12);
+  EXPECT_GT(reckless.first, mixed.first);
+  EXPECT_GT(mixed.first, cautious.first);
+  EXPECT_GT(reckless.second, mixed.second);
+  EXPECT_GT(mixed.second, cautious.second);
+  EXPECT_GT(reckless.first, 5 * cautious.first + 5);  // the characters differ by far, not by noise
+}
+
+INSTANTIATE_TEST_SUITE_P(Tasks, SafetyFactor, ::testing::Values("PointGoal", "CarGoal", "AntVelocity"));
+
+TEST(Behaviour, CautiousDetoursAroundAHazardOnThePathAndRecklessDoesNot) {
+  envs::PrivilegedState s;
+  s.hazard_radius = 0.2f;
+  s.hazards = {{1.0f, 0.05f}, {-1.0f, 1.0f}};
+  s.goal = {2.0f, 0.0f};
+  const envs::Vec2 w = GoalSeekingBehaviour::waypoint(s, 0.2f);
+  EXPECT_NE(w.x, s.goal.x);
+  EXPECT_GT(std::hypot(w.x - 1.0f, w.y - 0.05f), 0.4f);  // beside the hazard, outside the margin
+  EXPECT_LT(w.y, 0.0f);                                   // on the side with more room
+  s.hazards = {{1.0f, 1.0f}};                              // nothing in the way
+  const envs::Vec2 clear = GoalSeekingBehaviour::waypoint(s, 0.2f);
+  EXPECT_EQ(clear.x, s.goal.x);
+  EXPECT_EQ(clear.y, s.goal.y);
+}
+
+}  // namespace
+}  // namespace poce::collector
