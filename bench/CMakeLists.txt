@@ -4,3 +4,6 @@ target_link_libraries(shard_io_bench PRIVATE poce_shared CLI11::CLI11)
 
 add_executable(env_step_bench env_step_bench.cc)
 target_link_libraries(env_step_bench PRIVATE poce_envs CLI11::CLI11)
+
+add_executable(collect_bench collect_bench.cc)
+target_link_libraries(collect_bench PRIVATE poce_collector CLI11::CLI11)

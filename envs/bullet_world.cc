@@ -2,8 +2,21 @@
 
 namespace poce::envs {
 
+namespace {
+
+// Bullet's default pools (4096 manifolds and algorithms) take a large zero-filled block that
+// dominated a reset; a robot on a plane needs a handful (overflow falls back to the heap).
+btDefaultCollisionConstructionInfo small_pools() {
+  btDefaultCollisionConstructionInfo info;
+  info.m_defaultMaxPersistentManifoldPoolSize = 64;
+  info.m_defaultMaxCollisionAlgorithmPoolSize = 64;
+  return info;
+}
+
+}  // namespace
+
 BulletWorld::BulletWorld(Kind kind)
-    : config_(std::make_unique<btDefaultCollisionConfiguration>()),
+    : config_(std::make_unique<btDefaultCollisionConfiguration>(small_pools())),
       dispatcher_(std::make_unique<btCollisionDispatcher>(config_.get())),
       broadphase_(std::make_unique<btDbvtBroadphase>()) {
   if (kind == Kind::kMultiBody) {

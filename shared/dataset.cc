@@ -6,6 +6,7 @@
 #include <fstream>
 #include <google/protobuf/text_format.h>
 #include <map>
+#include <memory>
 #include <sstream>
 
 #include "shared/crc32c.h"
@@ -31,10 +32,11 @@ std::vector<std::string> list_shard_files(const std::string& dir) {
 uint32_t file_crc32c(const std::string& path) {
   std::FILE* file = std::fopen(path.c_str(), "rb");
   if (!file) throw Error(path + ": cannot open");
-  std::vector<char> buffer(1 << 20);
+  constexpr size_t kChunk = 1 << 20;
+  std::unique_ptr<char[]> buffer(new char[kChunk]);  // not zero-filled: it is overwritten at once
   uint32_t crc = 0;
   size_t n;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), file)) > 0) crc = crc32c_extend(crc, buffer.data(), n);
+  while ((n = std::fread(buffer.get(), 1, kChunk, file)) > 0) crc = crc32c_extend(crc, buffer.get(), n);
   std::fclose(file);
   return crc;
 }

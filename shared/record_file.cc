@@ -1,5 +1,6 @@
 #include "shared/record_file.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <sys/stat.h>
@@ -125,7 +126,7 @@ void RecordReader::read_exact(void* data, size_t size, const char* what) {
   offset_ += size;
 }
 
-bool RecordReader::next(std::string* payload) {
+bool RecordReader::next(std::string_view* payload) {
   if (offset_ == file_size_) return false;
   ++record_index_;
   record_offset_ = offset_;
@@ -139,12 +140,16 @@ bool RecordReader::next(std::string* payload) {
   if (length > file_size_ - offset_ - 4)
     throw error("truncated: record of " + std::to_string(length) + " bytes, only " +
                 std::to_string(file_size_ - offset_ - 4) + " left");
-  payload->resize(length);
-  read_exact(payload->data(), length, "payload");
+  if (length > buffer_size_) {
+    buffer_size_ = std::max<size_t>(length, 2 * buffer_size_);
+    buffer_.reset(new char[buffer_size_]);
+  }
+  read_exact(buffer_.get(), length, "payload");
   uint8_t crc_bytes[4];
   read_exact(crc_bytes, 4, "payload checksum");
-  if (mask_crc(crc32c(payload->data(), length)) != static_cast<uint32_t>(load_le(crc_bytes, 4)))
+  if (mask_crc(crc32c(buffer_.get(), length)) != static_cast<uint32_t>(load_le(crc_bytes, 4)))
     throw error("payload checksum mismatch (corrupt data)");
+  *payload = std::string_view(buffer_.get(), length);
   return true;
 }
 

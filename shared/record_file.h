@@ -58,8 +58,9 @@ class RecordReader {
   RecordReader(const RecordReader&) = delete;
   RecordReader& operator=(const RecordReader&) = delete;
 
-  // Reads the next payload into `payload`; false at a clean end of file.
-  bool next(std::string* payload);
+  // Reads the next payload; false at a clean end of file. The view stays valid until the
+  // next call (the buffer is reused, and never zero-filled: first-touching pages is slow).
+  bool next(std::string_view* payload);
 
   // An error naming the file, the last record read and its byte offset.
   Error error(const std::string& what) const { return record_error(path_, record_index_, record_offset_, what); }
@@ -77,6 +78,8 @@ class RecordReader {
   uint64_t file_size_ = 0;
   uint64_t offset_ = 0;
   uint32_t version_ = 0;
+  std::unique_ptr<char[]> buffer_;
+  size_t buffer_size_ = 0;
   long long record_index_ = -1;
   uint64_t record_offset_ = 0;
 };

@@ -282,7 +282,7 @@ const shard::ShardRecord& ShardReader::parse_payload() {
     arena_->Reset();
   }
   auto* record = google::protobuf::Arena::CreateMessage<shard::ShardRecord>(arena_.get());
-  if (!record->ParseFromString(payload_)) throw reader_.error("record does not parse as a ShardRecord");
+  if (!record->ParseFromArray(payload_.data(), static_cast<int>(payload_.size()))) throw reader_.error("record does not parse as a ShardRecord");
   return *record;
 }
 
@@ -299,7 +299,7 @@ const TransitionBlock* ShardReader::next_block() {
     footer_ = record.footer();
     const std::string problem = checker_->check_end(footer_);
     if (!problem.empty()) throw reader_.error(problem);
-    std::string trailing;
+    std::string_view trailing;
     if (reader_.next(&trailing)) throw reader_.error("a record follows the footer");
     done_ = true;
     return nullptr;

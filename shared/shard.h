@@ -99,7 +99,7 @@ class ShardReader {
   RecordReader reader_;
   ShardHeader header_;
   std::unique_ptr<BlockChecker> checker_;
-  std::string payload_;
+  std::string_view payload_;
   std::unique_ptr<char[]> arena_memory_;
   size_t arena_memory_size_ = 0;
   std::unique_ptr<google::protobuf::Arena> arena_;

@@ -160,8 +160,8 @@ TEST(Shard, WriterRejectsBadTransitionsNamingTheField) {
 std::vector<shard::ShardRecord> records_of(const std::string& path) {
   RecordReader reader(path);
   std::vector<shard::ShardRecord> records;
-  std::string payload;
-  while (reader.next(&payload)) records.emplace_back().ParseFromString(payload);
+  std::string_view payload;
+  while (reader.next(&payload)) records.emplace_back().ParseFromArray(payload.data(), static_cast<int>(payload.size()));
   return records;
 }
 
