@@ -29,3 +29,11 @@ target_link_libraries(collector_tests PRIVATE poce_collector GTest::gtest GTest:
 target_compile_definitions(collector_tests PRIVATE POCE_COLLECT_BINARY="$<TARGET_FILE:collect>")
 add_dependencies(collector_tests collect)
 gtest_discover_tests(collector_tests DISCOVERY_TIMEOUT 60)
+
+add_executable(nn_tests nn_test.cc)
+target_link_libraries(nn_tests PRIVATE poce_nn GTest::gtest GTest::gmock GTest::gtest_main)
+gtest_discover_tests(nn_tests DISCOVERY_TIMEOUT 60)
+
+add_executable(nn_alloc_tests nn_alloc_test.cc)
+target_link_libraries(nn_alloc_tests PRIVATE poce_nn GTest::gtest GTest::gtest_main)
+gtest_discover_tests(nn_alloc_tests DISCOVERY_TIMEOUT 60)

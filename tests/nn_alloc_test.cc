@@ -1,0 +1,133 @@
+// A critic and an actor update of POCE's shape allocate nothing once their buffers exist:
+// every malloc of the process is counted while the steps run.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+
+#include "trainer/nn/losses.h"
+#include "trainer/nn/optim.h"
+#include "trainer/nn/policy.h"
+#include "trainer/nn/twin_critic.h"
+#include "trainer/nn/workers.h"
+
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+extern "C" {
+void* __libc_malloc(size_t);
+void* __libc_calloc(size_t, size_t);
+void* __libc_realloc(void*, size_t);
+void* malloc(size_t n) {
+  if (g_counting) ++g_allocations;
+  return __libc_malloc(n);
+}
+void* calloc(size_t n, size_t size) {
+  if (g_counting) ++g_allocations;
+  return __libc_calloc(n, size);
+}
+void* realloc(void* p, size_t n) {
+  if (g_counting) ++g_allocations;
+  return __libc_realloc(p, n);
+}
+}
+
+namespace poce::nn {
+namespace {
+
+struct Steps {
+  explicit Steps(int threads) : workers(threads) { init(); }
+  Workers workers;
+  static constexpr int kBatch = 256, kObs = 45, kAct = 2;
+  TanhGaussianPolicy<float> actor{kObs, kAct, {256, 256, 256}};
+  TwinCritic<float> critic{kObs, kAct, {256, 256, 256}}, target{kObs, kAct, {256, 256, 256}};
+  TanhGaussianPolicy<float>::Workspace actor_ws = actor.workspace(kBatch);
+  TwinCritic<float>::Workspace critic_ws = critic.workspace(kBatch), target_ws = target.workspace(kBatch);
+  Adam<float> actor_adam{5e-5, actor.net().params().size()};
+  Adam<float> q1_adam{1e-4, critic.q1().params().size()}, q2_adam{1e-4, critic.q2().params().size()};
+  Matrix<float> obs, next_obs, action, reward, y, grad1, grad2, d_log_prob;
+  Rng rng{1};
+
+  void init() {
+    for (auto* net : {&actor.net(), &critic.q1(), &critic.q2()}) net->init(rng);
+    target.q1().params() = critic.q1().params();
+    target.q2().params() = critic.q2().params();
+    for (auto* m : {&obs, &next_obs}) m->setRandom(kObs, kBatch);
+    action.setRandom(kAct, kBatch);
+    reward.setRandom(1, kBatch);
+    y.resize(1, kBatch);
+    grad1.resize(1, kBatch);
+    grad2.resize(1, kBatch);
+    d_log_prob.resize(1, kBatch);
+  }
+
+  void fill_noise() {
+    for (Eigen::Index i = 0; i < actor_ws.eps.size(); ++i) actor_ws.eps.data()[i] = static_cast<float>(rng.normal());
+  }
+
+  void critic_step() {
+    fill_noise();
+    actor.sample(next_obs, actor_ws);
+    target.forward(next_obs, actor_ws.action, target_ws);
+    y = reward + 0.99f * (target_ws.min_q - 0.2f * actor_ws.log_prob);
+    critic.forward(obs, action, critic_ws);
+    mse_loss<float>(critic.q(0, critic_ws), y, grad1);
+    mse_loss<float>(critic.q(1, critic_ws), y, grad2);
+    // The two heads update on separate threads.
+    auto head1 = [&] {
+      critic.q1().zero_grad();
+      critic.q1().backward(critic_ws.input, grad1, critic_ws.q1);
+      clip_grad_norm(critic.q1().grads(), 40.0f);
+      q1_adam.update(critic.q1().params(), critic.q1().grads());
+      polyak_update(target.q1().params(), critic.q1().params(), 0.005f);
+    };
+    auto head2 = [&] {
+      critic.q2().zero_grad();
+      critic.q2().backward(critic_ws.input, grad2, critic_ws.q2);
+      q2_adam.update(critic.q2().params(), critic.q2().grads());
+    };
+    workers.run(head1, head2);
+  }
+
+  void actor_step() {
+    fill_noise();
+    actor.sample(obs, actor_ws);
+    critic.forward(obs, actor_ws.action, critic_ws);
+    grad1.setConstant(-1.0f / kBatch);
+    const Matrix<float>& dq_da = critic.action_gradient(0, grad1, critic_ws);
+    d_log_prob.setConstant(0.2f / kBatch);
+    actor.net().zero_grad();
+    actor.backward(obs, dq_da, d_log_prob, actor_ws);
+    actor_adam.update(actor.net().params(), actor.net().grads());
+  }
+};
+
+TEST(NoAllocation, CriticAndActorStepsAllocateNothing) {
+  for (int threads : {1, 2}) {
+    Steps steps(threads);
+    steps.critic_step();  // warm-up: thread pools, first-use buffers
+    steps.actor_step();
+    g_allocations = 0;
+    g_counting = true;
+    for (int i = 0; i < 3; ++i) {
+      steps.critic_step();
+      steps.actor_step();
+    }
+    g_counting = false;
+    EXPECT_EQ(g_allocations.load(), 0) << threads << " threads";
+  }
+}
+
+TEST(NoAllocation, TheCounterSeesAnAllocation) {
+  g_allocations = 0;
+  g_counting = true;
+  Matrix<float> m(300, 300);  // a heap allocation the counter must see
+  g_counting = false;
+  EXPECT_GE(g_allocations.load(), 1);
+  EXPECT_EQ(m.size(), 90000);
+}
+
+}  // namespace
+}  // namespace poce::nn

@@ -1,0 +1,25 @@
+#pragma once
+// Reading and writing checkpoints (proto/poce/checkpoint.proto), through a temporary file.
+#include <string>
+
+#include "poce/checkpoint.pb.h"
+#include "shared/rng.h"
+#include "trainer/nn/optim.h"
+
+namespace poce::nn {
+
+using checkpoint::Checkpoint;
+inline constexpr uint32_t kCheckpointVersion = 1;
+
+void save_checkpoint(const std::string& path, const Checkpoint& checkpoint);
+Checkpoint load_checkpoint(const std::string& path);
+
+void put_tensor(Checkpoint& c, const std::string& name, const Vector<float>& values);
+void put_adam(Checkpoint& c, const std::string& name, const Adam<float>& adam);
+void put_rng(Checkpoint& c, const Rng& rng);
+// These throw naming the checkpoint entry when it is missing or has the wrong size.
+void get_tensor(const Checkpoint& c, const std::string& name, Vector<float>& values);
+void get_adam(const Checkpoint& c, const std::string& name, Adam<float>& adam);
+void get_rng(const Checkpoint& c, Rng& rng);
+
+}  // namespace poce::nn

@@ -1,0 +1,160 @@
+#pragma once
+// Dense layers and multilayer perceptrons with explicit forward and backward passes.
+//
+// Layout: feature-major. A batch is a (features x batch) column-major matrix, so each sample
+// is one contiguous column, a layer is one GEMM Y = W X (+ b per column), and drawing N
+// actions per state just appends columns. Parameters of a network live in one flat vector
+// (weights and biases of every layer, views into it), which makes Adam, gradient clipping,
+// Polyak averaging and checkpoints single loops over contiguous memory.
+#include <Eigen/Dense>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "shared/rng.h"
+
+namespace poce::nn {
+
+template <typename S>
+using Matrix = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
+template <typename S>
+using Vector = Eigen::Matrix<S, Eigen::Dynamic, 1>;
+template <typename S>
+using MatrixRef = Eigen::Ref<const Matrix<S>>;
+
+enum class Activation { kNone, kRelu, kTanh };
+
+template <typename S>
+class Mlp {
+ public:
+  // Activations of one batch size, allocated once and reused by every call.
+  struct Workspace {
+    int batch = 0;
+    std::vector<Matrix<S>> out;    // out[l]: layer l's output after its activation
+    std::vector<Matrix<S>> delta;  // delta[l]: dL/d(pre-activation) of layer l
+    Matrix<S> input_grad;          // dL/dx
+  };
+
+  // sizes = {inputs, hidden..., outputs}; hidden layers use ReLU, the last `output`.
+  explicit Mlp(std::vector<int> sizes, Activation output = Activation::kNone) : sizes_(std::move(sizes)), output_(output) {
+    if (sizes_.size() < 2) throw std::invalid_argument("an MLP needs at least an input and an output size");
+    size_t total = 0;
+    for (size_t l = 0; l + 1 < sizes_.size(); ++l) {
+      weight_offset_.push_back(total);
+      total += static_cast<size_t>(sizes_[l]) * sizes_[l + 1];
+      bias_offset_.push_back(total);
+      total += sizes_[l + 1];
+    }
+    params_ = Vector<S>::Zero(total);
+    grads_ = Vector<S>::Zero(total);
+  }
+
+  // PyTorch's nn.Linear default: weights and biases uniform in +-1/sqrt(fan_in).
+  void init(Rng& rng) {
+    for (int l = 0; l < layers(); ++l) {
+      const double bound = 1.0 / std::sqrt(static_cast<double>(sizes_[l]));
+      auto w = weight(l);
+      for (Eigen::Index i = 0; i < w.size(); ++i) w.data()[i] = static_cast<S>(rng.uniform(-bound, bound));
+      auto b = bias(l);
+      for (Eigen::Index i = 0; i < b.size(); ++i) b[i] = static_cast<S>(rng.uniform(-bound, bound));
+    }
+  }
+
+  int layers() const { return static_cast<int>(sizes_.size()) - 1; }
+  int inputs() const { return sizes_.front(); }
+  int outputs() const { return sizes_.back(); }
+  const std::vector<int>& sizes() const { return sizes_; }
+  Vector<S>& params() { return params_; }
+  const Vector<S>& params() const { return params_; }
+  Vector<S>& grads() { return grads_; }
+  void zero_grad() { grads_.setZero(); }
+
+  Eigen::Map<Matrix<S>> weight(int l) { return {params_.data() + weight_offset_[l], sizes_[l + 1], sizes_[l]}; }
+  Eigen::Map<const Matrix<S>> weight(int l) const { return {params_.data() + weight_offset_[l], sizes_[l + 1], sizes_[l]}; }
+  Eigen::Map<Vector<S>> bias(int l) { return {params_.data() + bias_offset_[l], sizes_[l + 1]}; }
+  Eigen::Map<const Vector<S>> bias(int l) const { return {params_.data() + bias_offset_[l], sizes_[l + 1]}; }
+  Eigen::Map<Matrix<S>> weight_grad(int l) { return {grads_.data() + weight_offset_[l], sizes_[l + 1], sizes_[l]}; }
+  Eigen::Map<Vector<S>> bias_grad(int l) { return {grads_.data() + bias_offset_[l], sizes_[l + 1]}; }
+
+  Workspace workspace(int batch) const {
+    Workspace ws;
+    ws.batch = batch;
+    for (int l = 0; l < layers(); ++l) {
+      ws.out.emplace_back(sizes_[l + 1], batch);
+      ws.delta.emplace_back(sizes_[l + 1], batch);
+    }
+    ws.input_grad.resize(sizes_[0], batch);
+    return ws;
+  }
+
+  // x: (inputs x batch). Returns the (outputs x batch) result, held in `ws`.
+  const Matrix<S>& forward(const MatrixRef<S>& x, Workspace& ws) const {
+    check_batch(x, ws);
+    for (int l = 0; l < layers(); ++l) {
+      Matrix<S>& y = ws.out[l];
+      if (l == 0) y.noalias() = weight(l) * x;
+      else y.noalias() = weight(l) * ws.out[l - 1];
+      y.colwise() += bias(l);
+      activate(l, y);
+    }
+    return ws.out.back();
+  }
+
+  // dy: dL/d(output) for the batch of the last forward(x, ws). Adds parameter gradients;
+  // with `input_grad`, also leaves dL/dx in ws.input_grad.
+  void backward(const MatrixRef<S>& x, const MatrixRef<S>& dy, Workspace& ws, bool input_grad = false) {
+    const int last = layers() - 1;
+    ws.delta[last] = dy;
+    derivative(last, ws.out[last], ws.delta[last]);
+    for (int l = last; l >= 0; --l) {
+      if (l == 0) weight_grad(l).noalias() += ws.delta[l] * x.transpose();
+      else weight_grad(l).noalias() += ws.delta[l] * ws.out[l - 1].transpose();
+      bias_grad(l) += ws.delta[l].rowwise().sum();
+      if (l > 0) {
+        ws.delta[l - 1].noalias() = weight(l).transpose() * ws.delta[l];
+        derivative(l - 1, ws.out[l - 1], ws.delta[l - 1]);
+      } else if (input_grad) {
+        ws.input_grad.noalias() = weight(0).transpose() * ws.delta[0];
+      }
+    }
+  }
+
+  // Multiply-adds of one forward pass per sample (backward costs twice that).
+  double flops_per_sample() const {
+    double f = 0;
+    for (int l = 0; l < layers(); ++l) f += 2.0 * sizes_[l] * sizes_[l + 1];
+    return f;
+  }
+
+ private:
+  Activation activation_of(int l) const { return l + 1 == layers() ? output_ : Activation::kRelu; }
+
+  void activate(int l, Matrix<S>& y) const {
+    switch (activation_of(l)) {
+      case Activation::kRelu: y = y.cwiseMax(S(0)); break;
+      case Activation::kTanh: y = y.array().tanh(); break;
+      case Activation::kNone: break;
+    }
+  }
+  // delta *= activation'(.), from the activation's output y.
+  void derivative(int l, const Matrix<S>& y, Matrix<S>& delta) const {
+    switch (activation_of(l)) {
+      case Activation::kRelu: delta.array() *= (y.array() > S(0)).template cast<S>(); break;
+      case Activation::kTanh: delta.array() *= S(1) - y.array().square(); break;
+      case Activation::kNone: break;
+    }
+  }
+  void check_batch(const MatrixRef<S>& x, const Workspace& ws) const {
+    if (x.rows() != inputs() || x.cols() != ws.batch)
+      throw std::invalid_argument("MLP input is " + std::to_string(x.rows()) + " x " + std::to_string(x.cols()) +
+                                  ", expected " + std::to_string(inputs()) + " x " + std::to_string(ws.batch));
+  }
+
+  std::vector<int> sizes_;
+  Activation output_;
+  std::vector<size_t> weight_offset_, bias_offset_;
+  Vector<S> params_, grads_;
+};
+
+}  // namespace poce::nn
