@@ -7,3 +7,6 @@ target_link_libraries(env_step_bench PRIVATE poce_envs CLI11::CLI11)
 
 add_executable(collect_bench collect_bench.cc)
 target_link_libraries(collect_bench PRIVATE poce_collector CLI11::CLI11)
+
+add_executable(nn_bench nn_bench.cc)
+target_link_libraries(nn_bench PRIVATE poce_nn CLI11::CLI11)
