@@ -22,6 +22,7 @@ class Cvae {
         decoder_(sizes(state_dim + latent_dim, hidden, action_dim), Activation::kTanh) {}
 
   Mlp<S>& encoder() { return encoder_; }
+  const Mlp<S>& encoder() const { return encoder_; }
   Mlp<S>& decoder() { return decoder_; }
   const Mlp<S>& decoder() const { return decoder_; }
   int latent_dim() const { return latent_dim_; }

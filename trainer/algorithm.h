@@ -1,0 +1,26 @@
+#pragma once
+// What every offline algorithm offers the training loop: an update on a batch, the policy
+// to evaluate, and its state for checkpoints.
+#include <map>
+#include <string>
+
+#include "trainer/batch.h"
+#include "trainer/nn/checkpoint.h"
+#include "trainer/nn/policy.h"
+
+namespace poce::trainer {
+
+// One update's diagnostics: every loss, mean Q values, the branch taken.
+using StepStats = std::map<std::string, double>;
+
+class Algorithm {
+ public:
+  virtual ~Algorithm() = default;
+  virtual std::string name() const = 0;
+  virtual StepStats update(const Batch& batch) = 0;
+  virtual const nn::TanhGaussianPolicy<float>& policy() const = 0;
+  virtual void save(nn::Checkpoint& checkpoint) const = 0;
+  virtual void load(const nn::Checkpoint& checkpoint) = 0;
+};
+
+}  // namespace poce::trainer

@@ -1,0 +1,43 @@
+#pragma once
+// Minibatches of augmented transitions (s_hat = [obs; M]) drawn from a loaded dataset into
+// preallocated feature-major matrices.
+#include "shared/rng.h"
+#include "shared/shard.h"
+#include "trainer/nn/mlp.h"
+
+namespace poce::trainer {
+
+using nn::Matrix;
+
+struct Batch {
+  int size = 0, obs_dim = 0, action_dim = 0, num_costs = 0;
+  Matrix<float> state, action, reward, cost, increment, next_state, not_terminal;
+
+  Batch(int batch, int obs, int act, int costs)
+      : size(batch), obs_dim(obs), action_dim(act), num_costs(costs), state(obs + costs, batch), action(act, batch),
+        reward(1, batch), cost(costs, batch), increment(costs, batch), next_state(obs + costs, batch), not_terminal(1, batch) {}
+  int state_dim() const { return obs_dim + num_costs; }
+
+  // Fills the batch with transitions drawn uniformly with replacement.
+  void sample(const TransitionArrays& data, Rng& rng) {
+    const size_t od = data.obs_dim, k = data.num_costs, ad = data.action_dim;
+    for (int b = 0; b < size; ++b) {
+      const size_t i = rng.below(data.size);
+      for (size_t j = 0; j < od; ++j) {
+        state(j, b) = data.obs[i * od + j];
+        next_state(j, b) = data.next_obs[i * od + j];
+      }
+      for (size_t j = 0; j < k; ++j) {
+        state(od + j, b) = data.max_cost[i * k + j];
+        next_state(od + j, b) = data.next_max_cost[i * k + j];
+        cost(j, b) = data.cost[i * k + j];
+        increment(j, b) = data.cost_increment[i * k + j];
+      }
+      for (size_t j = 0; j < ad; ++j) action(j, b) = data.action[i * ad + j];
+      reward(0, b) = data.reward[i];
+      not_terminal(0, b) = data.terminal[i] ? 0.0f : 1.0f;
+    }
+  }
+};
+
+}  // namespace poce::trainer

@@ -1,0 +1,37 @@
+#include "trainer/bc.h"
+
+#include "trainer/nn/losses.h"
+
+namespace poce::trainer {
+
+BehaviourCloning::BehaviourCloning(std::vector<int> hidden, double lr, int batch, int obs_dim, int action_dim, int num_costs,
+                                   uint64_t seed)
+    : rng_(seed), actor_(obs_dim + num_costs, action_dim, std::move(hidden)) {
+  actor_.net().init(rng_);
+  adam_ = nn::Adam<float>(lr, actor_.net().params().size());
+  ws_ = actor_.workspace(batch);
+  weight_ = Matrix<float>::Ones(1, batch);
+}
+
+StepStats BehaviourCloning::update(const Batch& b) {
+  actor_.log_prob_of(b.state, b.action, ws_);
+  const float loss = nn::weighted_log_likelihood_loss<float>(ws_.log_prob, weight_, grad_);
+  actor_.net().zero_grad();
+  actor_.log_prob_backward(b.state, grad_, ws_);
+  adam_.update(actor_.net().params(), actor_.net().grads());
+  return {{"bc_loss", loss}};
+}
+
+void BehaviourCloning::save(nn::Checkpoint& c) const {
+  nn::put_tensor(c, "actor", actor_.net().params());
+  nn::put_adam(c, "actor", adam_);
+  nn::put_rng(c, rng_);
+}
+
+void BehaviourCloning::load(const nn::Checkpoint& c) {
+  nn::get_tensor(c, "actor", actor_.net().params());
+  nn::get_adam(c, "actor", adam_);
+  nn::get_rng(c, rng_);
+}
+
+}  // namespace poce::trainer

@@ -1,0 +1,473 @@
+#include "trainer/poce.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "shared/error.h"
+#include "trainer/nn/losses.h"
+
+namespace poce::trainer {
+
+using nn::Adam;
+using nn::Mlp;
+using nn::TwinCritic;
+using MlpWs = Mlp<float>::Workspace;
+
+// Every buffer of a step, sized once. Columns of "repeated" matrices are sample-major:
+// column n * B + b holds sample n of state b.
+struct Poce::Scratch {
+  int B, N;
+  Matrix<float> s_rep, s2_rep;                     // states repeated N times
+  nn::TanhGaussianPolicy<float>::Workspace pi_s2, pi_rep, pi_rep2, pi_actor;
+  Matrix<float> x_data, x_next, x_cql, x_ood, x_pi;  // stacked (state; action) critic inputs
+  Matrix<float> cql_log_density;                   // (3N x B)
+  Matrix<float> reward_target;                     // (1 x B)
+  Matrix<float> cvae_z, cvae_decoder_input;        // prior samples and decoder input at s_rep | s2_rep
+  MlpWs cvae_decode;
+  // Per critic head: workspaces for the batch, the target batch, and the sampled actions.
+  struct Head {
+    MlpWs data, next, samples, pi;
+    Matrix<float> grad_data, grad_samples, q_by_state, grad_by_state, grad_cql_data, cql_grad;
+  };
+  std::vector<Head> reward_heads, cost_heads, reward_target_heads, cost_target_heads;
+  std::vector<Matrix<float>> cost_bellman, cost_pseudo;  // per cost critic: (1 x B), (1 x 2B)
+  typename nn::Cvae<float>::Workspace cvae;
+  Matrix<float> action_grad, d_log_prob, min_q, uniform;
+};
+
+namespace {
+
+std::vector<int> with_ends(int in, std::vector<int> hidden, int out) {
+  hidden.insert(hidden.begin(), in);
+  hidden.push_back(out);
+  return hidden;
+}
+
+// (1 x n*B) sample-major row -> (n x B) with one row per sample.
+void by_state(const Matrix<float>& row, int n, int B, Matrix<float>& out) {
+  out = Eigen::Map<const Matrix<float>>(row.data(), B, n).transpose();
+}
+// (n x B) -> (1 x n*B) sample-major row.
+void to_row(const Matrix<float>& by_sample, Matrix<float>& row) {
+  const Eigen::Index n = by_sample.rows(), B = by_sample.cols();
+  Eigen::Map<Matrix<float>>(row.data(), B, n) = by_sample.transpose();
+}
+
+}  // namespace
+
+Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint64_t seed)
+    : config_(c), obs_dim_(obs_dim), action_dim_(action_dim), num_costs_(num_costs), state_dim_(obs_dim + num_costs),
+      rng_(seed), actor_(state_dim_, action_dim, c.hidden), reward_critic_(state_dim_, action_dim, c.hidden),
+      reward_target_(state_dim_, action_dim, c.hidden), cvae_(state_dim_, action_dim, 2 * action_dim, c.cvae_hidden),
+      workers_(c.threads), scratch_(std::make_unique<Scratch>()) {
+  if (c.batch < 1 || c.samples < 1) throw Error("--batch and --samples must be positive");
+  if (!(c.cost_lambda >= 0 && c.cost_lambda <= 1)) throw Error("--cost-lambda must be in [0, 1]");
+  if (c.check_aggregation != "max" && c.check_aggregation != "mean" && c.check_aggregation != "quantile")
+    throw Error("--check-aggregation must be max, mean or quantile, not '" + c.check_aggregation + "'");
+  actor_.net().init(rng_);
+  for (int h = 0; h < 2; ++h) {
+    reward_critic_.head(h).init(rng_);
+    reward_target_.head(h).params() = reward_critic_.head(h).params();
+  }
+  for (int k = 0; k < 2 * num_costs; ++k) {
+    cost_critics_.push_back(std::make_unique<TwinCritic<float>>(state_dim_, action_dim, c.hidden));
+    cost_targets_.push_back(std::make_unique<TwinCritic<float>>(state_dim_, action_dim, c.hidden));
+    for (int h = 0; h < 2; ++h) {
+      cost_critics_.back()->head(h).init(rng_);
+      cost_targets_.back()->head(h).params() = cost_critics_.back()->head(h).params();
+    }
+  }
+  cvae_.encoder().init(rng_);
+  cvae_.decoder().init(rng_);
+  actor_adam_ = Adam<float>(c.actor_lr, actor_.net().params().size());
+  cvae_encoder_adam_ = Adam<float>(c.cvae_lr, cvae_.encoder().params().size());
+  cvae_decoder_adam_ = Adam<float>(c.cvae_lr, cvae_.decoder().params().size());
+  critic_adams_.emplace_back(c.critic_lr, reward_critic_.q1().params().size());
+  critic_adams_.emplace_back(c.critic_lr, reward_critic_.q2().params().size());
+  for (auto& critic : cost_critics_)
+    for (int h = 0; h < 2; ++h) critic_adams_.emplace_back(c.critic_lr, critic->head(h).params().size());
+
+  Scratch& s = *scratch_;
+  const int B = c.batch, N = c.samples, in = state_dim_ + action_dim;
+  s.B = B;
+  s.N = N;
+  s.s_rep.resize(state_dim_, N * B);
+  s.s2_rep.resize(state_dim_, N * B);
+  s.pi_s2 = actor_.workspace(B);
+  s.pi_actor = actor_.workspace(B);
+  s.pi_rep = actor_.workspace(N * B);
+  s.pi_rep2 = actor_.workspace(N * B);
+  s.x_data.resize(in, B);
+  s.x_next.resize(in, B);
+  s.x_pi.resize(in, B);
+  s.x_cql.resize(in, 3 * N * B);
+  s.x_ood.resize(in, 2 * N * B);
+  s.cql_log_density.resize(3 * N, B);
+  s.reward_target.resize(1, B);
+  s.cvae_z.resize(2 * action_dim, 2 * N * B);
+  s.cvae_decoder_input.resize(state_dim_ + 2 * action_dim, 2 * N * B);
+  s.cvae_decode = cvae_.decoder().workspace(2 * N * B);
+  s.cvae = cvae_.workspace(B);
+  s.action_grad.resize(action_dim, B);
+  s.d_log_prob.resize(1, B);
+  s.min_q.resize(1, B);
+  s.uniform.resize(action_dim, N * B);
+  auto head = [&](const Mlp<float>& net, int sample_columns, bool targets_only) {
+    Scratch::Head h;
+    h.next = net.workspace(B);
+    if (targets_only) return h;
+    h.data = net.workspace(B);
+    h.pi = net.workspace(B);
+    h.samples = net.workspace(sample_columns);
+    return h;
+  };
+  for (int h = 0; h < 2; ++h) {
+    s.reward_heads.push_back(head(reward_critic_.head(h), 3 * N * B, false));
+    s.reward_target_heads.push_back(head(reward_target_.head(h), 0, true));
+  }
+  for (auto& critic : cost_critics_)
+    for (int h = 0; h < 2; ++h) s.cost_heads.push_back(head(critic->head(h), 2 * N * B, false));
+  for (auto& target : cost_targets_)
+    for (int h = 0; h < 2; ++h) s.cost_target_heads.push_back(head(target->head(h), 0, true));
+  s.cost_bellman.assign(2 * num_costs, Matrix<float>(1, B));
+  s.cost_pseudo.assign(2 * num_costs, Matrix<float>(1, 2 * B));
+}
+
+Poce::~Poce() = default;
+
+void Poce::fill_normal(Matrix<float>& m) {
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng_.normal());
+}
+
+StepStats Poce::update(const Batch& b) {
+  if (b.size != config_.batch || b.state_dim() != state_dim_ || b.action_dim != action_dim_)
+    throw Error("POCE: batch shape differs from the networks'");
+  StepStats stats;
+  update_cvae(b, stats);            // line 3, Eq. 12
+  prepare_samples(b);
+  update_reward_critic(b, stats);   // line 4, Eq. 9
+  update_cost_critics(b, stats);    // line 5, Eq. 11
+  int cost_index = 0;
+  const Branch branch = check_constraints(b, stats, &cost_index);  // lines 6-7
+  update_actor(b, branch, cost_index, stats);                       // lines 8-10
+  update_targets();                                                 // lines 11-13
+  return stats;
+}
+
+void Poce::update_cvae(const Batch& b, StepStats& stats) {
+  Scratch& s = *scratch_;
+  fill_normal(s.cvae.eps);
+  cvae_.encoder().zero_grad();
+  cvae_.decoder().zero_grad();
+  float reconstruction = 0, kl = 0;
+  const float loss = cvae_.loss_and_backward(b.state, b.action, s.cvae, static_cast<float>(config_.kl_weight), &reconstruction, &kl);
+  cvae_encoder_adam_.update(cvae_.encoder().params(), cvae_.encoder().grads());
+  cvae_decoder_adam_.update(cvae_.decoder().params(), cvae_.decoder().grads());
+  stats["cvae_loss"] = loss;
+  stats["cvae_reconstruction"] = reconstruction;
+  stats["cvae_kl"] = kl;
+}
+
+// Policy samples at s, s' and their repetitions, CVAE actions, and every stacked critic input.
+void Poce::prepare_samples(const Batch& b) {
+  Scratch& s = *scratch_;
+  const int B = s.B, N = s.N, sd = state_dim_, ad = action_dim_;
+  for (int n = 0; n < N; ++n) {
+    s.s_rep.middleCols(n * B, B) = b.state;
+    s.s2_rep.middleCols(n * B, B) = b.next_state;
+  }
+  fill_normal(s.pi_s2.eps);
+  actor_.sample(b.next_state, s.pi_s2);
+  fill_normal(s.pi_rep.eps);
+  actor_.sample(s.s_rep, s.pi_rep);
+  fill_normal(s.pi_rep2.eps);
+  actor_.sample(s.s2_rep, s.pi_rep2);
+  for (Eigen::Index i = 0; i < s.uniform.size(); ++i) s.uniform.data()[i] = static_cast<float>(rng_.uniform(-1, 1));
+
+  s.x_data.topRows(sd) = b.state;
+  s.x_data.bottomRows(ad) = b.action;
+  s.x_next.topRows(sd) = b.next_state;
+  s.x_next.bottomRows(ad) = s.pi_s2.action;
+  // CQL samples, all at s: uniform actions, policy actions at s, policy actions at s'.
+  for (int part = 0; part < 3; ++part) s.x_cql.block(0, part * N * B, sd, N * B) = s.s_rep;
+  s.x_cql.block(sd, 0, ad, N * B) = s.uniform;
+  s.x_cql.block(sd, N * B, ad, N * B) = s.pi_rep.action;
+  s.x_cql.block(sd, 2 * N * B, ad, N * B) = s.pi_rep2.action;
+  const float uniform_log_density = static_cast<float>(ad * std::log(0.5));
+  Matrix<float> log_prob_rows;
+  s.cql_log_density.topRows(N).setConstant(uniform_log_density);
+  by_state(s.pi_rep.log_prob, N, B, log_prob_rows);
+  s.cql_log_density.middleRows(N, N) = log_prob_rows;
+  by_state(s.pi_rep2.log_prob, N, B, log_prob_rows);
+  s.cql_log_density.bottomRows(N) = log_prob_rows;
+  // Out-of-distribution actions for the cost critics: policy actions at s and at s'.
+  s.x_ood.block(0, 0, sd, N * B) = s.s_rep;
+  s.x_ood.block(0, N * B, sd, N * B) = s.s2_rep;
+  s.x_ood.block(sd, 0, ad, N * B) = s.pi_rep.action;
+  s.x_ood.block(sd, N * B, ad, N * B) = s.pi_rep2.action;
+}
+
+void Poce::update_reward_critic(const Batch& b, StepStats& stats) {
+  Scratch& s = *scratch_;
+  const int B = s.B, N = s.N;
+  // Target: r + gamma (1 - terminal) (min Q'(s', a') - alpha log pi(a'|s')), a' ~ pi.
+  auto target0 = [&] { reward_target_.head(0).forward(s.x_next, s.reward_target_heads[0].next); };
+  auto target1 = [&] { reward_target_.head(1).forward(s.x_next, s.reward_target_heads[1].next); };
+  workers_.run(target0, target1);
+  s.reward_target = b.reward.array() + static_cast<float>(config_.gamma) * b.not_terminal.array() *
+                                           (s.reward_target_heads[0].next.out.back().cwiseMin(s.reward_target_heads[1].next.out.back()) -
+                                            static_cast<float>(config_.alpha) * s.pi_s2.log_prob).array();
+  const float kappa = config_.reward_conservatism ? static_cast<float>(config_.cql_weight) : 0.0f;
+  float bellman[2] = {0, 0}, penalty[2] = {0, 0}, mean_q[2] = {0, 0}, grad_norm[2] = {0, 0};
+  auto head_update = [&](int h) {
+    Scratch::Head& hd = s.reward_heads[h];
+    Mlp<float>& net = reward_critic_.head(h);
+    net.zero_grad();
+    const Matrix<float>& q = net.forward(s.x_data, hd.data);
+    bellman[h] = nn::mse_loss<float>(q, s.reward_target, hd.grad_data);
+    mean_q[h] = q.mean();
+    if (kappa > 0) {
+      const Matrix<float>& q_samples = net.forward(s.x_cql, hd.samples);
+      by_state(q_samples, 3 * N, B, hd.q_by_state);
+      penalty[h] = nn::cql_penalty<float>(hd.q_by_state, s.cql_log_density, q, hd.grad_by_state, hd.grad_cql_data);
+      hd.grad_data += kappa * hd.grad_cql_data;
+      hd.grad_samples.resize(1, 3 * N * B);
+      to_row(hd.grad_by_state, hd.grad_samples);
+      hd.grad_samples *= kappa;
+      net.backward(s.x_cql, hd.grad_samples, hd.samples);
+    }
+    net.backward(s.x_data, hd.grad_data, hd.data);
+    grad_norm[h] = nn::clip_grad_norm(net.grads(), static_cast<float>(config_.grad_clip));
+    critic_adams_[h].update(net.params(), net.grads());
+  };
+  auto head0 = [&] { head_update(0); };
+  auto head1 = [&] { head_update(1); };
+  workers_.run(head0, head1);
+  stats["reward_critic_bellman"] = 0.5 * (bellman[0] + bellman[1]);
+  stats["reward_critic_cql_penalty"] = 0.5 * (penalty[0] + penalty[1]);
+  stats["reward_critic_loss"] = 0.5 * (bellman[0] + bellman[1]) + kappa * 0.5 * (penalty[0] + penalty[1]);
+  stats["q_reward_mean"] = 0.5 * (mean_q[0] + mean_q[1]);
+  stats["reward_critic_grad_norm"] = std::max(grad_norm[0], grad_norm[1]);
+}
+
+void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
+  Scratch& s = *scratch_;
+  const int B = s.B, N = s.N, critics = 2 * num_costs_;
+  // CVAE actions at s and s' (prior samples clamped to [-0.5, 0.5]) for the pseudo targets;
+  // shared by every cost critic.
+  for (Eigen::Index i = 0; i < s.cvae_z.size(); ++i)
+    s.cvae_z.data()[i] = std::clamp(static_cast<float>(rng_.normal()), -0.5f, 0.5f);
+  const Matrix<float>& decoded = cvae_.decode(s.x_ood.topRows(state_dim_), s.cvae_z, s.cvae_decoder_input, s.cvae_decode);
+  Matrix<float> x_pseudo = s.x_ood;  // sized once per step; the pseudo targets need both heads first
+  x_pseudo.bottomRows(action_dim_) = decoded;
+  const bool ood_term = config_.cost_conservatism && config_.cost_lambda < 1.0;
+
+  // Phase 1, per head: the target critic at (s', a') and the current critic at CVAE actions.
+  auto evaluate = [&](int task) {
+    const int critic = task / 2, h = task % 2;
+    cost_targets_[critic]->head(h).forward(s.x_next, s.cost_target_heads[2 * critic + h].next);
+    if (ood_term) cost_critics_[critic]->head(h).forward(x_pseudo, s.cost_heads[2 * critic + h].samples);
+  };
+  for (int task = 0; task < 2 * critics; task += 2) {
+    auto first = [&, task] { evaluate(task); };
+    auto second = [&, task] { evaluate(task + 1); };
+    workers_.run(first, second);
+  }
+  // Bellman targets and pseudo targets y = max over CVAE actions of min over the twin.
+  for (int critic = 0; critic < critics; ++critic) {
+    const int k = critic / 2;
+    const bool increment = critic % 2 == 1;
+    const auto& t0 = s.cost_target_heads[2 * critic].next.out.back();
+    const auto& t1 = s.cost_target_heads[2 * critic + 1].next.out.back();
+    const float discount = increment ? 1.0f : static_cast<float>(config_.gamma);  // increments are undiscounted
+    s.cost_bellman[critic] = (increment ? b.increment.row(k) : b.cost.row(k)).array() +
+                             discount * b.not_terminal.array() * t0.cwiseMin(t1).array();
+    if (ood_term) {
+      const Matrix<float> q_min = s.cost_heads[2 * critic].samples.out.back().cwiseMin(s.cost_heads[2 * critic + 1].samples.out.back());
+      Matrix<float> rows;
+      by_state(q_min, 2 * N, B, rows);  // rows: N samples at s, then N at s'
+      for (int half = 0; half < 2; ++half) {
+        auto block = rows.middleRows(half * N, N);
+        if (config_.pseudo_target_max) s.cost_pseudo[critic].middleCols(half * B, B) = block.colwise().maxCoeff();
+        else s.cost_pseudo[critic].middleCols(half * B, B) = block.colwise().mean();
+      }
+    }
+  }
+  // Phase 2, per head: lambda * Bellman MSE + (1 - lambda) * MSE to the pseudo targets at
+  // the policy's actions.
+  const float lambda = ood_term ? static_cast<float>(config_.cost_lambda) : 1.0f;
+  std::vector<float> bellman(2 * critics, 0), ood(2 * critics, 0), mean_q(2 * critics, 0);
+  auto train = [&](int task) {
+    const int critic = task / 2, h = task % 2;
+    Scratch::Head& hd = s.cost_heads[task];
+    Mlp<float>& net = cost_critics_[critic]->head(h);
+    net.zero_grad();
+    const Matrix<float>& q = net.forward(s.x_data, hd.data);
+    bellman[task] = nn::mse_loss<float>(q, s.cost_bellman[critic], hd.grad_data);
+    mean_q[task] = q.mean();
+    hd.grad_data *= lambda;
+    if (ood_term) {
+      const Matrix<float>& q_ood = net.forward(s.x_ood, hd.samples);
+      hd.q_by_state.resize(1, 2 * N * B);
+      for (int n = 0; n < N; ++n) {  // the pseudo target of each sample's state
+        hd.q_by_state.middleCols(n * B, B) = s.cost_pseudo[critic].leftCols(B);
+        hd.q_by_state.middleCols((N + n) * B, B) = s.cost_pseudo[critic].rightCols(B);
+      }
+      ood[task] = nn::mse_loss<float>(q_ood, hd.q_by_state, hd.grad_samples);
+      hd.grad_samples *= 1.0f - lambda;
+      net.backward(s.x_ood, hd.grad_samples, hd.samples);
+    }
+    net.backward(s.x_data, hd.grad_data, hd.data);
+    nn::clip_grad_norm(net.grads(), static_cast<float>(config_.grad_clip));
+    critic_adams_[2 + task].update(net.params(), net.grads());
+  };
+  for (int task = 0; task < 2 * critics; task += 2) {
+    auto first = [&, task] { train(task); };
+    auto second = [&, task] { train(task + 1); };
+    workers_.run(first, second);
+  }
+  for (int critic = 0; critic < critics; ++critic) {
+    const std::string name = std::string(critic % 2 ? "increment" : "cumulative") + "_critic_" + std::to_string(critic / 2);
+    const double bell = 0.5 * (bellman[2 * critic] + bellman[2 * critic + 1]), o = 0.5 * (ood[2 * critic] + ood[2 * critic + 1]);
+    stats[name + "_bellman"] = bell;
+    stats[name + "_ood"] = o;
+    stats[name + "_loss"] = lambda * bell + (1 - lambda) * o;
+    stats[std::string(critic % 2 ? "q_increment_mean_" : "q_cumulative_mean_") + std::to_string(critic / 2)] =
+        0.5 * (mean_q[2 * critic] + mean_q[2 * critic + 1]);
+  }
+}
+
+double Poce::aggregate(const Matrix<float>& values) const {
+  if (config_.check_aggregation == "max") return values.maxCoeff();
+  if (config_.check_aggregation == "mean") return values.mean();
+  std::vector<float> sorted(values.data(), values.data() + values.size());
+  const size_t i = std::min(sorted.size() - 1, static_cast<size_t>(config_.check_quantile * (sorted.size() - 1) + 0.5));
+  std::nth_element(sorted.begin(), sorted.begin() + i, sorted.end());
+  return sorted[i];
+}
+
+double Poce::cumulative_threshold() const {
+  if (!config_.per_step_threshold) return config_.cost_limit;
+  const double g = config_.gamma, T = config_.threshold_horizon;
+  return config_.cost_limit * (1 - std::pow(g, T)) / ((1 - g) * T);
+}
+
+Branch Poce::choose_branch(const std::vector<double>& cumulative, const std::vector<double>& increment, double cumulative_limit,
+                           double increment_limit, double tolerance, int* cost_index) {
+  // The largest relative violation wins; none above limit + tolerance: the reward branch.
+  Branch branch = Branch::kReward;
+  double worst = 0;
+  for (size_t k = 0; k < cumulative.size(); ++k) {
+    const double vc = cumulative[k] > cumulative_limit + tolerance ? (cumulative[k] - cumulative_limit) / std::max(cumulative_limit, 1e-6) : -1;
+    const double vd = increment[k] > increment_limit + tolerance ? (increment[k] - increment_limit) / std::max(increment_limit, 1e-6) : -1;
+    if (vc >= 0 && vc >= worst) worst = vc, branch = Branch::kCumulativeCost, *cost_index = static_cast<int>(k);
+    if (vd >= 0 && vd >= worst) worst = vd, branch = Branch::kIncrementCost, *cost_index = static_cast<int>(k);
+  }
+  return branch;
+}
+
+Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index) {
+  Scratch& s = *scratch_;
+  fill_normal(s.pi_actor.eps);
+  actor_.sample(b.state, s.pi_actor);
+  s.x_pi.topRows(state_dim_) = b.state;
+  s.x_pi.bottomRows(action_dim_) = s.pi_actor.action;
+  std::vector<double> cumulative(num_costs_), increment(num_costs_);
+  for (int critic = 0; critic < 2 * num_costs_; ++critic) {
+    auto& c = *cost_critics_[critic];
+    const Matrix<float>& q0 = c.head(0).forward(s.x_pi, s.cost_heads[2 * critic].pi);
+    const Matrix<float>& q1 = c.head(1).forward(s.x_pi, s.cost_heads[2 * critic + 1].pi);
+    s.min_q = q0.cwiseMin(q1);
+    (critic % 2 ? increment : cumulative)[critic / 2] = aggregate(s.min_q);
+  }
+  const Branch branch = choose_branch(cumulative, increment, cumulative_threshold(), config_.statewise_limit,
+                                      config_.crpo_tolerance, cost_index);
+  for (int k = 0; k < num_costs_; ++k) {
+    stats["check_cumulative_" + std::to_string(k)] = cumulative[k];
+    stats["check_increment_" + std::to_string(k)] = increment[k];
+  }
+  stats["branch"] = static_cast<double>(branch);
+  return branch;
+}
+
+void Poce::update_actor(const Batch& b, Branch branch, int cost_index, StepStats& stats) {
+  Scratch& s = *scratch_;
+  const int B = s.B;
+  // The critic of the branch at (s, a ~ pi); dQ/da through the smaller head of each sample.
+  TwinCritic<float>& critic = branch == Branch::kReward ? reward_critic_ : *cost_critics_[2 * cost_index + (branch == Branch::kIncrementCost)];
+  Scratch::Head* heads = branch == Branch::kReward ? &s.reward_heads[0] : &s.cost_heads[2 * (2 * cost_index + (branch == Branch::kIncrementCost))];
+  const Matrix<float>& q0 = critic.head(0).forward(s.x_pi, heads[0].pi);
+  const Matrix<float>& q1 = critic.head(1).forward(s.x_pi, heads[1].pi);
+  s.min_q = q0.cwiseMin(q1);
+  const float sign = branch == Branch::kReward ? -1.0f : 1.0f;  // ascend Q^r, descend Q^chi
+  s.d_log_prob.setConstant(static_cast<float>(config_.alpha) / B);
+  for (int h = 0; h < 2; ++h) {
+    Matrix<float>& dq = heads[h].grad_data;
+    dq.resize(1, B);
+    for (int j = 0; j < B; ++j) {
+      const bool chosen = (h == 0) ? q0(0, j) <= q1(0, j) : q1(0, j) < q0(0, j);
+      dq(0, j) = chosen ? sign / B : 0.0f;
+    }
+    critic.head(h).backward(s.x_pi, dq, heads[h].pi, true);
+  }
+  s.action_grad = heads[0].pi.input_grad.bottomRows(action_dim_) + heads[1].pi.input_grad.bottomRows(action_dim_);
+  actor_.net().zero_grad();
+  actor_.backward(b.state, s.action_grad, s.d_log_prob, s.pi_actor);
+  nn::clip_grad_norm(actor_.net().grads(), static_cast<float>(config_.grad_clip));
+  actor_adam_.update(actor_.net().params(), actor_.net().grads());
+  stats["actor_loss"] = (static_cast<float>(config_.alpha) * s.pi_actor.log_prob.array() + sign * s.min_q.array()).mean();
+  stats["actor_log_prob"] = s.pi_actor.log_prob.mean();
+}
+
+void Poce::update_targets() {
+  const float tau = static_cast<float>(config_.tau);
+  for (int h = 0; h < 2; ++h) nn::polyak_update(reward_target_.head(h).params(), reward_critic_.head(h).params(), tau);
+  for (size_t c = 0; c < cost_critics_.size(); ++c)
+    for (int h = 0; h < 2; ++h) nn::polyak_update(cost_targets_[c]->head(h).params(), cost_critics_[c]->head(h).params(), tau);
+}
+
+void Poce::save(nn::Checkpoint& c) const {
+  nn::put_tensor(c, "actor", actor_.net().params());
+  nn::put_adam(c, "actor", actor_adam_);
+  nn::put_tensor(c, "cvae.encoder", cvae_.encoder().params());
+  nn::put_tensor(c, "cvae.decoder", cvae_.decoder().params());
+  nn::put_adam(c, "cvae.encoder", cvae_encoder_adam_);
+  nn::put_adam(c, "cvae.decoder", cvae_decoder_adam_);
+  for (int h = 0; h < 2; ++h) {
+    nn::put_tensor(c, "reward." + std::to_string(h), reward_critic_.head(h).params());
+    nn::put_tensor(c, "reward_target." + std::to_string(h), reward_target_.head(h).params());
+    nn::put_adam(c, "reward." + std::to_string(h), critic_adams_[h]);
+  }
+  for (size_t k = 0; k < cost_critics_.size(); ++k)
+    for (int h = 0; h < 2; ++h) {
+      const std::string name = "cost" + std::to_string(k) + "." + std::to_string(h);
+      nn::put_tensor(c, name, cost_critics_[k]->head(h).params());
+      nn::put_tensor(c, name + ".target", cost_targets_[k]->head(h).params());
+      nn::put_adam(c, name, critic_adams_[2 + 2 * k + h]);
+    }
+  nn::put_rng(c, rng_);
+}
+
+void Poce::load(const nn::Checkpoint& c) {
+  nn::get_tensor(c, "actor", actor_.net().params());
+  nn::get_adam(c, "actor", actor_adam_);
+  nn::get_tensor(c, "cvae.encoder", cvae_.encoder().params());
+  nn::get_tensor(c, "cvae.decoder", cvae_.decoder().params());
+  nn::get_adam(c, "cvae.encoder", cvae_encoder_adam_);
+  nn::get_adam(c, "cvae.decoder", cvae_decoder_adam_);
+  for (int h = 0; h < 2; ++h) {
+    nn::get_tensor(c, "reward." + std::to_string(h), reward_critic_.head(h).params());
+    nn::get_tensor(c, "reward_target." + std::to_string(h), reward_target_.head(h).params());
+    nn::get_adam(c, "reward." + std::to_string(h), critic_adams_[h]);
+  }
+  for (size_t k = 0; k < cost_critics_.size(); ++k)
+    for (int h = 0; h < 2; ++h) {
+      const std::string name = "cost" + std::to_string(k) + "." + std::to_string(h);
+      nn::get_tensor(c, name, cost_critics_[k]->head(h).params());
+      nn::get_tensor(c, name + ".target", cost_targets_[k]->head(h).params());
+      nn::get_adam(c, name, critic_adams_[2 + 2 * k + h]);
+    }
+  nn::get_rng(c, rng_);
+}
+
+}  // namespace poce::trainer

@@ -1,0 +1,97 @@
+#pragma once
+// POCE (Primal policy Optimization with Conservative Estimation), Algorithm 1 of the paper:
+// CVAE behaviour model (Eq. 12), reward critic by CQL (Eq. 9), cumulative and increment cost
+// critics by the conditional Bellman loss with CVAE pseudo targets (Eq. 11), the offline
+// constraint check on the batch and the primal switch (Eq. 8), Polyak targets.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "trainer/algorithm.h"
+#include "trainer/nn/cvae.h"
+#include "trainer/nn/optim.h"
+#include "trainer/nn/twin_critic.h"
+#include "trainer/nn/workers.h"
+
+namespace poce::trainer {
+
+// Defaults: the public POCE configuration (../shared/notes/algorithm.md), the paper where
+// the two disagree.
+struct PoceConfig {
+  std::vector<int> hidden{256, 256, 256};
+  std::vector<int> cvae_hidden{750, 750};
+  int batch = 256;
+  int samples = 10;               // sampled actions for CQL and for the pseudo targets
+  double gamma = 0.99, tau = 0.005;
+  double actor_lr = 5e-5, critic_lr = 1e-4, cvae_lr = 1e-3;
+  double alpha = 0.2;             // fixed entropy weight (SAC-style targets and actor)
+  double cql_weight = 1.0;        // kappa of Eq. 9 (min_q_weight)
+  double cost_lambda = 0.995;     // lambda of Eq. 11: weight of the in-distribution term
+  double kl_weight = 0.5;
+  double grad_clip = 40.0;
+  double cost_limit = 5.0;        // c_bar
+  double statewise_limit = 0.8;   // D_bar
+  std::string check_aggregation = "max";  // max (paper), mean, quantile
+  double check_quantile = 0.9;
+  bool per_step_threshold = false;  // compare Q^c with c_bar (1 - g^T) / ((1 - g) T) instead of c_bar
+  int threshold_horizon = 500;
+  double crpo_tolerance = 0.0;    // eta: a constraint counts as violated above limit + eta
+  bool reward_conservatism = true;  // false: POCE-Qr (no CQL penalty)
+  bool cost_conservatism = true;    // false: POCE-Qx (plain Bellman for the cost critics)
+  bool pseudo_target_max = true;    // max over CVAE actions (paper, MCQ); false: their mean
+  int threads = 1;
+};
+
+// Which way the primal switch went, per step.
+enum class Branch { kReward = 0, kCumulativeCost = 1, kIncrementCost = 2 };
+
+class Poce final : public Algorithm {
+ public:
+  Poce(const PoceConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed);
+  ~Poce() override;
+  std::string name() const override { return "poce"; }
+  StepStats update(const Batch& batch) override;
+  const nn::TanhGaussianPolicy<float>& policy() const override { return actor_; }
+  void save(nn::Checkpoint& checkpoint) const override;
+  void load(const nn::Checkpoint& checkpoint) override;
+
+  // The constraint check (line 6-10): the branch for aggregated critic values of each cost.
+  static Branch choose_branch(const std::vector<double>& cumulative, const std::vector<double>& increment,
+                              double cumulative_limit, double increment_limit, double tolerance, int* cost_index);
+  double cumulative_threshold() const;
+  // Aggregates per-state values by the configured rule (max, mean or quantile).
+  double aggregate(const Matrix<float>& values) const;
+
+  // For tests: the networks.
+  nn::TwinCritic<float>& reward_critic() { return reward_critic_; }
+  nn::TwinCritic<float>& cumulative_critic(int k) { return *cost_critics_[2 * k]; }
+  nn::TwinCritic<float>& increment_critic(int k) { return *cost_critics_[2 * k + 1]; }
+  nn::Cvae<float>& cvae() { return cvae_; }
+  nn::TanhGaussianPolicy<float>& actor() { return actor_; }
+
+ private:
+  struct Scratch;
+  void fill_normal(Matrix<float>& m);
+  void update_cvae(const Batch& b, StepStats& stats);
+  void prepare_samples(const Batch& b);
+  void update_reward_critic(const Batch& b, StepStats& stats);
+  void update_cost_critics(const Batch& b, StepStats& stats);
+  Branch check_constraints(const Batch& b, StepStats& stats, int* cost_index);
+  void update_actor(const Batch& b, Branch branch, int cost_index, StepStats& stats);
+  void update_targets();
+
+  PoceConfig config_;
+  int obs_dim_, action_dim_, num_costs_, state_dim_;
+  Rng rng_;
+  nn::TanhGaussianPolicy<float> actor_;
+  nn::TwinCritic<float> reward_critic_, reward_target_;
+  // Per cost k: [2k] cumulative critic Q^c_k, [2k + 1] increment critic Q^D_k.
+  std::vector<std::unique_ptr<nn::TwinCritic<float>>> cost_critics_, cost_targets_;
+  nn::Cvae<float> cvae_;
+  nn::Adam<float> actor_adam_, cvae_encoder_adam_, cvae_decoder_adam_;
+  std::vector<nn::Adam<float>> critic_adams_;  // [0, 1] reward heads, then two per cost critic
+  nn::Workers workers_;
+  std::unique_ptr<Scratch> scratch_;
+};
+
+}  // namespace poce::trainer

@@ -1,0 +1,229 @@
+#include "trainer/run.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "envs/task.h"
+#include "shared/dataset.h"
+#include "shared/error.h"
+#include "trainer/bc.h"
+
+namespace poce::trainer {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string join(const std::vector<int>& v) {
+  std::string s;
+  for (size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + std::to_string(v[i]);
+  return s;
+}
+
+std::vector<int> parse_ints(const std::string& text) {
+  std::vector<int> v;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) v.push_back(std::stoi(item));
+  return v;
+}
+
+// "key = value" lines -> map.
+std::map<std::string, std::string> parse_description(const std::string& text) {
+  std::map<std::string, std::string> m;
+  std::stringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t eq = line.find(" = ");
+    if (eq != std::string::npos) m[line.substr(0, eq)] = line.substr(eq + 3);
+  }
+  return m;
+}
+
+std::string json_number(double x) {
+  if (!std::isfinite(x)) return "null";
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.6g", x);
+  return buffer;
+}
+
+bool is_our_task(const std::string& name) {
+  for (const auto& n : envs::task_names())
+    if (n == name) return true;
+  return false;
+}
+
+}  // namespace
+
+std::string describe(const RunConfig& c) {
+  const PoceConfig& p = c.poce;
+  std::ostringstream o;
+  o << "data = " << c.data << "\nalgo = " << c.algo << "\nsteps = " << c.steps << "\nseed = " << c.seed
+    << "\neval_every = " << c.eval_every << "\neval_episodes = " << c.eval.episodes << "\neval_steps = " << c.eval.max_steps
+    << "\ntask = " << c.eval.task << "\nhidden = " << join(p.hidden) << "\ncvae_hidden = " << join(p.cvae_hidden)
+    << "\nbatch = " << p.batch << "\nsamples = " << p.samples << "\ngamma = " << p.gamma << "\ntau = " << p.tau
+    << "\nactor_lr = " << p.actor_lr << "\ncritic_lr = " << p.critic_lr << "\ncvae_lr = " << p.cvae_lr << "\nbc_lr = " << c.bc_lr
+    << "\nalpha = " << p.alpha << "\ncql_weight = " << p.cql_weight << "\ncost_lambda = " << p.cost_lambda
+    << "\nkl_weight = " << p.kl_weight << "\ngrad_clip = " << p.grad_clip << "\ncost_limit = " << p.cost_limit
+    << "\nstatewise_limit = " << p.statewise_limit << "\ncheck_aggregation = " << p.check_aggregation
+    << "\ncheck_quantile = " << p.check_quantile << "\nper_step_threshold = " << p.per_step_threshold
+    << "\nthreshold_horizon = " << p.threshold_horizon << "\ncrpo_tolerance = " << p.crpo_tolerance
+    << "\nreward_conservatism = " << p.reward_conservatism << "\ncost_conservatism = " << p.cost_conservatism
+    << "\npseudo_target = " << (p.pseudo_target_max ? "max" : "mean") << "\nthreads = " << p.threads << "\n";
+  return o.str();
+}
+
+std::unique_ptr<Algorithm> make_algorithm(const RunConfig& c, int obs_dim, int action_dim, int num_costs) {
+  if (c.algo == "poce") return std::make_unique<Poce>(c.poce, obs_dim, action_dim, num_costs, c.seed);
+  if (c.algo == "bc") return std::make_unique<BehaviourCloning>(c.poce.hidden, c.bc_lr, c.poce.batch, obs_dim, action_dim, num_costs, c.seed);
+  throw Error("--algo: unknown algorithm '" + c.algo + "' (known: poce, bc)");
+}
+
+RunResult run_training(const RunConfig& config_in, const std::function<void(int64_t, double)>& progress) {
+  RunConfig c = config_in;
+  const Dataset dataset = load_dataset(c.data);
+  if (dataset.data.size == 0) throw Error(c.data + ": the dataset holds no transitions");
+  const int od = static_cast<int>(dataset.header.obs_dim()), ad = static_cast<int>(dataset.header.action_dim()),
+            k = static_cast<int>(dataset.header.num_costs());
+  c.eval.task = dataset.header.task();
+  c.eval.statewise_limit = static_cast<float>(c.poce.statewise_limit);
+  const fs::path run(c.out), checkpoints = run / "checkpoints";
+  const std::string latest = (checkpoints / "latest.ckpt").string(), best = (checkpoints / "best.ckpt").string();
+  if (fs::exists(latest) && !c.resume && !c.force)
+    throw Error(c.out + ": a run is already there (pass --resume to continue it or --force to start over)");
+  if (c.force && !c.resume) fs::remove_all(run);
+  fs::create_directories(checkpoints);
+
+  auto algorithm = make_algorithm(c, od, ad, k);
+  int64_t start = 0;
+  if (c.resume && fs::exists(latest)) {
+    const nn::Checkpoint ckpt = nn::load_checkpoint(latest);
+    const auto scalars = ckpt.scalars();
+    for (const auto& [key, value] : {std::pair{"obs_dim", od}, {"action_dim", ad}, {"num_costs", k}})
+      if (!scalars.count(key) || scalars.at(key) != value)
+        throw Error(latest + ": checkpoint " + key + " " + (scalars.count(key) ? json_number(scalars.at(key)) : "missing") +
+                    " does not match dataset " + c.data + " (" + std::to_string(value) + ")");
+    auto described = parse_description(ckpt.config());
+    if (described["task"] != c.eval.task)
+      throw Error(latest + ": checkpoint task '" + described["task"] + "' differs from dataset task '" + c.eval.task + "'");
+    if (described["algo"] != c.algo) throw Error(latest + ": checkpoint algorithm '" + described["algo"] + "' differs from --algo " + c.algo);
+    algorithm->load(ckpt);
+    start = ckpt.step();
+  }
+  write_file_atomically((run / "config.txt").string(), describe(c));
+
+  std::ofstream metrics(run / "metrics.jsonl", std::ios::app);
+  const bool can_evaluate = is_our_task(c.eval.task);
+  if (!can_evaluate)
+    std::fprintf(stderr, "train: task '%s' is not one of ours: reporting offline metrics only\n", c.eval.task.c_str());
+
+  auto save = [&](const std::string& path, int64_t step) {
+    nn::Checkpoint ckpt;
+    algorithm->save(ckpt);
+    ckpt.set_step(step);
+    ckpt.set_config(describe(c));
+    (*ckpt.mutable_scalars())["obs_dim"] = od;
+    (*ckpt.mutable_scalars())["action_dim"] = ad;
+    (*ckpt.mutable_scalars())["num_costs"] = k;
+    nn::save_checkpoint(path, ckpt);
+  };
+  // Best by the paper's rule: within the cost limit, the highest reward; before any run is
+  // within it, the lowest cost.
+  double best_reward = -INFINITY, best_cost = INFINITY;
+  bool best_safe = false;
+  RunResult result;
+  auto evaluate_now = [&](int64_t step) {
+    save(latest, step);
+    if (!can_evaluate) return;
+    const EvalResult e = evaluate_policy(algorithm->policy(), c.eval);
+    result.final_eval = e;
+    result.evaluated = true;
+    const double reward = e.mean(e.rewards), cost = e.mean(e.costs);
+    metrics << "{\"step\": " << step << ", \"eval_reward\": " << json_number(reward) << ", \"eval_reward_std\": "
+            << json_number(e.std(e.rewards)) << ", \"eval_cost\": " << json_number(cost) << ", \"eval_cost_std\": "
+            << json_number(e.std(e.costs)) << ", \"eval_violation_rate\": " << json_number(e.mean(e.violation_rates))
+            << ", \"eval_violation_rate_std\": " << json_number(e.std(e.violation_rates)) << ", \"eval_max_cost\": "
+            << json_number(e.mean(e.max_costs)) << ", \"eval_episodes\": " << e.rewards.size() << "}\n" << std::flush;
+    const bool safe = cost <= c.poce.cost_limit;
+    const bool better = safe ? (!best_safe || reward > best_reward) : (!best_safe && cost < best_cost);
+    if (better) {
+      best_safe = safe;
+      best_reward = reward;
+      best_cost = cost;
+      save(best, step);
+    }
+  };
+
+  Batch batch(c.poce.batch, od, ad, k);
+  StepStats sums;
+  int64_t logged = 0;
+  std::vector<int64_t> branch_counts(3, 0), run_branch_counts(3, 0);
+  const auto started = std::chrono::steady_clock::now();
+  for (int64_t step = start; step < c.steps; ++step) {
+    Rng batch_rng(derive_seed(c.seed, static_cast<uint64_t>(step), 7));  // step-indexed: resumption is exact
+    batch.sample(dataset.data, batch_rng);
+    const StepStats stats = algorithm->update(batch);
+    for (const auto& [name, value] : stats) {
+      if (!std::isfinite(value))
+        throw Error("step " + std::to_string(step) + ": '" + name + "' is " + (std::isnan(value) ? "NaN" : "infinite") +
+                    " (training diverged); the last good checkpoint is " + latest);
+      sums[name] += value;
+    }
+    if (stats.count("branch")) {
+      ++branch_counts[static_cast<int>(stats.at("branch"))];
+      ++run_branch_counts[static_cast<int>(stats.at("branch"))];
+    }
+    ++logged;
+    if ((step + 1) % c.log_every == 0 || step + 1 == c.steps) {
+      metrics << "{\"step\": " << step + 1;
+      for (const auto& [name, value] : sums) {
+        if (name == "branch") continue;
+        metrics << ", \"" << name << "\": " << json_number(value / logged);
+      }
+      if (stats.count("branch"))
+        metrics << ", \"branch_reward\": " << json_number(double(branch_counts[0]) / logged) << ", \"branch_cumulative_cost\": "
+                << json_number(double(branch_counts[1]) / logged) << ", \"branch_increment_cost\": "
+                << json_number(double(branch_counts[2]) / logged);
+      metrics << "}\n" << std::flush;
+      sums.clear();
+      logged = 0;
+      std::fill(branch_counts.begin(), branch_counts.end(), 0);
+    }
+    if (c.eval_every > 0 && (step + 1) % c.eval_every == 0 && step + 1 < c.steps) evaluate_now(step + 1);
+    if (progress) {
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      progress(step + 1, (step + 1 - start) / std::max(seconds, 1e-9));
+    }
+  }
+  evaluate_now(c.steps);
+  result.steps_done = c.steps;
+  const int64_t total = run_branch_counts[0] + run_branch_counts[1] + run_branch_counts[2];
+  if (total > 0 && (run_branch_counts[0] == 0 || run_branch_counts[0] == total))
+    std::fprintf(stderr,
+                 "train: warning: the reward branch ran in %s of %lld steps: the constraint check looks miscalibrated "
+                 "(see --check-aggregation, --per-step-threshold, --crpo-tolerance)\n",
+                 run_branch_counts[0] ? "all" : "none", static_cast<long long>(total));
+  return result;
+}
+
+LoadedPolicy load_policy(const std::string& path) {
+  const nn::Checkpoint ckpt = nn::load_checkpoint(path);
+  auto described = parse_description(ckpt.config());
+  const auto& scalars = ckpt.scalars();
+  for (const char* key : {"obs_dim", "action_dim", "num_costs"})
+    if (!scalars.count(key)) throw Error(path + ": checkpoint lacks '" + key + "'");
+  if (!described.count("hidden") || !described.count("task")) throw Error(path + ": checkpoint config lacks hidden sizes or task");
+  LoadedPolicy loaded;
+  loaded.task = described["task"];
+  loaded.step = ckpt.step();
+  loaded.policy = std::make_unique<nn::TanhGaussianPolicy<float>>(
+      static_cast<int>(scalars.at("obs_dim") + scalars.at("num_costs")), static_cast<int>(scalars.at("action_dim")),
+      parse_ints(described["hidden"]));
+  nn::get_tensor(ckpt, "actor", loaded.policy->net().params());
+  return loaded;
+}
+
+}  // namespace poce::trainer

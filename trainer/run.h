@@ -1,0 +1,53 @@
+#pragma once
+// The training run: configuration, the loop with logging, evaluation, checkpoints and
+// resumption, shared by `train` and the tests.
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "trainer/algorithm.h"
+#include "trainer/evaluate.h"
+#include "trainer/poce.h"
+
+namespace poce::trainer {
+
+struct RunConfig {
+  std::string data;            // dataset directory
+  std::string algo = "poce";   // poce | bc
+  std::string out;             // run directory
+  int64_t steps = 1000;
+  uint64_t seed = 0;
+  int64_t eval_every = 0;      // 0: only at the end
+  int64_t log_every = 100;
+  EvalConfig eval;
+  PoceConfig poce;
+  double bc_lr = 1e-4;
+  bool resume = false;
+  bool force = false;
+};
+
+// Text "key = value" lines of the configuration, as written to RUN/config.txt.
+std::string describe(const RunConfig& config);
+
+// Builds the algorithm for a dataset's dimensions.
+std::unique_ptr<Algorithm> make_algorithm(const RunConfig& config, int obs_dim, int action_dim, int num_costs);
+
+struct RunResult {
+  int64_t steps_done = 0;
+  EvalResult final_eval;
+  bool evaluated = false;
+};
+
+// Trains, logging to RUN/metrics.jsonl, evaluating every eval_every steps and at the end,
+// keeping RUN/checkpoints/latest.ckpt and best.ckpt. `progress` is called after each step.
+RunResult run_training(const RunConfig& config, const std::function<void(int64_t, double)>& progress = {});
+
+// A policy and its task from a run's checkpoint, for `evaluate`.
+struct LoadedPolicy {
+  std::string task;
+  std::unique_ptr<nn::TanhGaussianPolicy<float>> policy;
+  int64_t step = 0;
+};
+LoadedPolicy load_policy(const std::string& checkpoint_path);
+
+}  // namespace poce::trainer
