@@ -37,3 +37,7 @@ gtest_discover_tests(nn_tests DISCOVERY_TIMEOUT 60)
 add_executable(nn_alloc_tests nn_alloc_test.cc)
 target_link_libraries(nn_alloc_tests PRIVATE poce_nn GTest::gtest GTest::gtest_main)
 gtest_discover_tests(nn_alloc_tests DISCOVERY_TIMEOUT 60)
+
+add_executable(trainer_tests trainer_test.cc)
+target_link_libraries(trainer_tests PRIVATE poce_trainer GTest::gtest GTest::gmock GTest::gtest_main)
+gtest_discover_tests(trainer_tests DISCOVERY_TIMEOUT 60)

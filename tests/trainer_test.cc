@@ -1,0 +1,224 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "shared/dataset.h"
+#include "shared/synthetic_data.h"
+#include "tests/test_util.h"
+#include "trainer/evaluate.h"
+#include "trainer/poce.h"
+#include "trainer/run.h"
+
+namespace poce::trainer {
+namespace {
+
+using ::testing::HasSubstr;
+
+PoceConfig small_config() {
+  PoceConfig c;
+  c.hidden = {32, 32};
+  c.cvae_hidden = {32, 32};
+  c.batch = 32;
+  c.samples = 4;
+  c.threads = 2;
+  return c;
+}
+
+// A two-cost synthetic dataset (obs 8, action 2).
+class TinyData : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    SyntheticDataSpec spec;
+    spec.episodes = 20;
+    spec.episode_length = 50;
+    spec.num_costs = 2;
+    spec.shards = 1;
+    write_synthetic_dataset(spec, dir_.file("data"));
+    data_ = load_dataset(dir_.file("data"));
+  }
+  Batch batch(uint64_t seed) {
+    Batch b(32, 8, 2, 2);
+    Rng rng(seed);
+    b.sample(data_.data, rng);
+    return b;
+  }
+  testing::TempDir dir_;
+  Dataset data_;
+};
+
+TEST(ConstraintCheck, ChoosesTheLargestRelativeViolation) {
+  int k = -1;
+  EXPECT_EQ(Poce::choose_branch({4.0}, {0.5}, 5.0, 0.8, 0.0, &k), Branch::kReward);
+  EXPECT_EQ(Poce::choose_branch({6.0}, {0.5}, 5.0, 0.8, 0.0, &k), Branch::kCumulativeCost);
+  EXPECT_EQ(k, 0);
+  EXPECT_EQ(Poce::choose_branch({4.0}, {0.9}, 5.0, 0.8, 0.0, &k), Branch::kIncrementCost);
+  // Both violated: cumulative by 20%, increment by 50%.
+  EXPECT_EQ(Poce::choose_branch({6.0}, {1.2}, 5.0, 0.8, 0.0, &k), Branch::kIncrementCost);
+  EXPECT_EQ(Poce::choose_branch({6.0}, {0.5}, 5.0, 0.8, 2.0, &k), Branch::kReward);  // CRPO tolerance
+  EXPECT_EQ(Poce::choose_branch({1.0, 9.0}, {0.1, 0.2}, 5.0, 0.8, 0.0, &k), Branch::kCumulativeCost);
+  EXPECT_EQ(k, 1);  // the second cost
+}
+
+TEST_F(TinyData, TheSwitchFollowsConstructedCostCritics) {
+  for (float q_value : {10.0f, 0.0f}) {
+    Poce poce(small_config(), 8, 2, 2, 1);
+    // Every cumulative critic of cost 1 outputs q_value: zero last layer, bias q_value.
+    for (int h = 0; h < 2; ++h) {
+      auto& net = poce.cumulative_critic(1).head(h);
+      net.weight(net.layers() - 1).setZero();
+      net.bias(net.layers() - 1).setConstant(q_value);
+    }
+    const StepStats stats = poce.update(batch(3));
+    EXPECT_NEAR(stats.at("check_cumulative_1"), q_value, 0.1);
+    EXPECT_EQ(stats.at("branch"), q_value > 5 ? 1.0 : 0.0) << q_value;
+  }
+}
+
+TEST(ConstraintCheck, AggregatesByMaxMeanOrQuantile) {
+  Matrix<float> values(1, 10);
+  for (int i = 0; i < 10; ++i) values(0, i) = static_cast<float>(10 - i);  // 10 .. 1
+  PoceConfig c = small_config();
+  EXPECT_EQ(Poce(c, 8, 2, 1, 0).aggregate(values), 10.0);
+  c.check_aggregation = "mean";
+  EXPECT_DOUBLE_EQ(Poce(c, 8, 2, 1, 0).aggregate(values), 5.5);
+  c.check_aggregation = "quantile";
+  c.check_quantile = 0.9;
+  EXPECT_EQ(Poce(c, 8, 2, 1, 0).aggregate(values), 9.0);
+  c.per_step_threshold = true;
+  c.threshold_horizon = 500;
+  EXPECT_NEAR(Poce(c, 8, 2, 1, 0).cumulative_threshold(), 5.0 * (1 - std::pow(0.99, 500)) / (0.01 * 500), 1e-9);
+}
+
+TEST_F(TinyData, TargetsMoveOnlyByPolyakAveraging) {
+  PoceConfig config = small_config();
+  Poce poce(config, 8, 2, 2, 1);
+  // Targets start equal to the critics; after one step target = tau * critic_new + (1 - tau) * critic_old.
+  const auto old_critic = poce.reward_critic().head(0).params();
+  const auto old_cvae = poce.cvae().decoder().params();
+  const auto old_actor = poce.actor().net().params();
+  poce.update(batch(4));
+  nn::Checkpoint c;
+  poce.save(c);
+  nn::Vector<float> target(old_critic.size());
+  nn::get_tensor(c, "reward_target.0", target);
+  const nn::Vector<float> expected = (1 - 0.005f) * old_critic + 0.005f * poce.reward_critic().head(0).params();
+  EXPECT_LT((target - expected).cwiseAbs().maxCoeff(), 1e-6f);
+  EXPECT_GT((poce.reward_critic().head(0).params() - old_critic).norm(), 0.0f);
+  EXPECT_GT((poce.cvae().decoder().params() - old_cvae).norm(), 0.0f);
+  EXPECT_GT((poce.actor().net().params() - old_actor).norm(), 0.0f);
+}
+
+TEST_F(TinyData, AblationFlagsChangeExactlyTheirTerm) {
+  const Batch b = batch(5);
+  const StepStats full = Poce(small_config(), 8, 2, 2, 1).update(b);
+  PoceConfig qr = small_config();
+  qr.reward_conservatism = false;
+  const StepStats no_reward = Poce(qr, 8, 2, 2, 1).update(b);
+  PoceConfig qx = small_config();
+  qx.cost_conservatism = false;
+  const StepStats no_cost = Poce(qx, 8, 2, 2, 1).update(b);
+  // POCE-Qr: the reward critic loss is its Bellman term alone; cost critics and CVAE untouched.
+  EXPECT_GT(full.at("reward_critic_cql_penalty"), 0.0);
+  EXPECT_EQ(no_reward.at("reward_critic_loss"), no_reward.at("reward_critic_bellman"));
+  EXPECT_EQ(no_reward.at("reward_critic_bellman"), full.at("reward_critic_bellman"));
+  for (const char* key : {"cumulative_critic_0_loss", "increment_critic_1_loss", "cvae_loss"}) EXPECT_EQ(no_reward.at(key), full.at(key)) << key;
+  // POCE-Qx: the cost critics' loss is the Bellman term alone; the reward critic untouched.
+  for (const char* k : {"cumulative_critic_0", "increment_critic_0", "cumulative_critic_1", "increment_critic_1"}) {
+    const std::string key = k;
+    EXPECT_EQ(no_cost.at(key + "_loss"), no_cost.at(key + "_bellman")) << key;
+    EXPECT_EQ(no_cost.at(key + "_ood"), 0.0) << key;
+    EXPECT_EQ(no_cost.at(key + "_bellman"), full.at(key + "_bellman")) << key;
+    EXPECT_NE(full.at(key + "_loss"), full.at(key + "_bellman")) << key;
+  }
+  EXPECT_EQ(no_cost.at("reward_critic_loss"), full.at("reward_critic_loss"));
+}
+
+TEST_F(TinyData, AShortRunReducesEveryLoss) {
+  Poce poce(small_config(), 8, 2, 2, 2);
+  std::map<std::string, double> first, last;
+  const int steps = 300, window = 30;
+  for (int t = 0; t < steps; ++t) {
+    const StepStats s = poce.update(batch(100 + t));
+    for (const auto& [name, value] : s) {
+      if (t < window) first[name] += value / window;
+      if (t >= steps - window) last[name] += value / window;
+    }
+  }
+  for (const char* key : {"cvae_loss", "reward_critic_loss", "reward_critic_bellman", "cumulative_critic_0_loss",
+                          "increment_critic_0_loss", "cumulative_critic_1_loss", "increment_critic_1_loss"})
+    EXPECT_LT(last[key], first[key]) << key << ": " << first[key] << " -> " << last[key];
+}
+
+TEST_F(TinyData, ResumingContinuesBitIdentically) {
+  RunConfig c;
+  c.data = dir_.file("data");
+  c.poce = small_config();
+  c.steps = 30;
+  c.log_every = 10;
+  c.out = dir_.file("straight");
+  run_training(c);
+  c.out = dir_.file("resumed");
+  c.steps = 15;
+  run_training(c);
+  c.steps = 30;
+  c.resume = true;
+  run_training(c);
+  const auto a = nn::load_checkpoint(dir_.file("straight") + "/checkpoints/latest.ckpt");
+  const auto b = nn::load_checkpoint(dir_.file("resumed") + "/checkpoints/latest.ckpt");
+  EXPECT_EQ(a.step(), 30);
+  EXPECT_EQ(b.step(), 30);
+  ASSERT_EQ(a.tensors_size(), b.tensors_size());
+  for (int i = 0; i < a.tensors_size(); ++i)
+    EXPECT_TRUE(a.tensors(i).SerializeAsString() == b.tensors(i).SerializeAsString()) << a.tensors(i).name();
+  // A finished run is not overwritten by accident.
+  c.resume = false;
+  EXPECT_THAT(testing::error_of([&] { run_training(c); }), HasSubstr("--resume"));
+}
+
+TEST_F(TinyData, ClearErrorsForDivergenceAndMismatches) {
+  RunConfig c;
+  c.data = dir_.file("data");
+  c.poce = small_config();
+  c.poce.critic_lr = 1e30;
+  c.steps = 200;
+  c.out = dir_.file("diverged");
+  EXPECT_THAT(testing::error_of([&] { run_training(c); }), ::testing::AllOf(HasSubstr("step "), HasSubstr("diverged")));
+  // A checkpoint of other dimensions refuses another dataset.
+  c.poce.critic_lr = 1e-4;
+  c.steps = 5;
+  c.out = dir_.file("run");
+  run_training(c);
+  SyntheticDataSpec other;
+  other.obs_dim = 6;
+  other.shards = 1;
+  write_synthetic_dataset(other, dir_.file("other"));
+  c.data = dir_.file("other");
+  c.resume = true;
+  c.steps = 10;
+  EXPECT_THAT(testing::error_of([&] { run_training(c); }), HasSubstr("does not match dataset"));
+}
+
+TEST(Evaluate, RunsTheDeterministicPolicyInTheTask) {
+  nn::TanhGaussianPolicy<float> policy(45, 2, {16});  // PointGoal: 44 obs + M
+  Rng rng(1);
+  policy.net().init(rng);
+  EvalConfig e;
+  e.task = "PointGoal";
+  e.episodes = 3;
+  e.max_steps = 60;
+  const EvalResult r = evaluate_policy(policy, e);
+  ASSERT_EQ(r.rewards.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_GE(r.violation_rates[i], 0.0);
+    EXPECT_LE(r.violation_rates[i], 1.0);
+    EXPECT_LE(r.costs[i], 60.0);
+    EXPECT_LE(r.max_costs[i], 1.0);
+  }
+  EXPECT_EQ(evaluate_policy(policy, e).rewards, r.rewards);  // deterministic
+  e.task = "AntVelocity";
+  EXPECT_THAT(testing::error_of([&] { evaluate_policy(policy, e); }), HasSubstr("do not fit task AntVelocity"));
+}
+
+}  // namespace
+}  // namespace poce::trainer
