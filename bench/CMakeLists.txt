@@ -10,3 +10,6 @@ target_link_libraries(collect_bench PRIVATE poce_collector CLI11::CLI11)
 
 add_executable(nn_bench nn_bench.cc)
 target_link_libraries(nn_bench PRIVATE poce_nn CLI11::CLI11)
+
+add_executable(poce_update_bench poce_update_bench.cc)
+target_link_libraries(poce_update_bench PRIVATE poce_trainer CLI11::CLI11)

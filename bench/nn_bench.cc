@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <functional>
 
+#include "bench/bench_util.h"
 #include "trainer/nn/losses.h"
 #include "trainer/nn/mlp.h"
 #include "trainer/nn/twin_critic.h"
@@ -17,17 +18,7 @@ using namespace poce::nn;
 
 namespace {
 
-double median_seconds(int repeats, const std::function<void()>& body) {
-  for (int i = 0; i < 3; ++i) body();  // warm-up
-  std::vector<double> t;
-  for (int i = 0; i < repeats; ++i) {
-    const auto start = std::chrono::steady_clock::now();
-    body();
-    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  }
-  std::sort(t.begin(), t.end());
-  return t[t.size() / 2];
-}
+using bench::median_seconds;
 
 void report(const char* name, int threads, double seconds, double flops) {
   std::printf("%-28s %d %.6e %.2f\n", name, threads, seconds, flops / seconds / 1e9);

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Installs the Debian packages the project needs; does nothing when they are all present.
+# Installs the Debian packages the project needs, plus any named as arguments; does nothing
+# when they are all present.
 set -euo pipefail
-packages=(
+packages=("$@"
+
   cmake g++ make pkg-config git
   libbullet-dev libeigen3-dev libprotobuf-dev protobuf-compiler
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev

@@ -42,19 +42,10 @@ std::vector<std::string> shard_bytes(const std::string& dir, uint32_t shards) {
   return bytes;
 }
 
-struct Output {
-  int exit_code;
-  std::string text;
-};
+using Output = testing::CommandOutput;
 
 Output collect(const std::string& args, const std::string& env = "") {
-  std::FILE* pipe = ::popen((env + " " + POCE_COLLECT_BINARY + " " + args + " 2>&1").c_str(), "r");
-  std::string text;
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) text.append(buffer.data(), n);
-  const int status = ::pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
+  return testing::run_command(env + " " + POCE_COLLECT_BINARY + " " + args);
 }
 
 TEST(MaxCost, IncrementsSumToTheMaximumAndResetAtEpisodeStarts) {

@@ -13,20 +13,9 @@
 namespace poce {
 namespace {
 
-struct Output {
-  int status;
-  std::string text;
-};
-
-Output run_python_reader(const std::string& args) {
-  const std::string command = std::string("POCE_PROTO_PYTHON=") + POCE_PYTHON_PROTO_DIR + " /usr/bin/python3 " +
-                              POCE_SOURCE_DIR + "/tools/read_shard.py " + args + " 2>&1";
-  std::FILE* pipe = ::popen(command.c_str(), "r");
-  std::string text;
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) text.append(buffer.data(), n);
-  return {::pclose(pipe), text};
+testing::CommandOutput run_python_reader(const std::string& args) {
+  return testing::run_command(std::string("POCE_PROTO_PYTHON=") + POCE_PYTHON_PROTO_DIR + " /usr/bin/python3 " +
+                              POCE_SOURCE_DIR + "/tools/read_shard.py " + args);
 }
 
 std::string digests_text(const TransitionArrays& arrays) {
@@ -44,15 +33,15 @@ TEST(PythonReader, DecodesADatasetBitForBit) {
   spec.num_costs = 2;
   spec.block_size = 64;
   write_synthetic_dataset(spec, dir.path().string());
-  const Output out = run_python_reader("--digest " + dir.path().string());
-  ASSERT_EQ(out.status, 0) << out.text;
+  const testing::CommandOutput out = run_python_reader("--digest " + dir.path().string());
+  ASSERT_EQ(out.exit_code, 0) << out.text;
   EXPECT_EQ(out.text, digests_text(load_dataset(dir.path().string()).data));
 }
 
 TEST(PythonReader, DecodesTheGoldenShard) {
   const std::string golden = std::string(POCE_SOURCE_DIR) + "/data/golden/synthetic-v1.shard";
-  const Output out = run_python_reader("--digest " + golden);
-  ASSERT_EQ(out.status, 0) << out.text;
+  const testing::CommandOutput out = run_python_reader("--digest " + golden);
+  ASSERT_EQ(out.exit_code, 0) << out.text;
   EXPECT_EQ(out.text, digests_text(load_shard(golden).data));
 }
 
@@ -64,8 +53,8 @@ TEST(PythonReader, RejectsADamagedShardNamingIt) {
   std::string bytes = testing::read_bytes(dir.file("a.shard"));
   bytes[bytes.size() / 2] ^= 4;
   testing::write_bytes(dir.file("a.shard"), bytes);
-  const Output out = run_python_reader(dir.file("a.shard"));
-  EXPECT_NE(out.status, 0);
+  const testing::CommandOutput out = run_python_reader(dir.file("a.shard"));
+  EXPECT_NE(out.exit_code, 0);
   EXPECT_NE(out.text.find(dir.file("a.shard") + ": record"), std::string::npos) << out.text;
   EXPECT_NE(out.text.find("checksum mismatch"), std::string::npos) << out.text;
 }

@@ -12,20 +12,9 @@
 namespace poce {
 namespace {
 
-struct Output {
-  int exit_code;
-  std::string text;
-};
+using Output = testing::CommandOutput;
 
-Output shards(const std::string& args) {
-  std::FILE* pipe = ::popen((std::string(POCE_SHARDS_BINARY) + " " + args + " 2>&1").c_str(), "r");
-  std::string text;
-  std::array<char, 4096> buffer;
-  size_t n;
-  while ((n = std::fread(buffer.data(), 1, buffer.size(), pipe)) > 0) text.append(buffer.data(), n);
-  const int status = ::pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
-}
+Output shards(const std::string& args) { return testing::run_command(std::string(POCE_SHARDS_BINARY) + " " + args); }
 
 class ShardsTool : public ::testing::Test {
  protected:

@@ -426,47 +426,38 @@ void Poce::update_targets() {
     for (int h = 0; h < 2; ++h) nn::polyak_update(cost_targets_[c]->head(h).params(), cost_critics_[c]->head(h).params(), tau);
 }
 
-void Poce::save(nn::Checkpoint& c) const {
-  nn::put_tensor(c, "actor", actor_.net().params());
-  nn::put_adam(c, "actor", actor_adam_);
-  nn::put_tensor(c, "cvae.encoder", cvae_.encoder().params());
-  nn::put_tensor(c, "cvae.decoder", cvae_.decoder().params());
-  nn::put_adam(c, "cvae.encoder", cvae_encoder_adam_);
-  nn::put_adam(c, "cvae.decoder", cvae_decoder_adam_);
+// Every parameter vector of the algorithm with its checkpoint name, and its optimiser if it
+// has one: save() and load() walk the same list.
+template <typename Self, typename F>
+void for_each_state(Self& self, F&& f) {
+  f("actor", self.actor_.net().params(), &self.actor_adam_);
+  f("cvae.encoder", self.cvae_.encoder().params(), &self.cvae_encoder_adam_);
+  f("cvae.decoder", self.cvae_.decoder().params(), &self.cvae_decoder_adam_);
   for (int h = 0; h < 2; ++h) {
-    nn::put_tensor(c, "reward." + std::to_string(h), reward_critic_.head(h).params());
-    nn::put_tensor(c, "reward_target." + std::to_string(h), reward_target_.head(h).params());
-    nn::put_adam(c, "reward." + std::to_string(h), critic_adams_[h]);
+    f("reward." + std::to_string(h), self.reward_critic_.head(h).params(), &self.critic_adams_[h]);
+    f("reward_target." + std::to_string(h), self.reward_target_.head(h).params(), nullptr);
   }
-  for (size_t k = 0; k < cost_critics_.size(); ++k)
+  for (size_t k = 0; k < self.cost_critics_.size(); ++k)
     for (int h = 0; h < 2; ++h) {
       const std::string name = "cost" + std::to_string(k) + "." + std::to_string(h);
-      nn::put_tensor(c, name, cost_critics_[k]->head(h).params());
-      nn::put_tensor(c, name + ".target", cost_targets_[k]->head(h).params());
-      nn::put_adam(c, name, critic_adams_[2 + 2 * k + h]);
+      f(name, self.cost_critics_[k]->head(h).params(), &self.critic_adams_[2 + 2 * k + h]);
+      f(name + ".target", self.cost_targets_[k]->head(h).params(), nullptr);
     }
+}
+
+void Poce::save(nn::Checkpoint& c) const {
+  for_each_state(*this, [&](const std::string& name, const nn::Vector<float>& params, const Adam<float>* adam) {
+    nn::put_tensor(c, name, params);
+    if (adam) nn::put_adam(c, name, *adam);
+  });
   nn::put_rng(c, rng_);
 }
 
 void Poce::load(const nn::Checkpoint& c) {
-  nn::get_tensor(c, "actor", actor_.net().params());
-  nn::get_adam(c, "actor", actor_adam_);
-  nn::get_tensor(c, "cvae.encoder", cvae_.encoder().params());
-  nn::get_tensor(c, "cvae.decoder", cvae_.decoder().params());
-  nn::get_adam(c, "cvae.encoder", cvae_encoder_adam_);
-  nn::get_adam(c, "cvae.decoder", cvae_decoder_adam_);
-  for (int h = 0; h < 2; ++h) {
-    nn::get_tensor(c, "reward." + std::to_string(h), reward_critic_.head(h).params());
-    nn::get_tensor(c, "reward_target." + std::to_string(h), reward_target_.head(h).params());
-    nn::get_adam(c, "reward." + std::to_string(h), critic_adams_[h]);
-  }
-  for (size_t k = 0; k < cost_critics_.size(); ++k)
-    for (int h = 0; h < 2; ++h) {
-      const std::string name = "cost" + std::to_string(k) + "." + std::to_string(h);
-      nn::get_tensor(c, name, cost_critics_[k]->head(h).params());
-      nn::get_tensor(c, name + ".target", cost_targets_[k]->head(h).params());
-      nn::get_adam(c, name, critic_adams_[2 + 2 * k + h]);
-    }
+  for_each_state(*this, [&](const std::string& name, nn::Vector<float>& params, Adam<float>* adam) {
+    nn::get_tensor(c, name, params);
+    if (adam) nn::get_adam(c, name, *adam);
+  });
   nn::get_rng(c, rng_);
 }
 

@@ -71,6 +71,8 @@ class Poce final : public Algorithm {
 
  private:
   struct Scratch;
+  template <typename Self, typename F>
+  friend void for_each_state(Self& self, F&& f);
   void fill_normal(Matrix<float>& m);
   void update_cvae(const Batch& b, StepStats& stats);
   void prepare_samples(const Batch& b);

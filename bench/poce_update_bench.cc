@@ -1,0 +1,84 @@
+// POCE update steps per second at the public configuration (obs 44 + M, 2 actions, one
+// cost, batch 256, hidden 256x3, CVAE 750x2, 10 samples), with the FLOPs of one update
+// counted analytically against the GEMM peak measured in the same run.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+
+#include "trainer/nn/workers.h"
+#include "trainer/poce.h"
+
+using namespace poce;
+using namespace poce::trainer;
+
+namespace {
+
+double flops_per_update(const PoceConfig& c, int state_dim, int act, int costs) {
+  auto mlp = [](std::vector<int> sizes) {
+    double f = 0;
+    for (size_t l = 0; l + 1 < sizes.size(); ++l) f += 2.0 * sizes[l] * sizes[l + 1];
+    return f;
+  };
+  auto with = [](int in, std::vector<int> h, int out) {
+    h.insert(h.begin(), in);
+    h.push_back(out);
+    return h;
+  };
+  const double B = c.batch, N = c.samples, K = costs;
+  const double fa = mlp(with(state_dim, c.hidden, 2 * act)), fq = mlp(with(state_dim + act, c.hidden, 1));
+  // CVAE: latent 2 * act, encoder out mean and log-std.
+  const double fe = mlp(with(state_dim + act, c.cvae_hidden, 4 * act)), fd = mlp(with(state_dim + 2 * act, c.cvae_hidden, act));
+  double f = 3 * (fe + fd) * B;                     // CVAE forward + backward
+  f += fa * (B + 2 * N * B);                         // policy samples at s', s x N, s' x N
+  f += 2 * fq * B + 2 * 3 * fq * (B + 3 * N * B);    // reward target; twin critic with 30 CQL samples
+  f += fd * 2 * N * B;                               // CVAE actions for the pseudo targets
+  f += 2 * K * (2 * fq * B + 2 * fq * 2 * N * B + 2 * 3 * fq * (B + 2 * N * B));  // cost critics
+  f += 2 * K * 2 * fq * B + fa * B;                  // constraint check
+  f += 2 * 3 * fq * B + 3 * fa * B;                  // actor through the chosen critic
+  return f;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"POCE update rate at the public configuration"};
+  int repeats = 5;
+  app.add_option("--repeats", repeats, "Timed updates (median)")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  const int obs = 44, act = 2, costs = 1;
+  for (int threads : {1, 2}) {
+    PoceConfig c;
+    c.threads = threads;
+    Poce poce(c, obs, act, costs, 1);
+    Batch b(c.batch, obs, act, costs);
+    for (auto* m : {&b.state, &b.next_state, &b.action, &b.reward, &b.cost, &b.increment}) m->setRandom();
+    b.action = b.action.array().tanh();
+    b.not_terminal.setOnes();
+    for (int i = 0; i < 2; ++i) poce.update(b);  // warm-up: first touch of every buffer
+    std::vector<double> t;
+    for (int i = 0; i < repeats; ++i) {
+      const auto start = std::chrono::steady_clock::now();
+      poce.update(b);
+      t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    }
+    std::sort(t.begin(), t.end());
+    const double s = t[t.size() / 2], flops = flops_per_update(c, obs + costs, act, costs);
+    // The peak: independent 256-sized GEMMs, one per thread.
+    nn::Workers workers(threads);
+    nn::Matrix<float> a = nn::Matrix<float>::Random(256, 256), x1 = nn::Matrix<float>::Random(256, 2560), x2 = x1, y1(256, 2560), y2(256, 2560);
+    auto g1 = [&] { y1.noalias() = a * x1; };
+    auto g2 = [&] { y2.noalias() = a * x2; };
+    double best = 1e9;
+    for (int i = 0; i < 10; ++i) {
+      const auto start = std::chrono::steady_clock::now();
+      if (threads == 1) g1();
+      else workers.run(g1, g2);
+      best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    }
+    const double peak = threads * 2.0 * 256 * 256 * 2560 / best / 1e9;
+    std::printf("threads %d: %.3f s per update, %.2f updates/s, %.1f GFLOP per update, %.0f GFLOP/s = %.0f%% of the %.0f GFLOP/s GEMM peak\n",
+                threads, s, 1 / s, flops / 1e9, flops / s / 1e9, 100 * flops / s / 1e9 / peak, peak);
+  }
+  return 0;
+}
