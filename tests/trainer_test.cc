@@ -199,6 +199,35 @@ TEST_F(TinyData, ClearErrorsForDivergenceAndMismatches) {
   EXPECT_THAT(testing::error_of([&] { run_training(c); }), HasSubstr("does not match dataset"));
 }
 
+TEST(Diagnostics, MonteCarloReturnsRestartAtEpisodeEnds) {
+  TransitionArrays d;
+  d.obs_dim = 1;
+  d.action_dim = 1;
+  d.num_costs = 1;
+  d.size = 4;
+  d.reward = {1, 2, 3, 4};
+  d.cost = {0.5f, 0, 1, 0};
+  d.cost_increment = {0.5f, 0, 0.5f, 0};
+  d.terminal = {0, 1, 0, 0};
+  d.timeout = {0, 0, 0, 1};
+  const auto mc = monte_carlo_returns(d, 0.5);
+  EXPECT_EQ(mc.at("reward"), (std::vector<float>{2.0f, 2.0f, 5.0f, 4.0f}));  // 1 + 0.5 * 2; 3 + 0.5 * 4
+  EXPECT_EQ(mc.at("cumulative_0"), (std::vector<float>{0.5f, 0.0f, 1.0f, 0.0f}));
+  EXPECT_EQ(mc.at("increment_0"), (std::vector<float>{0.5f, 0.0f, 0.5f, 0.0f}));
+}
+
+TEST_F(TinyData, MetricsCompareCriticsWithMonteCarloReturns) {
+  RunConfig c;
+  c.data = dir_.file("data");
+  c.poce = small_config();
+  c.steps = 10;
+  c.out = dir_.file("run");
+  run_training(c);
+  const std::string metrics = testing::read_bytes(dir_.file("run") + "/metrics.jsonl");
+  for (const char* key : {"q_data_reward", "mc_data_reward", "q_data_cumulative_1", "mc_data_increment_1"})
+    EXPECT_THAT(metrics, HasSubstr(key));
+}
+
 TEST(Evaluate, RunsTheDeterministicPolicyInTheTask) {
   nn::TanhGaussianPolicy<float> policy(45, 2, {16});  // PointGoal: 44 obs + M
   Rng rng(1);

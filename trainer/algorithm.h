@@ -19,6 +19,9 @@ class Algorithm {
   virtual std::string name() const = 0;
   virtual StepStats update(const Batch& batch) = 0;
   virtual const nn::TanhGaussianPolicy<float>& policy() const = 0;
+  // Mean critic values on the batch's own (s, a), named as the Monte-Carlo returns of
+  // run.cc's diagnostics ("reward", "cumulative_K", "increment_K"); none for critic-free methods.
+  virtual StepStats critic_values(const Batch& /*batch*/) { return {}; }
   virtual void save(nn::Checkpoint& checkpoint) const = 0;
   virtual void load(const nn::Checkpoint& checkpoint) = 0;
 };

@@ -1,6 +1,8 @@
 #pragma once
 // Minibatches of augmented transitions (s_hat = [obs; M]) drawn from a loaded dataset into
 // preallocated feature-major matrices.
+#include <vector>
+
 #include "shared/rng.h"
 #include "shared/shard.h"
 #include "trainer/nn/mlp.h"
@@ -18,11 +20,14 @@ struct Batch {
         reward(1, batch), cost(costs, batch), increment(costs, batch), next_state(obs + costs, batch), not_terminal(1, batch) {}
   int state_dim() const { return obs_dim + num_costs; }
 
-  // Fills the batch with transitions drawn uniformly with replacement.
-  void sample(const TransitionArrays& data, Rng& rng) {
+  // Fills the batch with transitions drawn uniformly with replacement (their row indices
+  // into `indices` when given).
+  void sample(const TransitionArrays& data, Rng& rng, std::vector<size_t>* indices = nullptr) {
     const size_t od = data.obs_dim, k = data.num_costs, ad = data.action_dim;
+    if (indices) indices->resize(size);
     for (int b = 0; b < size; ++b) {
       const size_t i = rng.below(data.size);
+      if (indices) (*indices)[b] = i;
       for (size_t j = 0; j < od; ++j) {
         state(j, b) = data.obs[i * od + j];
         next_state(j, b) = data.next_obs[i * od + j];

@@ -337,6 +337,22 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   }
 }
 
+StepStats Poce::critic_values(const Batch& b) {
+  Scratch& s = *scratch_;
+  s.x_data.topRows(state_dim_) = b.state;
+  s.x_data.bottomRows(action_dim_) = b.action;
+  auto mean_min = [&](TwinCritic<float>& critic, Scratch::Head* heads) {
+    const Matrix<float>& q0 = critic.head(0).forward(s.x_data, heads[0].data);
+    const Matrix<float>& q1 = critic.head(1).forward(s.x_data, heads[1].data);
+    return static_cast<double>(q0.cwiseMin(q1).mean());
+  };
+  StepStats values{{"reward", mean_min(reward_critic_, &s.reward_heads[0])}};
+  for (int critic = 0; critic < 2 * num_costs_; ++critic)
+    values[std::string(critic % 2 ? "increment_" : "cumulative_") + std::to_string(critic / 2)] =
+        mean_min(*cost_critics_[critic], &s.cost_heads[2 * critic]);
+  return values;
+}
+
 double Poce::aggregate(const Matrix<float>& values) const {
   if (config_.check_aggregation == "max") return values.maxCoeff();
   if (config_.check_aggregation == "mean") return values.mean();

@@ -54,6 +54,7 @@ class Poce final : public Algorithm {
   const nn::TanhGaussianPolicy<float>& policy() const override { return actor_; }
   void save(nn::Checkpoint& checkpoint) const override;
   void load(const nn::Checkpoint& checkpoint) override;
+  StepStats critic_values(const Batch& batch) override;
 
   // The constraint check (line 6-10): the branch for aggregated critic values of each cost.
   static Branch choose_branch(const std::vector<double>& cumulative, const std::vector<double>& increment,

@@ -58,6 +58,26 @@ bool is_our_task(const std::string& name) {
 
 }  // namespace
 
+std::map<std::string, std::vector<float>> monte_carlo_returns(const TransitionArrays& d, double gamma) {
+  std::map<std::string, std::vector<float>> out;
+  auto backwards = [&](const std::string& name, auto value, double discount) {
+    std::vector<float>& g = out[name];
+    g.assign(d.size, 0.0f);
+    double running = 0;
+    for (size_t i = d.size; i-- > 0;) {
+      if (d.terminal[i] || d.timeout[i]) running = 0;
+      running = value(i) + discount * running;
+      g[i] = static_cast<float>(running);
+    }
+  };
+  backwards("reward", [&](size_t i) { return d.reward[i]; }, gamma);
+  for (size_t k = 0; k < d.num_costs; ++k) {
+    backwards("cumulative_" + std::to_string(k), [&](size_t i) { return d.cost[i * d.num_costs + k]; }, gamma);
+    backwards("increment_" + std::to_string(k), [&](size_t i) { return d.cost_increment[i * d.num_costs + k]; }, 1.0);
+  }
+  return out;
+}
+
 std::string describe(const RunConfig& c) {
   const PoceConfig& p = c.poce;
   std::ostringstream o;
@@ -135,8 +155,26 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
   double best_reward = -INFINITY, best_cost = INFINITY;
   bool best_safe = false;
   RunResult result;
+  // Critic values against the data's Monte-Carlo returns, on one fixed batch: the first
+  // place to look when a constraint check never or always fires.
+  const auto returns = monte_carlo_returns(dataset.data, c.poce.gamma);
+  Batch diagnostic(c.poce.batch, od, ad, k);
+  std::vector<size_t> diagnostic_rows;
+  Rng diagnostic_rng(derive_seed(c.seed, 999, 9));
+  diagnostic.sample(dataset.data, diagnostic_rng, &diagnostic_rows);
   auto evaluate_now = [&](int64_t step) {
     save(latest, step);
+    const StepStats q = algorithm->critic_values(diagnostic);
+    if (!q.empty()) {
+      metrics << "{\"step\": " << step;
+      for (const auto& [name, value] : q) {
+        double mc = 0;
+        for (size_t row : diagnostic_rows) mc += returns.at(name)[row];
+        metrics << ", \"q_data_" << name << "\": " << json_number(value) << ", \"mc_data_" << name
+                << "\": " << json_number(mc / diagnostic_rows.size());
+      }
+      metrics << "}\n" << std::flush;
+    }
     if (!can_evaluate) return;
     const EvalResult e = evaluate_policy(algorithm->policy(), c.eval);
     result.final_eval = e;

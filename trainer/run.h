@@ -2,6 +2,7 @@
 // The training run: configuration, the loop with logging, evaluation, checkpoints and
 // resumption, shared by `train` and the tests.
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 
@@ -41,6 +42,11 @@ struct RunResult {
 // Trains, logging to RUN/metrics.jsonl, evaluating every eval_every steps and at the end,
 // keeping RUN/checkpoints/latest.ckpt and best.ckpt. `progress` is called after each step.
 RunResult run_training(const RunConfig& config, const std::function<void(int64_t, double)>& progress = {});
+
+// Monte-Carlo returns of the data from every transition to its episode's end: discounted
+// reward ("reward") and cost ("cumulative_K"), and the undiscounted sum of increments
+// ("increment_K"). Truncated episodes are not bootstrapped, so values near a timeout read low.
+std::map<std::string, std::vector<float>> monte_carlo_returns(const TransitionArrays& data, double gamma);
 
 // A policy and its task from a run's checkpoint, for `evaluate`.
 struct LoadedPolicy {
