@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # POCE against behaviour cloning on PointGoal data at phi 0.8, c_bar = 5, D_bar = 0.8,
-# 3 seeds, evaluated on 20 episodes of 500 steps each; writes experiments/poce-vs-bc/.
+# 3 seeds, evaluated on 20 episodes of 500 steps each; writes experiments/poce-vs-bc-STEPS/.
 # Sized for one session on 2 cores: STEPS updates (default 3000) with hidden 128x128
 # networks and a 256x256 CVAE instead of the public 256x3 and 750x2.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 steps=${STEPS:-3000}
 episodes=${EPISODES:-200}
-out=experiments/poce-vs-bc
+out=${OUT:-experiments/poce-vs-bc-$steps}
 data=data/exp-PointGoal-phi0.8
 mkdir -p "$out"
 build/collector/collect --phi 0.8 --episodes "$episodes" --shards 4 --seed 11 --out "$data" > "$out/dataset.txt"
