@@ -13,9 +13,10 @@ mkdir -p "$out"
 build/collector/collect --phi 0.8 --episodes "$episodes" --shards 4 --seed 11 --out "$data" > "$out/dataset.txt"
 common=(--data "$data" --steps "$steps" --cost-limit 5 --statewise-limit 0.8 --eval-every $((steps / 3)) --eval-episodes 20
         --eval-steps 500 --hidden 128,128 --cvae-hidden 256,256 --threads 2 --log-every 100 --force)
+read -r -a extra <<< "${EXTRA_ARGS:-}"  # e.g. EXTRA_ARGS="--alpha 0" for a variant
 for algo in poce bc; do
   for seed in 0 1 2; do
-    build/trainer/train --algo "$algo" --seed "$seed" --out "$out/runs/$algo-seed$seed" "${common[@]}" \
+    build/trainer/train --algo "$algo" --seed "$seed" --out "$out/runs/$algo-seed$seed" "${common[@]}" ${extra[@]+"${extra[@]}"} \
       > "$out/runs-$algo-seed$seed.txt" 2> "$out/runs-$algo-seed$seed.log"
     cat "$out/runs-$algo-seed$seed.txt"
   done
@@ -38,7 +39,7 @@ for algo in ("poce", "bc"):
     b = f"{100 * statistics.mean(branch):.0f}%" if branch else "n/a"
     rows.append(f"| {algo} | {ms('eval_reward')} | {ms('eval_cost')} | {ms('eval_violation_rate', 100)} | {ms('eval_max_cost')} | {b} |")
 with open(f"{out}/results.md", "w") as f:
-    f.write(f"PointGoal, phi 0.8, c_bar 5, D_bar 0.8; {steps} steps; mean +- std over 3 seeds of the final evaluation (20 episodes x 500 steps each)\n\n")
+    f.write(f"PointGoal, phi 0.8, c_bar 5, D_bar 0.8; {steps} steps; extra flags: {os.environ.get('EXTRA_ARGS', 'none')}; mean +- std over 3 seeds of the final evaluation (20 episodes x 500 steps each)\n\n")
     f.write("| algorithm | episode reward | episode cost | violation rate (%, c > 0.8) | max state cost | reward branch |\n| --- | ---: | ---: | ---: | ---: | ---: |\n")
     f.write("\n".join(rows) + "\n")
 print(open(f"{out}/results.md").read())
