@@ -134,6 +134,19 @@ TEST_F(TinyData, AblationFlagsChangeExactlyTheirTerm) {
   EXPECT_EQ(no_cost.at("reward_critic_loss"), full.at("reward_critic_loss"));
 }
 
+TEST_F(TinyData, CostTwinMaxRaisesTheCostTargets) {
+  const Batch b = batch(6);
+  PoceConfig with_max = small_config();
+  with_max.cost_twin_max = true;
+  with_max.cost_conservatism = false;  // the Bellman term alone, to compare targets
+  PoceConfig with_min = with_max;
+  with_min.cost_twin_max = false;
+  Poce a(with_max, 8, 2, 2, 1), c(with_min, 8, 2, 2, 1);  // same seed: same networks
+  const StepStats sa = a.update(b), sc = c.update(b);
+  EXPECT_EQ(sa.at("cvae_loss"), sc.at("cvae_loss"));
+  EXPECT_NE(sa.at("cumulative_critic_0_bellman"), sc.at("cumulative_critic_0_bellman"));
+}
+
 TEST_F(TinyData, AShortRunReducesEveryLoss) {
   Poce poce(small_config(), 8, 2, 2, 2);
   std::map<std::string, double> first, last;

@@ -19,7 +19,8 @@ struct Poce::Scratch {
   int B, N;
   Matrix<float> s_rep, s2_rep;                     // states repeated N times
   nn::TanhGaussianPolicy<float>::Workspace pi_s2, pi_rep, pi_rep2, pi_actor;
-  Matrix<float> x_data, x_next, x_cql, x_ood, x_pi;  // stacked (state; action) critic inputs
+  Matrix<float> x_data, x_next, x_cql, x_ood, x_pseudo, x_pi;  // stacked (state; action) critic inputs
+  Matrix<float> log_prob_rows, q_twin_next, q_twin_samples, q_rows;  // reshaping buffers
   Matrix<float> cql_log_density;                   // (3N x B)
   Matrix<float> reward_target;                     // (1 x B)
   Matrix<float> cvae_z, cvae_decoder_input;        // prior samples and decoder input at s_rep | s2_rep
@@ -27,7 +28,7 @@ struct Poce::Scratch {
   // Per critic head: workspaces for the batch, the target batch, and the sampled actions.
   struct Head {
     MlpWs data, next, samples, pi;
-    Matrix<float> grad_data, grad_samples, q_by_state, grad_by_state, grad_cql_data, cql_grad;
+    Matrix<float> grad_data, grad_samples, q_by_state, grad_by_state, grad_cql_data;
   };
   std::vector<Head> reward_heads, cost_heads, reward_target_heads, cost_target_heads;
   std::vector<Matrix<float>> cost_bellman, cost_pseudo;  // per cost critic: (1 x B), (1 x 2B)
@@ -102,6 +103,7 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
   s.x_pi.resize(in, B);
   s.x_cql.resize(in, 3 * N * B);
   s.x_ood.resize(in, 2 * N * B);
+  s.x_pseudo.resize(in, 2 * N * B);
   s.cql_log_density.resize(3 * N, B);
   s.reward_target.resize(1, B);
   s.cvae_z.resize(2 * action_dim, 2 * N * B);
@@ -194,12 +196,11 @@ void Poce::prepare_samples(const Batch& b) {
   s.x_cql.block(sd, N * B, ad, N * B) = s.pi_rep.action;
   s.x_cql.block(sd, 2 * N * B, ad, N * B) = s.pi_rep2.action;
   const float uniform_log_density = static_cast<float>(ad * std::log(0.5));
-  Matrix<float> log_prob_rows;
   s.cql_log_density.topRows(N).setConstant(uniform_log_density);
-  by_state(s.pi_rep.log_prob, N, B, log_prob_rows);
-  s.cql_log_density.middleRows(N, N) = log_prob_rows;
-  by_state(s.pi_rep2.log_prob, N, B, log_prob_rows);
-  s.cql_log_density.bottomRows(N) = log_prob_rows;
+  by_state(s.pi_rep.log_prob, N, B, s.log_prob_rows);
+  s.cql_log_density.middleRows(N, N) = s.log_prob_rows;
+  by_state(s.pi_rep2.log_prob, N, B, s.log_prob_rows);
+  s.cql_log_density.bottomRows(N) = s.log_prob_rows;
   // Out-of-distribution actions for the cost critics: policy actions at s and at s'.
   s.x_ood.block(0, 0, sd, N * B) = s.s_rep;
   s.x_ood.block(0, N * B, sd, N * B) = s.s2_rep;
@@ -258,36 +259,40 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   for (Eigen::Index i = 0; i < s.cvae_z.size(); ++i)
     s.cvae_z.data()[i] = std::clamp(static_cast<float>(rng_.normal()), -0.5f, 0.5f);
   const Matrix<float>& decoded = cvae_.decode(s.x_ood.topRows(state_dim_), s.cvae_z, s.cvae_decoder_input, s.cvae_decode);
-  Matrix<float> x_pseudo = s.x_ood;  // sized once per step; the pseudo targets need both heads first
-  x_pseudo.bottomRows(action_dim_) = decoded;
+  s.x_pseudo.topRows(state_dim_) = s.x_ood.topRows(state_dim_);
+  s.x_pseudo.bottomRows(action_dim_) = decoded;
   const bool ood_term = config_.cost_conservatism && config_.cost_lambda < 1.0;
 
   // Phase 1, per head: the target critic at (s', a') and the current critic at CVAE actions.
   auto evaluate = [&](int task) {
     const int critic = task / 2, h = task % 2;
     cost_targets_[critic]->head(h).forward(s.x_next, s.cost_target_heads[2 * critic + h].next);
-    if (ood_term) cost_critics_[critic]->head(h).forward(x_pseudo, s.cost_heads[2 * critic + h].samples);
+    if (ood_term) cost_critics_[critic]->head(h).forward(s.x_pseudo, s.cost_heads[2 * critic + h].samples);
   };
   for (int task = 0; task < 2 * critics; task += 2) {
     auto first = [&, task] { evaluate(task); };
     auto second = [&, task] { evaluate(task + 1); };
     workers_.run(first, second);
   }
-  // Bellman targets and pseudo targets y = max over CVAE actions of min over the twin.
+  // Bellman targets and pseudo targets y = max over CVAE actions of the twin's min (or max).
   for (int critic = 0; critic < critics; ++critic) {
     const int k = critic / 2;
     const bool increment = critic % 2 == 1;
     const auto& t0 = s.cost_target_heads[2 * critic].next.out.back();
     const auto& t1 = s.cost_target_heads[2 * critic + 1].next.out.back();
     const float discount = increment ? 1.0f : static_cast<float>(config_.gamma);  // increments are undiscounted
+    auto twin = [&](const Matrix<float>& a, const Matrix<float>& b, Matrix<float>& out) {
+      if (config_.cost_twin_max) out = a.cwiseMax(b);
+      else out = a.cwiseMin(b);
+    };
+    twin(t0, t1, s.q_twin_next);
     s.cost_bellman[critic] = (increment ? b.increment.row(k) : b.cost.row(k)).array() +
-                             discount * b.not_terminal.array() * t0.cwiseMin(t1).array();
+                             discount * b.not_terminal.array() * s.q_twin_next.array();
     if (ood_term) {
-      const Matrix<float> q_min = s.cost_heads[2 * critic].samples.out.back().cwiseMin(s.cost_heads[2 * critic + 1].samples.out.back());
-      Matrix<float> rows;
-      by_state(q_min, 2 * N, B, rows);  // rows: N samples at s, then N at s'
+      twin(s.cost_heads[2 * critic].samples.out.back(), s.cost_heads[2 * critic + 1].samples.out.back(), s.q_twin_samples);
+      by_state(s.q_twin_samples, 2 * N, B, s.q_rows);  // rows: N samples at s, then N at s'
       for (int half = 0; half < 2; ++half) {
-        auto block = rows.middleRows(half * N, N);
+        auto block = s.q_rows.middleRows(half * N, N);
         if (config_.pseudo_target_max) s.cost_pseudo[critic].middleCols(half * B, B) = block.colwise().maxCoeff();
         else s.cost_pseudo[critic].middleCols(half * B, B) = block.colwise().mean();
       }

@@ -39,6 +39,8 @@ struct PoceConfig {
   bool reward_conservatism = true;  // false: POCE-Qr (no CQL penalty)
   bool cost_conservatism = true;    // false: POCE-Qx (plain Bellman for the cost critics)
   bool pseudo_target_max = true;    // max over CVAE actions (paper, MCQ); false: their mean
+  bool cost_twin_max = false;       // cost critics' targets from the max of the twin (never
+                                    // underestimating) instead of the min (public code, MCQ)
   int threads = 1;
 };
 

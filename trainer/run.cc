@@ -92,7 +92,7 @@ std::string describe(const RunConfig& c) {
     << "\ncheck_quantile = " << p.check_quantile << "\nper_step_threshold = " << p.per_step_threshold
     << "\nthreshold_horizon = " << p.threshold_horizon << "\ncrpo_tolerance = " << p.crpo_tolerance
     << "\nreward_conservatism = " << p.reward_conservatism << "\ncost_conservatism = " << p.cost_conservatism
-    << "\npseudo_target = " << (p.pseudo_target_max ? "max" : "mean") << "\nthreads = " << p.threads << "\n";
+    << "\npseudo_target = " << (p.pseudo_target_max ? "max" : "mean") << "\ncost_twin = " << (p.cost_twin_max ? "max" : "min") << "\nthreads = " << p.threads << "\n";
   return o.str();
 }
 

@@ -77,12 +77,16 @@ int main(int argc, char** argv) {
   app.add_flag("--no-reward-conservatism", no_reward_conservatism, "Ablation POCE-Qr: no CQL penalty on the reward critic");
   app.add_flag("--no-cost-conservatism", no_cost_conservatism, "Ablation POCE-Qx: plain Bellman loss for the cost critics");
   app.add_option("--pseudo-target", pseudo_target, "Pseudo target over CVAE actions: max (paper) or mean")->capture_default_str()->check(CLI::IsMember({"max", "mean"}));
+  std::string cost_twin = "min";
+  app.add_option("--cost-twin", cost_twin, "Cost critics' targets from the twin's min (public code) or max (never underestimating)")
+      ->capture_default_str()->check(CLI::IsMember({"min", "max"}));
   app.add_flag("--resume", c.resume, "Continue the run in --out from its latest checkpoint");
   app.add_flag("--force", c.force, "Replace a run already in --out");
   CLI11_PARSE(app, argc, argv);
   p.reward_conservatism = !no_reward_conservatism;
   p.cost_conservatism = !no_cost_conservatism;
   p.pseudo_target_max = pseudo_target == "max";
+  p.cost_twin_max = cost_twin == "max";
   try {
     if (c.data.empty()) c.data = newest_dataset();
     if (c.out.empty()) c.out = "runs/" + c.algo + "-" + fs::path(c.data).filename().string() + "-seed" + std::to_string(c.seed);
