@@ -38,12 +38,6 @@ struct Poce::Scratch {
 
 namespace {
 
-std::vector<int> with_ends(int in, std::vector<int> hidden, int out) {
-  hidden.insert(hidden.begin(), in);
-  hidden.push_back(out);
-  return hidden;
-}
-
 // (1 x n*B) sample-major row -> (n x B) with one row per sample.
 void by_state(const Matrix<float>& row, int n, int B, Matrix<float>& out) {
   out = Eigen::Map<const Matrix<float>>(row.data(), B, n).transpose();
