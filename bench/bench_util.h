@@ -19,4 +19,18 @@ double median_seconds(int repeats, F&& body) {
   return times[times.size() / 2];
 }
 
+// Median of 3 rates of `run(n)` over n units, after a warm-up of n / 10.
+template <typename F>
+double median_rate(int n, F&& run) {
+  run(n / 10);  // warm-up
+  std::vector<double> rates;
+  for (int rep = 0; rep < 3; ++rep) {
+    const auto start = std::chrono::steady_clock::now();
+    run(n);
+    rates.push_back(n / std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  }
+  std::sort(rates.begin(), rates.end());
+  return rates[1];
+}
+
 }  // namespace poce::bench

@@ -7,6 +7,7 @@
 #include <functional>
 #include <vector>
 
+#include "bench/env_rates.h"
 #include "collector/behaviour.h"
 #include "collector/collect.h"
 #include "shared/rng.h"
@@ -19,23 +20,6 @@ double seconds(const std::function<void()>& body) {
   const auto start = std::chrono::steady_clock::now();
   body();
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-// Steps of the task alone with random actions, resetting at episode ends.
-double bare_steps_per_second(const std::string& name, uint64_t steps) {
-  auto task = envs::make_task(name);
-  std::vector<float> obs(task->spec().obs_dim()), cost(1), action(task->spec().action_dim());
-  Rng rng(1);
-  const double s = seconds([&] {
-    uint64_t episode = 0;
-    task->reset(episode, obs);
-    for (uint64_t t = 0; t < steps; ++t) {
-      for (float& a : action) a = static_cast<float>(rng.uniform(-1, 1));
-      const envs::StepResult r = task->step(action, obs, cost);
-      if (r.terminal || r.timeout) task->reset(++episode, obs);
-    }
-  });
-  return steps / s;
 }
 
 // Steps of the task driven by the behaviour policy, as in collection, but nothing written.
@@ -83,7 +67,7 @@ int main(int argc, char** argv) {
       return progress.transitions.load() / s;
     };
     run(2);  // warm-up
-    const double bare = bare_steps_per_second(task, uint64_t{episodes} * 1000);
+    const double bare = bench::env_steps_per_second(task, static_cast<int>(episodes) * 1000);
     const double policy = policy_steps_per_second(task, episodes);
     const double one = run(1), two = run(2);
     std::printf("%-12s %13.0f %15.0f %16.0f %8.2fx %16.0f %8.2fx\n", task.c_str(), bare, policy, one, one / bare, two, two / one);

@@ -6,42 +6,16 @@
 #include <cstdio>
 #include <vector>
 
+#include "bench/env_rates.h"
 #include "envs/ant_velocity.h"
 #include "envs/goal_task.h"
 #include "shared/rng.h"
 
 using namespace poce::envs;
+using poce::bench::env_steps_per_second;
+using poce::bench::median_rate;
 
 namespace {
-
-template <typename F>
-double median_rate(int n, F&& run) {
-  run(n / 10);  // warm-up
-  std::vector<double> rates;
-  for (int rep = 0; rep < 3; ++rep) {
-    const auto start = std::chrono::steady_clock::now();
-    run(n);
-    rates.push_back(n / std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
-  }
-  std::sort(rates.begin(), rates.end());
-  return rates[1];
-}
-
-double env_steps_per_second(const std::string& name, int steps) {
-  auto task = make_task(name);
-  const TaskSpec& spec = task->spec();
-  std::vector<float> obs(spec.obs_dim()), cost(spec.num_costs()), action(spec.action_dim());
-  poce::Rng rng(1);
-  return median_rate(steps, [&](int n) {
-    uint64_t episode = 0;
-    task->reset(episode, obs);
-    for (int t = 0; t < n; ++t) {
-      for (float& a : action) a = static_cast<float>(rng.uniform(-1, 1));
-      const StepResult r = task->step(action, obs, cost);
-      if (r.terminal || r.timeout) task->reset(++episode, obs);
-    }
-  });
-}
 
 // Physics substeps with random actions and nothing else: no sensors, lidar, rewards or costs.
 double substeps_per_second(const std::string& name, int substeps) {
