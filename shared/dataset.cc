@@ -105,6 +105,7 @@ DatasetManifest write_manifest(const std::string& dir) {
 }
 
 DatasetManifest read_manifest(const std::string& dir) {
+  if (!fs::is_directory(dir)) throw Error(dir + ": not a dataset directory");
   const std::string path = (fs::path(dir) / kManifestName).string();
   std::ifstream in(path);
   if (!in) throw Error(path + ": missing (run `shards manifest " + dir + "` to write it)");

@@ -241,6 +241,18 @@ TEST_F(TinyData, MetricsCompareCriticsWithMonteCarloReturns) {
     EXPECT_THAT(metrics, HasSubstr(key));
 }
 
+TEST_F(TinyData, TrainRejectsBadFlagsNamingThem) {
+  const std::string train = std::string(POCE_TRAIN_BINARY) + " --out " + dir_.file("cli") + " ";
+  for (const auto& [args, expected] : std::vector<std::pair<std::string, std::string>>{
+           {"--steps 0", "--steps"}, {"--no-such-flag", "--no-such-flag"}, {"--algo magic", "--algo"},
+           {"--statewise-limit 2", "--statewise-limit"}, {"--check-aggregation median", "--check-aggregation"},
+           {"--data " + dir_.file("missing"), "not a dataset directory"}}) {
+    const testing::CommandOutput out = testing::run_command(train + args);
+    EXPECT_NE(out.exit_code, 0) << args;
+    EXPECT_THAT(out.text, HasSubstr(expected)) << args;
+  }
+}
+
 TEST(Evaluate, RunsTheDeterministicPolicyInTheTask) {
   nn::TanhGaussianPolicy<float> policy(45, 2, {16});  // PointGoal: 44 obs + M
   Rng rng(1);
