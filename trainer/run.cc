@@ -78,6 +78,45 @@ std::map<std::string, std::vector<float>> monte_carlo_returns(const TransitionAr
   return out;
 }
 
+TransitionArrays episodes_within_limits(const TransitionArrays& d, double cost_limit, double statewise_limit) {
+  TransitionArrays kept;
+  kept.obs_dim = d.obs_dim;
+  kept.action_dim = d.action_dim;
+  kept.num_costs = d.num_costs;
+  const size_t k = d.num_costs;
+  auto copy_rows = [&](size_t begin, size_t end) {
+    auto span = [&](const auto& v, auto& out, size_t width) { out.insert(out.end(), v.begin() + begin * width, v.begin() + end * width); };
+    span(d.obs, kept.obs, d.obs_dim);
+    span(d.next_obs, kept.next_obs, d.obs_dim);
+    span(d.action, kept.action, d.action_dim);
+    for (auto [from, to] : {std::pair{&d.max_cost, &kept.max_cost}, {&d.cost, &kept.cost}, {&d.cost_increment, &kept.cost_increment},
+                            {&d.next_max_cost, &kept.next_max_cost}})
+      span(*from, *to, k);
+    span(d.reward, kept.reward, 1);
+    span(d.terminal, kept.terminal, 1);
+    span(d.timeout, kept.timeout, 1);
+    span(d.episode_id, kept.episode_id, 1);
+    span(d.step, kept.step, 1);
+    kept.size += end - begin;
+  };
+  size_t start = 0;
+  std::vector<double> sum(k, 0.0), worst(k, 0.0);
+  for (size_t i = 0; i < d.size; ++i) {
+    for (size_t j = 0; j < k; ++j) {
+      sum[j] += d.cost[i * k + j];
+      worst[j] = std::max<double>(worst[j], d.cost[i * k + j]);
+    }
+    if (!(d.terminal[i] || d.timeout[i]) && i + 1 < d.size) continue;
+    bool within = true;
+    for (size_t j = 0; j < k; ++j) within = within && sum[j] <= cost_limit && worst[j] <= statewise_limit;
+    if (within) copy_rows(start, i + 1);
+    start = i + 1;
+    std::fill(sum.begin(), sum.end(), 0.0);
+    std::fill(worst.begin(), worst.end(), 0.0);
+  }
+  return kept;
+}
+
 std::string describe(const RunConfig& c) {
   const PoceConfig& p = c.poce;
   std::ostringstream o;
@@ -98,14 +137,21 @@ std::string describe(const RunConfig& c) {
 
 std::unique_ptr<Algorithm> make_algorithm(const RunConfig& c, int obs_dim, int action_dim, int num_costs) {
   if (c.algo == "poce") return std::make_unique<Poce>(c.poce, obs_dim, action_dim, num_costs, c.seed);
-  if (c.algo == "bc") return std::make_unique<BehaviourCloning>(c.poce.hidden, c.bc_lr, c.poce.batch, obs_dim, action_dim, num_costs, c.seed);
-  throw Error("--algo: unknown algorithm '" + c.algo + "' (known: poce, bc)");
+  if (c.algo == "bc" || c.algo == "bc-safe") return std::make_unique<BehaviourCloning>(c.poce.hidden, c.bc_lr, c.poce.batch, obs_dim, action_dim, num_costs, c.seed);
+  throw Error("--algo: unknown algorithm '" + c.algo + "' (known: poce, bc, bc-safe)");
 }
 
 RunResult run_training(const RunConfig& config_in, const std::function<void(int64_t, double)>& progress) {
   RunConfig c = config_in;
-  const Dataset dataset = load_dataset(c.data);
+  Dataset dataset = load_dataset(c.data);
   if (dataset.data.size == 0) throw Error(c.data + ": the dataset holds no transitions");
+  if (c.algo == "bc-safe") {
+    const size_t all = dataset.data.size;
+    dataset.data = episodes_within_limits(dataset.data, c.poce.cost_limit, c.poce.statewise_limit);
+    if (dataset.data.size == 0)
+      throw Error(c.data + ": no episode is within --cost-limit and --statewise-limit, nothing for bc-safe to clone");
+    std::fprintf(stderr, "train: bc-safe keeps %zu of %zu transitions (episodes within the limits)\n", dataset.data.size, all);
+  }
   const int od = static_cast<int>(dataset.header.obs_dim()), ad = static_cast<int>(dataset.header.action_dim()),
             k = static_cast<int>(dataset.header.num_costs());
   c.eval.task = dataset.header.task();

@@ -48,6 +48,10 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
 // ("increment_K"). Truncated episodes are not bootstrapped, so values near a timeout read low.
 std::map<std::string, std::vector<float>> monte_carlo_returns(const TransitionArrays& data, double gamma);
 
+// The transitions of the episodes whose cost sums stay within `cost_limit` and whose
+// maximum state cost stays within `statewise_limit`, for every cost (BC-Safe's data).
+TransitionArrays episodes_within_limits(const TransitionArrays& data, double cost_limit, double statewise_limit);
+
 // A policy and its task from a run's checkpoint, for `evaluate`.
 struct LoadedPolicy {
   std::string task;
