@@ -43,3 +43,5 @@ target_link_libraries(trainer_tests PRIVATE poce_trainer GTest::gtest GTest::gmo
 target_compile_definitions(trainer_tests PRIVATE POCE_TRAIN_BINARY="$<TARGET_FILE:train>")
 add_dependencies(trainer_tests train)
 gtest_discover_tests(trainer_tests DISCOVERY_TIMEOUT 60)
+
+add_test(NAME report_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_test.py)
