@@ -6,6 +6,7 @@
 #include "shared/dataset.h"
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
+#include "trainer/ccrr.h"
 #include "trainer/evaluate.h"
 #include "trainer/poce.h"
 #include "trainer/run.h"
@@ -275,6 +276,47 @@ TEST_F(TinyData, BcSafeKeepsOnlyEpisodesWithinBothLimits) {
   c.poce.statewise_limit = 0;
   c.force = true;
   EXPECT_THAT(testing::error_of([&] { run_training(c); }), HasSubstr("nothing for bc-safe"));
+}
+
+TEST(Ccrr, MultipliersRiseAboveTheLimitAndFallBelowIt) {
+  Ccrr ccrr(small_config(), CcrrConfig{}, 8, 2, 2, 1);
+  const double start = ccrr.multiplier(0);
+  for (int i = 0; i < 20; ++i) ccrr.update_multiplier(0, 8.0, 5.0);  // J above the limit
+  EXPECT_GT(ccrr.multiplier(0), start);
+  const double high = ccrr.multiplier(0);
+  for (int i = 0; i < 20; ++i) ccrr.update_multiplier(0, 1.0, 5.0);  // J below the limit
+  EXPECT_LT(ccrr.multiplier(0), high);
+  for (int i = 0; i < 5000; ++i) ccrr.update_multiplier(0, 0.0, 5.0);
+  EXPECT_EQ(ccrr.multiplier(0), 0.0);  // never negative
+  EXPECT_EQ(ccrr.multiplier(1), start);  // each multiplier on its own
+}
+
+TEST_F(TinyData, CcrrTrainsItsCriticsAndResumesExactly) {
+  Ccrr ccrr(small_config(), CcrrConfig{}, 8, 2, 2, 3);
+  std::map<std::string, double> first, last;
+  for (int t = 0; t < 200; ++t) {
+    const StepStats s = ccrr.update(batch(500 + t));
+    for (const auto& [name, value] : s) (t < 20 ? first : last)[name] += t < 20 || t >= 180 ? value / 20 : 0;
+  }
+  for (const char* key : {"reward_critic_loss", "cumulative_critic_0_loss", "increment_critic_1_loss"}) EXPECT_LT(last[key], first[key]) << key;
+  EXPECT_GT(last["mean_weight"], 0.0);
+  RunConfig c;
+  c.data = dir_.file("data");
+  c.algo = "ccrr";
+  c.poce = small_config();
+  c.steps = 12;
+  c.out = dir_.file("straight");
+  run_training(c);
+  c.out = dir_.file("resumed");
+  c.steps = 6;
+  run_training(c);
+  c.steps = 12;
+  c.resume = true;
+  run_training(c);
+  const auto a = nn::load_checkpoint(dir_.file("straight") + "/checkpoints/latest.ckpt");
+  const auto b = nn::load_checkpoint(dir_.file("resumed") + "/checkpoints/latest.ckpt");
+  for (int i = 0; i < a.tensors_size(); ++i)
+    EXPECT_TRUE(a.tensors(i).SerializeAsString() == b.tensors(i).SerializeAsString()) << a.tensors(i).name();
 }
 
 TEST_F(TinyData, TrainRejectsBadFlagsNamingThem) {

@@ -8,6 +8,7 @@
 
 #include "trainer/algorithm.h"
 #include "trainer/evaluate.h"
+#include "trainer/ccrr.h"
 #include "trainer/poce.h"
 
 namespace poce::trainer {
@@ -21,7 +22,8 @@ struct RunConfig {
   int64_t eval_every = 0;      // 0: only at the end
   int64_t log_every = 100;
   EvalConfig eval;
-  PoceConfig poce;
+  PoceConfig poce;  // also the networks and learning rates of the baselines
+  CcrrConfig ccrr;
   double bc_lr = 1e-4;
   bool resume = false;
   bool force = false;

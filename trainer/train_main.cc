@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
   std::string pseudo_target = "max";
   bool no_reward_conservatism = false, no_cost_conservatism = false;
   app.add_option("--data", c.data, "Dataset directory (default: the newest under data/)");
-  app.add_option("--algo", c.algo, "Algorithm: poce, bc (all data), bc-safe (only episodes within both limits)")->capture_default_str()->check(CLI::IsMember({"poce", "bc", "bc-safe"}));
+  app.add_option("--algo", c.algo, "Algorithm: poce, ccrr, bc (all data), bc-safe (only episodes within both limits)")->capture_default_str()->check(CLI::IsMember({"poce", "ccrr", "bc", "bc-safe"}));
   app.add_option("--steps", c.steps, "Update steps")->capture_default_str()->check(CLI::Range(int64_t{1}, int64_t{1} << 40));
   app.add_option("--seed", c.seed, "Seed")->capture_default_str();
   app.add_option("--out", c.out, "Run directory (default: runs/ALGO-DATASET-seedS)");
@@ -77,6 +77,9 @@ int main(int argc, char** argv) {
   app.add_flag("--no-reward-conservatism", no_reward_conservatism, "Ablation POCE-Qr: no CQL penalty on the reward critic");
   app.add_flag("--no-cost-conservatism", no_cost_conservatism, "Ablation POCE-Qx: plain Bellman loss for the cost critics");
   app.add_option("--pseudo-target", pseudo_target, "Pseudo target over CVAE actions: max (paper) or mean")->capture_default_str()->check(CLI::IsMember({"max", "mean"}));
+  app.add_option("--ccrr-beta", c.ccrr.beta, "C-CRR advantage temperature")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--lambda-lr", c.ccrr.lambda_lr, "Learning rate of the Lagrange multipliers (ccrr)")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--lambda-init", c.ccrr.lambda_init, "Initial Lagrange multipliers (ccrr)")->capture_default_str()->check(CLI::NonNegativeNumber);
   std::string cost_twin = "min";
   app.add_option("--cost-twin", cost_twin, "Cost critics' targets from the twin's min (public code) or max (never underestimating)")
       ->capture_default_str()->check(CLI::IsMember({"min", "max"}));

@@ -1,0 +1,166 @@
+#include "trainer/ccrr.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "shared/error.h"
+#include "trainer/nn/losses.h"
+
+namespace poce::trainer {
+
+using nn::Adam;
+using nn::TwinCritic;
+
+struct Ccrr::Scratch {
+  nn::TanhGaussianPolicy<float>::Workspace pi_next, pi_rep, pi_state, bc;
+  std::vector<TwinCritic<float>::Workspace> data, next, rep, pi;
+  Matrix<float> s_rep, target, grad0, grad1, advantage, weight, bc_grad, value;
+};
+
+Ccrr::Ccrr(const PoceConfig& shared, const CcrrConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
+    : shared_(shared), config_(config), state_dim_(obs_dim + num_costs), action_dim_(action_dim), num_costs_(num_costs), rng_(seed),
+      actor_(state_dim_, action_dim, shared.hidden), scratch_(std::make_unique<Scratch>()) {
+  if (!(config.beta > 0)) throw Error("--ccrr-beta must be positive");
+  actor_.net().init(rng_);
+  actor_adam_ = Adam<float>(shared.actor_lr, actor_.net().params().size());
+  const int B = shared.batch, N = shared.samples;
+  Scratch& s = *scratch_;
+  for (int c = 0; c < 1 + 2 * num_costs; ++c) {
+    critics_.push_back(std::make_unique<TwinCritic<float>>(state_dim_, action_dim, shared.hidden));
+    targets_.push_back(std::make_unique<TwinCritic<float>>(state_dim_, action_dim, shared.hidden));
+    for (int h = 0; h < 2; ++h) {
+      critics_.back()->head(h).init(rng_);
+      targets_.back()->head(h).params() = critics_.back()->head(h).params();
+      critic_adams_.emplace_back(shared.critic_lr, critics_.back()->head(h).params().size());
+    }
+    s.data.push_back(critics_.back()->workspace(B));
+    s.next.push_back(targets_.back()->workspace(B));
+    s.rep.push_back(critics_.back()->workspace(N * B));
+    s.pi.push_back(critics_.back()->workspace(B));
+  }
+  for (int i = 0; i < 2 * num_costs; ++i) {
+    multiplier_params_.push_back(nn::Vector<float>::Constant(1, static_cast<float>(config.lambda_init)));
+    multiplier_adams_.emplace_back(config.lambda_lr, 1);
+  }
+  s.pi_next = actor_.workspace(B);
+  s.pi_state = actor_.workspace(B);
+  s.pi_rep = actor_.workspace(N * B);
+  s.bc = actor_.workspace(B);
+  s.s_rep.resize(state_dim_, N * B);
+  s.weight.resize(1, B);
+}
+
+Ccrr::~Ccrr() = default;
+
+void Ccrr::fill_normal(Matrix<float>& m) {
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng_.normal());
+}
+
+void Ccrr::update_multiplier(int i, double value, double limit) {
+  // d/d(lambda) of -lambda (J - limit): lambda rises while J is above the limit.
+  nn::Vector<float> grad = nn::Vector<float>::Constant(1, static_cast<float>(-(value - limit)));
+  multiplier_adams_[i].update(multiplier_params_[i], grad);
+  multiplier_params_[i][0] = std::max(0.0f, multiplier_params_[i][0]);
+}
+
+StepStats Ccrr::update(const Batch& b) {
+  Scratch& s = *scratch_;
+  const int B = shared_.batch, N = shared_.samples, critics = 1 + 2 * num_costs_;
+  StepStats stats;
+  // Critics: TD targets at a' ~ pi(s'); rewards and costs discounted, increments not.
+  fill_normal(s.pi_next.eps);
+  actor_.sample(b.next_state, s.pi_next);
+  for (int c = 0; c < critics; ++c) {
+    targets_[c]->forward(b.next_state, s.pi_next.action, s.next[c]);
+    const bool increment = c > 0 && (c - 1) % 2 == 1;
+    const auto signal = c == 0 ? b.reward.row(0) : increment ? b.increment.row((c - 1) / 2) : b.cost.row((c - 1) / 2);
+    const float discount = increment ? 1.0f : static_cast<float>(shared_.gamma);
+    s.target = signal.array() + discount * b.not_terminal.array() * s.next[c].min_q.array();
+    critics_[c]->forward(b.state, b.action, s.data[c]);
+    critics_[c]->q1().zero_grad();
+    critics_[c]->q2().zero_grad();
+    const float l0 = nn::mse_loss<float>(critics_[c]->q(0, s.data[c]), s.target, s.grad0);
+    const float l1 = nn::mse_loss<float>(critics_[c]->q(1, s.data[c]), s.target, s.grad1);
+    critics_[c]->backward(s.grad0, s.grad1, s.data[c]);
+    for (int h = 0; h < 2; ++h) {
+      nn::clip_grad_norm(critics_[c]->head(h).grads(), static_cast<float>(shared_.grad_clip));
+      critic_adams_[2 * c + h].update(critics_[c]->head(h).params(), critics_[c]->head(h).grads());
+    }
+    stats[c == 0 ? "reward_critic_loss" : std::string(increment ? "increment" : "cumulative") + "_critic_" + std::to_string((c - 1) / 2) + "_loss"] =
+        0.5 * (l0 + l1);
+  }
+  // Advantages against V(s) = mean over N policy actions, with the updated critics.
+  for (int n = 0; n < N; ++n) s.s_rep.middleCols(n * B, B) = b.state;
+  fill_normal(s.pi_rep.eps);
+  actor_.sample(s.s_rep, s.pi_rep);
+  fill_normal(s.pi_state.eps);
+  actor_.sample(b.state, s.pi_state);
+  s.weight.setZero();
+  for (int c = 0; c < critics; ++c) {
+    critics_[c]->forward(b.state, b.action, s.data[c]);
+    critics_[c]->forward(s.s_rep, s.pi_rep.action, s.rep[c]);
+    s.value = Eigen::Map<const Matrix<float>>(s.rep[c].min_q.data(), B, N).rowwise().mean().transpose();
+    s.advantage = s.data[c].min_q - s.value;
+    const float coefficient = c == 0 ? 1.0f : -static_cast<float>(multiplier(c - 1));
+    s.weight += coefficient * s.advantage;
+    if (c > 0) {  // the constraint value at the policy's actions drives the multiplier
+      critics_[c]->forward(b.state, s.pi_state.action, s.pi[c]);
+      const bool increment = (c - 1) % 2 == 1;
+      const double limit = increment ? shared_.statewise_limit : shared_.cost_limit;
+      const double value = s.pi[c].min_q.mean();
+      update_multiplier(c - 1, value, limit);
+      stats[std::string(increment ? "lambda_increment_" : "lambda_cumulative_") + std::to_string((c - 1) / 2)] = multiplier(c - 1);
+      stats[std::string(increment ? "j_increment_" : "j_cumulative_") + std::to_string((c - 1) / 2)] = value;
+    }
+  }
+  s.weight = (s.weight.array() / static_cast<float>(config_.beta)).exp().min(1e10f);
+  // Advantage-weighted behaviour cloning.
+  actor_.log_prob_of(b.state, b.action, s.bc);
+  const float loss = nn::weighted_log_likelihood_loss<float>(s.bc.log_prob, s.weight, s.bc_grad);
+  actor_.net().zero_grad();
+  actor_.log_prob_backward(b.state, s.bc_grad, s.bc);
+  nn::clip_grad_norm(actor_.net().grads(), static_cast<float>(shared_.grad_clip));
+  actor_adam_.update(actor_.net().params(), actor_.net().grads());
+  stats["actor_loss"] = loss;
+  stats["mean_weight"] = s.weight.mean();
+  const float tau = static_cast<float>(shared_.tau);
+  for (int c = 0; c < critics; ++c)
+    for (int h = 0; h < 2; ++h) nn::polyak_update(targets_[c]->head(h).params(), critics_[c]->head(h).params(), tau);
+  return stats;
+}
+
+void Ccrr::save(nn::Checkpoint& c) const {
+  nn::put_tensor(c, "actor", actor_.net().params());
+  nn::put_adam(c, "actor", actor_adam_);
+  for (size_t k = 0; k < critics_.size(); ++k)
+    for (int h = 0; h < 2; ++h) {
+      const std::string name = "critic" + std::to_string(k) + "." + std::to_string(h);
+      nn::put_tensor(c, name, critics_[k]->head(h).params());
+      nn::put_tensor(c, name + ".target", targets_[k]->head(h).params());
+      nn::put_adam(c, name, critic_adams_[2 * k + h]);
+    }
+  for (size_t i = 0; i < multiplier_params_.size(); ++i) {
+    nn::put_tensor(c, "multiplier" + std::to_string(i), multiplier_params_[i]);
+    nn::put_adam(c, "multiplier" + std::to_string(i), multiplier_adams_[i]);
+  }
+  nn::put_rng(c, rng_);
+}
+
+void Ccrr::load(const nn::Checkpoint& c) {
+  nn::get_tensor(c, "actor", actor_.net().params());
+  nn::get_adam(c, "actor", actor_adam_);
+  for (size_t k = 0; k < critics_.size(); ++k)
+    for (int h = 0; h < 2; ++h) {
+      const std::string name = "critic" + std::to_string(k) + "." + std::to_string(h);
+      nn::get_tensor(c, name, critics_[k]->head(h).params());
+      nn::get_tensor(c, name + ".target", targets_[k]->head(h).params());
+      nn::get_adam(c, name, critic_adams_[2 * k + h]);
+    }
+  for (size_t i = 0; i < multiplier_params_.size(); ++i) {
+    nn::get_tensor(c, "multiplier" + std::to_string(i), multiplier_params_[i]);
+    nn::get_adam(c, "multiplier" + std::to_string(i), multiplier_adams_[i]);
+  }
+  nn::get_rng(c, rng_);
+}
+
+}  // namespace poce::trainer

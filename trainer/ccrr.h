@@ -1,0 +1,54 @@
+#pragma once
+// C-CRR (OmniSafe's constrained critic-regularised regression) with the paper's second
+// multiplier: advantage-weighted behaviour cloning, w = clamp(exp((A_r - sum_k lambda_k A_c,k
+// - sum_k lambda_D,k A_D,k) / beta), 0, 1e10), advantages against the mean over sampled
+// policy actions; each multiplier learnt by Adam on -lambda (J - limit).
+#include <memory>
+#include <vector>
+
+#include "trainer/algorithm.h"
+#include "trainer/nn/optim.h"
+#include "trainer/nn/twin_critic.h"
+#include "trainer/poce.h"
+
+namespace poce::trainer {
+
+struct CcrrConfig {
+  double beta = 1.0;
+  double lambda_lr = 1e-3, lambda_init = 1.0;
+};
+
+class Ccrr final : public Algorithm {
+ public:
+  Ccrr(const PoceConfig& shared, const CcrrConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed);
+  ~Ccrr() override;
+  std::string name() const override { return "ccrr"; }
+  StepStats update(const Batch& batch) override;
+  const nn::TanhGaussianPolicy<float>& policy() const override { return actor_; }
+  void save(nn::Checkpoint& checkpoint) const override;
+  void load(const nn::Checkpoint& checkpoint) override;
+
+  // The multipliers: [2k] for the cumulative cost k, [2k + 1] for its increments.
+  double multiplier(int i) const { return std::max(0.0f, multiplier_params_[i][0]); }
+  // One multiplier step for the constraint value J of multiplier i; public for tests.
+  void update_multiplier(int i, double value, double limit);
+
+ private:
+  struct Scratch;
+  void fill_normal(Matrix<float>& m);
+
+  PoceConfig shared_;
+  CcrrConfig config_;
+  int state_dim_, action_dim_, num_costs_;
+  Rng rng_;
+  nn::TanhGaussianPolicy<float> actor_;
+  // [0] reward, then per cost k: [1 + 2k] cumulative, [2 + 2k] increment.
+  std::vector<std::unique_ptr<nn::TwinCritic<float>>> critics_, targets_;
+  std::vector<nn::Adam<float>> critic_adams_;  // two per critic
+  nn::Adam<float> actor_adam_;
+  std::vector<nn::Vector<float>> multiplier_params_;
+  std::vector<nn::Adam<float>> multiplier_adams_;
+  std::unique_ptr<Scratch> scratch_;
+};
+
+}  // namespace poce::trainer
