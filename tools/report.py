@@ -145,8 +145,12 @@ def main(argv=None):
     # the settings that differ (seeds, data and the task aside).
     for algo in {r["algo"] for r in runs}:
         same = [r for r in runs if r["algo"] == algo]
-        keys = sorted(k for k in set().union(*(r["config"] for r in same))
-                      if k not in ("seed", "data", "task", "threads") and len({r["config"].get(k) for r in same}) > 1)
+        keys = set()
+        for dataset in {r["dataset"] for r in same}:  # what differs between runs on one dataset
+            group = [r for r in same if r["dataset"] == dataset]
+            keys |= {k for k in set().union(*(r["config"] for r in group))
+                     if k not in ("seed", "data", "task", "threads", "out") and len({r["config"].get(k) for r in group}) > 1}
+        keys = sorted(keys)
         for r in same:
             if keys:
                 r["algo"] = algo + " (" + ", ".join(f"{k}={r['config'].get(k)}" for k in keys) + ")"
