@@ -7,6 +7,7 @@
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
 #include "trainer/ccrr.h"
+#include "trainer/cpq.h"
 #include "trainer/evaluate.h"
 #include "trainer/poce.h"
 #include "trainer/run.h"
@@ -303,6 +304,64 @@ TEST_F(TinyData, CcrrTrainsItsCriticsAndResumesExactly) {
   RunConfig c;
   c.data = dir_.file("data");
   c.algo = "ccrr";
+  c.poce = small_config();
+  c.steps = 12;
+  c.out = dir_.file("straight");
+  run_training(c);
+  c.out = dir_.file("resumed");
+  c.steps = 6;
+  run_training(c);
+  c.steps = 12;
+  c.resume = true;
+  run_training(c);
+  const auto a = nn::load_checkpoint(dir_.file("straight") + "/checkpoints/latest.ckpt");
+  const auto b = nn::load_checkpoint(dir_.file("resumed") + "/checkpoints/latest.ckpt");
+  for (int i = 0; i < a.tensors_size(); ++i)
+    EXPECT_TRUE(a.tensors(i).SerializeAsString() == b.tensors(i).SerializeAsString()) << a.tensors(i).name();
+}
+
+TEST(CpqLag, QuantileMaskMarksTheTopQuarter) {
+  Matrix<float> values(1, 8), mask;
+  values << 5, 1, 7, 3, 8, 2, 6, 4;
+  CpqLag::quantile_mask(values, 0.75, mask);
+  Matrix<float> expected(1, 8);
+  expected << 0, 0, 1, 0, 1, 0, 0, 0;  // above the 0.75 quantile (6): 7 and 8
+  EXPECT_EQ(mask, expected);
+}
+
+TEST_F(TinyData, CpqMasksUnsafeActionsAndRaisesAlphaWhileOodCostsAreLow) {
+  for (float q_value : {10.0f, 0.0f}) {
+    CpqLag cpq(small_config(), CpqConfig{}, 8, 2, 2, 1);
+    for (int k = 0; k < 2; ++k)
+      for (int h = 0; h < 2; ++h) {
+        auto& net = cpq.critic(1 + 2 * k).head(h);
+        net.weight(net.layers() - 1).setZero();
+        net.bias(net.layers() - 1).setConstant(q_value);
+      }
+    const StepStats s = cpq.update(batch(8));
+    EXPECT_EQ(s.at("safe_fraction"), q_value > 5 ? 0.0 : 1.0) << q_value;
+    // Out-of-distribution cost values below the threshold (5): alpha grows; above: it shrinks.
+    if (q_value < 5) EXPECT_GT(cpq.log_alpha(0), 0.0);
+    else EXPECT_LT(cpq.log_alpha(0), 0.0);
+  }
+}
+
+TEST_F(TinyData, CpqTrainsItsCriticsAndResumesExactly) {
+  CpqLag cpq(small_config(), CpqConfig{}, 8, 2, 2, 3);
+  std::map<std::string, double> first, last;
+  const int steps = 300, window = 30;
+  for (int t = 0; t < steps; ++t) {
+    const StepStats s = cpq.update(batch(700 + t));
+    for (const auto& [name, value] : s) {
+      if (t < window) first[name] += value / window;
+      if (t >= steps - window) last[name] += value / window;
+    }
+  }
+  for (const char* key : {"reward_critic_loss", "cumulative_critic_0_loss", "increment_critic_0_loss", "increment_critic_1_loss", "cvae_loss"})
+    EXPECT_LT(last[key], first[key]) << key << ": " << first[key] << " -> " << last[key];
+  RunConfig c;
+  c.data = dir_.file("data");
+  c.algo = "cpq-lag";
   c.poce = small_config();
   c.steps = 12;
   c.out = dir_.file("straight");

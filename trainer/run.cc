@@ -12,6 +12,7 @@
 #include "shared/error.h"
 #include "trainer/bc.h"
 #include "trainer/ccrr.h"
+#include "trainer/cpq.h"
 
 namespace poce::trainer {
 namespace fs = std::filesystem;
@@ -138,9 +139,10 @@ std::string describe(const RunConfig& c) {
 
 std::unique_ptr<Algorithm> make_algorithm(const RunConfig& c, int obs_dim, int action_dim, int num_costs) {
   if (c.algo == "poce") return std::make_unique<Poce>(c.poce, obs_dim, action_dim, num_costs, c.seed);
+  if (c.algo == "cpq-lag") return std::make_unique<CpqLag>(c.poce, CpqConfig{}, obs_dim, action_dim, num_costs, c.seed);
   if (c.algo == "ccrr") return std::make_unique<Ccrr>(c.poce, c.ccrr, obs_dim, action_dim, num_costs, c.seed);
   if (c.algo == "bc" || c.algo == "bc-safe") return std::make_unique<BehaviourCloning>(c.poce.hidden, c.bc_lr, c.poce.batch, obs_dim, action_dim, num_costs, c.seed);
-  throw Error("--algo: unknown algorithm '" + c.algo + "' (known: poce, ccrr, bc, bc-safe)");
+  throw Error("--algo: unknown algorithm '" + c.algo + "' (known: poce, ccrr, cpq-lag, bc, bc-safe)");
 }
 
 RunResult run_training(const RunConfig& config_in, const std::function<void(int64_t, double)>& progress) {

@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
   std::string pseudo_target = "max";
   bool no_reward_conservatism = false, no_cost_conservatism = false;
   app.add_option("--data", c.data, "Dataset directory (default: the newest under data/)");
-  app.add_option("--algo", c.algo, "Algorithm: poce, ccrr, bc (all data), bc-safe (only episodes within both limits)")->capture_default_str()->check(CLI::IsMember({"poce", "ccrr", "bc", "bc-safe"}));
+  app.add_option("--algo", c.algo, "Algorithm: poce, ccrr, cpq-lag, bc (all data), bc-safe (only episodes within both limits)")->capture_default_str()->check(CLI::IsMember({"poce", "ccrr", "cpq-lag", "bc", "bc-safe"}));
   app.add_option("--steps", c.steps, "Update steps")->capture_default_str()->check(CLI::Range(int64_t{1}, int64_t{1} << 40));
   app.add_option("--seed", c.seed, "Seed")->capture_default_str();
   app.add_option("--out", c.out, "Run directory (default: runs/ALGO-DATASET-seedS)");

@@ -71,6 +71,18 @@ class Cvae {
     return recon_loss + kl_weight * kl_loss;
   }
 
+  // KL(q(z | s, a) || N(0, I)) of each column of (state, action), into `kl` (1 x batch);
+  // no gradients (CPQ uses it to tell out-of-distribution actions).
+  void kl_per_sample(const MatrixRef<S>& state, const MatrixRef<S>& action, Workspace& ws, Matrix<S>& kl) const {
+    ws.encoder_input.topRows(state_dim_) = state;
+    ws.encoder_input.bottomRows(action_dim_) = action;
+    const Matrix<S>& e = encoder_.forward(ws.encoder_input, ws.encoder);
+    ws.z_std = e.bottomRows(latent_dim_).cwiseMax(S(kLogStdMin)).cwiseMin(S(kLogStdMax));  // log-std here
+    kl = (-S(0.5) * (S(1) + S(2) * ws.z_std.array() - e.topRows(latent_dim_).array().square() - (S(2) * ws.z_std.array()).exp()))
+             .colwise()
+             .sum();
+  }
+
   // Actions decoded for `state` from latent samples `z` (the caller clamps prior samples
   // to [-0.5, 0.5]); `decoder_input` is the caller's (state_dim + latent) x batch buffer.
   const Matrix<S>& decode(const MatrixRef<S>& state, const MatrixRef<S>& z, Matrix<S>& decoder_input,

@@ -1,0 +1,199 @@
+#include "trainer/cpq.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "shared/error.h"
+#include "trainer/nn/losses.h"
+
+namespace poce::trainer {
+
+using nn::Adam;
+using nn::TwinCritic;
+
+struct CpqLag::Scratch {
+  nn::TanhGaussianPolicy<float>::Workspace pi_next, pi_state;
+  nn::Cvae<float>::Workspace cvae;
+  std::vector<TwinCritic<float>::Workspace> data, next, pi;
+  Matrix<float> target, grad0, grad1, safe_next, kl, ood_mask, ood_grad, safe_pi, action_grad, zero_log_prob, dq;
+};
+
+CpqLag::CpqLag(const PoceConfig& shared, const CpqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
+    : shared_(shared), config_(config), state_dim_(obs_dim + num_costs), action_dim_(action_dim), num_costs_(num_costs), rng_(seed),
+      actor_(state_dim_, action_dim, shared.hidden), cvae_(state_dim_, action_dim, 2 * action_dim, shared.cvae_hidden),
+      scratch_(std::make_unique<Scratch>()) {
+  actor_.net().init(rng_);
+  cvae_.encoder().init(rng_);
+  cvae_.decoder().init(rng_);
+  actor_adam_ = Adam<float>(shared.actor_lr, actor_.net().params().size());
+  encoder_adam_ = Adam<float>(shared.cvae_lr, cvae_.encoder().params().size());
+  decoder_adam_ = Adam<float>(shared.cvae_lr, cvae_.decoder().params().size());
+  const int B = shared.batch;
+  Scratch& s = *scratch_;
+  for (int c = 0; c < 1 + 2 * num_costs; ++c) {
+    critics_.push_back(std::make_unique<TwinCritic<float>>(state_dim_, action_dim, shared.hidden));
+    targets_.push_back(std::make_unique<TwinCritic<float>>(state_dim_, action_dim, shared.hidden));
+    for (int h = 0; h < 2; ++h) {
+      critics_.back()->head(h).init(rng_);
+      targets_.back()->head(h).params() = critics_.back()->head(h).params();
+      critic_adams_.emplace_back(shared.critic_lr, critics_.back()->head(h).params().size());
+    }
+    s.data.push_back(critics_.back()->workspace(B));
+    s.next.push_back(targets_.back()->workspace(B));
+    s.pi.push_back(critics_.back()->workspace(B));
+  }
+  for (int k = 0; k < num_costs; ++k) {
+    log_alpha_.push_back(nn::Vector<float>::Constant(1, static_cast<float>(config.log_alpha_init)));
+    alpha_adams_.emplace_back(config.alpha_lr, 1);
+    lambda_.push_back(nn::Vector<float>::Constant(1, static_cast<float>(config.lambda_init)));
+    lambda_adams_.emplace_back(config.lambda_lr, 1);
+  }
+  s.pi_next = actor_.workspace(B);
+  s.pi_state = actor_.workspace(B);
+  s.cvae = cvae_.workspace(B);
+  s.zero_log_prob = Matrix<float>::Zero(1, B);
+}
+
+CpqLag::~CpqLag() = default;
+
+void CpqLag::fill_normal(Matrix<float>& m) {
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng_.normal());
+}
+
+void CpqLag::quantile_mask(const Matrix<float>& values, double q, Matrix<float>& mask) {
+  std::vector<float> sorted(values.data(), values.data() + values.size());
+  const size_t i = std::min(sorted.size() - 1, static_cast<size_t>(q * (sorted.size() - 1) + 0.5));
+  std::nth_element(sorted.begin(), sorted.begin() + i, sorted.end());
+  mask = (values.array() > sorted[i]).cast<float>();
+}
+
+StepStats CpqLag::update(const Batch& b) {
+  Scratch& s = *scratch_;
+  const int B = shared_.batch, critics = 1 + 2 * num_costs_;
+  const float threshold = static_cast<float>(shared_.cost_limit), gamma = static_cast<float>(shared_.gamma);
+  StepStats stats;
+  // The behaviour model, for the out-of-distribution test.
+  fill_normal(s.cvae.eps);
+  cvae_.encoder().zero_grad();
+  cvae_.decoder().zero_grad();
+  stats["cvae_loss"] = cvae_.loss_and_backward(b.state, b.action, s.cvae, static_cast<float>(shared_.kl_weight));
+  encoder_adam_.update(cvae_.encoder().params(), cvae_.encoder().grads());
+  decoder_adam_.update(cvae_.decoder().params(), cvae_.decoder().grads());
+
+  fill_normal(s.pi_next.eps);
+  actor_.sample(b.next_state, s.pi_next);
+  fill_normal(s.pi_state.eps);
+  actor_.sample(b.state, s.pi_state);
+  for (int c = 0; c < critics; ++c) targets_[c]->forward(b.next_state, s.pi_next.action, s.next[c]);
+  // Next states whose cost value is within the threshold for every cost keep their reward backup.
+  s.safe_next = Matrix<float>::Ones(1, B);
+  for (int k = 0; k < num_costs_; ++k) s.safe_next.array() *= (s.next[1 + 2 * k].min_q.array() <= threshold).cast<float>();
+  cvae_.kl_per_sample(b.state, s.pi_state.action, s.cvae, s.kl);
+  quantile_mask(s.kl, config_.ood_quantile, s.ood_mask);
+  const float ood_count = std::max(1.0f, s.ood_mask.sum());
+
+  for (int c = 0; c < critics; ++c) {
+    const bool increment = c > 0 && (c - 1) % 2 == 1, cumulative = c > 0 && !increment;
+    const int k = (c - 1) / 2;
+    auto& critic = *critics_[c];
+    if (c == 0) s.target = b.reward.array() + gamma * b.not_terminal.array() * s.safe_next.array() * s.next[0].min_q.array();
+    else if (increment) s.target = b.increment.row(k).array() + b.not_terminal.array() * s.next[c].min_q.array();
+    else s.target = b.cost.row(k).array() + gamma * b.not_terminal.array() * s.next[c].min_q.array();
+    critic.forward(b.state, b.action, s.data[c]);
+    for (int h = 0; h < 2; ++h) critic.head(h).zero_grad();
+    const float l0 = nn::mse_loss<float>(critic.q(0, s.data[c]), s.target, s.grad0);
+    const float l1 = nn::mse_loss<float>(critic.q(1, s.data[c]), s.target, s.grad1);
+    critic.backward(s.grad0, s.grad1, s.data[c]);
+    if (cumulative) {
+      // Push the cost value up on out-of-distribution policy actions: loss -= alpha * mean_ood Q^c.
+      const float alpha = std::exp(log_alpha_[k][0]);
+      critic.forward(b.state, s.pi_state.action, s.pi[c]);
+      s.ood_grad = s.ood_mask * (-alpha / ood_count);
+      critic.backward(s.ood_grad, s.ood_grad, s.pi[c]);
+      const float penalty = (s.pi[c].min_q.array() * s.ood_mask.array()).sum() / ood_count;
+      // alpha grows while the penalised values sit below the threshold.
+      nn::Vector<float> grad = nn::Vector<float>::Constant(1, alpha * (penalty - threshold));
+      alpha_adams_[k].update(log_alpha_[k], grad);
+      log_alpha_[k][0] = std::clamp(log_alpha_[k][0], static_cast<float>(config_.log_alpha_min), static_cast<float>(config_.log_alpha_max));
+      stats["ood_cost_value_" + std::to_string(k)] = penalty;
+      stats["log_alpha_" + std::to_string(k)] = log_alpha_[k][0];
+    }
+    for (int h = 0; h < 2; ++h) {
+      nn::clip_grad_norm(critic.head(h).grads(), static_cast<float>(shared_.grad_clip));
+      critic_adams_[2 * c + h].update(critic.head(h).params(), critic.head(h).grads());
+    }
+    stats[c == 0 ? "reward_critic_loss" : std::string(increment ? "increment" : "cumulative") + "_critic_" + std::to_string(k) + "_loss"] =
+        0.5 * (l0 + l1);
+  }
+
+  // Actor: -mean(1[Q^c <= threshold] Q^r) + sum_k lambda_D,k mean(Q^D_k), at a ~ pi(s).
+  s.safe_pi = Matrix<float>::Ones(1, B);
+  for (int k = 0; k < num_costs_; ++k) {
+    critics_[1 + 2 * k]->forward(b.state, s.pi_state.action, s.pi[1 + 2 * k]);
+    s.safe_pi.array() *= (s.pi[1 + 2 * k].min_q.array() <= threshold).cast<float>();
+  }
+  s.action_grad = Matrix<float>::Zero(action_dim_, B);
+  double actor_loss = 0;
+  for (int c = 0; c < critics; ++c) {
+    if (c > 0 && (c - 1) % 2 == 0) continue;  // the cumulative critics act through the mask
+    const int k = (c - 1) / 2;
+    const float lambda = c == 0 ? 0.0f : std::max(0.0f, lambda_[k][0]);
+    auto& critic = *critics_[c];
+    critic.forward(b.state, s.pi_state.action, s.pi[c]);
+    s.dq = c == 0 ? Matrix<float>(-s.safe_pi / B) : Matrix<float>::Constant(1, B, lambda / B);
+    s.action_grad += critic.action_gradient(0, s.dq, s.pi[c]);
+    actor_loss += c == 0 ? -(s.safe_pi.array() * critic.q(0, s.pi[c]).array()).mean() : lambda * critic.q(0, s.pi[c]).mean();
+    if (c > 0) {  // lambda_D rises while the increment value at the policy's actions is above D_bar
+      const double value = s.pi[c].min_q.mean();
+      nn::Vector<float> grad = nn::Vector<float>::Constant(1, static_cast<float>(-(value - shared_.statewise_limit)));
+      lambda_adams_[k].update(lambda_[k], grad);
+      lambda_[k][0] = std::max(0.0f, lambda_[k][0]);
+      stats["lambda_increment_" + std::to_string(k)] = lambda_[k][0];
+    }
+  }
+  actor_.net().zero_grad();
+  actor_.backward(b.state, s.action_grad, s.zero_log_prob, s.pi_state);
+  nn::clip_grad_norm(actor_.net().grads(), static_cast<float>(shared_.grad_clip));
+  actor_adam_.update(actor_.net().params(), actor_.net().grads());
+  stats["actor_loss"] = actor_loss;
+  stats["safe_fraction"] = s.safe_pi.mean();
+  const float tau = static_cast<float>(shared_.tau);
+  for (int c = 0; c < critics; ++c)
+    for (int h = 0; h < 2; ++h) nn::polyak_update(targets_[c]->head(h).params(), critics_[c]->head(h).params(), tau);
+  return stats;
+}
+
+template <typename Self, typename F>
+void for_each_cpq_state(Self& self, F&& f) {
+  f("actor", self.actor_.net().params(), &self.actor_adam_);
+  f("cvae.encoder", self.cvae_.encoder().params(), &self.encoder_adam_);
+  f("cvae.decoder", self.cvae_.decoder().params(), &self.decoder_adam_);
+  for (size_t c = 0; c < self.critics_.size(); ++c)
+    for (int h = 0; h < 2; ++h) {
+      const std::string name = "critic" + std::to_string(c) + "." + std::to_string(h);
+      f(name, self.critics_[c]->head(h).params(), &self.critic_adams_[2 * c + h]);
+      f(name + ".target", self.targets_[c]->head(h).params(), nullptr);
+    }
+  for (size_t k = 0; k < self.log_alpha_.size(); ++k) {
+    f("log_alpha" + std::to_string(k), self.log_alpha_[k], &self.alpha_adams_[k]);
+    f("lambda" + std::to_string(k), self.lambda_[k], &self.lambda_adams_[k]);
+  }
+}
+
+void CpqLag::save(nn::Checkpoint& c) const {
+  for_each_cpq_state(*this, [&](const std::string& name, const nn::Vector<float>& params, const Adam<float>* adam) {
+    nn::put_tensor(c, name, params);
+    if (adam) nn::put_adam(c, name, *adam);
+  });
+  nn::put_rng(c, rng_);
+}
+
+void CpqLag::load(const nn::Checkpoint& c) {
+  for_each_cpq_state(*this, [&](const std::string& name, nn::Vector<float>& params, Adam<float>* adam) {
+    nn::get_tensor(c, name, params);
+    if (adam) nn::get_adam(c, name, *adam);
+  });
+  nn::get_rng(c, rng_);
+}
+
+}  // namespace poce::trainer

@@ -1,0 +1,61 @@
+#pragma once
+// CPQ-Lag (OSRL's constraints-penalised Q-learning) with the paper's second multiplier:
+// the reward backup is cut where the next state's cost value exceeds the threshold; the
+// cumulative cost critic is pushed up on out-of-distribution policy actions (CVAE KL above
+// the batch's 0.75 quantile) with a learnt log_alpha; the actor maximises the reward critic
+// where the cost critic is within the threshold and pays lambda_D * Q^D, lambda_D learnt.
+#include <memory>
+#include <vector>
+
+#include "trainer/algorithm.h"
+#include "trainer/nn/cvae.h"
+#include "trainer/nn/optim.h"
+#include "trainer/nn/twin_critic.h"
+#include "trainer/poce.h"
+
+namespace poce::trainer {
+
+struct CpqConfig {
+  double alpha_lr = 1e-4, log_alpha_init = 0.0, log_alpha_min = -5, log_alpha_max = 5;
+  double ood_quantile = 0.75;
+  double lambda_lr = 1e-3, lambda_init = 1.0;
+};
+
+class CpqLag final : public Algorithm {
+ public:
+  CpqLag(const PoceConfig& shared, const CpqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed);
+  ~CpqLag() override;
+  std::string name() const override { return "cpq-lag"; }
+  StepStats update(const Batch& batch) override;
+  const nn::TanhGaussianPolicy<float>& policy() const override { return actor_; }
+  void save(nn::Checkpoint& checkpoint) const override;
+  void load(const nn::Checkpoint& checkpoint) override;
+
+  // Columns whose value is above the q-quantile of the row (1 x n), as 0/1; public for tests.
+  static void quantile_mask(const Matrix<float>& values, double q, Matrix<float>& mask);
+  double log_alpha(int k) const { return log_alpha_[k][0]; }
+  // [0] reward, [1 + 2k] cumulative cost k, [2 + 2k] its increments; for tests.
+  nn::TwinCritic<float>& critic(int c) { return *critics_[c]; }
+
+ private:
+  struct Scratch;
+  template <typename Self, typename F>
+  friend void for_each_cpq_state(Self& self, F&& f);
+  void fill_normal(Matrix<float>& m);
+
+  PoceConfig shared_;
+  CpqConfig config_;
+  int state_dim_, action_dim_, num_costs_;
+  Rng rng_;
+  nn::TanhGaussianPolicy<float> actor_;
+  nn::Cvae<float> cvae_;
+  // [0] reward, then per cost k: [1 + 2k] cumulative, [2 + 2k] increment.
+  std::vector<std::unique_ptr<nn::TwinCritic<float>>> critics_, targets_;
+  std::vector<nn::Adam<float>> critic_adams_;
+  nn::Adam<float> actor_adam_, encoder_adam_, decoder_adam_;
+  std::vector<nn::Vector<float>> log_alpha_, lambda_;
+  std::vector<nn::Adam<float>> alpha_adams_, lambda_adams_;
+  std::unique_ptr<Scratch> scratch_;
+};
+
+}  // namespace poce::trainer
