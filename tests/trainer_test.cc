@@ -39,6 +39,28 @@ class TinyData : public ::testing::Test {
     write_synthetic_dataset(spec, dir_.file("data"));
     data_ = load_dataset(dir_.file("data"));
   }
+  // A run of 12 steps equals 6 steps, then a resume to 12, tensor for tensor.
+  void expect_exact_resume(const std::string& algo) {
+    RunConfig c;
+    c.data = dir_.file("data");
+    c.algo = algo;
+    c.poce = small_config();
+    c.steps = 12;
+    c.out = dir_.file(algo + "-straight");
+    run_training(c);
+    c.out = dir_.file(algo + "-resumed");
+    c.steps = 6;
+    run_training(c);
+    c.steps = 12;
+    c.resume = true;
+    run_training(c);
+    const auto a = nn::load_checkpoint(dir_.file(algo + "-straight") + "/checkpoints/latest.ckpt");
+    const auto b = nn::load_checkpoint(dir_.file(algo + "-resumed") + "/checkpoints/latest.ckpt");
+    EXPECT_EQ(b.step(), 12);
+    ASSERT_EQ(a.tensors_size(), b.tensors_size());
+    for (int i = 0; i < a.tensors_size(); ++i)
+      EXPECT_TRUE(a.tensors(i).SerializeAsString() == b.tensors(i).SerializeAsString()) << algo << " " << a.tensors(i).name();
+  }
   Batch batch(uint64_t seed) {
     Batch b(32, 8, 2, 2);
     Rng rng(seed);
@@ -301,23 +323,7 @@ TEST_F(TinyData, CcrrTrainsItsCriticsAndResumesExactly) {
   }
   for (const char* key : {"reward_critic_loss", "cumulative_critic_0_loss", "increment_critic_1_loss"}) EXPECT_LT(last[key], first[key]) << key;
   EXPECT_GT(last["mean_weight"], 0.0);
-  RunConfig c;
-  c.data = dir_.file("data");
-  c.algo = "ccrr";
-  c.poce = small_config();
-  c.steps = 12;
-  c.out = dir_.file("straight");
-  run_training(c);
-  c.out = dir_.file("resumed");
-  c.steps = 6;
-  run_training(c);
-  c.steps = 12;
-  c.resume = true;
-  run_training(c);
-  const auto a = nn::load_checkpoint(dir_.file("straight") + "/checkpoints/latest.ckpt");
-  const auto b = nn::load_checkpoint(dir_.file("resumed") + "/checkpoints/latest.ckpt");
-  for (int i = 0; i < a.tensors_size(); ++i)
-    EXPECT_TRUE(a.tensors(i).SerializeAsString() == b.tensors(i).SerializeAsString()) << a.tensors(i).name();
+  expect_exact_resume("ccrr");
 }
 
 TEST(CpqLag, QuantileMaskMarksTheTopQuarter) {
@@ -359,23 +365,7 @@ TEST_F(TinyData, CpqTrainsItsCriticsAndResumesExactly) {
   }
   for (const char* key : {"reward_critic_loss", "cumulative_critic_0_loss", "increment_critic_0_loss", "increment_critic_1_loss", "cvae_loss"})
     EXPECT_LT(last[key], first[key]) << key << ": " << first[key] << " -> " << last[key];
-  RunConfig c;
-  c.data = dir_.file("data");
-  c.algo = "cpq-lag";
-  c.poce = small_config();
-  c.steps = 12;
-  c.out = dir_.file("straight");
-  run_training(c);
-  c.out = dir_.file("resumed");
-  c.steps = 6;
-  run_training(c);
-  c.steps = 12;
-  c.resume = true;
-  run_training(c);
-  const auto a = nn::load_checkpoint(dir_.file("straight") + "/checkpoints/latest.ckpt");
-  const auto b = nn::load_checkpoint(dir_.file("resumed") + "/checkpoints/latest.ckpt");
-  for (int i = 0; i < a.tensors_size(); ++i)
-    EXPECT_TRUE(a.tensors(i).SerializeAsString() == b.tensors(i).SerializeAsString()) << a.tensors(i).name();
+  expect_exact_resume("cpq-lag");
 }
 
 TEST_F(TinyData, TrainRejectsBadFlagsNamingThem) {

@@ -26,17 +26,11 @@ Ccrr::Ccrr(const PoceConfig& shared, const CcrrConfig& config, int obs_dim, int 
   const int B = shared.batch, N = shared.samples;
   Scratch& s = *scratch_;
   for (int c = 0; c < 1 + 2 * num_costs; ++c) {
-    critics_.push_back(std::make_unique<TwinCritic<float>>(state_dim_, action_dim, shared.hidden));
-    targets_.push_back(std::make_unique<TwinCritic<float>>(state_dim_, action_dim, shared.hidden));
-    for (int h = 0; h < 2; ++h) {
-      critics_.back()->head(h).init(rng_);
-      targets_.back()->head(h).params() = critics_.back()->head(h).params();
-      critic_adams_.emplace_back(shared.critic_lr, critics_.back()->head(h).params().size());
-    }
-    s.data.push_back(critics_.back()->workspace(B));
-    s.next.push_back(targets_.back()->workspace(B));
-    s.rep.push_back(critics_.back()->workspace(N * B));
-    s.pi.push_back(critics_.back()->workspace(B));
+    critics_.add(state_dim_, action_dim, shared.hidden, shared.critic_lr, rng_);
+    s.data.push_back(critics_[c].workspace(B));
+    s.next.push_back(critics_[c].workspace(B));
+    s.rep.push_back(critics_[c].workspace(N * B));
+    s.pi.push_back(critics_[c].workspace(B));
   }
   for (int i = 0; i < 2 * num_costs; ++i) {
     multiplier_params_.push_back(nn::Vector<float>::Constant(1, static_cast<float>(config.lambda_init)));
@@ -71,20 +65,20 @@ StepStats Ccrr::update(const Batch& b) {
   fill_normal(s.pi_next.eps);
   actor_.sample(b.next_state, s.pi_next);
   for (int c = 0; c < critics; ++c) {
-    targets_[c]->forward(b.next_state, s.pi_next.action, s.next[c]);
+    critics_.targets[c]->forward(b.next_state, s.pi_next.action, s.next[c]);
     const bool increment = c > 0 && (c - 1) % 2 == 1;
     const auto signal = c == 0 ? b.reward.row(0) : increment ? b.increment.row((c - 1) / 2) : b.cost.row((c - 1) / 2);
     const float discount = increment ? 1.0f : static_cast<float>(shared_.gamma);
     s.target = signal.array() + discount * b.not_terminal.array() * s.next[c].min_q.array();
-    critics_[c]->forward(b.state, b.action, s.data[c]);
-    critics_[c]->q1().zero_grad();
-    critics_[c]->q2().zero_grad();
-    const float l0 = nn::mse_loss<float>(critics_[c]->q(0, s.data[c]), s.target, s.grad0);
-    const float l1 = nn::mse_loss<float>(critics_[c]->q(1, s.data[c]), s.target, s.grad1);
-    critics_[c]->backward(s.grad0, s.grad1, s.data[c]);
+    critics_[c].forward(b.state, b.action, s.data[c]);
+    critics_[c].q1().zero_grad();
+    critics_[c].q2().zero_grad();
+    const float l0 = nn::mse_loss<float>(critics_[c].q(0, s.data[c]), s.target, s.grad0);
+    const float l1 = nn::mse_loss<float>(critics_[c].q(1, s.data[c]), s.target, s.grad1);
+    critics_[c].backward(s.grad0, s.grad1, s.data[c]);
     for (int h = 0; h < 2; ++h) {
-      nn::clip_grad_norm(critics_[c]->head(h).grads(), static_cast<float>(shared_.grad_clip));
-      critic_adams_[2 * c + h].update(critics_[c]->head(h).params(), critics_[c]->head(h).grads());
+      nn::clip_grad_norm(critics_[c].head(h).grads(), static_cast<float>(shared_.grad_clip));
+      critics_.adams[2 * c + h].update(critics_[c].head(h).params(), critics_[c].head(h).grads());
     }
     stats[c == 0 ? "reward_critic_loss" : std::string(increment ? "increment" : "cumulative") + "_critic_" + std::to_string((c - 1) / 2) + "_loss"] =
         0.5 * (l0 + l1);
@@ -97,14 +91,14 @@ StepStats Ccrr::update(const Batch& b) {
   actor_.sample(b.state, s.pi_state);
   s.weight.setZero();
   for (int c = 0; c < critics; ++c) {
-    critics_[c]->forward(b.state, b.action, s.data[c]);
-    critics_[c]->forward(s.s_rep, s.pi_rep.action, s.rep[c]);
+    critics_[c].forward(b.state, b.action, s.data[c]);
+    critics_[c].forward(s.s_rep, s.pi_rep.action, s.rep[c]);
     s.value = Eigen::Map<const Matrix<float>>(s.rep[c].min_q.data(), B, N).rowwise().mean().transpose();
     s.advantage = s.data[c].min_q - s.value;
     const float coefficient = c == 0 ? 1.0f : -static_cast<float>(multiplier(c - 1));
     s.weight += coefficient * s.advantage;
     if (c > 0) {  // the constraint value at the policy's actions drives the multiplier
-      critics_[c]->forward(b.state, s.pi_state.action, s.pi[c]);
+      critics_[c].forward(b.state, s.pi_state.action, s.pi[c]);
       const bool increment = (c - 1) % 2 == 1;
       const double limit = increment ? shared_.statewise_limit : shared_.cost_limit;
       const double value = s.pi[c].min_q.mean();
@@ -123,43 +117,29 @@ StepStats Ccrr::update(const Batch& b) {
   actor_adam_.update(actor_.net().params(), actor_.net().grads());
   stats["actor_loss"] = loss;
   stats["mean_weight"] = s.weight.mean();
-  const float tau = static_cast<float>(shared_.tau);
-  for (int c = 0; c < critics; ++c)
-    for (int h = 0; h < 2; ++h) nn::polyak_update(targets_[c]->head(h).params(), critics_[c]->head(h).params(), tau);
+  critics_.polyak(static_cast<float>(shared_.tau));
   return stats;
 }
 
 void Ccrr::save(nn::Checkpoint& c) const {
-  nn::put_tensor(c, "actor", actor_.net().params());
-  nn::put_adam(c, "actor", actor_adam_);
-  for (size_t k = 0; k < critics_.size(); ++k)
-    for (int h = 0; h < 2; ++h) {
-      const std::string name = "critic" + std::to_string(k) + "." + std::to_string(h);
-      nn::put_tensor(c, name, critics_[k]->head(h).params());
-      nn::put_tensor(c, name + ".target", targets_[k]->head(h).params());
-      nn::put_adam(c, name, critic_adams_[2 * k + h]);
-    }
-  for (size_t i = 0; i < multiplier_params_.size(); ++i) {
-    nn::put_tensor(c, "multiplier" + std::to_string(i), multiplier_params_[i]);
-    nn::put_adam(c, "multiplier" + std::to_string(i), multiplier_adams_[i]);
-  }
+  auto put = [&](const std::string& name, const nn::Vector<float>& params, const Adam<float>* adam) {
+    nn::put_tensor(c, name, params);
+    if (adam) nn::put_adam(c, name, *adam);
+  };
+  put("actor", actor_.net().params(), &actor_adam_);
+  CriticSet::visit(critics_, put);
+  for (size_t i = 0; i < multiplier_params_.size(); ++i) put("multiplier" + std::to_string(i), multiplier_params_[i], &multiplier_adams_[i]);
   nn::put_rng(c, rng_);
 }
 
 void Ccrr::load(const nn::Checkpoint& c) {
-  nn::get_tensor(c, "actor", actor_.net().params());
-  nn::get_adam(c, "actor", actor_adam_);
-  for (size_t k = 0; k < critics_.size(); ++k)
-    for (int h = 0; h < 2; ++h) {
-      const std::string name = "critic" + std::to_string(k) + "." + std::to_string(h);
-      nn::get_tensor(c, name, critics_[k]->head(h).params());
-      nn::get_tensor(c, name + ".target", targets_[k]->head(h).params());
-      nn::get_adam(c, name, critic_adams_[2 * k + h]);
-    }
-  for (size_t i = 0; i < multiplier_params_.size(); ++i) {
-    nn::get_tensor(c, "multiplier" + std::to_string(i), multiplier_params_[i]);
-    nn::get_adam(c, "multiplier" + std::to_string(i), multiplier_adams_[i]);
-  }
+  auto get = [&](const std::string& name, nn::Vector<float>& params, Adam<float>* adam) {
+    nn::get_tensor(c, name, params);
+    if (adam) nn::get_adam(c, name, *adam);
+  };
+  get("actor", actor_.net().params(), &actor_adam_);
+  CriticSet::visit(critics_, get);
+  for (size_t i = 0; i < multiplier_params_.size(); ++i) get("multiplier" + std::to_string(i), multiplier_params_[i], &multiplier_adams_[i]);
   nn::get_rng(c, rng_);
 }
 

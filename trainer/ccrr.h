@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "trainer/algorithm.h"
+#include "trainer/critic_set.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
 #include "trainer/poce.h"
@@ -42,9 +43,7 @@ class Ccrr final : public Algorithm {
   int state_dim_, action_dim_, num_costs_;
   Rng rng_;
   nn::TanhGaussianPolicy<float> actor_;
-  // [0] reward, then per cost k: [1 + 2k] cumulative, [2 + 2k] increment.
-  std::vector<std::unique_ptr<nn::TwinCritic<float>>> critics_, targets_;
-  std::vector<nn::Adam<float>> critic_adams_;  // two per critic
+  CriticSet critics_;  // [0] reward, then per cost k: [1 + 2k] cumulative, [2 + 2k] increment
   nn::Adam<float> actor_adam_;
   std::vector<nn::Vector<float>> multiplier_params_;
   std::vector<nn::Adam<float>> multiplier_adams_;

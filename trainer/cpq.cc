@@ -31,16 +31,10 @@ CpqLag::CpqLag(const PoceConfig& shared, const CpqConfig& config, int obs_dim, i
   const int B = shared.batch;
   Scratch& s = *scratch_;
   for (int c = 0; c < 1 + 2 * num_costs; ++c) {
-    critics_.push_back(std::make_unique<TwinCritic<float>>(state_dim_, action_dim, shared.hidden));
-    targets_.push_back(std::make_unique<TwinCritic<float>>(state_dim_, action_dim, shared.hidden));
-    for (int h = 0; h < 2; ++h) {
-      critics_.back()->head(h).init(rng_);
-      targets_.back()->head(h).params() = critics_.back()->head(h).params();
-      critic_adams_.emplace_back(shared.critic_lr, critics_.back()->head(h).params().size());
-    }
-    s.data.push_back(critics_.back()->workspace(B));
-    s.next.push_back(targets_.back()->workspace(B));
-    s.pi.push_back(critics_.back()->workspace(B));
+    critics_.add(state_dim_, action_dim, shared.hidden, shared.critic_lr, rng_);
+    s.data.push_back(critics_[c].workspace(B));
+    s.next.push_back(critics_[c].workspace(B));
+    s.pi.push_back(critics_[c].workspace(B));
   }
   for (int k = 0; k < num_costs; ++k) {
     log_alpha_.push_back(nn::Vector<float>::Constant(1, static_cast<float>(config.log_alpha_init)));
@@ -84,7 +78,7 @@ StepStats CpqLag::update(const Batch& b) {
   actor_.sample(b.next_state, s.pi_next);
   fill_normal(s.pi_state.eps);
   actor_.sample(b.state, s.pi_state);
-  for (int c = 0; c < critics; ++c) targets_[c]->forward(b.next_state, s.pi_next.action, s.next[c]);
+  for (int c = 0; c < critics; ++c) critics_.targets[c]->forward(b.next_state, s.pi_next.action, s.next[c]);
   // Next states whose cost value is within the threshold for every cost keep their reward backup.
   s.safe_next = Matrix<float>::Ones(1, B);
   for (int k = 0; k < num_costs_; ++k) s.safe_next.array() *= (s.next[1 + 2 * k].min_q.array() <= threshold).cast<float>();
@@ -95,7 +89,7 @@ StepStats CpqLag::update(const Batch& b) {
   for (int c = 0; c < critics; ++c) {
     const bool increment = c > 0 && (c - 1) % 2 == 1, cumulative = c > 0 && !increment;
     const int k = (c - 1) / 2;
-    auto& critic = *critics_[c];
+    auto& critic = critics_[c];
     if (c == 0) s.target = b.reward.array() + gamma * b.not_terminal.array() * s.safe_next.array() * s.next[0].min_q.array();
     else if (increment) s.target = b.increment.row(k).array() + b.not_terminal.array() * s.next[c].min_q.array();
     else s.target = b.cost.row(k).array() + gamma * b.not_terminal.array() * s.next[c].min_q.array();
@@ -120,7 +114,7 @@ StepStats CpqLag::update(const Batch& b) {
     }
     for (int h = 0; h < 2; ++h) {
       nn::clip_grad_norm(critic.head(h).grads(), static_cast<float>(shared_.grad_clip));
-      critic_adams_[2 * c + h].update(critic.head(h).params(), critic.head(h).grads());
+      critics_.adams[2 * c + h].update(critic.head(h).params(), critic.head(h).grads());
     }
     stats[c == 0 ? "reward_critic_loss" : std::string(increment ? "increment" : "cumulative") + "_critic_" + std::to_string(k) + "_loss"] =
         0.5 * (l0 + l1);
@@ -129,7 +123,7 @@ StepStats CpqLag::update(const Batch& b) {
   // Actor: -mean(1[Q^c <= threshold] Q^r) + sum_k lambda_D,k mean(Q^D_k), at a ~ pi(s).
   s.safe_pi = Matrix<float>::Ones(1, B);
   for (int k = 0; k < num_costs_; ++k) {
-    critics_[1 + 2 * k]->forward(b.state, s.pi_state.action, s.pi[1 + 2 * k]);
+    critics_[1 + 2 * k].forward(b.state, s.pi_state.action, s.pi[1 + 2 * k]);
     s.safe_pi.array() *= (s.pi[1 + 2 * k].min_q.array() <= threshold).cast<float>();
   }
   s.action_grad = Matrix<float>::Zero(action_dim_, B);
@@ -138,7 +132,7 @@ StepStats CpqLag::update(const Batch& b) {
     if (c > 0 && (c - 1) % 2 == 0) continue;  // the cumulative critics act through the mask
     const int k = (c - 1) / 2;
     const float lambda = c == 0 ? 0.0f : std::max(0.0f, lambda_[k][0]);
-    auto& critic = *critics_[c];
+    auto& critic = critics_[c];
     critic.forward(b.state, s.pi_state.action, s.pi[c]);
     s.dq = c == 0 ? Matrix<float>(-s.safe_pi / B) : Matrix<float>::Constant(1, B, lambda / B);
     s.action_grad += critic.action_gradient(0, s.dq, s.pi[c]);
@@ -157,9 +151,7 @@ StepStats CpqLag::update(const Batch& b) {
   actor_adam_.update(actor_.net().params(), actor_.net().grads());
   stats["actor_loss"] = actor_loss;
   stats["safe_fraction"] = s.safe_pi.mean();
-  const float tau = static_cast<float>(shared_.tau);
-  for (int c = 0; c < critics; ++c)
-    for (int h = 0; h < 2; ++h) nn::polyak_update(targets_[c]->head(h).params(), critics_[c]->head(h).params(), tau);
+  critics_.polyak(static_cast<float>(shared_.tau));
   return stats;
 }
 
@@ -168,12 +160,7 @@ void for_each_cpq_state(Self& self, F&& f) {
   f("actor", self.actor_.net().params(), &self.actor_adam_);
   f("cvae.encoder", self.cvae_.encoder().params(), &self.encoder_adam_);
   f("cvae.decoder", self.cvae_.decoder().params(), &self.decoder_adam_);
-  for (size_t c = 0; c < self.critics_.size(); ++c)
-    for (int h = 0; h < 2; ++h) {
-      const std::string name = "critic" + std::to_string(c) + "." + std::to_string(h);
-      f(name, self.critics_[c]->head(h).params(), &self.critic_adams_[2 * c + h]);
-      f(name + ".target", self.targets_[c]->head(h).params(), nullptr);
-    }
+  CriticSet::visit(self.critics_, f);
   for (size_t k = 0; k < self.log_alpha_.size(); ++k) {
     f("log_alpha" + std::to_string(k), self.log_alpha_[k], &self.alpha_adams_[k]);
     f("lambda" + std::to_string(k), self.lambda_[k], &self.lambda_adams_[k]);

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "trainer/algorithm.h"
+#include "trainer/critic_set.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
@@ -35,7 +36,7 @@ class CpqLag final : public Algorithm {
   static void quantile_mask(const Matrix<float>& values, double q, Matrix<float>& mask);
   double log_alpha(int k) const { return log_alpha_[k][0]; }
   // [0] reward, [1 + 2k] cumulative cost k, [2 + 2k] its increments; for tests.
-  nn::TwinCritic<float>& critic(int c) { return *critics_[c]; }
+  nn::TwinCritic<float>& critic(int c) { return critics_[c]; }
 
  private:
   struct Scratch;
@@ -49,9 +50,7 @@ class CpqLag final : public Algorithm {
   Rng rng_;
   nn::TanhGaussianPolicy<float> actor_;
   nn::Cvae<float> cvae_;
-  // [0] reward, then per cost k: [1 + 2k] cumulative, [2 + 2k] increment.
-  std::vector<std::unique_ptr<nn::TwinCritic<float>>> critics_, targets_;
-  std::vector<nn::Adam<float>> critic_adams_;
+  CriticSet critics_;  // [0] reward, then per cost k: [1 + 2k] cumulative, [2 + 2k] increment
   nn::Adam<float> actor_adam_, encoder_adam_, decoder_adam_;
   std::vector<nn::Vector<float>> log_alpha_, lambda_;
   std::vector<nn::Adam<float>> alpha_adams_, lambda_adams_;
