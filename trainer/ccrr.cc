@@ -122,10 +122,7 @@ StepStats Ccrr::update(const Batch& b) {
 }
 
 void Ccrr::save(nn::Checkpoint& c) const {
-  auto put = [&](const std::string& name, const nn::Vector<float>& params, const Adam<float>* adam) {
-    nn::put_tensor(c, name, params);
-    if (adam) nn::put_adam(c, name, *adam);
-  };
+  auto put = nn::checkpoint_writer(c);
   put("actor", actor_.net().params(), &actor_adam_);
   CriticSet::visit(critics_, put);
   for (size_t i = 0; i < multiplier_params_.size(); ++i) put("multiplier" + std::to_string(i), multiplier_params_[i], &multiplier_adams_[i]);
@@ -133,10 +130,7 @@ void Ccrr::save(nn::Checkpoint& c) const {
 }
 
 void Ccrr::load(const nn::Checkpoint& c) {
-  auto get = [&](const std::string& name, nn::Vector<float>& params, Adam<float>* adam) {
-    nn::get_tensor(c, name, params);
-    if (adam) nn::get_adam(c, name, *adam);
-  };
+  auto get = nn::checkpoint_reader(c);
   get("actor", actor_.net().params(), &actor_adam_);
   CriticSet::visit(critics_, get);
   for (size_t i = 0; i < multiplier_params_.size(); ++i) get("multiplier" + std::to_string(i), multiplier_params_[i], &multiplier_adams_[i]);

@@ -461,18 +461,12 @@ void for_each_state(Self& self, F&& f) {
 }
 
 void Poce::save(nn::Checkpoint& c) const {
-  for_each_state(*this, [&](const std::string& name, const nn::Vector<float>& params, const Adam<float>* adam) {
-    nn::put_tensor(c, name, params);
-    if (adam) nn::put_adam(c, name, *adam);
-  });
+  for_each_state(*this, nn::checkpoint_writer(c));
   nn::put_rng(c, rng_);
 }
 
 void Poce::load(const nn::Checkpoint& c) {
-  for_each_state(*this, [&](const std::string& name, nn::Vector<float>& params, Adam<float>* adam) {
-    nn::get_tensor(c, name, params);
-    if (adam) nn::get_adam(c, name, *adam);
-  });
+  for_each_state(*this, nn::checkpoint_reader(c));
   nn::get_rng(c, rng_);
 }
 

@@ -22,4 +22,19 @@ void get_tensor(const Checkpoint& c, const std::string& name, Vector<float>& val
 void get_adam(const Checkpoint& c, const std::string& name, Adam<float>& adam);
 void get_rng(const Checkpoint& c, Rng& rng);
 
+// Visitors for an algorithm's list of (name, parameters, optimiser or nullptr): one writes
+// each entry into the checkpoint, the other reads it back.
+inline auto checkpoint_writer(Checkpoint& c) {
+  return [&c](const std::string& name, const Vector<float>& params, const Adam<float>* adam) {
+    put_tensor(c, name, params);
+    if (adam) put_adam(c, name, *adam);
+  };
+}
+inline auto checkpoint_reader(const Checkpoint& c) {
+  return [&c](const std::string& name, Vector<float>& params, Adam<float>* adam) {
+    get_tensor(c, name, params);
+    if (adam) get_adam(c, name, *adam);
+  };
+}
+
 }  // namespace poce::nn
