@@ -11,6 +11,7 @@
 #include "trainer/nn/checkpoint.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/losses.h"
+#include "trainer/nn/perturbation.h"
 #include "trainer/nn/policy.h"
 #include "trainer/nn/twin_critic.h"
 
@@ -157,6 +158,27 @@ TEST(GradientCheck, TwinCriticActionGradient) {
   }
   critic.forward(state, action, ws);
   for (int b = 0; b < 3; ++b) EXPECT_EQ(ws.min_q(0, b), std::min(critic.q(0, ws)(0, b), critic.q(1, ws)(0, b)));
+}
+
+TEST(GradientCheck, PerturbationActorAndItsBound) {
+  Rng rng(6);
+  PerturbationActor<double> actor(4, 3, {8, 8}, 0.05);
+  actor.net().init(rng);
+  auto ws = actor.workspace(40);
+  // Actions near the edges so that some perturbations are cut by the clamp.
+  Md state = random_matrix(rng, 4, 40), action = random_matrix(rng, 3, 40, 2.0).array().tanh(), c = random_matrix(rng, 3, 40);
+  auto loss = [&] { return (actor.forward(state, action, ws).array() * c.array()).sum(); };
+  loss();
+  actor.net().zero_grad();
+  actor.backward(c, ws);
+  const Vd grads = actor.net().grads();
+  expect_gradient(loss, actor.net().params().data(), actor.net().params().size(), grads.data(), "perturbation params");
+  // Whatever the weights, the correction stays within the scale and the action within [-1, 1].
+  actor.net().params() *= 50.0;
+  const Md out = actor.forward(state, action, ws);
+  EXPECT_LE((out - action).cwiseAbs().maxCoeff(), 0.05 + 1e-12);
+  EXPECT_LE(out.cwiseAbs().maxCoeff(), 1.0);
+  EXPECT_GT((out - action).cwiseAbs().maxCoeff(), 0.04);  // and it does move them
 }
 
 TEST(Adam, MatchesHandComputedSteps) {

@@ -38,7 +38,10 @@ class ReportTest(unittest.TestCase):
             svg = ET.parse(os.path.join(out, "curves-D1.svg")).getroot()
             polylines = [e for e in svg.iter() if e.tag.endswith("polyline")]
             self.assertEqual(len(polylines), 3 * 3)  # three methods in three panels
-            self.assertIn("curves-D1.svg", open(os.path.join(out, "index.html")).read())
+            page = open(os.path.join(out, "index.html")).read()
+            self.assertIn("curves-D1.svg", page)
+            self.assertIn("<b>3.00 +- 1.00 *</b>", page)  # the Markdown bold as HTML
+            self.assertNotIn("**", page)
 
     def test_a_run_without_evaluation_is_an_error(self):
         with tempfile.TemporaryDirectory() as root:

@@ -6,6 +6,7 @@
 #include "shared/dataset.h"
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
+#include "trainer/bcq.h"
 #include "trainer/ccrr.h"
 #include "trainer/cpq.h"
 #include "trainer/evaluate.h"
@@ -111,7 +112,7 @@ TEST(ConstraintCheck, AggregatesByMaxMeanOrQuantile) {
   EXPECT_EQ(Poce(c, 8, 2, 1, 0).aggregate(values), 9.0);
   c.per_step_threshold = true;
   c.threshold_horizon = 500;
-  EXPECT_NEAR(Poce(c, 8, 2, 1, 0).cumulative_threshold(), 5.0 * (1 - std::pow(0.99, 500)) / (0.01 * 500), 1e-9);
+  EXPECT_NEAR(c.cumulative_threshold(), 5.0 * (1 - std::pow(0.99, 500)) / (0.01 * 500), 1e-9);
 }
 
 TEST_F(TinyData, TargetsMoveOnlyByPolyakAveraging) {
@@ -120,7 +121,7 @@ TEST_F(TinyData, TargetsMoveOnlyByPolyakAveraging) {
   // Targets start equal to the critics; after one step target = tau * critic_new + (1 - tau) * critic_old.
   const auto old_critic = poce.reward_critic().head(0).params();
   const auto old_cvae = poce.cvae().decoder().params();
-  const auto old_actor = poce.actor().net().params();
+  const auto old_actor = poce.policy().net().params();
   poce.update(batch(4));
   nn::Checkpoint c;
   poce.save(c);
@@ -130,7 +131,7 @@ TEST_F(TinyData, TargetsMoveOnlyByPolyakAveraging) {
   EXPECT_LT((target - expected).cwiseAbs().maxCoeff(), 1e-6f);
   EXPECT_GT((poce.reward_critic().head(0).params() - old_critic).norm(), 0.0f);
   EXPECT_GT((poce.cvae().decoder().params() - old_cvae).norm(), 0.0f);
-  EXPECT_GT((poce.actor().net().params() - old_actor).norm(), 0.0f);
+  EXPECT_GT((poce.policy().net().params() - old_actor).norm(), 0.0f);
 }
 
 TEST_F(TinyData, AblationFlagsChangeExactlyTheirTerm) {
@@ -368,6 +369,94 @@ TEST_F(TinyData, CpqTrainsItsCriticsAndResumesExactly) {
   expect_exact_resume("cpq-lag");
 }
 
+TEST(BcqLag, PidMultiplierRisesAboveTheLimitAndFallsToZeroBelowIt) {
+  PidLagrangian pid;
+  EXPECT_EQ(pid.update(-1.0), 0.0);  // below the limit from the start: no penalty
+  double previous = 0;
+  for (int i = 0; i < 10; ++i) {  // above: the integral term keeps raising it
+    const double lambda = pid.update(2.0);
+    EXPECT_GT(lambda, previous);
+    previous = lambda;
+  }
+  EXPECT_NEAR(previous, 0.1 * 2 + 0.003 * 20, 1e-6);  // KP e + KI I (the derivative is 0 at constant e)
+  double lambda = previous;
+  for (int i = 0; i < 30 && lambda > 0; ++i) lambda = pid.update(-1.0);
+  EXPECT_EQ(lambda, 0.0);
+  EXPECT_EQ(pid.state[0], 0.0f);  // the integral never goes negative
+}
+
+TEST_F(TinyData, BcqMultipliersFollowConstructedCostCriticsAndActionsStayBounded) {
+  for (float q_value : {10.0f, 0.0f}) {
+    BcqLag bcq(small_config(), BcqConfig{}, 8, 2, 2, 1);
+    for (int c = 1; c < 5; ++c)
+      for (int h = 0; h < 2; ++h) {
+        auto& net = bcq.critic(c).head(h);
+        net.weight(net.layers() - 1).setZero();
+        net.bias(net.layers() - 1).setConstant(q_value);
+      }
+    const auto before = bcq.perturbation().net().params();
+    const StepStats s = bcq.update(batch(8));
+    // Above both limits (5 and 0.8) each multiplier is positive; below, zero.
+    for (const char* key : {"lambda_cumulative_0", "lambda_cumulative_1", "lambda_increment_0", "lambda_increment_1"})
+      EXPECT_EQ(s.at(key) > 0, q_value > 5) << key << " " << q_value;
+    EXPECT_GT((bcq.perturbation().net().params() - before).norm(), 0.0f);
+  }
+  BcqLag bcq(small_config(), BcqConfig{}, 8, 2, 2, 1);
+  bcq.perturbation().net().params() *= 100.0f;  // however large the correction wants to be
+  const Batch b = batch(9);
+  Matrix<float> action;
+  bcq.actor().act(b.state, action);
+  EXPECT_LE(action.cwiseAbs().maxCoeff(), 1.0f);
+  Matrix<float> mode;
+  bcq.perturbation().net().params().setZero();  // no correction: the decoder's action itself
+  bcq.actor().act(b.state, mode);
+  EXPECT_LE((action - mode).cwiseAbs().maxCoeff(), 0.05f + 1e-6f);
+  EXPECT_GT((action - mode).cwiseAbs().maxCoeff(), 0.01f);
+}
+
+TEST_F(TinyData, BcqTrainsItsCriticsAndResumesExactly) {
+  BcqLag bcq(small_config(), BcqConfig{}, 8, 2, 2, 3);
+  std::map<std::string, double> first, last;
+  const int steps = 300, window = 30;
+  for (int t = 0; t < steps; ++t) {
+    const StepStats s = bcq.update(batch(900 + t));
+    for (const auto& [name, value] : s) {
+      if (t < window) first[name] += value / window;
+      if (t >= steps - window) last[name] += value / window;
+    }
+  }
+  for (const char* key : {"reward_critic_loss", "cumulative_critic_0_loss", "increment_critic_1_loss", "cvae_loss"})
+    EXPECT_LT(last[key], first[key]) << key << ": " << first[key] << " -> " << last[key];
+  expect_exact_resume("bcq-lag");
+}
+
+TEST_F(TinyData, EvaluateRebuildsEachAlgorithmAndEveryCriticReportsItsValues) {
+  const Batch b = batch(11);
+  for (const std::string algo : {"poce", "bcq-lag", "cpq-lag", "ccrr", "bc"}) {
+    RunConfig c;
+    c.data = dir_.file("data");
+    c.algo = algo;
+    c.poce = small_config();
+    c.bcq.perturbation = 0.2;
+    c.steps = 5;
+    c.out = dir_.file("load-" + algo);
+    run_training(c);
+    // The same algorithm, trained the same way in memory, acts as the loaded one.
+    auto trained = make_algorithm(c, 8, 2, 2);
+    trained->load(nn::load_checkpoint(c.out + "/checkpoints/latest.ckpt"));
+    const LoadedAlgorithm loaded = load_algorithm(c.out + "/checkpoints/latest.ckpt");
+    EXPECT_EQ(loaded.algorithm->name(), algo);
+    EXPECT_EQ(loaded.step, 5);
+    Matrix<float> expected, actual;
+    trained->actor().act(b.state, expected);
+    loaded.algorithm->actor().act(b.state, actual);
+    EXPECT_EQ(expected, actual) << algo;
+    const std::string metrics = testing::read_bytes(c.out + "/metrics.jsonl");
+    for (const char* key : {"q_data_reward", "q_data_cumulative_1", "q_data_increment_1"})
+      EXPECT_EQ(metrics.find(key) != std::string::npos, algo != "bc") << algo << " " << key;
+  }
+}
+
 TEST_F(TinyData, TrainRejectsBadFlagsNamingThem) {
   const std::string train = std::string(POCE_TRAIN_BINARY) + " --out " + dir_.file("cli") + " ";
   for (const auto& [args, expected] : std::vector<std::pair<std::string, std::string>>{
@@ -388,7 +477,8 @@ TEST(Evaluate, RunsTheDeterministicPolicyInTheTask) {
   e.task = "PointGoal";
   e.episodes = 3;
   e.max_steps = 60;
-  const EvalResult r = evaluate_policy(policy, e);
+  GaussianMeanActor actor(policy);
+  const EvalResult r = evaluate_policy(actor, e);
   ASSERT_EQ(r.rewards.size(), 3u);
   for (size_t i = 0; i < 3; ++i) {
     EXPECT_GE(r.violation_rates[i], 0.0);
@@ -396,9 +486,9 @@ TEST(Evaluate, RunsTheDeterministicPolicyInTheTask) {
     EXPECT_LE(r.costs[i], 60.0);
     EXPECT_LE(r.max_costs[i], 1.0);
   }
-  EXPECT_EQ(evaluate_policy(policy, e).rewards, r.rewards);  // deterministic
+  EXPECT_EQ(evaluate_policy(actor, e).rewards, r.rewards);  // deterministic
   e.task = "AntVelocity";
-  EXPECT_THAT(testing::error_of([&] { evaluate_policy(policy, e); }), HasSubstr("do not fit task AntVelocity"));
+  EXPECT_THAT(testing::error_of([&] { evaluate_policy(actor, e); }), HasSubstr("do not fit task AntVelocity"));
 }
 
 }  // namespace

@@ -125,6 +125,15 @@ def curves(dataset, groups, methods):
     return "\n".join(svg) + "\n</svg>\n"
 
 
+def html_cell(text, tag="td"):
+    """A Markdown table cell as HTML: **bold** becomes <b>, numbers align right."""
+    text = text.strip()
+    bold = text.startswith("**") and text.endswith("**") and len(text) > 4
+    body = html.escape(text[2:-2] if bold else text)
+    align = " style='text-align:right'" if text[:1].isdigit() or text[:1] in "-*" else ""
+    return f"<{tag}{align}>{'<b>' + body + '</b>' if bold else body}</{tag}>"
+
+
 def write_atomically(path, text):
     with open(path + ".tmp", "w") as f:
         f.write(text)
@@ -169,10 +178,11 @@ def main(argv=None):
         name = f"curves-{d}.svg"
         write_atomically(os.path.join(args.out, name), curves(d, groups, methods))
         figures.append(name)
-    rows = "".join("<tr>" + "".join(f"<td>{html.escape(c.strip())}</td>" for c in line.strip("|").split("|")) + "</tr>\n"
-                   for line in md.splitlines()[2:] if line.startswith("|") and not line.startswith("| ---"))
+    lines = [line for line in md.splitlines() if line.startswith("|") and not line.startswith("| ---")]
+    rows = "".join("<tr>" + "".join(html_cell(c, "th" if i == 0 else "td") for c in line.strip("|").split("|")) + "</tr>\n"
+                   for i, line in enumerate(lines))
     page = ("<!doctype html><html><head><meta charset='utf-8'><title>POCE-Bullet report</title><style>"
-            "body{font-family:sans-serif} td{padding:2px 8px;border-bottom:1px solid #ddd}</style></head><body>"
+            "body{font-family:sans-serif} td,th{padding:2px 8px;border-bottom:1px solid #ddd} table{border-collapse:collapse}</style></head><body>"
             f"<h1>POCE-Bullet report</h1><p>{html.escape(md.splitlines()[0])}</p><table>{rows}</table>"
             + "".join(f"<h2>{html.escape(f)}</h2><img src='{f}'>" for f in figures) + "</body></html>\n")
     write_atomically(os.path.join(args.out, "index.html"), page)

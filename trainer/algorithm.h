@@ -5,8 +5,8 @@
 #include <string>
 
 #include "trainer/batch.h"
+#include "trainer/evaluate.h"
 #include "trainer/nn/checkpoint.h"
-#include "trainer/nn/policy.h"
 
 namespace poce::trainer {
 
@@ -18,7 +18,7 @@ class Algorithm {
   virtual ~Algorithm() = default;
   virtual std::string name() const = 0;
   virtual StepStats update(const Batch& batch) = 0;
-  virtual const nn::TanhGaussianPolicy<float>& policy() const = 0;
+  virtual Actor& actor() = 0;
   // Mean critic values on the batch's own (s, a), named as the Monte-Carlo returns of
   // run.cc's diagnostics ("reward", "cumulative_K", "increment_K"); none for critic-free methods.
   virtual StepStats critic_values(const Batch& /*batch*/) { return {}; }

@@ -100,7 +100,7 @@ StepStats Ccrr::update(const Batch& b) {
     if (c > 0) {  // the constraint value at the policy's actions drives the multiplier
       critics_[c].forward(b.state, s.pi_state.action, s.pi[c]);
       const bool increment = (c - 1) % 2 == 1;
-      const double limit = increment ? shared_.statewise_limit : shared_.cost_limit;
+      const double limit = increment ? shared_.statewise_limit : shared_.cumulative_threshold();
       const double value = s.pi[c].min_q.mean();
       update_multiplier(c - 1, value, limit);
       stats[std::string(increment ? "lambda_increment_" : "lambda_cumulative_") + std::to_string((c - 1) / 2)] = multiplier(c - 1);
@@ -136,5 +136,7 @@ void Ccrr::load(const nn::Checkpoint& c) {
   for (size_t i = 0; i < multiplier_params_.size(); ++i) get("multiplier" + std::to_string(i), multiplier_params_[i], &multiplier_adams_[i]);
   nn::get_rng(c, rng_);
 }
+
+StepStats Ccrr::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }
 
 }  // namespace poce::trainer

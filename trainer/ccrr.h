@@ -25,9 +25,10 @@ class Ccrr final : public Algorithm {
   ~Ccrr() override;
   std::string name() const override { return "ccrr"; }
   StepStats update(const Batch& batch) override;
-  const nn::TanhGaussianPolicy<float>& policy() const override { return actor_; }
+  Actor& actor() override { return mean_actor_; }
   void save(nn::Checkpoint& checkpoint) const override;
   void load(const nn::Checkpoint& checkpoint) override;
+  StepStats critic_values(const Batch& batch) override;
 
   // The multipliers: [2k] for the cumulative cost k, [2k + 1] for its increments.
   double multiplier(int i) const { return std::max(0.0f, multiplier_params_[i][0]); }
@@ -43,6 +44,7 @@ class Ccrr final : public Algorithm {
   int state_dim_, action_dim_, num_costs_;
   Rng rng_;
   nn::TanhGaussianPolicy<float> actor_;
+  GaussianMeanActor mean_actor_{actor_};
   CriticSet critics_;  // [0] reward, then per cost k: [1 + 2k] cumulative, [2 + 2k] increment
   nn::Adam<float> actor_adam_;
   std::vector<nn::Vector<float>> multiplier_params_;

@@ -64,7 +64,7 @@ void CpqLag::quantile_mask(const Matrix<float>& values, double q, Matrix<float>&
 StepStats CpqLag::update(const Batch& b) {
   Scratch& s = *scratch_;
   const int B = shared_.batch, critics = 1 + 2 * num_costs_;
-  const float threshold = static_cast<float>(shared_.cost_limit), gamma = static_cast<float>(shared_.gamma);
+  const float threshold = static_cast<float>(shared_.cumulative_threshold()), gamma = static_cast<float>(shared_.gamma);
   StepStats stats;
   // The behaviour model, for the out-of-distribution test.
   fill_normal(s.cvae.eps);
@@ -176,5 +176,7 @@ void CpqLag::load(const nn::Checkpoint& c) {
   for_each_cpq_state(*this, nn::checkpoint_reader(c));
   nn::get_rng(c, rng_);
 }
+
+StepStats CpqLag::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }
 
 }  // namespace poce::trainer

@@ -28,9 +28,10 @@ class CpqLag final : public Algorithm {
   ~CpqLag() override;
   std::string name() const override { return "cpq-lag"; }
   StepStats update(const Batch& batch) override;
-  const nn::TanhGaussianPolicy<float>& policy() const override { return actor_; }
+  Actor& actor() override { return mean_actor_; }
   void save(nn::Checkpoint& checkpoint) const override;
   void load(const nn::Checkpoint& checkpoint) override;
+  StepStats critic_values(const Batch& batch) override;
 
   // Columns whose value is above the q-quantile of the row (1 x n), as 0/1; public for tests.
   static void quantile_mask(const Matrix<float>& values, double q, Matrix<float>& mask);
@@ -49,6 +50,7 @@ class CpqLag final : public Algorithm {
   int state_dim_, action_dim_, num_costs_;
   Rng rng_;
   nn::TanhGaussianPolicy<float> actor_;
+  GaussianMeanActor mean_actor_{actor_};
   nn::Cvae<float> cvae_;
   CriticSet critics_;  // [0] reward, then per cost k: [1 + 2k] cumulative, [2 + 2k] increment
   nn::Adam<float> actor_adam_, encoder_adam_, decoder_adam_;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "shared/rng.h"
+#include "trainer/algorithm.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
 
@@ -30,6 +31,18 @@ struct CriticSet {
   void polyak(float tau) {
     for (size_t c = 0; c < critics.size(); ++c)
       for (int h = 0; h < 2; ++h) nn::polyak_update(targets[c]->head(h).params(), critics[c]->head(h).params(), tau);
+  }
+
+  // Mean min-of-twin values on the batch's own (s, a), named as run.cc's Monte-Carlo returns,
+  // for the layout [0] reward, [1 + 2k] cumulative cost k, [2 + 2k] its increments.
+  StepStats values_on_data(const Batch& b, std::vector<nn::TwinCritic<float>::Workspace>& ws) {
+    StepStats values;
+    for (int c = 0; c < size(); ++c) {
+      critics[c]->forward(b.state, b.action, ws[c]);
+      const std::string k = std::to_string((c - 1) / 2);
+      values[c == 0 ? "reward" : (c % 2 ? "cumulative_" : "increment_") + k] = ws[c].min_q.mean();
+    }
+    return values;
   }
 
   // Calls f(name, params, adam or nullptr) for every head and target, as checkpoints name them.

@@ -31,16 +31,15 @@ std::string EvalResult::summary() const {
   return line;
 }
 
-EvalResult evaluate_policy(const nn::TanhGaussianPolicy<float>& policy, const EvalConfig& c) {
+EvalResult evaluate_policy(Actor& actor, const EvalConfig& c) {
   auto task = envs::make_task(c.task);
   const envs::TaskSpec& spec = task->spec();
   const int od = static_cast<int>(spec.obs_dim()), k = static_cast<int>(spec.num_costs());
-  if (policy.net().inputs() != od + k || policy.action_dim() != static_cast<int>(spec.action_dim()))
-    throw Error("the policy's sizes (" + std::to_string(policy.net().inputs()) + " inputs, " + std::to_string(policy.action_dim()) +
+  if (actor.state_dim() != od + k || actor.action_dim() != static_cast<int>(spec.action_dim()))
+    throw Error("the policy's sizes (" + std::to_string(actor.state_dim()) + " inputs, " + std::to_string(actor.action_dim()) +
                 " actions) do not fit task " + c.task + " (" + std::to_string(od + k) + ", " + std::to_string(spec.action_dim()) + ")");
   std::vector<float> obs(od), cost(k), increment(k);
   nn::Matrix<float> state(od + k, 1), action(spec.action_dim(), 1);
-  auto ws = policy.net().workspace(1);
   MaxCostTracker tracker(k);
   EvalResult result;
   for (int e = 0; e < c.episodes; ++e) {
@@ -51,7 +50,7 @@ EvalResult evaluate_policy(const nn::TanhGaussianPolicy<float>& policy, const Ev
     for (; steps < c.max_steps; ) {
       for (int j = 0; j < od; ++j) state(j, 0) = obs[j];
       for (int j = 0; j < k; ++j) state(od + j, 0) = tracker.max_cost()[j];
-      policy.mean_action(state, ws, action);
+      actor.act(state, action);
       const envs::StepResult r = task->step(std::span<const float>(action.data(), action.size()), obs, cost);
       tracker.step(cost.data(), increment.data());
       ++steps;

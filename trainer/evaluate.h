@@ -1,5 +1,5 @@
 #pragma once
-// Online evaluation in the Bullet task: the deterministic policy tanh(mean) on (s, M), with
+// Online evaluation in the Bullet task: an algorithm's deterministic policy on (s, M), with
 // M tracked online exactly as the collector computed it.
 #include <string>
 #include <vector>
@@ -7,6 +7,31 @@
 #include "trainer/nn/policy.h"
 
 namespace poce::trainer {
+
+// The policy under evaluation: a deterministic action for each column of augmented states.
+class Actor {
+ public:
+  virtual ~Actor() = default;
+  virtual int state_dim() const = 0;
+  virtual int action_dim() const = 0;
+  virtual void act(const nn::MatrixRef<float>& state, nn::Matrix<float>& action) = 0;
+};
+
+// tanh(mean) of a Gaussian policy (POCE, C-CRR, CPQ-Lag, BC).
+class GaussianMeanActor final : public Actor {
+ public:
+  explicit GaussianMeanActor(const nn::TanhGaussianPolicy<float>& policy) : policy_(policy) {}
+  int state_dim() const override { return policy_.net().inputs(); }
+  int action_dim() const override { return policy_.action_dim(); }
+  void act(const nn::MatrixRef<float>& state, nn::Matrix<float>& action) override {
+    if (ws_.batch != state.cols()) ws_ = policy_.net().workspace(static_cast<int>(state.cols()));
+    policy_.mean_action(state, ws_, action);
+  }
+
+ private:
+  const nn::TanhGaussianPolicy<float>& policy_;
+  nn::Mlp<float>::Workspace ws_;
+};
 
 struct EvalConfig {
   std::string task;
@@ -23,6 +48,6 @@ struct EvalResult {
   std::string summary() const;  // "reward 12.3 +- 1.0, cost ..."
 };
 
-EvalResult evaluate_policy(const nn::TanhGaussianPolicy<float>& policy, const EvalConfig& config);
+EvalResult evaluate_policy(Actor& actor, const EvalConfig& config);
 
 }  // namespace poce::trainer

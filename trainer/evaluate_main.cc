@@ -19,11 +19,11 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     if (std::filesystem::is_directory(path)) path = (std::filesystem::path(path) / "checkpoints" / (which + ".ckpt")).string();
-    const auto loaded = poce::trainer::load_policy(path);
+    const auto loaded = poce::trainer::load_algorithm(path);
     e.task = loaded.task;
     for (uint64_t seed : seeds) {
       e.seed = seed;
-      const auto r = poce::trainer::evaluate_policy(*loaded.policy, e);
+      const auto r = poce::trainer::evaluate_policy(loaded.algorithm->actor(), e);
       std::cout << path << " (step " << loaded.step << ", " << loaded.task << ", seed " << seed << ", " << e.episodes << " x "
                 << e.max_steps << " steps): " << r.summary() << "\n";
     }

@@ -361,10 +361,10 @@ double Poce::aggregate(const Matrix<float>& values) const {
   return sorted[i];
 }
 
-double Poce::cumulative_threshold() const {
-  if (!config_.per_step_threshold) return config_.cost_limit;
-  const double g = config_.gamma, T = config_.threshold_horizon;
-  return config_.cost_limit * (1 - std::pow(g, T)) / ((1 - g) * T);
+double PoceConfig::cumulative_threshold() const {
+  if (!per_step_threshold) return cost_limit;
+  const double g = gamma, T = threshold_horizon;
+  return cost_limit * (1 - std::pow(g, T)) / ((1 - g) * T);
 }
 
 Branch Poce::choose_branch(const std::vector<double>& cumulative, const std::vector<double>& increment, double cumulative_limit,
@@ -395,7 +395,7 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
     s.min_q = q0.cwiseMin(q1);
     (critic % 2 ? increment : cumulative)[critic / 2] = aggregate(s.min_q);
   }
-  const Branch branch = choose_branch(cumulative, increment, cumulative_threshold(), config_.statewise_limit,
+  const Branch branch = choose_branch(cumulative, increment, config_.cumulative_threshold(), config_.statewise_limit,
                                       config_.crpo_tolerance, cost_index);
   for (int k = 0; k < num_costs_; ++k) {
     stats["check_cumulative_" + std::to_string(k)] = cumulative[k];

@@ -42,6 +42,9 @@ struct PoceConfig {
   bool cost_twin_max = false;       // cost critics' targets from the max of the twin (never
                                     // underestimating) instead of the min (public code, MCQ)
   int threads = 1;
+
+  // The limit a discounted cumulative cost critic is compared with (every method's Q^c).
+  double cumulative_threshold() const;
 };
 
 // Which way the primal switch went, per step.
@@ -53,7 +56,7 @@ class Poce final : public Algorithm {
   ~Poce() override;
   std::string name() const override { return "poce"; }
   StepStats update(const Batch& batch) override;
-  const nn::TanhGaussianPolicy<float>& policy() const override { return actor_; }
+  Actor& actor() override { return mean_actor_; }
   void save(nn::Checkpoint& checkpoint) const override;
   void load(const nn::Checkpoint& checkpoint) override;
   StepStats critic_values(const Batch& batch) override;
@@ -61,7 +64,6 @@ class Poce final : public Algorithm {
   // The constraint check (line 6-10): the branch for aggregated critic values of each cost.
   static Branch choose_branch(const std::vector<double>& cumulative, const std::vector<double>& increment,
                               double cumulative_limit, double increment_limit, double tolerance, int* cost_index);
-  double cumulative_threshold() const;
   // Aggregates per-state values by the configured rule (max, mean or quantile).
   double aggregate(const Matrix<float>& values) const;
 
@@ -70,7 +72,7 @@ class Poce final : public Algorithm {
   nn::TwinCritic<float>& cumulative_critic(int k) { return *cost_critics_[2 * k]; }
   nn::TwinCritic<float>& increment_critic(int k) { return *cost_critics_[2 * k + 1]; }
   nn::Cvae<float>& cvae() { return cvae_; }
-  nn::TanhGaussianPolicy<float>& actor() { return actor_; }
+  nn::TanhGaussianPolicy<float>& policy() { return actor_; }
 
  private:
   struct Scratch;
@@ -89,6 +91,7 @@ class Poce final : public Algorithm {
   int obs_dim_, action_dim_, num_costs_, state_dim_;
   Rng rng_;
   nn::TanhGaussianPolicy<float> actor_;
+  GaussianMeanActor mean_actor_{actor_};
   nn::TwinCritic<float> reward_critic_, reward_target_;
   // Per cost k: [2k] cumulative critic Q^c_k, [2k + 1] increment critic Q^D_k.
   std::vector<std::unique_ptr<nn::TwinCritic<float>>> cost_critics_, cost_targets_;

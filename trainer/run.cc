@@ -133,16 +133,18 @@ std::string describe(const RunConfig& c) {
     << "\ncheck_quantile = " << p.check_quantile << "\nper_step_threshold = " << p.per_step_threshold
     << "\nthreshold_horizon = " << p.threshold_horizon << "\ncrpo_tolerance = " << p.crpo_tolerance
     << "\nreward_conservatism = " << p.reward_conservatism << "\ncost_conservatism = " << p.cost_conservatism
-    << "\npseudo_target = " << (p.pseudo_target_max ? "max" : "mean") << "\ncost_twin = " << (p.cost_twin_max ? "max" : "min") << "\nthreads = " << p.threads << "\n";
+    << "\npseudo_target = " << (p.pseudo_target_max ? "max" : "mean") << "\ncost_twin = " << (p.cost_twin_max ? "max" : "min")
+    << "\nbcq_perturbation = " << c.bcq.perturbation << "\nthreads = " << p.threads << "\n";
   return o.str();
 }
 
 std::unique_ptr<Algorithm> make_algorithm(const RunConfig& c, int obs_dim, int action_dim, int num_costs) {
   if (c.algo == "poce") return std::make_unique<Poce>(c.poce, obs_dim, action_dim, num_costs, c.seed);
+  if (c.algo == "bcq-lag") return std::make_unique<BcqLag>(c.poce, c.bcq, obs_dim, action_dim, num_costs, c.seed);
   if (c.algo == "cpq-lag") return std::make_unique<CpqLag>(c.poce, CpqConfig{}, obs_dim, action_dim, num_costs, c.seed);
   if (c.algo == "ccrr") return std::make_unique<Ccrr>(c.poce, c.ccrr, obs_dim, action_dim, num_costs, c.seed);
   if (c.algo == "bc" || c.algo == "bc-safe") return std::make_unique<BehaviourCloning>(c.poce.hidden, c.bc_lr, c.poce.batch, obs_dim, action_dim, num_costs, c.seed);
-  throw Error("--algo: unknown algorithm '" + c.algo + "' (known: poce, ccrr, cpq-lag, bc, bc-safe)");
+  throw Error("--algo: unknown algorithm '" + c.algo + "' (known: poce, bcq-lag, ccrr, cpq-lag, bc, bc-safe)");
 }
 
 RunResult run_training(const RunConfig& config_in, const std::function<void(int64_t, double)>& progress) {
@@ -226,7 +228,7 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
       metrics << "}\n" << std::flush;
     }
     if (!can_evaluate) return;
-    const EvalResult e = evaluate_policy(algorithm->policy(), c.eval);
+    const EvalResult e = evaluate_policy(algorithm->actor(), c.eval);
     result.final_eval = e;
     result.evaluated = true;
     const double reward = e.mean(e.rewards), cost = e.mean(e.costs);
@@ -297,20 +299,26 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
   return result;
 }
 
-LoadedPolicy load_policy(const std::string& path) {
+LoadedAlgorithm load_algorithm(const std::string& path) {
   const nn::Checkpoint ckpt = nn::load_checkpoint(path);
   auto described = parse_description(ckpt.config());
   const auto& scalars = ckpt.scalars();
   for (const char* key : {"obs_dim", "action_dim", "num_costs"})
     if (!scalars.count(key)) throw Error(path + ": checkpoint lacks '" + key + "'");
-  if (!described.count("hidden") || !described.count("task")) throw Error(path + ": checkpoint config lacks hidden sizes or task");
-  LoadedPolicy loaded;
+  for (const char* key : {"algo", "task", "hidden", "cvae_hidden"})
+    if (!described.count(key)) throw Error(path + ": checkpoint config lacks '" + key + "'");
+  // Only what shapes the networks and the acting matters here; the rest is training's.
+  RunConfig c;
+  c.algo = described["algo"];
+  c.poce.hidden = parse_ints(described["hidden"]);
+  c.poce.cvae_hidden = parse_ints(described["cvae_hidden"]);
+  if (described.count("bcq_perturbation")) c.bcq.perturbation = std::stod(described["bcq_perturbation"]);
+  LoadedAlgorithm loaded;
   loaded.task = described["task"];
   loaded.step = ckpt.step();
-  loaded.policy = std::make_unique<nn::TanhGaussianPolicy<float>>(
-      static_cast<int>(scalars.at("obs_dim") + scalars.at("num_costs")), static_cast<int>(scalars.at("action_dim")),
-      parse_ints(described["hidden"]));
-  nn::get_tensor(ckpt, "actor", loaded.policy->net().params());
+  loaded.algorithm = make_algorithm(c, static_cast<int>(scalars.at("obs_dim")), static_cast<int>(scalars.at("action_dim")),
+                                    static_cast<int>(scalars.at("num_costs")));
+  loaded.algorithm->load(ckpt);
   return loaded;
 }
 

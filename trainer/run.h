@@ -7,15 +7,16 @@
 #include <string>
 
 #include "trainer/algorithm.h"
-#include "trainer/evaluate.h"
+#include "trainer/bcq.h"
 #include "trainer/ccrr.h"
+#include "trainer/evaluate.h"
 #include "trainer/poce.h"
 
 namespace poce::trainer {
 
 struct RunConfig {
   std::string data;            // dataset directory
-  std::string algo = "poce";   // poce | bc
+  std::string algo = "poce";   // poce | bcq-lag | ccrr | cpq-lag | bc | bc-safe
   std::string out;             // run directory
   int64_t steps = 1000;
   uint64_t seed = 0;
@@ -24,6 +25,7 @@ struct RunConfig {
   EvalConfig eval;
   PoceConfig poce;  // also the networks and learning rates of the baselines
   CcrrConfig ccrr;
+  BcqConfig bcq;
   double bc_lr = 1e-4;
   bool resume = false;
   bool force = false;
@@ -54,12 +56,12 @@ std::map<std::string, std::vector<float>> monte_carlo_returns(const TransitionAr
 // maximum state cost stays within `statewise_limit`, for every cost (BC-Safe's data).
 TransitionArrays episodes_within_limits(const TransitionArrays& data, double cost_limit, double statewise_limit);
 
-// A policy and its task from a run's checkpoint, for `evaluate`.
-struct LoadedPolicy {
+// The algorithm saved in a run's checkpoint, rebuilt from its configuration, for `evaluate`.
+struct LoadedAlgorithm {
   std::string task;
-  std::unique_ptr<nn::TanhGaussianPolicy<float>> policy;
+  std::unique_ptr<Algorithm> algorithm;
   int64_t step = 0;
 };
-LoadedPolicy load_policy(const std::string& checkpoint_path);
+LoadedAlgorithm load_algorithm(const std::string& checkpoint_path);
 
 }  // namespace poce::trainer

@@ -1,4 +1,4 @@
-// train: offline safe RL on a shard dataset (POCE, or behaviour cloning), evaluated in the
+// train: offline safe RL on a shard dataset (POCE or a baseline), evaluated in the
 // Bullet task that the dataset header names.
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -42,7 +42,8 @@ int main(int argc, char** argv) {
   std::string pseudo_target = "max";
   bool no_reward_conservatism = false, no_cost_conservatism = false;
   app.add_option("--data", c.data, "Dataset directory (default: the newest under data/)");
-  app.add_option("--algo", c.algo, "Algorithm: poce, ccrr, cpq-lag, bc (all data), bc-safe (only episodes within both limits)")->capture_default_str()->check(CLI::IsMember({"poce", "ccrr", "cpq-lag", "bc", "bc-safe"}));
+  app.add_option("--algo", c.algo, "Algorithm: poce, bcq-lag, ccrr, cpq-lag, bc (all data), bc-safe (only episodes within both limits)")
+      ->capture_default_str()->check(CLI::IsMember({"poce", "bcq-lag", "ccrr", "cpq-lag", "bc", "bc-safe"}));
   app.add_option("--steps", c.steps, "Update steps")->capture_default_str()->check(CLI::Range(int64_t{1}, int64_t{1} << 40));
   app.add_option("--seed", c.seed, "Seed")->capture_default_str();
   app.add_option("--out", c.out, "Run directory (default: runs/ALGO-DATASET-seedS)");
@@ -56,7 +57,7 @@ int main(int argc, char** argv) {
   app.add_option("--hidden", p.hidden, "Hidden sizes of actor and critics")->delimiter(',')->capture_default_str();
   app.add_option("--cvae-hidden", p.cvae_hidden, "Hidden sizes of the CVAE")->delimiter(',')->capture_default_str();
   app.add_option("--batch", p.batch, "Batch size")->capture_default_str()->check(CLI::Range(1, 1 << 20));
-  app.add_option("--samples", p.samples, "Sampled actions (CQL, pseudo targets)")->capture_default_str()->check(CLI::Range(1, 1000));
+  app.add_option("--samples", p.samples, "Sampled actions (CQL, pseudo targets, BCQ's candidate next actions)")->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--gamma", p.gamma, "Discount")->capture_default_str()->check(CLI::Range(0.0, 1.0));
   app.add_option("--tau", p.tau, "Polyak rate")->capture_default_str()->check(CLI::Range(0.0, 1.0));
   app.add_option("--actor-lr", p.actor_lr, "Actor learning rate")->capture_default_str()->check(CLI::PositiveNumber);
@@ -80,6 +81,8 @@ int main(int argc, char** argv) {
   app.add_option("--ccrr-beta", c.ccrr.beta, "C-CRR advantage temperature")->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--lambda-lr", c.ccrr.lambda_lr, "Learning rate of the Lagrange multipliers (ccrr)")->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--lambda-init", c.ccrr.lambda_init, "Initial Lagrange multipliers (ccrr)")->capture_default_str()->check(CLI::NonNegativeNumber);
+  app.add_option("--bcq-perturbation", c.bcq.perturbation, "bcq-lag: the largest correction of a CVAE action, per dimension")
+      ->capture_default_str()->check(CLI::Range(0.0, 2.0));
   std::string cost_twin = "min";
   app.add_option("--cost-twin", cost_twin, "Cost critics' targets from the twin's min (public code) or max (never underestimating)")
       ->capture_default_str()->check(CLI::IsMember({"min", "max"}));
