@@ -5,7 +5,7 @@
 #   scripts/reproduce.sh            full: 2000 episodes per dataset, public configuration, 100k updates
 #   scripts/reproduce.sh --quick    a smoke-sized run (< 30 min on 2 cores): 40 episodes, 300 updates,
 #                                   64-wide networks, 5 evaluation episodes
-# Methods: poce ccrr cpq-lag bc bc-safe (BCQ-Lag is not implemented yet).
+# Methods: poce bcq-lag ccrr cpq-lag bc bc-safe.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=0
@@ -30,7 +30,7 @@ runs=()
 for dir in "${datasets[@]}"; do
   statewise=0.8
   case "$dir" in *AntVelocity*) statewise=0.2 ;; esac
-  for algo in poce ccrr cpq-lag bc bc-safe; do
+  for algo in poce bcq-lag ccrr cpq-lag bc bc-safe; do
     for seed in 0 1 2; do
       run="$out/runs/$(basename "$dir")-$algo-seed$seed"
       build/trainer/train --data "$dir" --algo "$algo" --seed "$seed" --steps "$steps" --cost-limit 5 \

@@ -170,7 +170,9 @@ def main(argv=None):
     datasets = sorted({r["dataset"] for r in runs})
     os.makedirs(args.out, exist_ok=True)
     md = table(groups, methods, datasets)
-    seeds = ", ".join(f"{m}/{d}: {len(g)}" for (m, d), g in sorted(groups.items()))
+    counts = {len(g) for g in groups.values()}
+    seeds = (f"{counts.pop()} seeds each" if len(counts) == 1 else
+             ", ".join(f"{m}/{d}: {len(g)}" for (m, d), g in sorted(groups.items())))
     md = (f"Final evaluation, mean +- std over seeds ({seeds}). * : within the cost limit; bold: best reward among those.\n\n" + md)
     write_atomically(os.path.join(args.out, "table.md"), md)
     figures = []
