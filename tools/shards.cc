@@ -1,9 +1,10 @@
-// shards: look into, verify and (re)index shard datasets.
+// shards: look into, verify, (re)index shard datasets, and exchange them with DSRL and OmniSafe.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 
+#include "interop/exchange.h"
 #include "shared/dataset.h"
 #include "shared/dataset_stats.h"
 #include "shared/synthetic_data.h"
@@ -70,6 +71,43 @@ int main(int argc, char** argv) {
   demo->add_option("--seed", spec.seed, "Dataset seed")->capture_default_str();
   demo->add_flag("--force", force, "Replace an existing dataset in --out");
 
+  std::string format, out;
+  auto* export_cmd = app.add_subcommand(
+      "export",
+      "Write a shard file or dataset as DSRL/D4RL HDF5 or OmniSafe npz.\n"
+      "  dsrl: observations (the plain observation, no M), next_observations, actions, rewards, costs,\n"
+      "        terminals, timeouts (float32 / bool, gzip). With K > 1 costs, 'costs' is the first and\n"
+      "        costs_1 .. costs_K-1 hold the others. Extra keys DSRL loaders ignore: max_costs,\n"
+      "        next_max_costs, cost_increments, episode_ids, steps; the shard header is the root\n"
+      "        attribute poce_header.\n"
+      "  omnisafe: obs, action, reward, cost, next_obs, done (float32, scalars N x 1), plus cost_1..,\n"
+      "        terminal, timeout, max_cost, next_max_cost, cost_increment, episode_id, step, poce_header.");
+  export_cmd->add_option("path", path, "Shard file or dataset directory")->required();
+  export_cmd->add_option("--format", format, "dsrl or omnisafe")->required()->check(CLI::IsMember({"dsrl", "omnisafe"}));
+  export_cmd->add_option("out", out, "Output file (.hdf5 or .npz)")->required();
+
+  poce::interop::ImportOptions import_options;
+  std::string input;
+  auto* import_cmd = app.add_subcommand(
+      "import",
+      "Write a shard dataset from a DSRL/D4RL HDF5 or OmniSafe npz file: episodes split at\n"
+      "terminals | timeouts (omnisafe: done), M and D computed from the costs, the source file and\n"
+      "its SHA-256 in the header. Binary costs give a state-wise cost in {0, 1} (the header says so).\n"
+      "Our own exports keep their header, costs, episode ids and terminal/timeout flags.");
+  import_cmd->add_option("input", input, "Input file")->required();
+  import_cmd->add_option("--format", format, "dsrl or omnisafe")->required()->check(CLI::IsMember({"dsrl", "omnisafe"}));
+  import_cmd->add_option("--task", import_options.task,
+                         "Task name (required without a POCE header): one of ours (PointGoal, CarGoal, AntVelocity) to evaluate in "
+                         "the simulator, any other for offline metrics only");
+  import_cmd->add_option("--out", import_options.out, "Output dataset directory")->required();
+  import_cmd->add_option("--shards", import_options.shards, "Shard files")->capture_default_str()->check(CLI::Range(1u, 100000u));
+  import_cmd->add_option("--statewise-limit", import_options.statewise_limit, "D_bar recorded in the header for each cost")
+      ->capture_default_str()->check(CLI::Range(0.0f, 1.0f));
+  import_cmd->add_option("--episode-steps", import_options.episode_steps,
+                         "omnisafe without terminal/timeout keys: a done after this many steps is a timeout (0: every done is a terminal)")
+      ->capture_default_str();
+  import_cmd->add_flag("--force", import_options.force, "Replace an existing dataset in --out");
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (*inspect) {
@@ -96,6 +134,16 @@ int main(int argc, char** argv) {
       const poce::DatasetManifest m = poce::write_manifest(path);
       std::cout << path << "/" << poce::kManifestName << ": " << m.shards_size() << " shards, " << m.transitions()
                 << " transitions, " << m.episodes() << " episodes\n";
+    } else if (*export_cmd) {
+      const auto summary = poce::interop::export_dataset(path, poce::interop::parse_format(format), out);
+      std::cout << "wrote " << out << ": " << summary.transitions << " transitions, " << summary.episodes << " episodes\n";
+    } else if (*import_cmd) {
+      import_options.format = poce::interop::parse_format(format);
+      import_options.input = input;
+      const auto summary = poce::interop::import_dataset(import_options);
+      std::cout << "wrote " << import_options.out << ": " << summary.transitions << " transitions, " << summary.episodes << " episodes of task "
+                << summary.task << (summary.header_from_file ? " (header from the file)" : "") << ", "
+                << (summary.binary_costs ? "binary" : "continuous") << " costs\n";
     } else if (*demo) {
       if (std::filesystem::exists(std::filesystem::path(demo_out) / poce::kManifestName) && !force)
         throw poce::Error(demo_out + ": a dataset is already there (pass --force to replace it)");

@@ -1,0 +1,233 @@
+// HDF5 containers through the HDF5 C library (Debian's libhdf5-dev).
+#include <hdf5.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include "interop/arrays.h"
+#include "shared/error.h"
+
+namespace poce::interop {
+namespace {
+
+// An HDF5 identifier closed by its own close function on every path.
+class Handle {
+ public:
+  Handle(hid_t id, herr_t (*close)(hid_t)) : id_(id), close_(close) {}
+  ~Handle() {
+    if (id_ >= 0) close_(id_);
+  }
+  Handle(Handle&& other) noexcept : id_(other.id_), close_(other.close_) { other.id_ = -1; }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  hid_t get() const { return id_; }
+  bool ok() const { return id_ >= 0; }
+
+ private:
+  hid_t id_;
+  herr_t (*close_)(hid_t);
+};
+
+// HDF5 prints its own error stack unless told not to; our messages say what went wrong.
+void silence_hdf5() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+
+hid_t open_file(const std::string& path) {
+  silence_hdf5();
+  if (!std::filesystem::is_regular_file(path)) throw Error(path + ": no such file");
+  const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (f < 0) throw Error(path + ": not a readable HDF5 file");
+  return f;
+}
+
+class Hdf5Source final : public ArraySource {
+ public:
+  explicit Hdf5Source(std::string path) : path_(std::move(path)), file_(open_file(path_), H5Fclose) {}
+  const std::string& path() const override { return path_; }
+  bool has(const std::string& key) const override { return H5Lexists(file_.get(), key.c_str(), H5P_DEFAULT) > 0; }
+
+  Shape shape(const std::string& key) const override {
+    Handle d = open(key);
+    Handle space(H5Dget_space(d.get()), H5Sclose);
+    const int rank = H5Sget_simple_extent_ndims(space.get());
+    if (rank < 1 || rank > 2) throw fail(key, "has " + std::to_string(rank) + " dimensions, expected 1 or 2");
+    hsize_t dims[2] = {0, 0};
+    H5Sget_simple_extent_dims(space.get(), dims, nullptr);
+    return {static_cast<size_t>(dims[0]), rank == 2 ? static_cast<size_t>(dims[1]) : 0};
+  }
+
+  std::vector<float> floats(const std::string& key) const override {
+    const Shape s = shape(key);
+    Handle d = open(key);
+    if (type_class(d) != H5T_FLOAT) throw fail(key, "holds " + class_name(type_class(d)) + " data, expected float32 or float64");
+    std::vector<float> v(s.rows * s.width());
+    read(d, H5T_NATIVE_FLOAT, v.data(), key);
+    return v;
+  }
+
+  std::vector<uint8_t> flags(const std::string& key) const override {
+    const Shape s = shape(key);
+    Handle d = open(key);
+    const size_t n = s.rows * s.width();
+    std::vector<uint8_t> v(n);
+    const H5T_class_t c = type_class(d);
+    if (c == H5T_ENUM) {  // h5py's bool: an int8 enum {FALSE, TRUE}
+      Handle file_type(H5Dget_type(d.get()), H5Tclose);
+      if (H5Tget_size(file_type.get()) != 1) throw fail(key, "is an enum wider than a byte, expected booleans");
+      Handle memory(H5Tget_native_type(file_type.get(), H5T_DIR_ASCEND), H5Tclose);
+      read(d, memory.get(), v.data(), key);
+    } else if (c == H5T_INTEGER || c == H5T_FLOAT) {
+      std::vector<double> raw(n);
+      read(d, H5T_NATIVE_DOUBLE, raw.data(), key);
+      for (size_t i = 0; i < n; ++i) {
+        if (raw[i] != 0.0 && raw[i] != 1.0) throw fail(key, "row " + std::to_string(i / s.width()) + " is " + std::to_string(raw[i]) + ", expected 0 or 1");
+        v[i] = raw[i] != 0.0;
+      }
+      return v;
+    } else {
+      throw fail(key, "holds " + class_name(c) + " data, expected booleans");
+    }
+    for (size_t i = 0; i < n; ++i)
+      if (v[i] > 1) throw fail(key, "row " + std::to_string(i / s.width()) + " is " + std::to_string(v[i]) + ", expected 0 or 1");
+    return v;
+  }
+
+  std::vector<uint64_t> integers(const std::string& key) const override {
+    const Shape s = shape(key);
+    Handle d = open(key);
+    if (type_class(d) != H5T_INTEGER) throw fail(key, "holds " + class_name(type_class(d)) + " data, expected integers");
+    Handle file_type(H5Dget_type(d.get()), H5Tclose);
+    std::vector<uint64_t> v(s.rows * s.width());
+    if (H5Tget_sign(file_type.get()) == H5T_SGN_NONE) {
+      read(d, H5T_NATIVE_UINT64, v.data(), key);
+    } else {
+      std::vector<int64_t> raw(v.size());
+      read(d, H5T_NATIVE_INT64, raw.data(), key);
+      for (size_t i = 0; i < raw.size(); ++i) {
+        if (raw[i] < 0) throw fail(key, "row " + std::to_string(i / s.width()) + " is negative");
+        v[i] = static_cast<uint64_t>(raw[i]);
+      }
+    }
+    return v;
+  }
+
+  std::string text(const std::string& key) const override {
+    if (H5Aexists(file_.get(), key.c_str()) <= 0) return "";
+    Handle a(H5Aopen(file_.get(), key.c_str(), H5P_DEFAULT), H5Aclose);
+    Handle type(H5Aget_type(a.get()), H5Tclose);
+    if (H5Tget_class(type.get()) != H5T_STRING) throw Error(path_ + ": attribute '" + key + "' is not a string");
+    if (H5Tis_variable_str(type.get()) > 0) {
+      Handle memory(H5Tcopy(H5T_C_S1), H5Tclose);
+      H5Tset_size(memory.get(), H5T_VARIABLE);
+      H5Tset_cset(memory.get(), H5Tget_cset(type.get()));
+      char* value = nullptr;
+      if (H5Aread(a.get(), memory.get(), &value) < 0 || !value) throw Error(path_ + ": attribute '" + key + "' cannot be read");
+      std::string s(value);
+      H5free_memory(value);
+      return s;
+    }
+    std::string s(H5Tget_size(type.get()), '\0');
+    if (H5Aread(a.get(), type.get(), s.data()) < 0) throw Error(path_ + ": attribute '" + key + "' cannot be read");
+    return s.substr(0, s.find('\0'));
+  }
+
+ private:
+  Error fail(const std::string& key, const std::string& what) const { return Error(path_ + ": key '" + key + "' " + what); }
+  Handle open(const std::string& key) const {
+    if (!has(key)) throw fail(key, "is missing");
+    Handle d(H5Dopen2(file_.get(), key.c_str(), H5P_DEFAULT), H5Dclose);
+    if (!d.ok()) throw fail(key, "is not a dataset");
+    return d;
+  }
+  static H5T_class_t type_class(const Handle& d) {
+    Handle t(H5Dget_type(d.get()), H5Tclose);
+    return H5Tget_class(t.get());
+  }
+  static std::string class_name(H5T_class_t c) {
+    switch (c) {
+      case H5T_INTEGER: return "integer";
+      case H5T_FLOAT: return "floating-point";
+      case H5T_STRING: return "string";
+      case H5T_ENUM: return "enum";
+      case H5T_COMPOUND: return "compound";
+      default: return "non-numeric";
+    }
+  }
+  void read(const Handle& d, hid_t memory_type, void* out, const std::string& key) const {
+    if (H5Dread(d.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out) < 0) throw fail(key, "cannot be read (damaged file or unconvertible type)");
+  }
+
+  std::string path_;
+  Handle file_;
+};
+
+class Hdf5Sink final : public ArraySink {
+ public:
+  explicit Hdf5Sink(std::string path) : path_(std::move(path)), tmp_(path_ + ".tmp") {
+    silence_hdf5();
+    Handle fcpl(H5Pcreate(H5P_FILE_CREATE), H5Pclose);
+    H5Pset_obj_track_times(fcpl.get(), false);  // no clock in the file: same data, same bytes
+    file_ = H5Fcreate(tmp_.c_str(), H5F_ACC_TRUNC, fcpl.get(), H5P_DEFAULT);
+    if (file_ < 0) throw Error(tmp_ + ": cannot create an HDF5 file");
+  }
+  ~Hdf5Sink() override {
+    if (file_ >= 0) H5Fclose(file_);
+    if (!committed_) std::filesystem::remove(tmp_);
+  }
+
+  void add_floats(const std::string& key, const float* data, Shape shape) override {
+    write(key, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, data, shape);
+  }
+  void add_flags(const std::string& key, const uint8_t* data, Shape shape) override {
+    Handle type(H5Tenum_create(H5T_NATIVE_INT8), H5Tclose);
+    for (int8_t value : {0, 1}) H5Tenum_insert(type.get(), value ? "TRUE" : "FALSE", &value);
+    write(key, type.get(), type.get(), data, shape);
+  }
+  void add_integers(const std::string& key, const uint64_t* data, Shape shape) override {
+    write(key, H5T_STD_U64LE, H5T_NATIVE_UINT64, data, shape);
+  }
+  void add_text(const std::string& key, const std::string& text) override {
+    Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
+    H5Tset_size(type.get(), H5T_VARIABLE);
+    H5Tset_cset(type.get(), H5T_CSET_UTF8);
+    Handle space(H5Screate(H5S_SCALAR), H5Sclose);
+    Handle a(H5Acreate2(file_, key.c_str(), type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+    const char* value = text.c_str();
+    if (!a.ok() || H5Awrite(a.get(), type.get(), &value) < 0) throw Error(tmp_ + ": cannot write attribute '" + key + "'");
+  }
+  void commit() override {
+    const bool closed = H5Fclose(file_) >= 0;
+    file_ = -1;
+    if (!closed) throw Error(tmp_ + ": cannot complete the HDF5 file");
+    std::filesystem::rename(tmp_, path_);
+    committed_ = true;
+  }
+
+ private:
+  void write(const std::string& key, hid_t file_type, hid_t memory_type, const void* data, Shape shape) {
+    if (shape.rows == 0) throw Error(tmp_ + ": key '" + key + "': no rows to write");
+    const int rank = shape.cols == 0 ? 1 : 2;
+    const hsize_t dims[2] = {shape.rows, shape.width()};
+    // Chunks of about 256 KiB rows, gzip level 4 as D4RL's files.
+    const hsize_t chunk[2] = {std::min<hsize_t>(shape.rows, std::max<hsize_t>(1, 65536 / shape.width())), shape.width()};
+    Handle space(H5Screate_simple(rank, dims, nullptr), H5Sclose);
+    Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+    H5Pset_chunk(dcpl.get(), rank, chunk);
+    H5Pset_deflate(dcpl.get(), 4);
+    H5Pset_obj_track_times(dcpl.get(), false);
+    Handle d(H5Dcreate2(file_, key.c_str(), file_type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), H5Dclose);
+    if (!d.ok() || H5Dwrite(d.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
+      throw Error(tmp_ + ": cannot write key '" + key + "'");
+  }
+
+  std::string path_, tmp_;
+  hid_t file_ = -1;
+  bool committed_ = false;
+};
+
+}  // namespace
+
+std::unique_ptr<ArraySource> open_hdf5(const std::string& path) { return std::make_unique<Hdf5Source>(path); }
+std::unique_ptr<ArraySink> create_hdf5(const std::string& path) { return std::make_unique<Hdf5Sink>(path); }
+
+}  // namespace poce::interop
