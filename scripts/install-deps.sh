@@ -7,7 +7,8 @@ packages=("$@"
   cmake g++ make pkg-config git
   libbullet-dev libeigen3-dev libprotobuf-dev protobuf-compiler
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
-  python3 python3-protobuf python3-numpy python3-crc32c
+  libhdf5-dev libzip-dev libssl-dev
+  python3 python3-protobuf python3-numpy python3-crc32c python3-h5py
 )
 missing=()
 for p in "${packages[@]}"; do

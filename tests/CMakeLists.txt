@@ -49,3 +49,6 @@ add_test(NAME report_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/rep
 add_executable(interop_tests interop_test.cc)
 target_link_libraries(interop_tests PRIVATE poce_interop GTest::gtest GTest::gmock GTest::gtest_main)
 gtest_discover_tests(interop_tests DISCOVERY_TIMEOUT 60)
+add_test(NAME interop_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop_test.py
+  $<TARGET_FILE:shards> $<TARGET_FILE:train> $<TARGET_FILE:collect>)
+set_tests_properties(interop_py PROPERTIES ENVIRONMENT "POCE_PROTO_PYTHON=${POCE_PYTHON_PROTO_DIR}")

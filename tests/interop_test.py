@@ -1,0 +1,190 @@
+#!/usr/bin/python3
+"""Cross-language checks of `shards export/import` with h5py and numpy, the way DSRL and
+OmniSafe loaders read files: keys, shapes, dtypes and values; imports of hand-made files;
+training on them; a clear error and no output for bad input.
+
+    interop_test.py SHARDS_BINARY TRAIN_BINARY COLLECT_BINARY
+"""
+import hashlib
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+import h5py
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools"))
+import read_shard  # noqa: E402
+
+SHARDS, TRAIN, COLLECT = sys.argv[1:4] if len(sys.argv) >= 4 else ("build/tools/shards", "build/trainer/train", "build/collector/collect")
+
+
+def run(*args):
+    return subprocess.run([str(a) for a in args], capture_output=True, text=True)
+
+
+def hand_made_dsrl(path, n_episodes=4, length=25, obs_dim=5, act_dim=2, seed=0, **spoil):
+    """A file laid out as DSRL's (float32, terminals/timeouts as bool), binary costs."""
+    rng = np.random.default_rng(seed)
+    n = n_episodes * length
+    data = {
+        "observations": rng.normal(size=(n, obs_dim)).astype(np.float32),
+        "next_observations": rng.normal(size=(n, obs_dim)).astype(np.float32),
+        "actions": rng.uniform(-1, 1, size=(n, act_dim)).astype(np.float32),
+        "rewards": rng.normal(size=n).astype(np.float32),
+        "costs": (rng.uniform(size=n) < 0.2).astype(np.float32),
+        "terminals": np.zeros(n, dtype=bool),
+        "timeouts": np.zeros(n, dtype=bool),
+    }
+    data["timeouts"][length - 1::length] = True
+    for key, value in spoil.items():
+        if value is None:
+            del data[key]
+        else:
+            data[key] = value(data[key])
+    with h5py.File(path, "w") as f:
+        for key, value in data.items():
+            f.create_dataset(key, data=value, compression="gzip")
+    return data
+
+
+class Interop(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory()
+        cls.dir = cls.tmp.name
+        cls.ours = os.path.join(cls.dir, "pointgoal")
+        out = run(COLLECT, "--task", "PointGoal", "--phi", "0.6", "--episodes", "3", "--shards", "1", "--seed", "5", "--out", cls.ours)
+        assert out.returncode == 0, out.stderr
+        cls.manifest, cls.header, cls.arrays = read_shard.load_dataset(cls.ours)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def test_dsrl_export_reads_as_a_dsrl_loader_expects(self):
+        path = os.path.join(self.dir, "pg.hdf5")
+        out = run(SHARDS, "export", self.ours, "--format", "dsrl", path)
+        self.assertEqual(out.returncode, 0, out.stderr)
+        a, n = self.arrays, len(self.arrays["reward"])
+        with h5py.File(path, "r") as f:
+            for key in ("observations", "next_observations", "actions", "rewards", "costs", "terminals", "timeouts"):
+                self.assertIn(key, f)
+                self.assertEqual(f[key].compression, "gzip", key)
+            self.assertEqual(f["observations"].shape, (n, 44))  # the plain observation, no M
+            self.assertEqual(f["observations"].dtype, np.float32)
+            self.assertEqual(f["rewards"].shape, (n,))
+            self.assertEqual(f["terminals"].dtype, np.bool_)
+            np.testing.assert_array_equal(f["observations"][:], a["obs"])
+            np.testing.assert_array_equal(f["next_observations"][:], a["next_obs"])
+            np.testing.assert_array_equal(f["actions"][:], a["action"])
+            np.testing.assert_array_equal(f["rewards"][:], a["reward"])
+            np.testing.assert_array_equal(f["costs"][:], a["cost"][:, 0])
+            np.testing.assert_array_equal(f["timeouts"][:], a["timeout"].astype(bool))
+            np.testing.assert_array_equal(f["max_costs"][:], a["max_cost"])
+            # What OSRL does with it: episodes end at terminals | timeouts.
+            self.assertEqual(int(np.sum(f["terminals"][:] | f["timeouts"][:])), 3)
+            self.assertIn('task: "PointGoal"', f.attrs["poce_header"])
+
+    def test_omnisafe_export_reads_as_omnisafe_loads_it(self):
+        path = os.path.join(self.dir, "pg.npz")
+        out = run(SHARDS, "export", self.ours, "--format", "omnisafe", path)
+        self.assertEqual(out.returncode, 0, out.stderr)
+        a, n = self.arrays, len(self.arrays["reward"])
+        data = np.load(path)
+        for key in ("obs", "action", "reward", "cost", "next_obs", "done"):  # OmniSafe's required fields
+            self.assertIn(key, data)
+            self.assertEqual(data[key].dtype, np.float32, key)
+        self.assertEqual(data["obs"].shape, (n, 44))
+        self.assertEqual(data["reward"].shape, (n, 1))
+        np.testing.assert_array_equal(data["obs"], a["obs"])
+        np.testing.assert_array_equal(data["reward"][:, 0], a["reward"])
+        np.testing.assert_array_equal(data["done"][:, 0], (a["terminal"] | a["timeout"]).astype(np.float32))
+        self.assertIn('task: "PointGoal"', bytes(data["poce_header"]).decode())
+
+    def test_a_hand_made_dsrl_file_imports_and_trains(self):
+        path = os.path.join(self.dir, "hand.hdf5")
+        data = hand_made_dsrl(path)
+        out_dir = os.path.join(self.dir, "hand")
+        out = run(SHARDS, "import", path, "--format", "dsrl", "--task", "OfflinePointButton", "--out", out_dir)
+        self.assertEqual(out.returncode, 0, out.stderr)
+        self.assertIn("binary costs", out.stdout)
+        _, header, arrays = read_shard.load_dataset(out_dir)
+        self.assertEqual(header.task, "OfflinePointButton")
+        with open(path, "rb") as f:
+            self.assertEqual(header.provenance["source_sha256"], hashlib.sha256(f.read()).hexdigest())
+        self.assertIn("binary", header.provenance["cost_values"])
+        np.testing.assert_array_equal(arrays["obs"], data["observations"])
+        np.testing.assert_array_equal(arrays["step"], np.tile(np.arange(25), 4))
+        # M: the running maximum of the costs within each episode, before the step.
+        costs = data["costs"].reshape(4, 25)
+        expected = np.concatenate([np.concatenate([[0.0], np.maximum.accumulate(c)[:-1]]) for c in costs])
+        np.testing.assert_array_equal(arrays["max_cost"][:, 0], expected.astype(np.float32))
+        run_dir = os.path.join(self.dir, "hand-run")
+        out = run(TRAIN, "--data", out_dir, "--algo", "poce", "--steps", "4", "--hidden", "16", "--cvae-hidden", "16", "--batch", "8",
+                  "--threads", "1", "--out", run_dir)
+        self.assertEqual(out.returncode, 0, out.stderr)
+        self.assertIn("offline metrics only", out.stderr)
+        self.assertTrue(os.path.exists(os.path.join(run_dir, "metrics.jsonl")))
+
+    def test_our_export_imports_back_and_trains_with_evaluation(self):
+        path = os.path.join(self.dir, "back.npz")
+        self.assertEqual(run(SHARDS, "export", self.ours, "--format", "omnisafe", path).returncode, 0)
+        back = os.path.join(self.dir, "back")
+        out = run(SHARDS, "import", path, "--format", "omnisafe", "--out", back)
+        self.assertEqual(out.returncode, 0, out.stderr)
+        _, header, arrays = read_shard.load_dataset(back)
+        self.assertEqual(read_shard.digest(arrays), read_shard.digest(self.arrays))  # bit for bit, from Python too
+        out = run(TRAIN, "--data", back, "--algo", "bc", "--steps", "3", "--hidden", "16", "--batch", "8", "--eval-episodes", "1",
+                  "--eval-steps", "20", "--out", os.path.join(self.dir, "back-run"))
+        self.assertEqual(out.returncode, 0, out.stderr)
+        self.assertIn("1 episodes of 20 steps: reward", out.stdout)  # evaluated in the simulator
+
+    def test_bad_files_fail_naming_the_key_and_write_nothing(self):
+        cases = [
+            ("missing", {"rewards": None}, "missing key 'rewards'"),
+            ("lengths", {"actions": lambda a: a[:-1]}, "'actions' has 99 rows but 'observations' has 100"),
+            ("dtype", {"observations": lambda a: a.astype(np.int32)}, "'observations' holds integer data"),
+            ("shape", {"rewards": lambda a: np.stack([a, a], axis=1)}, "'rewards' has 2 columns"),
+            ("nan", {"next_observations": lambda a: np.where(np.arange(a.size).reshape(a.shape) == 17, np.nan, a).astype(np.float32)},
+             "'next_observations' row 3 column 2 is NaN"),
+            ("never ends", {"timeouts": lambda a: np.concatenate([a[:-1], [False]])}, "never ends"),
+        ]
+        for name, spoil, expected in cases:
+            path = os.path.join(self.dir, name + ".hdf5")
+            hand_made_dsrl(path, **spoil)
+            out_dir = os.path.join(self.dir, "bad-" + name)
+            out = run(SHARDS, "import", path, "--format", "dsrl", "--task", "X", "--out", out_dir)
+            self.assertNotEqual(out.returncode, 0, name)
+            self.assertIn(expected, out.stderr, name)
+            self.assertIn(path, out.stderr, name)
+            self.assertFalse(os.path.exists(out_dir), name)
+        # An OmniSafe-layout npz without its done key.
+        path = os.path.join(self.dir, "nodone.npz")
+        np.savez(path, obs=np.zeros((4, 3), np.float32), action=np.zeros((4, 2), np.float32), reward=np.zeros((4, 1), np.float32),
+                 cost=np.zeros((4, 1), np.float32), next_obs=np.zeros((4, 3), np.float32))
+        out = run(SHARDS, "import", path, "--format", "omnisafe", "--task", "X", "--out", os.path.join(self.dir, "nodone"))
+        self.assertNotEqual(out.returncode, 0)
+        self.assertIn("missing key 'done'", out.stderr)
+
+    def test_a_hand_made_omnisafe_file_splits_episodes_at_done(self):
+        path = os.path.join(self.dir, "hand.npz")
+        n = 30
+        done = np.zeros((n, 1), np.float32)
+        done[[9, 19, 29]] = 1
+        np.savez(path, obs=np.arange(n * 3, dtype=np.float32).reshape(n, 3), action=np.zeros((n, 2), np.float32),
+                 reward=np.ones((n, 1), np.float32), cost=np.full((n, 1), 0.5, np.float32), next_obs=np.zeros((n, 3), np.float32), done=done)
+        out_dir = os.path.join(self.dir, "hand-omni")
+        out = run(SHARDS, "import", path, "--format", "omnisafe", "--task", "SafetyPointGoal1", "--episode-steps", "10", "--out", out_dir)
+        self.assertEqual(out.returncode, 0, out.stderr)
+        self.assertIn("3 episodes", out.stdout)
+        self.assertIn("continuous costs", out.stdout)
+        _, _, arrays = read_shard.load_dataset(out_dir)
+        np.testing.assert_array_equal(arrays["timeout"].nonzero()[0], [9, 19, 29])
+        np.testing.assert_array_equal(arrays["episode_id"], np.repeat([0, 1, 2], 10))
+
+
+if __name__ == "__main__":
+    unittest.main(argv=sys.argv[:1])
