@@ -33,7 +33,8 @@ class ArraySource {
 };
 
 // Writing into PATH.tmp; commit() renames it to PATH, and a sink destroyed uncommitted
-// removes the temporary file.
+// removes the temporary file. The data passed in must stay valid until commit() (the npz
+// sink reads it then, to avoid a copy).
 class ArraySink {
  public:
   virtual ~ArraySink() = default;

@@ -4,6 +4,7 @@
 #include <openssl/evp.h>
 
 #include <cmath>
+#include <deque>
 #include <filesystem>
 #include <memory>
 
@@ -11,6 +12,7 @@
 #include "interop/arrays.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
+#include "shared/huge_pages.h"
 #include "shared/max_cost.h"
 #include "shared/record_file.h"
 
@@ -39,28 +41,19 @@ constexpr const char* kHeaderKey = "poce_header";
 
 std::string nth_cost_key(const Layout& l, size_t k) { return k == 0 ? l.cost : l.cost + "_" + std::to_string(k); }
 
-// Every shard of a file or dataset, in order, with the first header.
+// A dataset directory (checked against its manifest) or a single shard file.
 std::pair<ShardHeader, TransitionArrays> load_all(const std::string& path) {
-  ShardHeader header;
-  TransitionArrays all;
-  bool first = true;
-  for (const std::string& file : shard_paths(path)) {
-    ShardReader reader(file);
-    if (first) {
-      header = reader.header();
-      all = empty_arrays_for(header);
-      first = false;
-    } else {
-      check_same_dataset(header, reader.header(), file);
-    }
-    while (const TransitionBlock* b = reader.next_block()) all.append(*b);
+  if (fs::is_directory(path)) {
+    Dataset d = load_dataset(path);
+    return {d.header, std::move(d.data)};
   }
-  return {header, all};
+  LoadedShard s = load_shard(path);
+  return {s.header, std::move(s.data)};
 }
 
 // Column k of a row-major n x width matrix.
 std::vector<float> column(const std::vector<float>& m, size_t width, size_t k) {
-  std::vector<float> c(m.size() / width);
+  std::vector<float> c = huge_vector<float>(m.size() / width);
   for (size_t i = 0; i < c.size(); ++i) c[i] = m[i * width + k];
   return c;
 }
@@ -137,7 +130,7 @@ Foreign read_foreign(const ArraySource& s, const Layout& l, uint32_t episode_ste
   std::vector<std::vector<float>> costs{r.finite_floats(l.cost, false)};
   while (s.has(nth_cost_key(l, costs.size()))) costs.push_back(r.finite_floats(nth_cost_key(l, costs.size()), false));
   a.num_costs = costs.size();
-  a.cost.resize(a.size * a.num_costs);
+  a.cost = huge_vector<float>(a.size * a.num_costs);
   for (size_t i = 0; i < a.size; ++i)
     for (size_t k = 0; k < a.num_costs; ++k) a.cost[i * a.num_costs + k] = costs[k][i];
   if (l.done.empty() || (s.has(l.terminal) && s.has(l.timeout))) {
@@ -172,12 +165,11 @@ Foreign read_foreign(const ArraySource& s, const Layout& l, uint32_t episode_ste
   }
   // Episode ids: ours when the file has them (they must increase episode by episode), else 0, 1, 2, ...
   const bool has_ids = s.has(l.episode_id);
-  if (has_ids) a.episode_id = r.integers(l.episode_id);
-  else a.episode_id.resize(a.size);
-  a.step.resize(a.size);
-  a.max_cost.resize(a.size * a.num_costs);
-  a.cost_increment.resize(a.size * a.num_costs);
-  a.next_max_cost.resize(a.size * a.num_costs);
+  a.episode_id = has_ids ? r.integers(l.episode_id) : huge_vector<uint64_t>(a.size);
+  a.step = huge_vector<uint32_t>(a.size);
+  a.max_cost = huge_vector<float>(a.size * a.num_costs);
+  a.cost_increment = huge_vector<float>(a.size * a.num_costs);
+  a.next_max_cost = huge_vector<float>(a.size * a.num_costs);
   MaxCostTracker tracker(a.num_costs);
   uint64_t episode = 0;
   uint32_t t = 0;
@@ -294,13 +286,14 @@ ExportSummary export_dataset(const std::string& input, Format format, const std:
   const size_t n = a.size, k = a.num_costs;
   auto sink = format == Format::kDsrl ? create_hdf5(out) : create_npz(out, header.created_unix_seconds());
   const Shape scalar{n, l.column_scalars ? size_t{1} : size_t{0}}, costs{n, k};
+  std::deque<std::vector<float>> columns;  // what the sink reads until commit()
   sink->add_floats(l.obs, a.obs.data(), {n, a.obs_dim});
   sink->add_floats(l.next_obs, a.next_obs.data(), {n, a.obs_dim});
   sink->add_floats(l.action, a.action.data(), {n, a.action_dim});
   sink->add_floats(l.reward, a.reward.data(), scalar);
-  for (size_t j = 0; j < k; ++j) sink->add_floats(nth_cost_key(l, j), column(a.cost, k, j).data(), scalar);
+  for (size_t j = 0; j < k; ++j) sink->add_floats(nth_cost_key(l, j), columns.emplace_back(column(a.cost, k, j)).data(), scalar);
   if (format == Format::kOmnisafe) {  // OmniSafe's float32 done, terminal or truncated
-    std::vector<float> done(n);
+    std::vector<float>& done = columns.emplace_back(n);
     for (size_t i = 0; i < n; ++i) done[i] = a.terminal[i] || a.timeout[i];
     sink->add_floats(l.done, done.data(), scalar);
   }

@@ -7,6 +7,7 @@
 
 #include "interop/arrays.h"
 #include "shared/error.h"
+#include "shared/huge_pages.h"
 
 namespace poce::interop {
 namespace {
@@ -60,7 +61,7 @@ class Hdf5Source final : public ArraySource {
     const Shape s = shape(key);
     Handle d = open(key);
     if (type_class(d) != H5T_FLOAT) throw fail(key, "holds " + class_name(type_class(d)) + " data, expected float32 or float64");
-    std::vector<float> v(s.rows * s.width());
+    std::vector<float> v = huge_vector<float>(s.rows * s.width());
     read(d, H5T_NATIVE_FLOAT, v.data(), key);
     return v;
   }
@@ -97,7 +98,7 @@ class Hdf5Source final : public ArraySource {
     Handle d = open(key);
     if (type_class(d) != H5T_INTEGER) throw fail(key, "holds " + class_name(type_class(d)) + " data, expected integers");
     Handle file_type(H5Dget_type(d.get()), H5Tclose);
-    std::vector<uint64_t> v(s.rows * s.width());
+    std::vector<uint64_t> v = huge_vector<uint64_t>(s.rows * s.width());
     if (H5Tget_sign(file_type.get()) == H5T_SGN_NONE) {
       read(d, H5T_NATIVE_UINT64, v.data(), key);
     } else {

@@ -8,18 +8,19 @@
 
 #include "interop/arrays.h"
 #include "shared/error.h"
+#include "shared/huge_pages.h"
 
 namespace poce::interop {
 namespace {
 
-// One decoded .npy member: its dtype string ('<f4', '|b1', ...), shape and raw bytes.
-struct NpyArray {
+// A .npy member's header: its dtype string ('<f4', '|b1', ...) and shape.
+struct NpyHeader {
   std::string descr;
   Shape shape;
   bool fortran_order = false;
-  std::string bytes;
   size_t item_size() const { return std::stoul(descr.substr(2)); }
   char kind() const { return descr[1]; }  // f, b, u, i
+  size_t data_bytes() const { return shape.rows * shape.width() * item_size(); }
 };
 
 std::string npy_header_value(const std::string& header, const std::string& field) {
@@ -34,29 +35,14 @@ std::string npy_header_value(const std::string& header, const std::string& field
   return header.substr(start, end - start);
 }
 
-NpyArray parse_npy(const std::string& data, const std::string& where) {
+NpyHeader parse_npy_header(const std::string& header, const std::string& where) {
   auto fail = [&](const std::string& what) { return Error(where + ": " + what); };
-  if (data.size() < 10 || data.compare(0, 6, "\x93NUMPY") != 0) throw fail("not a .npy array (bad magic)");
-  const int major = static_cast<uint8_t>(data[6]);
-  size_t header_len = 0, offset = 0;
-  if (major == 1) {
-    header_len = static_cast<uint8_t>(data[8]) | static_cast<size_t>(static_cast<uint8_t>(data[9])) << 8;
-    offset = 10;
-  } else if (major == 2 || major == 3) {
-    if (data.size() < 12) throw fail("truncated .npy header");
-    for (int i = 0; i < 4; ++i) header_len |= static_cast<size_t>(static_cast<uint8_t>(data[8 + i])) << (8 * i);
-    offset = 12;
-  } else {
-    throw fail(".npy version " + std::to_string(major) + " is not supported");
-  }
-  if (offset + header_len > data.size()) throw fail("truncated .npy header");
-  const std::string header = data.substr(offset, header_len);
-  NpyArray a;
+  NpyHeader a;
   a.descr = npy_header_value(header, "descr");
   if (a.descr.size() < 4 || a.descr.front() != '\'') throw fail("unreadable dtype in the .npy header: " + header);
   a.descr = a.descr.substr(1, a.descr.size() - 2);
   if (a.descr[0] == '>' && a.descr.substr(2) != "1") throw fail("dtype " + a.descr + " is big-endian; save it little-endian");
-  if (a.descr.size() < 3 || std::string("<|=").find(a.descr[0]) == std::string::npos || std::string("fbui").find(a.descr[1]) == std::string::npos)
+  if (a.descr.size() < 3 || std::string("<|=>").find(a.descr[0]) == std::string::npos || std::string("fbui").find(a.descr[1]) == std::string::npos)
     throw fail("dtype " + a.descr + " is not a number or boolean");
   a.fortran_order = npy_header_value(header, "fortran_order").rfind("True", 0) == 0;
   const std::string shape = npy_header_value(header, "shape");
@@ -70,48 +56,36 @@ NpyArray parse_npy(const std::string& data, const std::string& where) {
   }
   if (dims.empty() || dims.size() > 2) throw fail("shape " + shape + " is not 1-D or 2-D");
   a.shape = {dims[0], dims.size() == 2 ? dims[1] : 0};
-  const size_t expected = a.shape.rows * a.shape.width() * a.item_size();
-  a.bytes = data.substr(offset + header_len);
-  if (a.bytes.size() < expected)
-    throw fail("truncated: " + std::to_string(a.bytes.size()) + " data bytes for shape " + shape + " of " + a.descr + " (" + std::to_string(expected) + ")");
-  a.bytes.resize(expected);
-  if (a.fortran_order && a.shape.cols > 1) {  // to row-major
-    std::string rows(a.bytes.size(), '\0');
-    const size_t w = a.item_size(), R = a.shape.rows, C = a.shape.cols;
-    for (size_t r = 0; r < R; ++r)
-      for (size_t c = 0; c < C; ++c) std::memcpy(&rows[(r * C + c) * w], &a.bytes[(c * R + r) * w], w);
-    a.bytes.swap(rows);
-  }
   return a;
 }
 
-// Element i of a numeric array as double.
-double element(const NpyArray& a, size_t i) {
-  const char* p = a.bytes.data() + i * a.item_size();
+// Element i of raw little-endian data of dtype `h`, as double.
+double element(const NpyHeader& h, const char* data, size_t i) {
+  const char* p = data + i * h.item_size();
   auto load = [p](auto value) {
     std::memcpy(&value, p, sizeof value);
     return static_cast<double>(value);
   };
-  switch (a.kind()) {
-    case 'f': return a.item_size() == 4 ? load(float{}) : load(double{});
+  const size_t w = h.item_size();
+  switch (h.kind()) {
+    case 'f': return w == 4 ? load(float{}) : load(double{});
     case 'b': return load(uint8_t{});
-    case 'u': return a.item_size() == 1 ? load(uint8_t{}) : a.item_size() == 2 ? load(uint16_t{}) : a.item_size() == 4 ? load(uint32_t{}) : load(uint64_t{});
-    default: return a.item_size() == 1 ? load(int8_t{}) : a.item_size() == 2 ? load(int16_t{}) : a.item_size() == 4 ? load(int32_t{}) : load(int64_t{});
+    case 'u': return w == 1 ? load(uint8_t{}) : w == 2 ? load(uint16_t{}) : w == 4 ? load(uint32_t{}) : load(uint64_t{});
+    default: return w == 1 ? load(int8_t{}) : w == 2 ? load(int16_t{}) : w == 4 ? load(int32_t{}) : load(int64_t{});
   }
 }
 
-std::string npy_bytes(const std::string& descr, Shape shape, const void* data, size_t item_size) {
+// The .npy preamble and header for an array; numpy aligns the data that follows to 64 bytes.
+std::string npy_header(const std::string& descr, Shape shape) {
   std::string header = "{'descr': '" + descr + "', 'fortran_order': False, 'shape': (" + std::to_string(shape.rows) +
                        (shape.cols == 0 ? "," : ", " + std::to_string(shape.cols)) + "), }";
   const size_t unpadded = 10 + header.size() + 1;
-  header.append((64 - unpadded % 64) % 64, ' ');  // numpy aligns the data to 64 bytes
+  header.append((64 - unpadded % 64) % 64, ' ');
   header += '\n';
   std::string out("\x93NUMPY\x01\x00", 8);
   out += static_cast<char>(header.size() & 0xff);
   out += static_cast<char>(header.size() >> 8);
-  out += header;
-  out.append(static_cast<const char*>(data), shape.rows * shape.width() * item_size);
-  return out;
+  return out + header;
 }
 
 class NpzSource final : public ArraySource {
@@ -131,67 +105,97 @@ class NpzSource final : public ArraySource {
   ~NpzSource() override { zip_discard(zip_); }
   const std::string& path() const override { return path_; }
   bool has(const std::string& key) const override { return zip_name_locate(zip_, (key + ".npy").c_str(), 0) >= 0; }
-  Shape shape(const std::string& key) const override { return member(key).shape; }
+  Shape shape(const std::string& key) const override { return Member(*this, key).header.shape; }
 
   std::vector<float> floats(const std::string& key) const override {
-    const NpyArray a = member(key);
-    if (a.kind() != 'f') throw fail(key, "has dtype " + a.descr + ", expected float32 or float64");
-    std::vector<float> v(a.shape.rows * a.shape.width());
-    if (a.item_size() == 4) std::memcpy(v.data(), a.bytes.data(), a.bytes.size());
-    else for (size_t i = 0; i < v.size(); ++i) v[i] = static_cast<float>(element(a, i));
-    return v;
+    Member m(*this, key);
+    if (m.header.kind() != 'f') throw fail(key, "has dtype " + m.header.descr + ", expected float32 or float64");
+    return m.read<float>("<f4", [](double x) { return static_cast<float>(x); });
   }
   std::vector<uint8_t> flags(const std::string& key) const override {
-    const NpyArray a = member(key);
-    std::vector<uint8_t> v(a.shape.rows * a.shape.width());
-    for (size_t i = 0; i < v.size(); ++i) {
-      const double x = element(a, i);
-      if (x != 0.0 && x != 1.0) throw fail(key, "row " + std::to_string(i / a.shape.width()) + " is " + std::to_string(x) + ", expected 0 or 1");
-      v[i] = x != 0.0;
-    }
-    return v;
+    Member m(*this, key);
+    const size_t width = m.header.shape.width();
+    size_t i = 0;
+    return m.read<uint8_t>("", [&](double x) {
+      if (x != 0.0 && x != 1.0) throw fail(key, "row " + std::to_string(i / width) + " is " + std::to_string(x) + ", expected 0 or 1");
+      ++i;
+      return static_cast<uint8_t>(x != 0.0);
+    });
   }
   std::vector<uint64_t> integers(const std::string& key) const override {
-    const NpyArray a = member(key);
-    if (a.kind() != 'u' && a.kind() != 'i') throw fail(key, "has dtype " + a.descr + ", expected integers");
-    std::vector<uint64_t> v(a.shape.rows * a.shape.width());
-    for (size_t i = 0; i < v.size(); ++i) {
-      if (a.kind() == 'u' && a.item_size() == 8) {
-        std::memcpy(&v[i], a.bytes.data() + 8 * i, 8);  // exact beyond 2^53
-        continue;
-      }
-      const double x = element(a, i);
-      if (x < 0) throw fail(key, "row " + std::to_string(i / a.shape.width()) + " is negative");
-      v[i] = static_cast<uint64_t>(x);
-    }
-    return v;
+    Member m(*this, key);
+    if (m.header.kind() != 'u' && m.header.kind() != 'i') throw fail(key, "has dtype " + m.header.descr + ", expected integers");
+    const size_t width = m.header.shape.width();
+    size_t i = 0;
+    return m.read<uint64_t>("<u8", [&](double x) {
+      if (x < 0) throw fail(key, "row " + std::to_string(i / width) + " is negative");
+      ++i;
+      return static_cast<uint64_t>(x);
+    });
   }
   std::string text(const std::string& key) const override {
     if (!has(key)) return "";
-    const NpyArray a = member(key);
-    if (a.descr != "|u1") throw fail(key, "has dtype " + a.descr + ", expected uint8 text");
-    return a.bytes;
+    Member m(*this, key);
+    if (m.header.descr != "|u1") throw fail(key, "has dtype " + m.header.descr + ", expected uint8 text");
+    const std::vector<uint8_t> bytes = m.read<uint8_t>("|u1", [](double x) { return static_cast<uint8_t>(x); });
+    return {bytes.begin(), bytes.end()};
   }
 
  private:
   Error fail(const std::string& key, const std::string& what) const { return Error(path_ + ": key '" + key + "' " + what); }
-  NpyArray member(const std::string& key) const {
-    const std::string name = key + ".npy";
-    const zip_int64_t index = zip_name_locate(zip_, name.c_str(), 0);
-    if (index < 0) throw fail(key, "is missing");
-    zip_stat_t stat;
-    zip_stat_init(&stat);
-    if (zip_stat_index(zip_, index, 0, &stat) != 0 || !(stat.valid & ZIP_STAT_SIZE)) throw fail(key, "cannot be read: " + std::string(zip_strerror(zip_)));
-    zip_file_t* file = zip_fopen_index(zip_, index, 0);
-    if (!file) throw fail(key, "cannot be opened: " + std::string(zip_strerror(zip_)));
-    std::string data(stat.size, '\0');
-    const zip_int64_t got = zip_fread(file, data.data(), data.size());
-    char probe;
-    const bool at_end = got == static_cast<zip_int64_t>(data.size()) && zip_fread(file, &probe, 1) == 0;  // the CRC is checked at the end
-    zip_fclose(file);
-    if (!at_end) throw fail(key, "is damaged (short read or CRC mismatch)");
-    return parse_npy(data, path_ + ": key '" + key + "'");
-  }
+
+  // One open member: its header is read on opening, its data streamed by read().
+  struct Member {
+    const NpzSource& source;
+    std::string key;
+    zip_file_t* file = nullptr;
+    NpyHeader header;
+
+    Member(const NpzSource& s, const std::string& k) : source(s), key(k) {
+      const zip_int64_t index = zip_name_locate(s.zip_, (key + ".npy").c_str(), 0);
+      if (index < 0) throw s.fail(key, "is missing");
+      file = zip_fopen_index(s.zip_, index, 0);
+      if (!file) throw s.fail(key, "cannot be opened: " + std::string(zip_strerror(s.zip_)));
+      std::string preamble = bytes(10);
+      if (preamble.compare(0, 6, "\x93NUMPY") != 0) throw s.fail(key, "is not a .npy array (bad magic)");
+      const int major = static_cast<uint8_t>(preamble[6]);
+      size_t length = static_cast<uint8_t>(preamble[8]) | static_cast<size_t>(static_cast<uint8_t>(preamble[9])) << 8;
+      if (major == 2 || major == 3) {
+        preamble += bytes(2);
+        for (int i = 2; i < 4; ++i) length |= static_cast<size_t>(static_cast<uint8_t>(preamble[8 + i])) << (8 * i);
+      } else if (major != 1) {
+        throw s.fail(key, "has .npy version " + std::to_string(major) + ", which is not supported");
+      }
+      header = parse_npy_header(bytes(length), s.path_ + ": key '" + key + "'");
+    }
+    ~Member() { zip_fclose(file); }
+
+    std::string bytes(size_t n) {
+      std::string out(n, '\0');
+      if (n > 0 && zip_fread(file, out.data(), n) != static_cast<zip_int64_t>(n)) throw source.fail(key, "is truncated or damaged");
+      return out;
+    }
+    // The data as T: read straight into place when the dtype is `direct`, else converted
+    // element by element with `convert`. The CRC is checked when the member ends.
+    template <typename T, typename Convert>
+    std::vector<T> read(const std::string& direct, Convert convert) {
+      const size_t n = header.shape.rows * header.shape.width();
+      std::vector<T> out = huge_vector<T>(n);
+      if (header.descr == direct && !(header.fortran_order && header.shape.cols > 1)) {
+        if (n > 0 && zip_fread(file, out.data(), n * sizeof(T)) != static_cast<zip_int64_t>(n * sizeof(T))) throw source.fail(key, "is truncated or damaged");
+      } else {
+        const std::string raw = bytes(header.data_bytes());
+        const size_t rows = header.shape.rows, cols = header.shape.width();
+        for (size_t i = 0; i < n; ++i) {  // Fortran order: element (r, c) sits at c * rows + r
+          const size_t from = header.fortran_order ? (i % cols) * rows + i / cols : i;
+          out[i] = convert(element(header, raw.data(), from));
+        }
+      }
+      char probe;
+      if (zip_fread(file, &probe, 1) != 0) throw source.fail(key, "is damaged (CRC mismatch or data beyond its shape)");
+      return out;
+    }
+  };
 
   std::string path_;
   zip_t* zip_ = nullptr;
@@ -209,11 +213,12 @@ class NpzSink final : public ArraySink {
     if (zip_) zip_discard(zip_);
     if (!committed_) std::filesystem::remove(tmp_);
   }
-  void add_floats(const std::string& key, const float* data, Shape shape) override { add(key, npy_bytes("<f4", shape, data, 4)); }
-  void add_flags(const std::string& key, const uint8_t* data, Shape shape) override { add(key, npy_bytes("|b1", shape, data, 1)); }
-  void add_integers(const std::string& key, const uint64_t* data, Shape shape) override { add(key, npy_bytes("<u8", shape, data, 8)); }
+  void add_floats(const std::string& key, const float* data, Shape shape) override { add(key, "<f4", shape, data, 4); }
+  void add_flags(const std::string& key, const uint8_t* data, Shape shape) override { add(key, "|b1", shape, data, 1); }
+  void add_integers(const std::string& key, const uint64_t* data, Shape shape) override { add(key, "<u8", shape, data, 8); }
   void add_text(const std::string& key, const std::string& text) override {
-    add(key, npy_bytes("|u1", Shape{text.size(), 0}, text.data(), 1));
+    texts_.push_back(text);
+    add(key, "|u1", Shape{text.size(), 0}, texts_.back().data(), 1);
   }
   void commit() override {
     const int closed = zip_close(zip_);
@@ -224,9 +229,12 @@ class NpzSink final : public ArraySink {
   }
 
  private:
-  void add(const std::string& key, std::string bytes) {
-    buffers_.push_back(std::move(bytes));  // libzip reads them at zip_close
-    zip_source_t* source = zip_source_buffer(zip_, buffers_.back().data(), buffers_.back().size(), 0);
+  // The member is the header plus the caller's data, without a copy: libzip reads both at zip_close.
+  void add(const std::string& key, const std::string& descr, Shape shape, const void* data, size_t item_size) {
+    headers_.push_back(npy_header(descr, shape));
+    const zip_buffer_fragment_t fragments[2] = {{reinterpret_cast<zip_uint8_t*>(headers_.back().data()), headers_.back().size()},
+                                                {static_cast<zip_uint8_t*>(const_cast<void*>(data)), shape.rows * shape.width() * item_size}};
+    zip_source_t* source = zip_source_buffer_fragment(zip_, fragments, 2, 0);
     const zip_int64_t index = source ? zip_file_add(zip_, (key + ".npy").c_str(), source, ZIP_FL_OVERWRITE) : -1;
     if (index < 0) {
       if (source) zip_source_free(source);
@@ -239,7 +247,7 @@ class NpzSink final : public ArraySink {
   std::string path_, tmp_;
   int64_t mtime_;
   zip_t* zip_ = nullptr;
-  std::deque<std::string> buffers_;
+  std::deque<std::string> headers_, texts_;
   bool committed_ = false;
 };
 

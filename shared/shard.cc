@@ -10,6 +10,7 @@
 #include <google/protobuf/io/zero_copy_stream_impl_lite.h>
 
 #include "shared/crc32c.h"
+#include "shared/huge_pages.h"
 
 namespace poce {
 namespace {
@@ -308,15 +309,15 @@ const TransitionBlock* ShardReader::next_block() {
 }
 
 void TransitionArrays::reserve(size_t n) {
-  obs.reserve(n * obs_dim);
-  next_obs.reserve(n * obs_dim);
-  action.reserve(n * action_dim);
-  for (auto* v : {&max_cost, &cost, &cost_increment, &next_max_cost}) v->reserve(n * num_costs);
-  reward.reserve(n);
-  terminal.reserve(n);
-  timeout.reserve(n);
-  episode_id.reserve(n);
-  step.reserve(n);
+  reserve_huge(obs, n * obs_dim);
+  reserve_huge(next_obs, n * obs_dim);
+  reserve_huge(action, n * action_dim);
+  for (auto* v : {&max_cost, &cost, &cost_increment, &next_max_cost}) reserve_huge(*v, n * num_costs);
+  reserve_huge(reward, n);
+  reserve_huge(terminal, n);
+  reserve_huge(timeout, n);
+  reserve_huge(episode_id, n);
+  reserve_huge(step, n);
 }
 
 void TransitionArrays::append(const TransitionBlock& b) {

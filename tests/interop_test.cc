@@ -46,6 +46,8 @@ struct ForeignFile {
   }
   void write(Format f, const std::string& path) const {
     const size_t n = reward.size();
+    std::vector<float> done(n);  // alive until commit(), as the sinks require
+    for (size_t i = 0; i < n; ++i) done[i] = terminal[i] || timeout[i];
     auto sink = create(f, path);
     const bool dsrl = f == Format::kDsrl;
     const Shape scalar{n, dsrl ? size_t{0} : size_t{1}};
@@ -58,8 +60,6 @@ struct ForeignFile {
       sink->add_flags("terminals", terminal.data(), scalar);
       sink->add_flags("timeouts", timeout.data(), scalar);
     } else {
-      std::vector<float> done(n);
-      for (size_t i = 0; i < n; ++i) done[i] = terminal[i] || timeout[i];
       sink->add_floats("done", done.data(), scalar);
     }
     sink->commit();
