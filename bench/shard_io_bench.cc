@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "bench/bench_util.h"
+#include "shared/huge_pages.h"
 #include "shared/synthetic_data.h"
 
 using namespace poce;
@@ -73,11 +74,20 @@ int main(int argc, char** argv) {
   auto bulk = [&] { LoadedShard again = load_shard(path); };
   auto cold = [&](auto body) { return [&, body] { evict(path); body(); }; };
   auto raw_fresh = [&] { std::unique_ptr<char[]> fresh(new char[bytes]); raw_read(fresh.get()); };
+  // The loader asks for huge pages (shared/huge_pages.h); so does this reference.
+  auto raw_fresh_huge = [&] {
+    const size_t rounded = (bytes + (2u << 20) - 1) & ~size_t((2u << 20) - 1);
+    std::unique_ptr<char, decltype(&std::free)> fresh(static_cast<char*>(std::aligned_alloc(2u << 20, rounded)), &std::free);
+    advise_huge_pages(fresh.get(), rounded);
+    raw_read(fresh.get());
+  };
 
   struct Row { const char* name; double seconds; double reference; };
   const double hot_raw = bench::median_seconds(repeats, [&] { raw_read(buffer.data()); });
   const double hot_raw_fresh = bench::median_seconds(repeats, raw_fresh);
+  const double hot_raw_huge = bench::median_seconds(repeats, raw_fresh_huge);
   const double cold_raw_fresh = bench::median_seconds(repeats, cold(raw_fresh));
+  const double cold_raw_huge = bench::median_seconds(repeats, cold(raw_fresh_huge));
   const double cold_raw = bench::median_seconds(repeats, cold([&] { raw_read(buffer.data()); }));
   const std::vector<Row> rows = {
       {"write: shard writer (+ fsync)", write_s, raw_write_s},
@@ -85,11 +95,13 @@ int main(int argc, char** argv) {
       {"hot read: raw fread, reused buffer", hot_raw, hot_raw},
       {"hot read: shard streaming blocks", bench::median_seconds(repeats, stream), hot_raw},
       {"hot read: raw fread, new buffer", hot_raw_fresh, hot_raw_fresh},
-      {"hot read: shard bulk into arrays", bench::median_seconds(repeats, bulk), hot_raw_fresh},
+      {"hot read: raw fread, new huge-page buf", hot_raw_huge, hot_raw_huge},
+      {"hot read: shard bulk into arrays", bench::median_seconds(repeats, bulk), hot_raw_huge},
       {"cold read: raw fread, reused buffer", cold_raw, cold_raw},
       {"cold read: shard streaming blocks", bench::median_seconds(repeats, cold(stream)), cold_raw},
       {"cold read: raw fread, new buffer", cold_raw_fresh, cold_raw_fresh},
-      {"cold read: shard bulk into arrays", bench::median_seconds(repeats, cold(bulk)), cold_raw_fresh},
+      {"cold read: raw fread, new huge-page buf", cold_raw_huge, cold_raw_huge},
+      {"cold read: shard bulk into arrays", bench::median_seconds(repeats, cold(bulk)), cold_raw_huge},
       {"memcpy, reused buffers", bench::median_seconds(repeats, [&] { std::memcpy(copy.data(), buffer.data(), bytes); }), hot_raw},
   };
 
@@ -99,7 +111,7 @@ int main(int argc, char** argv) {
   std::printf("%-38s %9s %14s %16s\n", "operation", "MB/s", "transitions/s", "vs raw (same kind)");
   for (const Row& r : rows)
     std::printf("%-38s %9.0f %14.3g %15.2fx\n", r.name, mb / r.seconds, data.size / r.seconds, r.reference / r.seconds);
-  const double worst = std::min(rows[7].reference / rows[7].seconds, rows[9].reference / rows[9].seconds);
+  const double worst = std::min(rows[8].reference / rows[8].seconds, rows[11].reference / rows[11].seconds);
   std::printf("goal: reading at >= 0.50x raw file-read speed (cold, both readers): %s (%.2fx)\n",
               worst >= 0.5 ? "met" : "NOT met", worst);
   std::filesystem::remove_all(dir);
