@@ -14,6 +14,7 @@
 #include "shared/error.h"
 #include "shared/huge_pages.h"
 #include "shared/max_cost.h"
+#include "shared/parallel.h"
 #include "shared/record_file.h"
 
 namespace poce::interop {
@@ -40,16 +41,6 @@ const Layout& layout_of(Format f) {
 constexpr const char* kHeaderKey = "poce_header";
 
 std::string nth_cost_key(const Layout& l, size_t k) { return k == 0 ? l.cost : l.cost + "_" + std::to_string(k); }
-
-// A dataset directory (checked against its manifest) or a single shard file.
-std::pair<ShardHeader, TransitionArrays> load_all(const std::string& path) {
-  if (fs::is_directory(path)) {
-    Dataset d = load_dataset(path);
-    return {d.header, std::move(d.data)};
-  }
-  LoadedShard s = load_shard(path);
-  return {s.header, std::move(s.data)};
-}
 
 // Column k of a row-major n x width matrix.
 std::vector<float> column(const std::vector<float>& m, size_t width, size_t k) {
@@ -281,7 +272,7 @@ std::string sha256_file(const std::string& path) {
 
 ExportSummary export_dataset(const std::string& input, Format format, const std::string& out) {
   const Layout& l = layout_of(format);
-  auto [header, a] = load_all(input);
+  auto [header, a] = load_path(input);
   if (a.size == 0) throw Error(input + ": no transitions to export");
   const size_t n = a.size, k = a.num_costs;
   auto sink = format == Format::kDsrl ? create_hdf5(out) : create_npz(out, header.created_unix_seconds());
@@ -346,17 +337,21 @@ ImportSummary import_dataset(const ImportOptions& o) {
   TempDir tmp{fs::path(o.out).string() + ".import-tmp"};
   fs::remove_all(tmp.path);
   fs::create_directories(tmp.path);
-  size_t row = 0, episode = 0;
-  for (uint32_t s = 0; s < o.shards; ++s) {
-    header.set_shard_index(s);
-    ShardWriter writer((tmp.path / shard_file_name(s, o.shards)).string(), header);
-    const size_t end_episode = (s + 1) * summary.episodes / o.shards;  // episodes split evenly, in order
-    for (; episode < end_episode; ++row) {
-      writer.add(a.row(row));
-      episode += a.terminal[row] || a.timeout[row];
-    }
+  // Shard s holds episodes [s E / S, (s + 1) E / S), in order; shards are written in parallel.
+  std::vector<size_t> episode_end;  // one past each episode's last row
+  for (size_t row = 0; row < a.size; ++row)
+    if (a.terminal[row] || a.timeout[row]) episode_end.push_back(row + 1);
+  auto shard_begin = [&](size_t s) {
+    const size_t e = s * episode_end.size() / o.shards;
+    return e == 0 ? size_t{0} : episode_end[e - 1];
+  };
+  parallel_for(o.shards, [&](size_t s) {
+    ShardHeader shard_header = header;
+    shard_header.set_shard_index(static_cast<uint32_t>(s));
+    ShardWriter writer((tmp.path / shard_file_name(static_cast<uint32_t>(s), o.shards)).string(), shard_header);
+    for (size_t row = shard_begin(s); row < shard_begin(s + 1); ++row) writer.add(a.row(row));
     writer.close();
-  }
+  });
   write_manifest(tmp.path.string());
   if (o.force) fs::remove_all(o.out);
   fs::rename(tmp.path, o.out);

@@ -1,13 +1,18 @@
 // HDF5 containers through the HDF5 C library (Debian's libhdf5-dev).
 #include <hdf5.h>
+#include <zlib.h>
 
 #include <algorithm>
+#include <atomic>
+#include <bit>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 
 #include "interop/arrays.h"
 #include "shared/error.h"
 #include "shared/huge_pages.h"
+#include "shared/parallel.h"
 
 namespace poce::interop {
 namespace {
@@ -32,6 +37,13 @@ class Handle {
 
 // HDF5 prints its own error stack unless told not to; our messages say what went wrong.
 void silence_hdf5() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
+
+// Raw chunks hold the data's own bytes, which are the little-endian file types' bytes.
+static_assert(std::endian::native == std::endian::little);
+
+constexpr int kGzipLevel = 4;      // D4RL's files; gzip, not the disk, bounds HDF5 exchange
+constexpr size_t kChunkBytes = 1 << 18;
+constexpr size_t kChunksPerBatch = 64;  // compressed chunks held in memory at once
 
 hid_t open_file(const std::string& path) {
   silence_hdf5();
@@ -62,7 +74,7 @@ class Hdf5Source final : public ArraySource {
     Handle d = open(key);
     if (type_class(d) != H5T_FLOAT) throw fail(key, "holds " + class_name(type_class(d)) + " data, expected float32 or float64");
     std::vector<float> v = huge_vector<float>(s.rows * s.width());
-    read(d, H5T_NATIVE_FLOAT, v.data(), key);
+    if (!read_chunks_in_parallel(d, H5T_IEEE_F32LE, v.data(), s, sizeof(float), key)) read(d, H5T_NATIVE_FLOAT, v.data(), key);
     return v;
   }
 
@@ -154,6 +166,56 @@ class Hdf5Source final : public ArraySource {
       default: return "non-numeric";
     }
   }
+  // A gzip-chunked dataset of `file_type` whose chunks span whole rows: its chunks read in
+  // order and inflated on every core into `out` (zero-filled); false, reading nothing, for
+  // any other layout, which HDF5 then reads itself.
+  bool read_chunks_in_parallel(const Handle& d, hid_t file_type, void* out, Shape s, size_t item_size, const std::string& key) const {
+    Handle type(H5Dget_type(d.get()), H5Tclose);
+    Handle dcpl(H5Dget_create_plist(d.get()), H5Pclose);
+    if (H5Tequal(type.get(), file_type) <= 0 || H5Pget_layout(dcpl.get()) != H5D_CHUNKED || H5Pget_nfilters(dcpl.get()) != 1) return false;
+    unsigned flags = 0, values[8], config = 0;
+    size_t value_count = 8;
+    char name[64];
+    if (H5Pget_filter2(dcpl.get(), 0, &flags, &value_count, values, sizeof name, name, &config) != H5Z_FILTER_DEFLATE) return false;
+    hsize_t chunk[2] = {0, 0};
+    const int rank = H5Pget_chunk(dcpl.get(), 2, chunk);
+    if (rank != (s.cols == 0 ? 1 : 2) || (rank == 2 && chunk[1] != s.width()) || chunk[0] == 0) return false;
+    const size_t chunk_rows = chunk[0], row_bytes = s.width() * item_size, chunk_bytes = chunk_rows * row_bytes;
+    const size_t chunks = (s.rows + chunk_rows - 1) / chunk_rows;
+    std::vector<std::vector<Bytef>> packed(std::min(chunks, kChunksPerBatch));
+    std::vector<uint32_t> masks(packed.size());
+    std::atomic<bool> damaged{false};
+    for (size_t first = 0; first < chunks; first += kChunksPerBatch) {
+      const size_t count = std::min(kChunksPerBatch, chunks - first);
+      for (size_t j = 0; j < count; ++j) {
+        const hsize_t offset[2] = {(first + j) * chunk_rows, 0};
+        hsize_t stored = 0;
+        if (H5Dget_chunk_storage_size(d.get(), offset, &stored) < 0) stored = 0;  // never written: the fill value 0
+        packed[j].resize(stored);
+        if (stored > 0 && H5Dread_chunk(d.get(), H5P_DEFAULT, offset, &masks[j], packed[j].data()) < 0)
+          throw fail(key, "chunk at row " + std::to_string(offset[0]) + " cannot be read (damaged file)");
+      }
+      parallel_for(count, [&](size_t j) {
+        if (packed[j].empty()) return;
+        const size_t c = first + j, rows = std::min(chunk_rows, s.rows - c * chunk_rows);
+        Bytef* target = static_cast<Bytef*>(out) + c * chunk_bytes;
+        std::vector<Bytef> edge;
+        if (rows < chunk_rows) edge.resize(chunk_bytes);
+        Bytef* into = rows < chunk_rows ? edge.data() : target;
+        uLongf length = chunk_bytes;
+        if (masks[j] & 1) {  // the filter was skipped for this chunk: stored as is
+          if (packed[j].size() != chunk_bytes) damaged = true;
+          else std::memcpy(into, packed[j].data(), chunk_bytes);
+        } else if (uncompress(into, &length, packed[j].data(), packed[j].size()) != Z_OK || length != chunk_bytes) {
+          damaged = true;
+        }
+        if (rows < chunk_rows && !damaged) std::memcpy(target, edge.data(), rows * row_bytes);
+      });
+      if (damaged) throw fail(key, "holds a chunk that does not inflate (damaged file)");
+    }
+    return true;
+  }
+
   void read(const Handle& d, hid_t memory_type, void* out, const std::string& key) const {
     if (H5Dread(d.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, out) < 0) throw fail(key, "cannot be read (damaged file or unconvertible type)");
   }
@@ -177,15 +239,15 @@ class Hdf5Sink final : public ArraySink {
   }
 
   void add_floats(const std::string& key, const float* data, Shape shape) override {
-    write(key, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, data, shape);
+    write(key, H5T_IEEE_F32LE, data, shape, sizeof(float));
   }
   void add_flags(const std::string& key, const uint8_t* data, Shape shape) override {
     Handle type(H5Tenum_create(H5T_NATIVE_INT8), H5Tclose);
     for (int8_t value : {0, 1}) H5Tenum_insert(type.get(), value ? "TRUE" : "FALSE", &value);
-    write(key, type.get(), type.get(), data, shape);
+    write(key, type.get(), data, shape, 1);
   }
   void add_integers(const std::string& key, const uint64_t* data, Shape shape) override {
-    write(key, H5T_STD_U64LE, H5T_NATIVE_UINT64, data, shape);
+    write(key, H5T_STD_U64LE, data, shape, sizeof(uint64_t));
   }
   void add_text(const std::string& key, const std::string& text) override {
     Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
@@ -205,20 +267,46 @@ class Hdf5Sink final : public ArraySink {
   }
 
  private:
-  void write(const std::string& key, hid_t file_type, hid_t memory_type, const void* data, Shape shape) {
+  // Chunks of about 256 KiB, compressed here on every core exactly as HDF5's deflate filter
+  // would (zlib's compress2 at the same level, edge chunks zero-padded: the same bytes), then
+  // written in order as raw chunks.
+  void write(const std::string& key, hid_t file_type, const void* data, Shape shape, size_t item_size) {
     if (shape.rows == 0) throw Error(tmp_ + ": key '" + key + "': no rows to write");
     const int rank = shape.cols == 0 ? 1 : 2;
+    const size_t row_bytes = shape.width() * item_size;
     const hsize_t dims[2] = {shape.rows, shape.width()};
-    // Chunks of about 256 KiB rows, gzip level 4 as D4RL's files.
-    const hsize_t chunk[2] = {std::min<hsize_t>(shape.rows, std::max<hsize_t>(1, 65536 / shape.width())), shape.width()};
+    const hsize_t chunk[2] = {std::min<hsize_t>(shape.rows, std::max<size_t>(1, kChunkBytes / row_bytes)), shape.width()};
     Handle space(H5Screate_simple(rank, dims, nullptr), H5Sclose);
     Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
     H5Pset_chunk(dcpl.get(), rank, chunk);
-    H5Pset_deflate(dcpl.get(), 4);
+    H5Pset_deflate(dcpl.get(), kGzipLevel);
     H5Pset_obj_track_times(dcpl.get(), false);
     Handle d(H5Dcreate2(file_, key.c_str(), file_type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), H5Dclose);
-    if (!d.ok() || H5Dwrite(d.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
-      throw Error(tmp_ + ": cannot write key '" + key + "'");
+    if (!d.ok()) throw Error(tmp_ + ": cannot create key '" + key + "'");
+    const size_t chunk_rows = chunk[0], chunk_bytes = chunk_rows * row_bytes, chunks = (shape.rows + chunk_rows - 1) / chunk_rows;
+    std::vector<std::vector<Bytef>> packed(std::min(chunks, kChunksPerBatch));
+    for (size_t first = 0; first < chunks; first += kChunksPerBatch) {
+      const size_t count = std::min(kChunksPerBatch, chunks - first);
+      parallel_for(count, [&](size_t j) {
+        const size_t c = first + j, rows = std::min(chunk_rows, shape.rows - c * chunk_rows);
+        const Bytef* source = static_cast<const Bytef*>(data) + c * chunk_bytes;
+        std::vector<Bytef> padded;
+        if (rows < chunk_rows) {  // the edge chunk, padded with HDF5's fill value 0
+          padded.assign(chunk_bytes, 0);
+          std::memcpy(padded.data(), source, rows * row_bytes);
+          source = padded.data();
+        }
+        uLongf length = compressBound(chunk_bytes);
+        packed[j].resize(length);
+        if (compress2(packed[j].data(), &length, source, chunk_bytes, kGzipLevel) != Z_OK) packed[j].clear();
+        else packed[j].resize(length);
+      });
+      for (size_t j = 0; j < count; ++j) {
+        const hsize_t offset[2] = {(first + j) * chunk_rows, 0};
+        if (packed[j].empty() || H5Dwrite_chunk(d.get(), H5P_DEFAULT, 0, offset, packed[j].size(), packed[j].data()) < 0)
+          throw Error(tmp_ + ": cannot write key '" + key + "'");
+      }
+    }
   }
 
   std::string path_, tmp_;

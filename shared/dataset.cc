@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "shared/crc32c.h"
+#include "shared/parallel.h"
 
 namespace poce {
 namespace fs = std::filesystem;
@@ -158,19 +159,37 @@ Dataset load_dataset(const std::string& dir) {
   Dataset dataset;
   dataset.manifest = read_manifest(dir);
   const std::vector<std::string> paths = manifest_paths(dir, dataset.manifest);
-  for (size_t i = 0; i < paths.size(); ++i) {
+  if (paths.empty()) throw Error(std::string(dir) + "/" + kManifestName + ": lists no shards");
+  dataset.header = ShardReader(paths[0]).header();
+  dataset.data = empty_arrays_for(dataset.header);
+  dataset.data.resize(dataset.manifest.transitions());
+  std::vector<size_t> first_row{0};  // shard i's rows start where the manifest's counts say
+  for (const ShardEntry& entry : dataset.manifest.shards()) first_row.push_back(first_row.back() + entry.transitions());
+  if (first_row.back() != dataset.manifest.transitions())
+    throw Error(std::string(dir) + "/" + kManifestName + ": its shards' transitions sum to " + std::to_string(first_row.back()) +
+                ", not the manifest's total " + std::to_string(dataset.manifest.transitions()));
+  parallel_for(paths.size(), [&](size_t i) {
     ShardReader reader(paths[i]);
-    if (i == 0) {
-      dataset.header = reader.header();
-      dataset.data = empty_arrays_for(dataset.header);
-      dataset.data.reserve(dataset.manifest.transitions());
-    } else {
-      check_same_dataset(dataset.header, reader.header(), paths[i]);
+    check_same_dataset(dataset.header, reader.header(), paths[i]);
+    size_t row = first_row[i];
+    while (const TransitionBlock* block = reader.next_block()) {
+      if (row + block->count() > first_row[i + 1])
+        throw Error(paths[i] + ": holds more transitions than its manifest entry (" + std::to_string(first_row[i + 1] - first_row[i]) + ")");
+      dataset.data.put(row, *block);
+      row += block->count();
     }
-    while (const TransitionBlock* block = reader.next_block()) dataset.data.append(*block);
     check_footer_against_entry(paths[i], reader.footer(), dataset.manifest.shards(i));
-  }
+  });
   return dataset;
+}
+
+std::pair<ShardHeader, TransitionArrays> load_path(const std::string& path) {
+  if (fs::is_directory(path)) {
+    Dataset d = load_dataset(path);
+    return {d.header, std::move(d.data)};
+  }
+  LoadedShard s = load_shard(path);
+  return {s.header, std::move(s.data)};
 }
 
 std::vector<std::string> shard_paths(const std::string& path) {

@@ -32,6 +32,9 @@ struct Dataset {
 // no shard file in the directory is missing from it.
 Dataset load_dataset(const std::string& dir);
 
+// A dataset directory (as load_dataset) or a single shard file, loaded whole.
+std::pair<ShardHeader, TransitionArrays> load_path(const std::string& path);
+
 // The shard files a path names: the file itself, or a dataset's shards in manifest order,
 // after checking the manifest against the directory.
 std::vector<std::string> shard_paths(const std::string& path);

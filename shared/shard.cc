@@ -337,6 +337,36 @@ void TransitionArrays::append(const TransitionBlock& b) {
   size += b.count();
 }
 
+void TransitionArrays::resize(size_t n) {
+  obs = huge_vector<float>(n * obs_dim);
+  next_obs = huge_vector<float>(n * obs_dim);
+  action = huge_vector<float>(n * action_dim);
+  for (auto* v : {&max_cost, &cost, &cost_increment, &next_max_cost}) *v = huge_vector<float>(n * num_costs);
+  reward = huge_vector<float>(n);
+  terminal = huge_vector<uint8_t>(n);
+  timeout = huge_vector<uint8_t>(n);
+  episode_id = huge_vector<uint64_t>(n);
+  step = huge_vector<uint32_t>(n);
+  size = n;
+}
+
+void TransitionArrays::put(size_t at, const TransitionBlock& b) {
+  if (at + b.count() > size) throw Error("a block of " + std::to_string(b.count()) + " transitions at row " + std::to_string(at) + " overruns " + std::to_string(size) + " rows");
+  auto put = [](auto& dst, const auto& src, size_t row, size_t width) { std::copy(src.begin(), src.end(), dst.begin() + row * width); };
+  put(obs, b.obs(), at, obs_dim);
+  put(max_cost, b.max_cost(), at, num_costs);
+  put(action, b.action(), at, action_dim);
+  put(reward, b.reward(), at, 1);
+  put(cost, b.cost(), at, num_costs);
+  put(cost_increment, b.cost_increment(), at, num_costs);
+  put(next_obs, b.next_obs(), at, obs_dim);
+  put(next_max_cost, b.next_max_cost(), at, num_costs);
+  put(terminal, b.terminal(), at, 1);
+  put(timeout, b.timeout(), at, 1);
+  put(episode_id, b.episode_id(), at, 1);
+  put(step, b.step(), at, 1);
+}
+
 TransitionView TransitionArrays::row(size_t i) const {
   TransitionView t;
   t.obs = {obs.data() + i * obs_dim, obs_dim};

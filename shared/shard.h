@@ -118,6 +118,9 @@ struct TransitionArrays {
 
   void reserve(size_t n);
   void append(const TransitionBlock& block);
+  // n zero rows (huge pages), then blocks copied in at given rows: for loading shards in parallel.
+  void resize(size_t n);
+  void put(size_t at, const TransitionBlock& block);
   TransitionView row(size_t i) const;
 };
 

@@ -169,6 +169,39 @@ class Interop(unittest.TestCase):
         self.assertNotEqual(out.returncode, 0)
         self.assertIn("missing key 'done'", out.stderr)
 
+    def test_other_hdf5_layouts_read_the_same_values(self):
+        # float64, uncompressed, and gzip with column-splitting chunks: HDF5 converts or reads them itself.
+        expected = None
+        for name, options in [("f64", {"dtype": np.float64}), ("plain", {}), ("narrow", {"compression": "gzip", "chunks": (7, 2)})]:
+            path = os.path.join(self.dir, f"layout-{name}.hdf5")
+            data = hand_made_dsrl(path, seed=3)
+            with h5py.File(path, "a") as f:
+                obs = f["observations"][:]
+                del f["observations"]
+                f.create_dataset("observations", data=obs.astype(options.pop("dtype", np.float32)), **options)
+            out_dir = os.path.join(self.dir, "layout-" + name)
+            out = run(SHARDS, "import", path, "--format", "dsrl", "--task", "X", "--out", out_dir)
+            self.assertEqual(out.returncode, 0, out.stderr)
+            _, _, arrays = read_shard.load_dataset(out_dir)
+            np.testing.assert_array_equal(arrays["obs"], data["observations"])
+
+    def test_a_damaged_hdf5_chunk_is_an_error(self):
+        path = os.path.join(self.dir, "damaged.hdf5")
+        self.assertEqual(run(SHARDS, "export", self.ours, "--format", "dsrl", path).returncode, 0)
+        with h5py.File(path, "r") as f:
+            info = f["observations"].id.get_chunk_info(1)
+        with open(path, "r+b") as f:
+            f.seek(info.byte_offset + info.size // 2)
+            byte = f.read(1)
+            f.seek(info.byte_offset + info.size // 2)
+            f.write(bytes([byte[0] ^ 0x5A]))
+        out_dir = os.path.join(self.dir, "damaged")
+        out = run(SHARDS, "import", path, "--format", "dsrl", "--out", out_dir)
+        self.assertNotEqual(out.returncode, 0)
+        self.assertIn("'observations'", out.stderr)
+        self.assertIn("damaged", out.stderr)
+        self.assertFalse(os.path.exists(out_dir))
+
     def test_a_hand_made_omnisafe_file_splits_episodes_at_done(self):
         path = os.path.join(self.dir, "hand.npz")
         n = 30

@@ -123,13 +123,7 @@ int main(int argc, char** argv) {
         if (printed >= count) break;
       }
     } else if (*digest) {
-      poce::TransitionArrays all;
-      for (const std::string& file : poce::shard_paths(path)) {
-        poce::ShardReader reader(file);
-        if (all.size == 0) all = poce::empty_arrays_for(reader.header());
-        while (const poce::TransitionBlock* b = reader.next_block()) all.append(*b);
-      }
-      for (const auto& [name, crc] : poce::column_digests(all)) std::cout << name << " " << crc << "\n";
+      for (const auto& [name, crc] : poce::column_digests(poce::load_path(path).second)) std::cout << name << " " << crc << "\n";
     } else if (*manifest) {
       const poce::DatasetManifest m = poce::write_manifest(path);
       std::cout << path << "/" << poce::kManifestName << ": " << m.shards_size() << " shards, " << m.transitions()
