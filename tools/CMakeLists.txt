@@ -6,3 +6,8 @@ target_link_libraries(calibrate_tasks PRIVATE poce_envs CLI11::CLI11)
 
 add_executable(render_episode render_episode.cc)
 target_link_libraries(render_episode PRIVATE poce_envs CLI11::CLI11)
+
+# `report` beside the other tools: tools/report.py (standard-library Python) under that name.
+file(COPY_FILE ${CMAKE_CURRENT_SOURCE_DIR}/report.py ${CMAKE_CURRENT_BINARY_DIR}/report ONLY_IF_DIFFERENT)
+file(CHMOD ${CMAKE_CURRENT_BINARY_DIR}/report PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS report.py)
