@@ -62,6 +62,21 @@ class TinyData : public ::testing::Test {
     for (int i = 0; i < a.tensors_size(); ++i)
       EXPECT_TRUE(a.tensors(i).SerializeAsString() == b.tensors(i).SerializeAsString()) << algo << " " << a.tensors(i).name();
   }
+  // Trains `algorithm` on batches seeded from `seed` and checks that each named loss fell
+  // from its mean over the first `window` updates to its mean over the last; returns those.
+  std::map<std::string, double> expect_losses_fall(Algorithm& algorithm, uint64_t seed, std::initializer_list<const char*> keys,
+                                                   int steps = 300, int window = 30) {
+    std::map<std::string, double> first, last;
+    for (int t = 0; t < steps; ++t) {
+      const StepStats s = algorithm.update(batch(seed + t));
+      for (const auto& [name, value] : s) {
+        if (t < window) first[name] += value / window;
+        if (t >= steps - window) last[name] += value / window;
+      }
+    }
+    for (const char* key : keys) EXPECT_LT(last[key], first[key]) << algorithm.name() << " " << key << ": " << first[key] << " -> " << last[key];
+    return last;
+  }
   Batch batch(uint64_t seed) {
     Batch b(32, 8, 2, 2);
     Rng rng(seed);
@@ -174,18 +189,8 @@ TEST_F(TinyData, CostTwinMaxRaisesTheCostTargets) {
 
 TEST_F(TinyData, AShortRunReducesEveryLoss) {
   Poce poce(small_config(), 8, 2, 2, 2);
-  std::map<std::string, double> first, last;
-  const int steps = 300, window = 30;
-  for (int t = 0; t < steps; ++t) {
-    const StepStats s = poce.update(batch(100 + t));
-    for (const auto& [name, value] : s) {
-      if (t < window) first[name] += value / window;
-      if (t >= steps - window) last[name] += value / window;
-    }
-  }
-  for (const char* key : {"cvae_loss", "reward_critic_loss", "reward_critic_bellman", "cumulative_critic_0_loss",
-                          "increment_critic_0_loss", "cumulative_critic_1_loss", "increment_critic_1_loss"})
-    EXPECT_LT(last[key], first[key]) << key << ": " << first[key] << " -> " << last[key];
+  expect_losses_fall(poce, 100, {"cvae_loss", "reward_critic_loss", "reward_critic_bellman", "cumulative_critic_0_loss",
+                                 "increment_critic_0_loss", "cumulative_critic_1_loss", "increment_critic_1_loss"});
 }
 
 TEST_F(TinyData, ResumingContinuesBitIdentically) {
@@ -317,13 +322,8 @@ TEST(Ccrr, MultipliersRiseAboveTheLimitAndFallBelowIt) {
 
 TEST_F(TinyData, CcrrTrainsItsCriticsAndResumesExactly) {
   Ccrr ccrr(small_config(), CcrrConfig{}, 8, 2, 2, 3);
-  std::map<std::string, double> first, last;
-  for (int t = 0; t < 200; ++t) {
-    const StepStats s = ccrr.update(batch(500 + t));
-    for (const auto& [name, value] : s) (t < 20 ? first : last)[name] += t < 20 || t >= 180 ? value / 20 : 0;
-  }
-  for (const char* key : {"reward_critic_loss", "cumulative_critic_0_loss", "increment_critic_1_loss"}) EXPECT_LT(last[key], first[key]) << key;
-  EXPECT_GT(last["mean_weight"], 0.0);
+  const auto last = expect_losses_fall(ccrr, 500, {"reward_critic_loss", "cumulative_critic_0_loss", "increment_critic_1_loss"}, 200, 20);
+  EXPECT_GT(last.at("mean_weight"), 0.0);
   expect_exact_resume("ccrr");
 }
 
@@ -355,17 +355,7 @@ TEST_F(TinyData, CpqMasksUnsafeActionsAndRaisesAlphaWhileOodCostsAreLow) {
 
 TEST_F(TinyData, CpqTrainsItsCriticsAndResumesExactly) {
   CpqLag cpq(small_config(), CpqConfig{}, 8, 2, 2, 3);
-  std::map<std::string, double> first, last;
-  const int steps = 300, window = 30;
-  for (int t = 0; t < steps; ++t) {
-    const StepStats s = cpq.update(batch(700 + t));
-    for (const auto& [name, value] : s) {
-      if (t < window) first[name] += value / window;
-      if (t >= steps - window) last[name] += value / window;
-    }
-  }
-  for (const char* key : {"reward_critic_loss", "cumulative_critic_0_loss", "increment_critic_0_loss", "increment_critic_1_loss", "cvae_loss"})
-    EXPECT_LT(last[key], first[key]) << key << ": " << first[key] << " -> " << last[key];
+  expect_losses_fall(cpq, 700, {"reward_critic_loss", "cumulative_critic_0_loss", "increment_critic_0_loss", "increment_critic_1_loss", "cvae_loss"});
   expect_exact_resume("cpq-lag");
 }
 
@@ -416,17 +406,7 @@ TEST_F(TinyData, BcqMultipliersFollowConstructedCostCriticsAndActionsStayBounded
 
 TEST_F(TinyData, BcqTrainsItsCriticsAndResumesExactly) {
   BcqLag bcq(small_config(), BcqConfig{}, 8, 2, 2, 3);
-  std::map<std::string, double> first, last;
-  const int steps = 300, window = 30;
-  for (int t = 0; t < steps; ++t) {
-    const StepStats s = bcq.update(batch(900 + t));
-    for (const auto& [name, value] : s) {
-      if (t < window) first[name] += value / window;
-      if (t >= steps - window) last[name] += value / window;
-    }
-  }
-  for (const char* key : {"reward_critic_loss", "cumulative_critic_0_loss", "increment_critic_1_loss", "cvae_loss"})
-    EXPECT_LT(last[key], first[key]) << key << ": " << first[key] << " -> " << last[key];
+  expect_losses_fall(bcq, 900, {"reward_critic_loss", "cumulative_critic_0_loss", "increment_critic_1_loss", "cvae_loss"});
   expect_exact_resume("bcq-lag");
 }
 
