@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# POCE against behaviour cloning on PointGoal data at phi 0.8, c_bar = 5, D_bar = 0.8,
-# 3 seeds, evaluated on 20 episodes of 500 steps each; writes experiments/poce-vs-bc-STEPS/.
+# POCE against behaviour cloning on PointGoal data at phi PHI (default 0.8), c_bar = 5,
+# D_bar = 0.8, 3 seeds, evaluated on 20 episodes of 500 steps each; writes
+# experiments/poce-vs-bc-STEPS/ (or OUT). ALGOS (default "poce bc") picks the methods.
 # Sized for one session on 2 cores: STEPS updates (default 3000) with hidden 128x128
 # networks and a 256x256 CVAE instead of the public 256x3 and 750x2.
 set -euo pipefail
@@ -8,24 +9,26 @@ cd "$(dirname "$0")/.."
 steps=${STEPS:-3000}
 episodes=${EPISODES:-200}
 out=${OUT:-experiments/poce-vs-bc-$steps}
-data=data/exp-PointGoal-phi0.8
+phi=${PHI:-0.8}
+read -r -a algos <<< "${ALGOS:-poce bc}"
+data=data/exp-PointGoal-phi$phi
 mkdir -p "$out"
-build/collector/collect --phi 0.8 --episodes "$episodes" --shards 4 --seed 11 --out "$data" > "$out/dataset.txt"
+build/collector/collect --phi "$phi" --episodes "$episodes" --shards 4 --seed 11 --out "$data" > "$out/dataset.txt"
 common=(--data "$data" --steps "$steps" --cost-limit 5 --statewise-limit 0.8 --eval-every $((steps / 3)) --eval-episodes 20
         --eval-steps 500 --hidden 128,128 --cvae-hidden 256,256 --threads 2 --log-every 100 --force)
 read -r -a extra <<< "${EXTRA_ARGS:-}"  # e.g. EXTRA_ARGS="--alpha 0" for a variant
-for algo in poce bc; do
+for algo in "${algos[@]}"; do
   for seed in 0 1 2; do
     build/trainer/train --algo "$algo" --seed "$seed" --out "$out/runs/$algo-seed$seed" "${common[@]}" ${extra[@]+"${extra[@]}"} \
       > "$out/runs-$algo-seed$seed.txt" 2> "$out/runs-$algo-seed$seed.log"
     cat "$out/runs-$algo-seed$seed.txt"
   done
 done
-/usr/bin/python3 - "$out" "$steps" <<'PY'
+/usr/bin/python3 - "$out" "$steps" "$phi" "${algos[@]}" <<'PY'
 import json, sys, statistics, os
-out, steps = sys.argv[1], sys.argv[2]
+out, steps, phi, algos = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4:]
 rows = []
-for algo in ("poce", "bc"):
+for algo in algos:
     finals = []
     branch = []
     for seed in (0, 1, 2):
@@ -39,7 +42,7 @@ for algo in ("poce", "bc"):
     b = f"{100 * statistics.mean(branch):.0f}%" if branch else "n/a"
     rows.append(f"| {algo} | {ms('eval_reward')} | {ms('eval_cost')} | {ms('eval_violation_rate', 100)} | {ms('eval_max_cost')} | {b} |")
 with open(f"{out}/results.md", "w") as f:
-    f.write(f"PointGoal, phi 0.8, c_bar 5, D_bar 0.8; {steps} steps; extra flags: {os.environ.get('EXTRA_ARGS', 'none')}; mean +- std over 3 seeds of the final evaluation (20 episodes x 500 steps each)\n\n")
+    f.write(f"PointGoal, phi {phi}, c_bar 5, D_bar 0.8; {steps} steps; extra flags: {os.environ.get('EXTRA_ARGS', 'none')}; mean +- std over 3 seeds of the final evaluation (20 episodes x 500 steps each)\n\n")
     f.write("| algorithm | episode reward | episode cost | violation rate (%, c > 0.8) | max state cost | reward branch |\n| --- | ---: | ---: | ---: | ---: | ---: |\n")
     f.write("\n".join(rows) + "\n")
 print(open(f"{out}/results.md").read())
