@@ -72,7 +72,6 @@ BcqLag::BcqLag(const PoceConfig& shared, const BcqConfig& config, int obs_dim, i
     s.pi.push_back(critics_[c].workspace(B));
     if (c > 0) pids_.push_back(PidLagrangian{config.kp, config.ki, config.kd});
   }
-  multipliers_.assign(pids_.size(), 0.0);
   s.next_rep.resize(state_dim_, BN);
   s.z_next.resize(latent, BN);
   s.decoder_input_next.resize(state_dim_ + latent, BN);
@@ -153,7 +152,7 @@ StepStats BcqLag::update(const Batch& b) {
     const bool increment = (c - 1) % 2 == 1;
     const double limit = increment ? shared_.statewise_limit : shared_.cumulative_threshold();
     const double excess = 0.5 * (critic.q(0, s.pi[c]).mean() + critic.q(1, s.pi[c]).mean()) - limit;
-    const double lambda = multipliers_[c - 1] = pids_[c - 1].update(excess);
+    const double lambda = pids_[c - 1].update(excess);
     stats[std::string(increment ? "lambda_increment_" : "lambda_cumulative_") + std::to_string((c - 1) / 2)] = lambda;
     if (lambda == 0) continue;
     // d min(Q_1, Q_2) flows into the smaller head of each column.

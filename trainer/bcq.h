@@ -42,10 +42,8 @@ class BcqLag final : public Algorithm {
   void load(const nn::Checkpoint& checkpoint) override;
   StepStats critic_values(const Batch& batch) override;
 
-  // For tests: [0] reward, [1 + 2k] cumulative cost k, [2 + 2k] its increments; the
-  // multiplier of critic c > 0.
+  // For tests: [0] reward, [1 + 2k] cumulative cost k, [2 + 2k] its increments.
   nn::TwinCritic<float>& critic(int c) { return critics_[c]; }
-  double multiplier(int c) const { return multipliers_[c - 1]; }
   nn::PerturbationActor<float>& perturbation() { return perturbation_; }
 
  private:
@@ -64,7 +62,6 @@ class BcqLag final : public Algorithm {
   CriticSet critics_;
   nn::Adam<float> perturbation_adam_, encoder_adam_, decoder_adam_;
   std::vector<PidLagrangian> pids_;  // [c - 1] for critic c
-  std::vector<double> multipliers_;
   std::unique_ptr<Scratch> scratch_;
   std::unique_ptr<ModeActor> mode_actor_;
 };
