@@ -319,7 +319,10 @@ ImportSummary import_dataset(const ImportOptions& o) {
   ShardHeader header = import_header(f, o, &summary.header_from_file);
   const TransitionArrays& a = f.arrays;
   summary.transitions = a.size;
-  for (size_t i = 0; i < a.size; ++i) summary.episodes += a.terminal[i] || a.timeout[i];
+  std::vector<size_t> episode_end;  // one past each episode's last row
+  for (size_t row = 0; row < a.size; ++row)
+    if (a.terminal[row] || a.timeout[row]) episode_end.push_back(row + 1);
+  summary.episodes = episode_end.size();
   if (o.shards > summary.episodes)
     throw Error("--shards " + std::to_string(o.shards) + " exceeds the " + std::to_string(summary.episodes) + " episodes of " + o.input);
   summary.binary_costs = std::all_of(a.cost.begin(), a.cost.end(), [](float c) { return c == 0.0f || c == 1.0f; });
@@ -338,9 +341,6 @@ ImportSummary import_dataset(const ImportOptions& o) {
   fs::remove_all(tmp.path);
   fs::create_directories(tmp.path);
   // Shard s holds episodes [s E / S, (s + 1) E / S), in order; shards are written in parallel.
-  std::vector<size_t> episode_end;  // one past each episode's last row
-  for (size_t row = 0; row < a.size; ++row)
-    if (a.terminal[row] || a.timeout[row]) episode_end.push_back(row + 1);
   auto shard_begin = [&](size_t s) {
     const size_t e = s * episode_end.size() / o.shards;
     return e == 0 ? size_t{0} : episode_end[e - 1];

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "trainer/nn/losses.h"
+#include "trainer/nn/noise.h"
 
 namespace poce::trainer {
 
@@ -88,17 +89,12 @@ BcqLag::~BcqLag() = default;
 
 Actor& BcqLag::actor() { return *mode_actor_; }
 
-// Prior samples clamped to [-0.5, 0.5], as BCQ decodes.
-void BcqLag::fill_latent(Matrix<float>& z) {
-  for (Eigen::Index i = 0; i < z.size(); ++i) z.data()[i] = static_cast<float>(std::clamp(rng_.normal(), -0.5, 0.5));
-}
-
 StepStats BcqLag::update(const Batch& b) {
   Scratch& s = *scratch_;
   const int B = shared_.batch, N = shared_.samples, critics = critics_.size();
   const float gamma = static_cast<float>(shared_.gamma), mix = static_cast<float>(config_.head_mix);
   StepStats stats;
-  for (Eigen::Index i = 0; i < s.cvae.eps.size(); ++i) s.cvae.eps.data()[i] = static_cast<float>(rng_.normal());
+  nn::fill_normal(rng_, s.cvae.eps);
   cvae_.encoder().zero_grad();
   cvae_.decoder().zero_grad();
   stats["cvae_loss"] = cvae_.loss_and_backward(b.state, b.action, s.cvae, static_cast<float>(shared_.kl_weight));
@@ -107,7 +103,7 @@ StepStats BcqLag::update(const Batch& b) {
 
   // N candidate next actions per next state (columns b N .. b N + N - 1), from the target actor.
   for (int i = 0; i < B; ++i) s.next_rep.middleCols(i * N, N).colwise() = b.next_state.col(i);
-  fill_latent(s.z_next);
+  nn::fill_clamped_latent(rng_, s.z_next);
   const Matrix<float>& next_action = perturbation_target_.forward(
       s.next_rep, cvae_.decode(s.next_rep, s.z_next, s.decoder_input_next, s.decoder_next), s.perturb_next);
   for (int c = 0; c < critics; ++c) {
@@ -136,7 +132,7 @@ StepStats BcqLag::update(const Batch& b) {
   }
 
   // Actor: -mean Q^r_1 + sum over cost critics of lambda * mean min(Q_1, Q_2), at perturbed CVAE actions.
-  fill_latent(s.z);
+  nn::fill_clamped_latent(rng_, s.z);
   const Matrix<float>& action = perturbation_.forward(b.state, cvae_.decode(b.state, s.z, s.decoder_input, s.decoder), s.perturb);
   s.action_grad = Matrix<float>::Zero(action_dim_, B);
   double actor_loss = 0;

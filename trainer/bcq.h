@@ -51,7 +51,6 @@ class BcqLag final : public Algorithm {
   class ModeActor;
   template <typename Self, typename F>
   friend void for_each_bcq_state(Self& self, F&& f);
-  void fill_latent(Matrix<float>& z);
 
   PoceConfig shared_;
   BcqConfig config_;

@@ -5,6 +5,7 @@
 
 #include "shared/error.h"
 #include "trainer/nn/losses.h"
+#include "trainer/nn/noise.h"
 
 namespace poce::trainer {
 
@@ -46,10 +47,6 @@ Ccrr::Ccrr(const PoceConfig& shared, const CcrrConfig& config, int obs_dim, int 
 
 Ccrr::~Ccrr() = default;
 
-void Ccrr::fill_normal(Matrix<float>& m) {
-  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng_.normal());
-}
-
 void Ccrr::update_multiplier(int i, double value, double limit) {
   // d/d(lambda) of -lambda (J - limit): lambda rises while J is above the limit.
   nn::Vector<float> grad = nn::Vector<float>::Constant(1, static_cast<float>(-(value - limit)));
@@ -62,7 +59,7 @@ StepStats Ccrr::update(const Batch& b) {
   const int B = shared_.batch, N = shared_.samples, critics = 1 + 2 * num_costs_;
   StepStats stats;
   // Critics: TD targets at a' ~ pi(s'); rewards and costs discounted, increments not.
-  fill_normal(s.pi_next.eps);
+  nn::fill_normal(rng_, s.pi_next.eps);
   actor_.sample(b.next_state, s.pi_next);
   for (int c = 0; c < critics; ++c) {
     critics_.targets[c]->forward(b.next_state, s.pi_next.action, s.next[c]);
@@ -85,9 +82,9 @@ StepStats Ccrr::update(const Batch& b) {
   }
   // Advantages against V(s) = mean over N policy actions, with the updated critics.
   for (int n = 0; n < N; ++n) s.s_rep.middleCols(n * B, B) = b.state;
-  fill_normal(s.pi_rep.eps);
+  nn::fill_normal(rng_, s.pi_rep.eps);
   actor_.sample(s.s_rep, s.pi_rep);
-  fill_normal(s.pi_state.eps);
+  nn::fill_normal(rng_, s.pi_state.eps);
   actor_.sample(b.state, s.pi_state);
   s.weight.setZero();
   for (int c = 0; c < critics; ++c) {

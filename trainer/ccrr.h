@@ -37,7 +37,6 @@ class Ccrr final : public Algorithm {
 
  private:
   struct Scratch;
-  void fill_normal(Matrix<float>& m);
 
   PoceConfig shared_;
   CcrrConfig config_;

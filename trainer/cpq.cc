@@ -5,6 +5,7 @@
 
 #include "shared/error.h"
 #include "trainer/nn/losses.h"
+#include "trainer/nn/noise.h"
 
 namespace poce::trainer {
 
@@ -50,10 +51,6 @@ CpqLag::CpqLag(const PoceConfig& shared, const CpqConfig& config, int obs_dim, i
 
 CpqLag::~CpqLag() = default;
 
-void CpqLag::fill_normal(Matrix<float>& m) {
-  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng_.normal());
-}
-
 void CpqLag::quantile_mask(const Matrix<float>& values, double q, Matrix<float>& mask) {
   std::vector<float> sorted(values.data(), values.data() + values.size());
   const size_t i = std::min(sorted.size() - 1, static_cast<size_t>(q * (sorted.size() - 1) + 0.5));
@@ -67,16 +64,16 @@ StepStats CpqLag::update(const Batch& b) {
   const float threshold = static_cast<float>(shared_.cumulative_threshold()), gamma = static_cast<float>(shared_.gamma);
   StepStats stats;
   // The behaviour model, for the out-of-distribution test.
-  fill_normal(s.cvae.eps);
+  nn::fill_normal(rng_, s.cvae.eps);
   cvae_.encoder().zero_grad();
   cvae_.decoder().zero_grad();
   stats["cvae_loss"] = cvae_.loss_and_backward(b.state, b.action, s.cvae, static_cast<float>(shared_.kl_weight));
   encoder_adam_.update(cvae_.encoder().params(), cvae_.encoder().grads());
   decoder_adam_.update(cvae_.decoder().params(), cvae_.decoder().grads());
 
-  fill_normal(s.pi_next.eps);
+  nn::fill_normal(rng_, s.pi_next.eps);
   actor_.sample(b.next_state, s.pi_next);
-  fill_normal(s.pi_state.eps);
+  nn::fill_normal(rng_, s.pi_state.eps);
   actor_.sample(b.state, s.pi_state);
   for (int c = 0; c < critics; ++c) critics_.targets[c]->forward(b.next_state, s.pi_next.action, s.next[c]);
   // Next states whose cost value is within the threshold for every cost keep their reward backup.

@@ -43,7 +43,6 @@ class CpqLag final : public Algorithm {
   struct Scratch;
   template <typename Self, typename F>
   friend void for_each_cpq_state(Self& self, F&& f);
-  void fill_normal(Matrix<float>& m);
 
   PoceConfig shared_;
   CpqConfig config_;

@@ -5,6 +5,7 @@
 
 #include "shared/error.h"
 #include "trainer/nn/losses.h"
+#include "trainer/nn/noise.h"
 
 namespace poce::trainer {
 
@@ -131,10 +132,6 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
 
 Poce::~Poce() = default;
 
-void Poce::fill_normal(Matrix<float>& m) {
-  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng_.normal());
-}
-
 StepStats Poce::update(const Batch& b) {
   if (b.size != config_.batch || b.state_dim() != state_dim_ || b.action_dim != action_dim_)
     throw Error("POCE: batch shape differs from the networks'");
@@ -152,7 +149,7 @@ StepStats Poce::update(const Batch& b) {
 
 void Poce::update_cvae(const Batch& b, StepStats& stats) {
   Scratch& s = *scratch_;
-  fill_normal(s.cvae.eps);
+  nn::fill_normal(rng_, s.cvae.eps);
   cvae_.encoder().zero_grad();
   cvae_.decoder().zero_grad();
   float reconstruction = 0, kl = 0;
@@ -172,11 +169,11 @@ void Poce::prepare_samples(const Batch& b) {
     s.s_rep.middleCols(n * B, B) = b.state;
     s.s2_rep.middleCols(n * B, B) = b.next_state;
   }
-  fill_normal(s.pi_s2.eps);
+  nn::fill_normal(rng_, s.pi_s2.eps);
   actor_.sample(b.next_state, s.pi_s2);
-  fill_normal(s.pi_rep.eps);
+  nn::fill_normal(rng_, s.pi_rep.eps);
   actor_.sample(s.s_rep, s.pi_rep);
-  fill_normal(s.pi_rep2.eps);
+  nn::fill_normal(rng_, s.pi_rep2.eps);
   actor_.sample(s.s2_rep, s.pi_rep2);
   for (Eigen::Index i = 0; i < s.uniform.size(); ++i) s.uniform.data()[i] = static_cast<float>(rng_.uniform(-1, 1));
 
@@ -250,8 +247,7 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   const int B = s.B, N = s.N, critics = 2 * num_costs_;
   // CVAE actions at s and s' (prior samples clamped to [-0.5, 0.5]) for the pseudo targets;
   // shared by every cost critic.
-  for (Eigen::Index i = 0; i < s.cvae_z.size(); ++i)
-    s.cvae_z.data()[i] = std::clamp(static_cast<float>(rng_.normal()), -0.5f, 0.5f);
+  nn::fill_clamped_latent(rng_, s.cvae_z);
   const Matrix<float>& decoded = cvae_.decode(s.x_ood.topRows(state_dim_), s.cvae_z, s.cvae_decoder_input, s.cvae_decode);
   s.x_pseudo.topRows(state_dim_) = s.x_ood.topRows(state_dim_);
   s.x_pseudo.bottomRows(action_dim_) = decoded;
@@ -383,7 +379,7 @@ Branch Poce::choose_branch(const std::vector<double>& cumulative, const std::vec
 
 Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index) {
   Scratch& s = *scratch_;
-  fill_normal(s.pi_actor.eps);
+  nn::fill_normal(rng_, s.pi_actor.eps);
   actor_.sample(b.state, s.pi_actor);
   s.x_pi.topRows(state_dim_) = b.state;
   s.x_pi.bottomRows(action_dim_) = s.pi_actor.action;

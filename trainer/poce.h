@@ -78,7 +78,6 @@ class Poce final : public Algorithm {
   struct Scratch;
   template <typename Self, typename F>
   friend void for_each_state(Self& self, F&& f);
-  void fill_normal(Matrix<float>& m);
   void update_cvae(const Batch& b, StepStats& stats);
   void prepare_samples(const Batch& b);
   void update_reward_critic(const Batch& b, StepStats& stats);
