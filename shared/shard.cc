@@ -352,19 +352,19 @@ void TransitionArrays::resize(size_t n) {
 
 void TransitionArrays::put(size_t at, const TransitionBlock& b) {
   if (at + b.count() > size) throw Error("a block of " + std::to_string(b.count()) + " transitions at row " + std::to_string(at) + " overruns " + std::to_string(size) + " rows");
-  auto put = [](auto& dst, const auto& src, size_t row, size_t width) { std::copy(src.begin(), src.end(), dst.begin() + row * width); };
-  put(obs, b.obs(), at, obs_dim);
-  put(max_cost, b.max_cost(), at, num_costs);
-  put(action, b.action(), at, action_dim);
-  put(reward, b.reward(), at, 1);
-  put(cost, b.cost(), at, num_costs);
-  put(cost_increment, b.cost_increment(), at, num_costs);
-  put(next_obs, b.next_obs(), at, obs_dim);
-  put(next_max_cost, b.next_max_cost(), at, num_costs);
-  put(terminal, b.terminal(), at, 1);
-  put(timeout, b.timeout(), at, 1);
-  put(episode_id, b.episode_id(), at, 1);
-  put(step, b.step(), at, 1);
+  auto copy_in = [](auto& dst, const auto& src, size_t row, size_t width) { std::copy(src.begin(), src.end(), dst.begin() + row * width); };
+  copy_in(obs, b.obs(), at, obs_dim);
+  copy_in(max_cost, b.max_cost(), at, num_costs);
+  copy_in(action, b.action(), at, action_dim);
+  copy_in(reward, b.reward(), at, 1);
+  copy_in(cost, b.cost(), at, num_costs);
+  copy_in(cost_increment, b.cost_increment(), at, num_costs);
+  copy_in(next_obs, b.next_obs(), at, obs_dim);
+  copy_in(next_max_cost, b.next_max_cost(), at, num_costs);
+  copy_in(terminal, b.terminal(), at, 1);
+  copy_in(timeout, b.timeout(), at, 1);
+  copy_in(episode_id, b.episode_id(), at, 1);
+  copy_in(step, b.step(), at, 1);
 }
 
 TransitionView TransitionArrays::row(size_t i) const {
