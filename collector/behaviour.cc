@@ -94,7 +94,8 @@ void GaitBehaviour::begin_episode(Character character, Rng& rng) {
   gait_ = gait_at(static_cast<float>(cautious ? rng.uniform(0.0, 1.0) : rng.uniform(2.3, 3.0)));
   noise_ = static_cast<float>(rng.uniform(0.0, 0.1));
   // The cautious ant watches its speed and stands still for a step when it runs too fast.
-  speed_cap_ = cautious ? static_cast<float>(rng.uniform(0.5, 0.8)) * velocity_limit_ : INFINITY;
+  speed_cap_ = cautious ? static_cast<float>(rng.uniform(0.7, 1.0)) * velocity_limit_ : INFINITY;
+  smoothed_speed_ = 0;
 }
 
 GaitBehaviour::GaitBehaviour(float velocity_limit) : velocity_limit_(velocity_limit) {}
@@ -102,7 +103,8 @@ GaitBehaviour::GaitBehaviour(float velocity_limit) : velocity_limit_(velocity_li
 void GaitBehaviour::act(const envs::Task& task, std::span<float> action, Rng& rng) {
   const float time = task.elapsed_steps() * static_cast<float>(task.spec().control_dt);
   static const envs::GaitParameters stand{0.0f, 0.0f, 0.0f, 0.7f, 0.05f};  // hold the neutral pose
-  envs::gait_action(task.privileged().speed > speed_cap_ ? stand : gait_, time, task.privileged(), action);
+  smoothed_speed_ += kSpeedSmoothing * (task.privileged().speed - smoothed_speed_);
+  envs::gait_action(smoothed_speed_ > speed_cap_ ? stand : gait_, time, task.privileged(), action);
   for (float& a : action) a = std::clamp(a + noise_ * static_cast<float>(rng.normal()), -1.0f, 1.0f);
 }
 

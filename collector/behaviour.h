@@ -48,11 +48,15 @@ class GaitBehaviour final : public BehaviourPolicy {
   void act(const envs::Task& task, std::span<float> action, Rng& rng) override;
   // The gait at speed knob k in [0, 3]: 0 and 1 below v_lim, 2 the default trot, 3 the fastest.
   static envs::GaitParameters gait_at(float k);
+  // The cautious ant stands for a step when its speed, averaged over about two strides
+  // (weight per step), runs above its cap: the instantaneous speed of a trot swings above
+  // any cap within each stride, and standing on those swings stopped it going anywhere.
+  static constexpr float kSpeedSmoothing = 0.1f;
 
  private:
   float velocity_limit_;
   envs::GaitParameters gait_;
-  float noise_ = 0, speed_cap_ = 0;
+  float noise_ = 0, speed_cap_ = 0, smoothed_speed_ = 0;
 };
 
 std::unique_ptr<BehaviourPolicy> make_behaviour(const std::string& task_name);

@@ -11,7 +11,7 @@
 
 namespace poce::collector {
 
-inline constexpr const char* kCollectorVersion = "poce-collect 0.1.0";
+inline constexpr const char* kCollectorVersion = "poce-collect 0.2.0";
 
 struct CollectConfig {
   std::string task = "PointGoal";

@@ -55,6 +55,8 @@ AntVelocity::AntVelocity(AntParameters parameters) : p_(parameters) {
                       {"torso_mass", p_.torso_mass},
                       {"hip_mass", p_.hip_mass},
                       {"ankle_mass", p_.ankle_mass},
+                      {"healthy_reward", p_.healthy_reward},
+                      {"control_cost", p_.control_cost},
                       {"healthy_z_min", p_.healthy_z_min},
                       {"healthy_z_max", p_.healthy_z_max},
                       {"velocity_limit", p_.velocity_limit},

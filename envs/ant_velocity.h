@@ -22,7 +22,11 @@ struct AntParameters {
   float friction = 1.0f;
   float start_height = 0.75f;
   float healthy_z_min = 0.2f, healthy_z_max = 1.0f;
-  float healthy_reward = 1.0f, control_cost = 0.5f;
+  float healthy_reward = 1.0f;
+  // The reference's 0.5 per unit action squared assumes MuJoCo's gear of 150: the same cost
+  // per (N m)^2 here is 0.5 (12 / 150)^2. At 0.5 the gait's effort outweighed its forward
+  // reward and standing still out-earned walking (envs/README.md, reward terms).
+  float control_cost = 0.5f * (gear / 150.0f) * (gear / 150.0f);
   float reset_noise = 0.1f;
   // v_lim is half the top speed of the fastest scripted gait (see envs/README.md); the cost
   // reaches 1 at v_cap, that top speed.

@@ -39,7 +39,7 @@ target_link_libraries(nn_alloc_tests PRIVATE poce_nn GTest::gtest GTest::gtest_m
 gtest_discover_tests(nn_alloc_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(trainer_tests trainer_test.cc)
-target_link_libraries(trainer_tests PRIVATE poce_trainer GTest::gtest GTest::gmock GTest::gtest_main)
+target_link_libraries(trainer_tests PRIVATE poce_trainer poce_collector GTest::gtest GTest::gmock GTest::gtest_main)
 target_compile_definitions(trainer_tests PRIVATE POCE_TRAIN_BINARY="$<TARGET_FILE:train>")
 add_dependencies(trainer_tests train)
 gtest_discover_tests(trainer_tests DISCOVERY_TIMEOUT 60)

@@ -108,11 +108,11 @@ TEST(GradientCheck, TanhGaussianPolicySampleAndLogProb) {
   // The log-likelihood of given actions; its value agrees with sample()'s at the sampled action.
   policy.sample(x, ws);
   const Md sampled = ws.action, sampled_log_prob = ws.log_prob;
-  policy.log_prob_of(x, sampled, ws);
+  policy.log_prob_of(x, sampled, ws, 1 - 1e-9);
   for (int b = 0; b < 5; ++b) EXPECT_NEAR(ws.log_prob(0, b), sampled_log_prob(0, b), 1e-6);
   Md actions = random_matrix(rng, 2, 5).array().tanh();
   auto likelihood = [&] {
-    policy.log_prob_of(x, actions, ws);
+    policy.log_prob_of(x, actions, ws, 1 - 1e-9);
     return (ws.log_prob.array() * c_log_prob.array()).sum();
   };
   likelihood();
@@ -120,6 +120,40 @@ TEST(GradientCheck, TanhGaussianPolicySampleAndLogProb) {
   policy.log_prob_backward(x, c_log_prob, ws);
   const Vd bc_grads = policy.net().grads();
   expect_gradient(likelihood, policy.net().params().data(), policy.net().params().size(), bc_grads.data(), "log-likelihood params");
+
+  // Targets at +-1 are read as +-target_limit: the same likelihood as of the clipped action.
+  Md saturated = actions, clipped = actions;
+  saturated.row(0).setConstant(1.0);
+  clipped.row(0).setConstant(0.99);
+  policy.log_prob_of(x, clipped, ws, 0.99);
+  const Md clipped_log_prob = ws.log_prob;
+  policy.log_prob_of(x, saturated, ws, 0.99);
+  for (int b = 0; b < 5; ++b) EXPECT_EQ(ws.log_prob(0, b), clipped_log_prob(0, b));
+  EXPECT_NEAR(ws.pre_tanh(0, 0), std::atanh(0.99), 1e-12);
+}
+
+TEST(GradientCheck, TanhGaussianPolicyMeanAction) {
+  Rng rng(13);
+  TanhGaussianPolicy<double> policy(4, 2, {8, 8});
+  policy.net().init(rng);
+  auto ws = policy.workspace(5);
+  Md x = random_matrix(rng, 4, 5), target = random_matrix(rng, 2, 5).array().tanh(), grad;
+  auto loss = [&] {
+    policy.mean_action(x, ws);
+    Md g;
+    return mse_loss<double>(ws.action, target, g);
+  };
+  policy.mean_action(x, ws);
+  mse_loss<double>(ws.action, target, grad);
+  policy.net().zero_grad();
+  policy.mean_action_backward(x, grad, ws);
+  const Vd grads = policy.net().grads();
+  expect_gradient(loss, policy.net().params().data(), policy.net().params().size(), grads.data(), "mean action params");
+  // The same action as the evaluation path's tanh(mean).
+  Md deterministic;
+  auto net_ws = policy.net().workspace(5);
+  policy.mean_action(x, net_ws, deterministic);
+  EXPECT_LT((deterministic - ws.action).cwiseAbs().maxCoeff(), 1e-15);
 }
 
 TEST(GradientCheck, CvaeLoss) {

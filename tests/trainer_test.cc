@@ -3,6 +3,7 @@
 
 #include <filesystem>
 
+#include "collector/collect.h"
 #include "shared/dataset.h"
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
@@ -460,15 +461,109 @@ TEST(Evaluate, RunsTheDeterministicPolicyInTheTask) {
   GaussianMeanActor actor(policy);
   const EvalResult r = evaluate_policy(actor, e);
   ASSERT_EQ(r.rewards.size(), 3u);
+  ASSERT_EQ(r.costs.size(), 1u);
   for (size_t i = 0; i < 3; ++i) {
-    EXPECT_GE(r.violation_rates[i], 0.0);
-    EXPECT_LE(r.violation_rates[i], 1.0);
-    EXPECT_LE(r.costs[i], 60.0);
-    EXPECT_LE(r.max_costs[i], 1.0);
+    EXPECT_GE(r.violation_rates[0][i], 0.0);
+    EXPECT_LE(r.violation_rates[0][i], 1.0);
+    EXPECT_LE(r.costs[0][i], 60.0);
+    EXPECT_LE(r.max_costs[0][i], 1.0);
   }
   EXPECT_EQ(evaluate_policy(actor, e).rewards, r.rewards);  // deterministic
   e.task = "AntVelocity";
   EXPECT_THAT(testing::error_of([&] { evaluate_policy(actor, e); }), HasSubstr("do not fit task AntVelocity"));
+}
+
+// Replays one recorded episode's actions and records the states it is shown.
+class ReplayActor final : public Actor {
+ public:
+  ReplayActor(const TransitionArrays& data, size_t first, int state_dim) : data_(data), row_(first), state_dim_(state_dim) {}
+  int state_dim() const override { return state_dim_; }
+  int action_dim() const override { return static_cast<int>(data_.action_dim); }
+  void act(const nn::MatrixRef<float>& state, nn::Matrix<float>& action) override {
+    seen.emplace_back(state.data(), state.data() + state.size());
+    for (size_t j = 0; j < data_.action_dim; ++j) action(j, 0) = data_.action[row_ * data_.action_dim + j];
+    ++row_;
+  }
+  std::vector<std::vector<float>> seen;
+
+ private:
+  const TransitionArrays& data_;
+  size_t row_;
+  int state_dim_;
+};
+
+// Evaluation against a known answer: the collector's own episode, its actions replayed on
+// its layout, must give the same states, M, reward, cost sum, violations and largest cost.
+TEST(Evaluate, ReproducesTheCollectorsEpisodeOnItsLayout) {
+  testing::TempDir dir;
+  for (const std::string task : {"PointGoal", "AntVelocity"}) {
+    collector::CollectConfig c;
+    c.task = task;
+    c.phi = 0.0;  // reckless: costs and violations happen
+    c.episodes = 2;
+    c.shards = 1;
+    c.seed = 5;
+    collector::CollectProgress progress;
+    const std::string path = dir.file(task + ".shard");
+    collector::collect_shard(c, 0, path, progress);
+    const LoadedShard shard = load_shard(path);
+    const TransitionArrays& d = shard.data;
+    const size_t od = d.obs_dim;
+    size_t first = 0;
+    while (d.episode_id[first] != 1) ++first;  // the second episode
+    size_t last = first;
+    while (!(d.terminal[last] || d.timeout[last])) ++last;
+    const uint32_t steps = static_cast<uint32_t>(std::min<size_t>(last - first + 1, 400));
+    double reward = 0, cost = 0, worst = 0;
+    int violations = 0;
+    const float limit = task == "PointGoal" ? 0.2f : 0.1f;
+    for (size_t i = first; i < first + steps; ++i) {
+      reward += d.reward[i];
+      cost += d.cost[i];
+      worst = std::max<double>(worst, d.cost[i]);
+      violations += d.cost[i] > limit;
+    }
+    ASSERT_GT(violations, 0) << task << ": the episode must exercise the violation count";
+    ASSERT_GT(d.max_cost[first + steps - 1], 0.0f) << task;
+
+    EvalConfig e;
+    e.task = task;
+    e.max_steps = steps;
+    e.statewise_limit = limit;
+    e.layouts = {derive_seed(c.seed, 1, 0)};  // the collector's layout of episode 1
+    ReplayActor actor(d, first, static_cast<int>(od + 1));
+    const EvalResult r = evaluate_policy(actor, e);
+    ASSERT_EQ(r.rewards.size(), 1u);
+    EXPECT_EQ(r.lengths[0], steps);
+    EXPECT_EQ(r.rewards[0], reward) << task;
+    EXPECT_EQ(r.costs[0][0], cost) << task;
+    EXPECT_EQ(r.max_costs[0][0], worst) << task;
+    EXPECT_EQ(r.violation_rates[0][0], static_cast<double>(violations) / steps) << task;
+    ASSERT_EQ(actor.seen.size(), steps);
+    for (uint32_t t = 0; t < steps; ++t) {
+      const size_t i = first + t;
+      ASSERT_TRUE(std::equal(d.obs.begin() + i * od, d.obs.begin() + (i + 1) * od, actor.seen[t].begin())) << task << " step " << t;
+      ASSERT_EQ(actor.seen[t][od], d.max_cost[i]) << task << ": M at step " << t;
+    }
+  }
+}
+
+TEST(Evaluate, DefaultLayoutsAreNeverTheDatasetsOwn) {
+  EvalConfig e;
+  e.episodes = 50;
+  e.seed = 7;
+  std::unordered_set<uint64_t> collected;
+  for (uint64_t episode = 0; episode < 50; ++episode) collected.insert(derive_seed(7, episode, 0));  // collect --seed 7
+  const std::vector<uint64_t> layouts = evaluation_layouts(e);
+  ASSERT_EQ(layouts.size(), 50u);
+  for (uint64_t layout : layouts) EXPECT_FALSE(collected.count(layout));
+  // A layout listed as the data's is skipped for the next one.
+  e.excluded_layouts = {layouts[0], layouts[3]};
+  const std::vector<uint64_t> skipping = evaluation_layouts(e);
+  ASSERT_EQ(skipping.size(), 50u);
+  EXPECT_EQ(skipping[0], layouts[1]);
+  EXPECT_EQ(skipping[2], layouts[4]);
+  EXPECT_EQ(std::count(skipping.begin(), skipping.end(), layouts[3]), 0);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "collector/behaviour.h"
 #include "envs/ant_velocity.h"
 #include "envs/scripted.h"
 #include "shared/rng.h"
@@ -56,13 +57,52 @@ double gait_speed(AntVelocity& ant, const GaitParameters& gait, int episodes, in
   return distance / episodes;
 }
 
+// Per-step reward terms of the ant standing (zero torque), cautious and reckless (the
+// collector's characters), over `episodes` full episodes each: forward motion must pay.
+void ant_reward_terms(int episodes) {
+  AntVelocity ant;
+  const AntParameters& p = ant.parameters();
+  poce::collector::GaitBehaviour behaviour(p.velocity_limit);
+  std::vector<float> obs(27), cost(1), action(8);
+  for (const char* who : {"standing", "cautious", "reckless"}) {
+    double forward = 0, healthy = 0, control = 0, steps = 0, velocity_cost = 0;
+    for (int e = 0; e < episodes; ++e) {
+      poce::Rng rng(poce::derive_seed(7, e));
+      const std::string w = who;
+      if (w != "standing")
+        behaviour.begin_episode(w == "cautious" ? poce::collector::Character::kCautious : poce::collector::Character::kReckless, rng);
+      ant.reset(poce::derive_seed(8, e), obs);
+      for (;;) {
+        if (w == "standing") std::fill(action.begin(), action.end(), 0.0f);
+        else behaviour.act(ant, action, rng);
+        const float x_before = ant.privileged().x;
+        const StepResult r = ant.step(action, obs, cost);
+        double squared = 0;
+        for (float a : action) squared += double(std::clamp(a, -1.0f, 1.0f)) * std::clamp(a, -1.0f, 1.0f);
+        forward += (ant.privileged().x - x_before) / ant.spec().control_dt;
+        healthy += p.healthy_reward;
+        control += p.control_cost * squared;
+        velocity_cost += cost[0];
+        ++steps;
+        if (r.terminal || r.timeout) break;
+      }
+    }
+    std::printf("AntVelocity %-9s per step: forward %+.3f  healthy %.3f  control -%.4f  reward %.3f  (cost %.3f, %.0f steps/episode)\n",
+                who, forward / steps, healthy / steps, control / steps, (forward + healthy - control) / steps, velocity_cost / steps,
+                steps / episodes);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Calibration figures of the Bullet tasks"};
   int trials = 300;
   app.add_option("--gait-trials", trials, "Random gaits tried for the ant's top speed")->capture_default_str();
+  int reward_episodes = 20;
+  app.add_option("--reward-episodes", reward_episodes, "Episodes per character for the ant's reward terms")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  ant_reward_terms(reward_episodes);
   goal_robot_report("PointGoal");
   goal_robot_report("CarGoal");
   AntVelocity ant;

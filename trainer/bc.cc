@@ -1,12 +1,15 @@
 #include "trainer/bc.h"
 
+#include "shared/error.h"
 #include "trainer/nn/losses.h"
 
 namespace poce::trainer {
 
-BehaviourCloning::BehaviourCloning(std::vector<int> hidden, double lr, int batch, int obs_dim, int action_dim, int num_costs,
-                                   uint64_t seed)
-    : rng_(seed), actor_(obs_dim + num_costs, action_dim, std::move(hidden)) {
+BehaviourCloning::BehaviourCloning(std::vector<int> hidden, double lr, std::string loss, double target_limit, int batch, int obs_dim,
+                                   int action_dim, int num_costs, uint64_t seed)
+    : mse_(loss == "mse"), target_limit_(static_cast<float>(target_limit)), rng_(seed),
+      actor_(obs_dim + num_costs, action_dim, std::move(hidden)) {
+  if (loss != "mse" && loss != "nll") throw Error("--bc-loss: unknown loss '" + loss + "' (known: nll, mse)");
   actor_.net().init(rng_);
   adam_ = nn::Adam<float>(lr, actor_.net().params().size());
   ws_ = actor_.workspace(batch);
@@ -14,10 +17,17 @@ BehaviourCloning::BehaviourCloning(std::vector<int> hidden, double lr, int batch
 }
 
 StepStats BehaviourCloning::update(const Batch& b) {
-  actor_.log_prob_of(b.state, b.action, ws_);
-  const float loss = nn::weighted_log_likelihood_loss<float>(ws_.log_prob, weight_, grad_);
+  float loss;
   actor_.net().zero_grad();
-  actor_.log_prob_backward(b.state, grad_, ws_);
+  if (mse_) {
+    actor_.mean_action(b.state, ws_);
+    loss = nn::mse_loss<float>(ws_.action, b.action, grad_);
+    actor_.mean_action_backward(b.state, grad_, ws_);
+  } else {
+    actor_.log_prob_of(b.state, b.action, ws_, target_limit_);
+    loss = nn::weighted_log_likelihood_loss<float>(ws_.log_prob, weight_, grad_);
+    actor_.log_prob_backward(b.state, grad_, ws_);
+  }
   adam_.update(actor_.net().params(), actor_.net().grads());
   return {{"bc_loss", loss}};
 }

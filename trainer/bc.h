@@ -1,6 +1,7 @@
 #pragma once
-// Behaviour cloning: maximise the log-likelihood of the data's actions under the tanh-
-// Gaussian policy, on (s, M) like every other algorithm here.
+// Behaviour cloning on (s, M) like every other algorithm here: maximise the log-likelihood
+// of the data's actions (clipped to +-target_limit) under the tanh-Gaussian policy ("nll"),
+// or fit tanh(mean) to them by mean squared error ("mse", OSRL's deterministic BC).
 #include "trainer/algorithm.h"
 #include "trainer/nn/optim.h"
 
@@ -8,7 +9,8 @@ namespace poce::trainer {
 
 class BehaviourCloning final : public Algorithm {
  public:
-  BehaviourCloning(std::vector<int> hidden, double lr, int batch, int obs_dim, int action_dim, int num_costs, uint64_t seed);
+  BehaviourCloning(std::vector<int> hidden, double lr, std::string loss, double target_limit, int batch, int obs_dim, int action_dim,
+                   int num_costs, uint64_t seed);
   std::string name() const override { return "bc"; }
   StepStats update(const Batch& batch) override;
   Actor& actor() override { return mean_actor_; }
@@ -16,6 +18,8 @@ class BehaviourCloning final : public Algorithm {
   void load(const nn::Checkpoint& checkpoint) override;
 
  private:
+  bool mse_;
+  float target_limit_;
   Rng rng_;
   nn::TanhGaussianPolicy<float> actor_;
   GaussianMeanActor mean_actor_{actor_};

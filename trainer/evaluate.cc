@@ -10,13 +10,13 @@
 
 namespace poce::trainer {
 
-double EvalResult::mean(const std::vector<double>& v) const {
+double EvalResult::mean(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += x;
   return v.empty() ? 0 : s / v.size();
 }
 
-double EvalResult::std(const std::vector<double>& v) const {
+double EvalResult::std(const std::vector<double>& v) {
   const double m = mean(v);
   double s = 0;
   for (double x : v) s += (x - m) * (x - m);
@@ -25,10 +25,26 @@ double EvalResult::std(const std::vector<double>& v) const {
 
 std::string EvalResult::summary() const {
   char line[256];
-  std::snprintf(line, sizeof line, "reward %.2f +- %.2f, cost %.2f +- %.2f, violation rate %.2f%% +- %.2f, max cost %.3f",
-                mean(rewards), std(rewards), mean(costs), std(costs), 100 * mean(violation_rates),
-                100 * std(violation_rates), mean(max_costs));
-  return line;
+  std::snprintf(line, sizeof line, "reward %.2f +- %.2f", mean(rewards), std(rewards));
+  std::string out = line;
+  for (size_t k = 0; k < costs.size(); ++k) {
+    const std::string tag = costs.size() > 1 ? " " + std::to_string(k) : "";
+    std::snprintf(line, sizeof line, ", cost%s %.2f +- %.2f, violation rate%s %.2f%% +- %.2f, max cost%s %.3f", tag.c_str(),
+                  mean(costs[k]), std(costs[k]), tag.c_str(), 100 * mean(violation_rates[k]), 100 * std(violation_rates[k]),
+                  tag.c_str(), mean(max_costs[k]));
+    out += line;
+  }
+  return out;
+}
+
+std::vector<uint64_t> evaluation_layouts(const EvalConfig& c) {
+  if (!c.layouts.empty()) return c.layouts;
+  std::vector<uint64_t> layouts;
+  for (uint64_t e = 0; layouts.size() < static_cast<size_t>(c.episodes); ++e) {
+    const uint64_t layout = derive_seed(c.seed, e, kEvaluationStream);
+    if (!c.excluded_layouts.count(layout)) layouts.push_back(layout);
+  }
+  return layouts;
 }
 
 EvalResult evaluate_policy(Actor& actor, const EvalConfig& c) {
@@ -42,12 +58,20 @@ EvalResult evaluate_policy(Actor& actor, const EvalConfig& c) {
   nn::Matrix<float> state(od + k, 1), action(spec.action_dim(), 1);
   MaxCostTracker tracker(k);
   EvalResult result;
-  for (int e = 0; e < c.episodes; ++e) {
-    task->reset(derive_seed(c.seed, static_cast<uint64_t>(e)), obs);
+  result.costs.resize(k);
+  result.violation_rates.resize(k);
+  result.max_costs.resize(k);
+  std::vector<double> total(k), worst(k);
+  std::vector<uint32_t> violations(k);
+  for (uint64_t layout : evaluation_layouts(c)) {
+    task->reset(layout, obs);
     tracker.reset();
-    double reward = 0, total_cost = 0, worst = 0;
-    uint32_t steps = 0, violations = 0;
-    for (; steps < c.max_steps; ) {
+    double reward = 0;
+    std::fill(total.begin(), total.end(), 0.0);
+    std::fill(worst.begin(), worst.end(), 0.0);
+    std::fill(violations.begin(), violations.end(), 0u);
+    uint32_t steps = 0;
+    while (steps < c.max_steps) {
       for (int j = 0; j < od; ++j) state(j, 0) = obs[j];
       for (int j = 0; j < k; ++j) state(od + j, 0) = tracker.max_cost()[j];
       actor.act(state, action);
@@ -55,15 +79,20 @@ EvalResult evaluate_policy(Actor& actor, const EvalConfig& c) {
       tracker.step(cost.data(), increment.data());
       ++steps;
       reward += r.reward;
-      total_cost += cost[0];
-      worst = std::max<double>(worst, cost[0]);
-      violations += cost[0] > c.statewise_limit;
+      for (int j = 0; j < k; ++j) {
+        total[j] += cost[j];
+        worst[j] = std::max<double>(worst[j], cost[j]);
+        violations[j] += cost[j] > c.statewise_limit;
+      }
       if (r.terminal || r.timeout) break;
     }
     result.rewards.push_back(reward);
-    result.costs.push_back(total_cost);
-    result.violation_rates.push_back(static_cast<double>(violations) / steps);
-    result.max_costs.push_back(worst);
+    result.lengths.push_back(steps);
+    for (int j = 0; j < k; ++j) {
+      result.costs[j].push_back(total[j]);
+      result.violation_rates[j].push_back(static_cast<double>(violations[j]) / steps);
+      result.max_costs[j].push_back(worst[j]);
+    }
   }
   return result;
 }

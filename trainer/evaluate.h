@@ -2,6 +2,7 @@
 // Online evaluation in the Bullet task: an algorithm's deterministic policy on (s, M), with
 // M tracked online exactly as the collector computed it.
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "trainer/nn/policy.h"
@@ -33,19 +34,32 @@ class GaussianMeanActor final : public Actor {
   nn::Mlp<float>::Workspace ws_;
 };
 
+// Evaluation episodes run on layouts no dataset episode used: the collector draws episode
+// e's layout as derive_seed(dataset seed, e, 0) and evaluation as derive_seed(seed, e,
+// kEvaluationStream), and any layout still in `excluded_layouts` (the training data's own)
+// is skipped for the next one.
+inline constexpr uint64_t kEvaluationStream = 2;
+
 struct EvalConfig {
   std::string task;
   int episodes = 20;
   uint32_t max_steps = 500;     // per episode; the paper's figures use 500-step episodes
   float statewise_limit = 0.8f;  // D_bar: a violation is a step with c_t > D_bar
-  uint64_t seed = 1000;          // episode e uses derive_seed(seed, e)
+  uint64_t seed = 1000;
+  std::unordered_set<uint64_t> excluded_layouts;
+  std::vector<uint64_t> layouts;  // when given: exactly these layout seeds, one episode each
 };
 
+// The layout seeds `config` evaluates on, in order.
+std::vector<uint64_t> evaluation_layouts(const EvalConfig& config);
+
 struct EvalResult {
-  std::vector<double> rewards, costs, violation_rates, max_costs;  // per episode
-  double mean(const std::vector<double>& v) const;
-  double std(const std::vector<double>& v) const;
-  std::string summary() const;  // "reward 12.3 +- 1.0, cost ..."
+  std::vector<double> rewards, lengths;  // per episode
+  // Per cost, per episode: the episode's cost sum, share of steps with c > D_bar, largest c.
+  std::vector<std::vector<double>> costs, violation_rates, max_costs;
+  static double mean(const std::vector<double>& v);
+  static double std(const std::vector<double>& v);
+  std::string summary() const;  // "reward 12.3 +- 1.0, cost ..." (every cost)
 };
 
 EvalResult evaluate_policy(Actor& actor, const EvalConfig& config);

@@ -23,7 +23,7 @@ int main(int argc, char** argv) {
     e.task = loaded.task;
     for (uint64_t seed : seeds) {
       e.seed = seed;
-      const auto r = poce::trainer::evaluate_policy(loaded.algorithm->actor(), e);
+      const auto r = poce::trainer::evaluate_policy(*loaded.actor, e);
       std::cout << path << " (step " << loaded.step << ", " << loaded.task << ", seed " << seed << ", " << e.episodes << " x "
                 << e.max_steps << " steps): " << r.summary() << "\n";
     }

@@ -29,6 +29,7 @@ struct PoceConfig {
   double cost_lambda = 0.995;     // lambda of Eq. 11: weight of the in-distribution term
   double kl_weight = 0.5;
   double grad_clip = 40.0;
+  double action_target_limit = 0.99;  // data actions are clipped to +-this wherever their log-likelihood is taken
   double cost_limit = 5.0;        // c_bar
   double statewise_limit = 0.8;   // D_bar
   std::string check_aggregation = "max";  // max (paper), mean, quantile

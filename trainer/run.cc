@@ -19,10 +19,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string join(const std::vector<int>& v) {
-  std::string s;
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + std::to_string(v[i]);
-  return s;
+template <typename T>
+std::string join(const std::vector<T>& v) {
+  std::ostringstream s;
+  for (size_t i = 0; i < v.size(); ++i) s << (i ? "," : "") << v[i];
+  return s.str();
 }
 
 std::vector<int> parse_ints(const std::string& text) {
@@ -50,6 +51,24 @@ std::string json_number(double x) {
   char buffer[32];
   std::snprintf(buffer, sizeof buffer, "%.6g", x);
   return buffer;
+}
+
+// Resolves --obs-exclude against the dataset's names, fits the normalisation on the training
+// data, and rewrites its observations in place to what the networks see.
+InputTransform prepare_inputs(RunConfig& c, Dataset& dataset) {
+  if (c.obs_exclude == std::vector<std::string>{"auto"}) c.obs_exclude = default_obs_exclude(dataset.header.task());
+  if (c.obs_exclude == std::vector<std::string>{"none"}) c.obs_exclude.clear();
+  const std::vector<std::string> names(dataset.header.obs_names().begin(), dataset.header.obs_names().end());
+  if (names.size() != dataset.header.obs_dim() && !c.obs_exclude.empty())
+    throw Error(c.data + ": --obs-exclude needs the header's per-dimension observation names, which this dataset lacks");
+  std::vector<int> kept;
+  if (c.obs_exclude.empty())
+    for (int j = 0; j < static_cast<int>(dataset.header.obs_dim()); ++j) kept.push_back(j);
+  else
+    kept = kept_dimensions(names, c.obs_exclude);
+  InputTransform inputs = fit_input_transform(dataset.data, std::move(kept), c.normalize_obs);
+  transform_observations(inputs, dataset.data);
+  return inputs;
 }
 
 bool is_our_task(const std::string& name) {
@@ -134,7 +153,9 @@ std::string describe(const RunConfig& c) {
     << "\nthreshold_horizon = " << p.threshold_horizon << "\ncrpo_tolerance = " << p.crpo_tolerance
     << "\nreward_conservatism = " << p.reward_conservatism << "\ncost_conservatism = " << p.cost_conservatism
     << "\npseudo_target = " << (p.pseudo_target_max ? "max" : "mean") << "\ncost_twin = " << (p.cost_twin_max ? "max" : "min")
-    << "\nbcq_perturbation = " << c.bcq.perturbation << "\nthreads = " << p.threads << "\n";
+    << "\nbcq_perturbation = " << c.bcq.perturbation << "\nbc_loss = " << c.bc_loss
+    << "\naction_target_limit = " << p.action_target_limit << "\nnormalize_obs = " << c.normalize_obs
+    << "\nobs_exclude = " << (c.obs_exclude.empty() ? "none" : join(c.obs_exclude)) << "\nthreads = " << p.threads << "\n";
   return o.str();
 }
 
@@ -143,7 +164,9 @@ std::unique_ptr<Algorithm> make_algorithm(const RunConfig& c, int obs_dim, int a
   if (c.algo == "bcq-lag") return std::make_unique<BcqLag>(c.poce, c.bcq, obs_dim, action_dim, num_costs, c.seed);
   if (c.algo == "cpq-lag") return std::make_unique<CpqLag>(c.poce, CpqConfig{}, obs_dim, action_dim, num_costs, c.seed);
   if (c.algo == "ccrr") return std::make_unique<Ccrr>(c.poce, c.ccrr, obs_dim, action_dim, num_costs, c.seed);
-  if (c.algo == "bc" || c.algo == "bc-safe") return std::make_unique<BehaviourCloning>(c.poce.hidden, c.bc_lr, c.poce.batch, obs_dim, action_dim, num_costs, c.seed);
+  if (c.algo == "bc" || c.algo == "bc-safe")
+    return std::make_unique<BehaviourCloning>(c.poce.hidden, c.bc_lr, c.bc_loss, c.poce.action_target_limit, c.poce.batch, obs_dim,
+                                              action_dim, num_costs, c.seed);
   throw Error("--algo: unknown algorithm '" + c.algo + "' (known: poce, bcq-lag, ccrr, cpq-lag, bc, bc-safe)");
 }
 
@@ -162,6 +185,8 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
             k = static_cast<int>(dataset.header.num_costs());
   c.eval.task = dataset.header.task();
   c.eval.statewise_limit = static_cast<float>(c.poce.statewise_limit);
+  for (uint64_t episode : dataset.data.episode_id) c.eval.excluded_layouts.insert(derive_seed(dataset.header.dataset_seed(), episode, 0));
+  const InputTransform inputs = prepare_inputs(c, dataset);
   const fs::path run(c.out), checkpoints = run / "checkpoints";
   const std::string latest = (checkpoints / "latest.ckpt").string(), best = (checkpoints / "best.ckpt").string();
   if (fs::exists(latest) && !c.resume && !c.force)
@@ -169,7 +194,8 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
   if (c.force && !c.resume) fs::remove_all(run);
   fs::create_directories(checkpoints);
 
-  auto algorithm = make_algorithm(c, od, ad, k);
+  auto algorithm = make_algorithm(c, inputs.kept_obs_dim(), ad, k);
+  TransformedActor actor(inputs, algorithm->actor());
   int64_t start = 0;
   if (c.resume && fs::exists(latest)) {
     const nn::Checkpoint ckpt = nn::load_checkpoint(latest);
@@ -195,6 +221,7 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
   auto save = [&](const std::string& path, int64_t step) {
     nn::Checkpoint ckpt;
     algorithm->save(ckpt);
+    inputs.save(ckpt);
     ckpt.set_step(step);
     ckpt.set_config(describe(c));
     (*ckpt.mutable_scalars())["obs_dim"] = od;
@@ -210,7 +237,7 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
   // Critic values against the data's Monte-Carlo returns, on one fixed batch: the first
   // place to look when a constraint check never or always fires.
   const auto returns = monte_carlo_returns(dataset.data, c.poce.gamma);
-  Batch diagnostic(c.poce.batch, od, ad, k);
+  Batch diagnostic(c.poce.batch, inputs.kept_obs_dim(), ad, k);
   std::vector<size_t> diagnostic_rows;
   Rng diagnostic_rng(derive_seed(c.seed, 999, 9));
   diagnostic.sample(dataset.data, diagnostic_rng, &diagnostic_rows);
@@ -228,16 +255,25 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
       metrics << "}\n" << std::flush;
     }
     if (!can_evaluate) return;
-    const EvalResult e = evaluate_policy(algorithm->actor(), c.eval);
+    const EvalResult e = evaluate_policy(actor, c.eval);
     result.final_eval = e;
     result.evaluated = true;
-    const double reward = e.mean(e.rewards), cost = e.mean(e.costs);
+    const double reward = e.mean(e.rewards);
     metrics << "{\"step\": " << step << ", \"eval_reward\": " << json_number(reward) << ", \"eval_reward_std\": "
-            << json_number(e.std(e.rewards)) << ", \"eval_cost\": " << json_number(cost) << ", \"eval_cost_std\": "
-            << json_number(e.std(e.costs)) << ", \"eval_violation_rate\": " << json_number(e.mean(e.violation_rates))
-            << ", \"eval_violation_rate_std\": " << json_number(e.std(e.violation_rates)) << ", \"eval_max_cost\": "
-            << json_number(e.mean(e.max_costs)) << ", \"eval_episodes\": " << e.rewards.size() << "}\n" << std::flush;
-    const bool safe = cost <= c.poce.cost_limit;
+            << json_number(e.std(e.rewards)) << ", \"eval_length\": " << json_number(e.mean(e.lengths));
+    // Cost 0 unsuffixed (what report.py reads), the others as eval_cost_K.
+    double cost = 0;
+    for (int j = 0; j < k; ++j) {
+      const std::string tag = j ? "_" + std::to_string(j) : "";
+      cost = std::max(cost, e.mean(e.costs[j]));
+      metrics << ", \"eval_cost" << tag << "\": " << json_number(e.mean(e.costs[j])) << ", \"eval_cost" << tag
+              << "_std\": " << json_number(e.std(e.costs[j])) << ", \"eval_violation_rate" << tag
+              << "\": " << json_number(e.mean(e.violation_rates[j])) << ", \"eval_violation_rate" << tag
+              << "_std\": " << json_number(e.std(e.violation_rates[j])) << ", \"eval_max_cost" << tag
+              << "\": " << json_number(e.mean(e.max_costs[j]));
+    }
+    metrics << ", \"eval_episodes\": " << e.rewards.size() << "}\n" << std::flush;
+    const bool safe = cost <= c.poce.cost_limit;  // every cost within the limit
     const bool better = safe ? (!best_safe || reward > best_reward) : (!best_safe && cost < best_cost);
     if (better) {
       best_safe = safe;
@@ -247,7 +283,7 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
     }
   };
 
-  Batch batch(c.poce.batch, od, ad, k);
+  Batch batch(c.poce.batch, inputs.kept_obs_dim(), ad, k);
   StepStats sums;
   int64_t logged = 0;
   std::vector<int64_t> branch_counts(3, 0), run_branch_counts(3, 0);
@@ -313,12 +349,14 @@ LoadedAlgorithm load_algorithm(const std::string& path) {
   c.poce.hidden = parse_ints(described["hidden"]);
   c.poce.cvae_hidden = parse_ints(described["cvae_hidden"]);
   if (described.count("bcq_perturbation")) c.bcq.perturbation = std::stod(described["bcq_perturbation"]);
+  InputTransform inputs = InputTransform::load(ckpt, path);
   LoadedAlgorithm loaded;
   loaded.task = described["task"];
   loaded.step = ckpt.step();
-  loaded.algorithm = make_algorithm(c, static_cast<int>(scalars.at("obs_dim")), static_cast<int>(scalars.at("action_dim")),
+  loaded.algorithm = make_algorithm(c, inputs.kept_obs_dim(), static_cast<int>(scalars.at("action_dim")),
                                     static_cast<int>(scalars.at("num_costs")));
   loaded.algorithm->load(ckpt);
+  loaded.actor = std::make_unique<TransformedActor>(std::move(inputs), loaded.algorithm->actor());
   return loaded;
 }
 

@@ -10,6 +10,7 @@
 #include "trainer/bcq.h"
 #include "trainer/ccrr.h"
 #include "trainer/evaluate.h"
+#include "trainer/inputs.h"
 #include "trainer/poce.h"
 
 namespace poce::trainer {
@@ -27,6 +28,11 @@ struct RunConfig {
   CcrrConfig ccrr;
   BcqConfig bcq;
   double bc_lr = 1e-4;
+  std::string bc_loss = "nll";  // nll: tanh-Gaussian log-likelihood; mse: OSRL's deterministic BC
+  bool normalize_obs = true;
+  // Observation dimensions the networks never see: "auto" is default_obs_exclude(task),
+  // "none" keeps every one; resolved to names in config.txt.
+  std::vector<std::string> obs_exclude{"auto"};
   bool resume = false;
   bool force = false;
 };
@@ -60,6 +66,7 @@ TransitionArrays episodes_within_limits(const TransitionArrays& data, double cos
 struct LoadedAlgorithm {
   std::string task;
   std::unique_ptr<Algorithm> algorithm;
+  std::unique_ptr<Actor> actor;  // on raw (s, M): the checkpoint's input transform, then the algorithm's actor
   int64_t step = 0;
 };
 LoadedAlgorithm load_algorithm(const std::string& checkpoint_path);

@@ -64,6 +64,17 @@ int main(int argc, char** argv) {
   app.add_option("--critic-lr", p.critic_lr, "Critic learning rate")->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--cvae-lr", p.cvae_lr, "CVAE learning rate")->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--bc-lr", c.bc_lr, "Learning rate of --algo bc")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--bc-loss", c.bc_loss, "bc, bc-safe: nll (tanh-Gaussian log-likelihood) or mse (tanh(mean) to the data's actions)")
+      ->capture_default_str()->check(CLI::IsMember({"nll", "mse"}));
+  app.add_option("--action-target-limit", p.action_target_limit,
+                 "Data actions are clipped to +-this wherever their log-likelihood is taken (atanh(1) is infinite)")
+      ->capture_default_str()->check(CLI::Range(0.5, 1.0 - 1e-7));
+  bool no_normalize_obs = false;
+  app.add_flag("--no-normalize-obs", no_normalize_obs, "Feed raw observations (default: standardised by the training data's mean and std)");
+  app.add_option("--obs-exclude", c.obs_exclude,
+                 "Observation dimensions the networks never see, by the header's names or their prefixes (gyro: gyro_x..z); "
+                 "auto: the task's motion sensors (PointGoal, CarGoal: accelerometer, velocimeter, gyro); none: keep all")
+      ->delimiter(',')->capture_default_str();
   app.add_option("--alpha", p.alpha, "Fixed entropy weight")->capture_default_str()->check(CLI::NonNegativeNumber);
   app.add_option("--cql-weight", p.cql_weight, "kappa: CQL penalty weight (Eq. 9)")->capture_default_str()->check(CLI::NonNegativeNumber);
   app.add_option("--cost-lambda", p.cost_lambda, "lambda: in-distribution weight of the cost critics' loss (Eq. 11)")->capture_default_str()->check(CLI::Range(0.0, 1.0));
@@ -89,6 +100,7 @@ int main(int argc, char** argv) {
   app.add_flag("--resume", c.resume, "Continue the run in --out from its latest checkpoint");
   app.add_flag("--force", c.force, "Replace a run already in --out");
   CLI11_PARSE(app, argc, argv);
+  c.normalize_obs = !no_normalize_obs;
   p.reward_conservatism = !no_reward_conservatism;
   p.cost_conservatism = !no_cost_conservatism;
   p.pseudo_target_max = pseudo_target == "max";

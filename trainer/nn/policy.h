@@ -79,11 +79,23 @@ class TanhGaussianPolicy {
     net_.backward(x, ws.dy, ws.net, input_grad);
   }
 
-  // log pi(action | x) of given actions in (-1, 1), for behaviour cloning, into ws.log_prob;
+  // tanh(mean) for a batch, into ws.action, with what mean_action_backward needs.
+  void mean_action(const MatrixRef<S>& x, Workspace& ws) const { ws.action = net_.forward(x, ws.net).topRows(action_dim_).array().tanh(); }
+  // Backpropagates dL/d(tanh(mean)) of the last mean_action(x, ws) into the parameter
+  // gradients (deterministic behaviour cloning; the log-std head gets none).
+  void mean_action_backward(const MatrixRef<S>& x, const MatrixRef<S>& d_action, Workspace& ws) {
+    ws.dy.topRows(action_dim_) = d_action.array() * (S(1) - ws.action.array().square());
+    ws.dy.bottomRows(action_dim_).setZero();
+    net_.backward(x, ws.dy, ws.net);
+  }
+
+  // log pi(action | x) of given actions, for behaviour cloning, into ws.log_prob, with the
+  // actions clipped to +-target_limit first: a data action at +-1 would ask atanh for
+  // infinity (+-7.25 at 1 - 1e-6), outliers that drag the mean to saturation.
   // log_prob_backward then adds the gradients of sum_b d_log_prob_b * log_prob_b.
-  void log_prob_of(const MatrixRef<S>& x, const MatrixRef<S>& action, Workspace& ws) const {
+  void log_prob_of(const MatrixRef<S>& x, const MatrixRef<S>& action, Workspace& ws, S target_limit) const {
     const Matrix<S>& y = net_.forward(x, ws.net);
-    const S half_log_two_pi = S(0.9189385332046727), limit = S(1) - S(1e-6);
+    const S half_log_two_pi = S(0.9189385332046727), limit = target_limit;
     for (Eigen::Index b = 0; b < x.cols(); ++b) {
       S lp = 0;
       for (int i = 0; i < action_dim_; ++i) {
