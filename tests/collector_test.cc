@@ -10,6 +10,7 @@
 #include "collector/collect.h"
 #include "shared/dataset.h"
 #include "shared/dataset_stats.h"
+#include "envs/task.h"
 #include "shared/max_cost.h"
 #include "tests/test_util.h"
 
@@ -187,6 +188,38 @@ TEST_P(SafetyFactor, HigherPhiGivesSaferData) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Tasks, SafetyFactor, ::testing::Values("PointGoal", "CarGoal", "AntVelocity"));
+
+// Forward motion must pay on the ant, as reaching goals does on the Goal tasks: per step,
+// reckless out-earns cautious and cautious out-earns standing still (zero torque). Before
+// the control cost matched the gear, standing (1.0 per step) beat the cautious gait (0.55).
+TEST(Behaviour, TheAntEarnsMoreTheFasterItGoes) {
+  auto per_step = [](double phi) {
+    testing::TempDir dir;
+    CollectConfig c = small(dir.path().string(), "AntVelocity", phi);
+    c.episodes = 8;
+    c.shards = 2;
+    c.jobs = 2;
+    CollectProgress progress;
+    run_collection(c, progress);
+    const DatasetStats s = compute_stats(dir.path().string(), {0.2f});
+    return s.episode_reward.mean() * s.episodes / s.transitions;
+  };
+  auto ant = envs::make_task("AntVelocity");
+  std::vector<float> obs(ant->spec().obs_dim()), cost(1), zero(ant->spec().action_dim(), 0.0f);
+  ant->reset(3, obs);
+  double standing = 0;
+  uint32_t steps = 0;
+  for (bool done = false; !done; ++steps) {
+    const envs::StepResult r = ant->step(zero, obs, cost);
+    standing += r.reward;
+    done = r.terminal || r.timeout;
+  }
+  standing /= steps;
+  const double cautious = per_step(1.0), reckless = per_step(0.0);
+  EXPECT_NEAR(standing, 1.0, 0.02);
+  EXPECT_GT(cautious, standing + 0.1);
+  EXPECT_GT(reckless, cautious + 0.5);
+}
 
 TEST(Behaviour, CautiousDetoursAroundAHazardOnThePathAndRecklessDoesNot) {
   envs::PrivilegedState s;

@@ -8,7 +8,7 @@
 namespace poce::trainer {
 
 void InputTransform::apply(const float* raw_obs, float* out) const {
-  for (size_t j = 0; j < kept.size(); ++j) out[j] = std::clamp((raw_obs[kept[j]] - mean[j]) * scale[j], -kClip, kClip);
+  for (size_t j = 0; j < kept.size(); ++j) out[j] = std::clamp((raw_obs[kept[j]] - mean[j]) * scale[j], -clip, clip);
 }
 
 void InputTransform::save(nn::Checkpoint& c) const {
@@ -20,6 +20,7 @@ void InputTransform::save(nn::Checkpoint& c) const {
   put("input_kept", kept);
   put("input_mean", mean);
   put("input_scale", scale);
+  (*c.mutable_scalars())["input_clip"] = clip;
 }
 
 InputTransform InputTransform::load(const nn::Checkpoint& c, const std::string& path) {
@@ -28,6 +29,8 @@ InputTransform InputTransform::load(const nn::Checkpoint& c, const std::string& 
   if (!scalars.count("obs_dim") || !scalars.count("num_costs")) throw Error(path + ": checkpoint lacks obs_dim or num_costs");
   t.obs_dim = static_cast<int>(scalars.at("obs_dim"));
   t.num_costs = static_cast<int>(scalars.at("num_costs"));
+  if (!scalars.count("input_clip")) throw Error(path + ": checkpoint has no 'input_clip' (written before input normalisation; train it again)");
+  t.clip = static_cast<float>(scalars.at("input_clip"));
   auto get = [&](const char* name) -> const checkpoint::Tensor& {
     for (const auto& tensor : c.tensors())
       if (tensor.name() == name) return tensor;
@@ -76,6 +79,7 @@ InputTransform fit_input_transform(const TransitionArrays& d, std::vector<int> k
   t.mean.assign(t.kept.size(), 0.0f);
   t.scale.assign(t.kept.size(), 1.0f);
   if (!normalise || d.size == 0) return t;
+  t.clip = InputTransform::kClip;
   for (size_t j = 0; j < t.kept.size(); ++j) {
     double sum = 0, sum_sq = 0;
     for (size_t i = 0; i < d.size; ++i) sum += d.obs[i * d.obs_dim + t.kept[j]];

@@ -3,6 +3,7 @@
 // keeps, each standardised by the training data's mean and std and clipped, then M as it
 // is (it already lies in [0, 1] and its scale carries the state-wise budget). The same
 // transform runs on training batches, in evaluation and in `evaluate`, from the checkpoint.
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,7 @@ struct InputTransform {
   int obs_dim = 0, num_costs = 0;  // the raw observation and M
   std::vector<int> kept;           // raw observation dimensions the networks see, ascending
   std::vector<float> mean, scale;  // per kept dimension: (x - mean) * scale
+  float clip = INFINITY;           // kClip when normalising; raw values pass unclipped
 
   int input_dim() const { return static_cast<int>(kept.size()) + num_costs; }
   int kept_obs_dim() const { return static_cast<int>(kept.size()); }
