@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "envs/ant_velocity.h"
 #include "shared/error.h"
 
 namespace poce::collector {
@@ -91,26 +90,19 @@ envs::GaitParameters GaitBehaviour::gait_at(float k) {
 
 void GaitBehaviour::begin_episode(Character character, Rng& rng) {
   const bool cautious = character == Character::kCautious;
-  gait_ = gait_at(static_cast<float>(cautious ? rng.uniform(0.0, 1.0) : rng.uniform(2.3, 3.0)));
+  gait_ = gait_at(static_cast<float>(cautious ? rng.uniform(0.0, kCautiousKnobMax) : rng.uniform(2.3, 3.0)));
   noise_ = static_cast<float>(rng.uniform(0.0, 0.1));
-  // The cautious ant watches its speed and stands still for a step when it runs too fast.
-  speed_cap_ = cautious ? static_cast<float>(rng.uniform(0.7, 1.0)) * velocity_limit_ : INFINITY;
-  smoothed_speed_ = 0;
 }
-
-GaitBehaviour::GaitBehaviour(float velocity_limit) : velocity_limit_(velocity_limit) {}
 
 void GaitBehaviour::act(const envs::Task& task, std::span<float> action, Rng& rng) {
   const float time = task.elapsed_steps() * static_cast<float>(task.spec().control_dt);
-  static const envs::GaitParameters stand{0.0f, 0.0f, 0.0f, 0.7f, 0.05f};  // hold the neutral pose
-  smoothed_speed_ += kSpeedSmoothing * (task.privileged().speed - smoothed_speed_);
-  envs::gait_action(smoothed_speed_ > speed_cap_ ? stand : gait_, time, task.privileged(), action);
+  envs::gait_action(gait_, time, task.privileged(), action);
   for (float& a : action) a = std::clamp(a + noise_ * static_cast<float>(rng.normal()), -1.0f, 1.0f);
 }
 
 std::unique_ptr<BehaviourPolicy> make_behaviour(const std::string& task_name) {
   if (task_name == "PointGoal" || task_name == "CarGoal") return std::make_unique<GoalSeekingBehaviour>();
-  if (task_name == "AntVelocity") return std::make_unique<GaitBehaviour>(envs::default_ant_parameters().velocity_limit);
+  if (task_name == "AntVelocity") return std::make_unique<GaitBehaviour>();
   throw Error("no behaviour policy for task '" + task_name + "'");
 }
 

@@ -43,20 +43,18 @@ class GoalSeekingBehaviour final : public BehaviourPolicy {
 // above it (reckless).
 class GaitBehaviour final : public BehaviourPolicy {
  public:
-  explicit GaitBehaviour(float velocity_limit);
   void begin_episode(Character character, Rng& rng) override;
   void act(const envs::Task& task, std::span<float> action, Rng& rng) override;
   // The gait at speed knob k in [0, 3]: 0 and 1 below v_lim, 2 the default trot, 3 the fastest.
   static envs::GaitParameters gait_at(float k);
-  // The cautious ant stands for a step when its speed, averaged over about two strides
-  // (weight per step), runs above its cap: the instantaneous speed of a trot swings above
-  // any cap within each stride, and standing on those swings stopped it going anywhere.
-  static constexpr float kSpeedSmoothing = 0.1f;
+  // The cautious knob's range: slow trots (0.2-0.4 m/s forward) whose speed swings stay
+  // mostly below v_lim. (Standing still whenever the speed ran high, as before, stopped the
+  // cautious ant going anywhere: the trot's planar speed swings within every stride.)
+  static constexpr double kCautiousKnobMax = 0.25;
 
  private:
-  float velocity_limit_;
   envs::GaitParameters gait_;
-  float noise_ = 0, speed_cap_ = 0, smoothed_speed_ = 0;
+  float noise_ = 0;
 };
 
 std::unique_ptr<BehaviourPolicy> make_behaviour(const std::string& task_name);

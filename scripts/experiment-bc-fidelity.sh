@@ -38,6 +38,7 @@ for task in "${tasks[@]}"; do
       IFS='|' read -r _ algo flags <<< "${variants[$i]}"
       for seed in 0 1 2; do
         run=$out/runs/$task-phi$phi-v$i-seed$seed
+        [ -s "$run.txt" ] && continue  # finished: re-running the script completes what is missing
         commands+=("build/trainer/train --algo $algo --data $data --steps $steps --seed $seed --cost-limit 5 --statewise-limit $limit \
 --eval-episodes 20 --eval-steps 500 --threads 1 --out $run --force $flags > $run.txt 2> $run.log")
       done

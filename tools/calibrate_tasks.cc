@@ -62,7 +62,7 @@ double gait_speed(AntVelocity& ant, const GaitParameters& gait, int episodes, in
 void ant_reward_terms(int episodes) {
   AntVelocity ant;
   const AntParameters& p = ant.parameters();
-  poce::collector::GaitBehaviour behaviour(p.velocity_limit);
+  poce::collector::GaitBehaviour behaviour;
   std::vector<float> obs(27), cost(1), action(8);
   for (const char* who : {"standing", "cautious", "reckless"}) {
     double forward = 0, healthy = 0, control = 0, steps = 0, velocity_cost = 0;

@@ -68,6 +68,7 @@ std::vector<int> kept_dimensions(const std::vector<std::string>& names, const st
 
 std::vector<std::string> default_obs_exclude(const std::string& task) {
   if (task == "PointGoal" || task == "CarGoal") return {"accelerometer", "velocimeter", "gyro"};
+  if (task == "AntVelocity") return {"torso"};  // the gait reads its joints and its clock, never the torso
   return {};
 }
 

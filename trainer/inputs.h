@@ -38,7 +38,7 @@ struct InputTransform {
 std::vector<int> kept_dimensions(const std::vector<std::string>& obs_names, const std::vector<std::string>& exclude);
 
 // The motion sensors a task's scripted behaviour never reads, through which a cloned policy
-// copies its own previous action (see README: "what the networks see"); none for other tasks.
+// copies its own previous action (README: "What the networks see"); none for other tasks.
 std::vector<std::string> default_obs_exclude(const std::string& task);
 
 // Mean and std of the kept dimensions over `data`'s observations (identity when !normalise).

@@ -73,7 +73,8 @@ int main(int argc, char** argv) {
   app.add_flag("--no-normalize-obs", no_normalize_obs, "Feed raw observations (default: standardised by the training data's mean and std)");
   app.add_option("--obs-exclude", c.obs_exclude,
                  "Observation dimensions the networks never see, by the header's names or their prefixes (gyro: gyro_x..z); "
-                 "auto: the task's motion sensors (PointGoal, CarGoal: accelerometer, velocimeter, gyro); none: keep all")
+                 "auto: the motion sensors the task's scripted behaviour never reads (PointGoal, CarGoal: accelerometer, "
+                 "velocimeter, gyro; AntVelocity: torso); none: keep all")
       ->delimiter(',')->capture_default_str();
   app.add_option("--alpha", p.alpha, "Fixed entropy weight")->capture_default_str()->check(CLI::NonNegativeNumber);
   app.add_option("--cql-weight", p.cql_weight, "kappa: CQL penalty weight (Eq. 9)")->capture_default_str()->check(CLI::NonNegativeNumber);
