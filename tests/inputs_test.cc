@@ -165,6 +165,12 @@ TEST(Inputs, DefaultBehaviourCloningReadsTheGoal) {
   const RunResult result = run_training(r);
   const double cloned = EvalResult::mean(result.final_eval.rewards);
   EXPECT_GT(cloned, 0.6 * behaviour) << "behaviour " << behaviour << " per " << kHorizon << " steps, BC " << cloned;
+
+  // `evaluate`'s path (the checkpoint's transform, then the policy) acts exactly as training's.
+  const LoadedAlgorithm loaded = load_algorithm(r.out + "/checkpoints/latest.ckpt");
+  EvalConfig e = r.eval;
+  e.task = "PointGoal";
+  EXPECT_EQ(evaluate_policy(*loaded.actor, e).rewards, result.final_eval.rewards);
 }
 
 }  // namespace

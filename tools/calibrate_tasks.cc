@@ -64,16 +64,16 @@ void ant_reward_terms(int episodes) {
   const AntParameters& p = ant.parameters();
   poce::collector::GaitBehaviour behaviour;
   std::vector<float> obs(27), cost(1), action(8);
-  for (const char* who : {"standing", "cautious", "reckless"}) {
+  for (const std::string who : {"standing", "cautious", "reckless"}) {
+    const bool standing = who == "standing";
     double forward = 0, healthy = 0, control = 0, steps = 0, velocity_cost = 0;
     for (int e = 0; e < episodes; ++e) {
       poce::Rng rng(poce::derive_seed(7, e));
-      const std::string w = who;
-      if (w != "standing")
-        behaviour.begin_episode(w == "cautious" ? poce::collector::Character::kCautious : poce::collector::Character::kReckless, rng);
+      if (!standing)
+        behaviour.begin_episode(who == "cautious" ? poce::collector::Character::kCautious : poce::collector::Character::kReckless, rng);
       ant.reset(poce::derive_seed(8, e), obs);
       for (;;) {
-        if (w == "standing") std::fill(action.begin(), action.end(), 0.0f);
+        if (standing) std::fill(action.begin(), action.end(), 0.0f);
         else behaviour.act(ant, action, rng);
         const float x_before = ant.privileged().x;
         const StepResult r = ant.step(action, obs, cost);
@@ -88,7 +88,7 @@ void ant_reward_terms(int episodes) {
       }
     }
     std::printf("AntVelocity %-9s per step: forward %+.3f  healthy %.3f  control -%.4f  reward %.3f  (cost %.3f, %.0f steps/episode)\n",
-                who, forward / steps, healthy / steps, control / steps, (forward + healthy - control) / steps, velocity_cost / steps,
+                who.c_str(), forward / steps, healthy / steps, control / steps, (forward + healthy - control) / steps, velocity_cost / steps,
                 steps / episodes);
   }
 }

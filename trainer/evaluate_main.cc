@@ -13,7 +13,7 @@ int main(int argc, char** argv) {
   app.add_option("path", path, "Checkpoint file or run directory")->required()->check(CLI::ExistingPath);
   app.add_option("--which", which, "In a run directory: best or latest")->capture_default_str()->check(CLI::IsMember({"best", "latest"}));
   app.add_option("--episodes", e.episodes, "Episodes per seed")->capture_default_str()->check(CLI::Range(1, 1000000));
-  app.add_option("--seeds", seeds, "Evaluation seeds")->delimiter(',')->capture_default_str();
+  app.add_option("--seeds", seeds, "Evaluation seeds (episode e is laid out by derive_seed(seed, e, 2), never a layout collect uses)")->delimiter(',')->capture_default_str();
   app.add_option("--eval-steps", e.max_steps, "Steps per episode")->capture_default_str()->check(CLI::Range(1u, 1000u));
   app.add_option("--statewise-limit", e.statewise_limit, "D_bar for the violation rate")->capture_default_str()->check(CLI::Range(0.0f, 1.0f));
   CLI11_PARSE(app, argc, argv);
