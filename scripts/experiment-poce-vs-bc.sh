@@ -24,26 +24,4 @@ for algo in "${algos[@]}"; do
     cat "$out/runs-$algo-seed$seed.txt"
   done
 done
-/usr/bin/python3 - "$out" "$steps" "$phi" "${algos[@]}" <<'PY'
-import json, sys, statistics, os
-out, steps, phi, algos = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4:]
-rows = []
-for algo in algos:
-    finals = []
-    branch = []
-    for seed in (0, 1, 2):
-        lines = [json.loads(l) for l in open(f"{out}/runs/{algo}-seed{seed}/metrics.jsonl")]
-        evals = [l for l in lines if "eval_reward" in l]
-        finals.append(evals[-1])
-        branch += [l["branch_reward"] for l in lines if "branch_reward" in l]
-    def ms(key, scale=1):
-        v = [f[key] * scale for f in finals]
-        return f"{statistics.mean(v):.2f} +- {statistics.pstdev(v):.2f}"
-    b = f"{100 * statistics.mean(branch):.0f}%" if branch else "n/a"
-    rows.append(f"| {algo} | {ms('eval_reward')} | {ms('eval_cost')} | {ms('eval_violation_rate', 100)} | {ms('eval_max_cost')} | {b} |")
-with open(f"{out}/results.md", "w") as f:
-    f.write(f"PointGoal, phi {phi}, c_bar 5, D_bar 0.8; {steps} steps; extra flags: {os.environ.get('EXTRA_ARGS', 'none')}; mean +- std over 3 seeds of the final evaluation (20 episodes x 500 steps each)\n\n")
-    f.write("| algorithm | episode reward | episode cost | violation rate (%, c > 0.8) | max state cost | reward branch |\n| --- | ---: | ---: | ---: | ---: | ---: |\n")
-    f.write("\n".join(rows) + "\n")
-print(open(f"{out}/results.md").read())
-PY
+/usr/bin/python3 scripts/poce_vs_bc_table.py "$out" "$steps" "$phi" "$data" "${algos[@]}" | tee "$out/results.md"
