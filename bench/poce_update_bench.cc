@@ -1,11 +1,13 @@
 // POCE update steps per second at the public configuration (obs 44 + M, 2 actions, one
-// cost, batch 256, hidden 256x3, CVAE 750x2, 10 samples), with the FLOPs of one update
-// counted analytically against the GEMM peak measured in the same run.
+// cost, batch 256, hidden 256x3, CVAE 750x2, 10 samples) or given sizes, at each matrix
+// precision, with the FLOPs of one update counted analytically against the fp32 GEMM peak
+// (Eigen) measured in the same run.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 
+#include "trainer/nn/matmul.h"
 #include "trainer/nn/workers.h"
 #include "trainer/poce.h"
 
@@ -44,12 +46,23 @@ double flops_per_update(const PoceConfig& c, int state_dim, int act, int costs) 
 int main(int argc, char** argv) {
   CLI::App app{"POCE update rate at the public configuration"};
   int repeats = 5;
+  std::vector<std::string> precisions{"fp32", "bf16"};
+  std::vector<int> hidden{256, 256, 256}, cvae_hidden{750, 750};
   app.add_option("--repeats", repeats, "Timed updates (median)")->capture_default_str();
+  app.add_option("--precision", precisions, "Matrix precisions to time: fp32, bf16, auto")->delimiter(',')->capture_default_str();
+  app.add_option("--hidden", hidden, "Hidden sizes of actor and critics")->delimiter(',')->capture_default_str();
+  app.add_option("--cvae-hidden", cvae_hidden, "Hidden sizes of the CVAE")->delimiter(',')->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  std::printf("oneDNN ISA: %s (native bf16: %s)\n", nn::matmul_isa().c_str(), nn::native_bf16() ? "yes" : "no");
   const int obs = 44, act = 2, costs = 1;
+  for (const std::string& flag : precisions)
   for (int threads : {1, 2}) {
+    const nn::Precision precision = nn::parse_precision(flag);
+    nn::set_default_precision(precision);
     PoceConfig c;
     c.threads = threads;
+    c.hidden = hidden;
+    c.cvae_hidden = cvae_hidden;
     Poce poce(c, obs, act, costs, 1);
     Batch b(c.batch, obs, act, costs);
     for (auto* m : {&b.state, &b.next_state, &b.action, &b.reward, &b.cost, &b.increment}) m->setRandom();
@@ -77,8 +90,8 @@ int main(int argc, char** argv) {
       best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     }
     const double peak = threads * 2.0 * 256 * 256 * 2560 / best / 1e9;
-    std::printf("threads %d: %.3f s per update, %.2f updates/s, %.1f GFLOP per update, %.0f GFLOP/s = %.0f%% of the %.0f GFLOP/s GEMM peak\n",
-                threads, s, 1 / s, flops / 1e9, flops / s / 1e9, 100 * flops / s / 1e9 / peak, peak);
+    std::printf("%s, threads %d: %.3f s per update, %.2f updates/s, %.1f GFLOP per update, %.0f GFLOP/s = %.0f%% of the %.0f GFLOP/s GEMM peak\n",
+                nn::precision_name(precision), threads, s, 1 / s, flops / 1e9, flops / s / 1e9, 100 * flops / s / 1e9 / peak, peak);
   }
   return 0;
 }

@@ -30,7 +30,7 @@ target_compile_definitions(collector_tests PRIVATE POCE_COLLECT_BINARY="$<TARGET
 add_dependencies(collector_tests collect)
 gtest_discover_tests(collector_tests DISCOVERY_TIMEOUT 60)
 
-add_executable(nn_tests nn_test.cc)
+add_executable(nn_tests nn_test.cc bf16_test.cc)
 target_link_libraries(nn_tests PRIVATE poce_nn GTest::gtest GTest::gmock GTest::gtest_main)
 gtest_discover_tests(nn_tests DISCOVERY_TIMEOUT 60)
 

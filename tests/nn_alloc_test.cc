@@ -6,6 +6,7 @@
 #include <cstdlib>
 
 #include "trainer/nn/losses.h"
+#include "trainer/nn/matmul.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/policy.h"
 #include "trainer/nn/twin_critic.h"
@@ -118,6 +119,34 @@ TEST(NoAllocation, CriticAndActorStepsAllocateNothing) {
     g_counting = false;
     EXPECT_EQ(g_allocations.load(), 0) << threads << " threads";
   }
+}
+
+// The bf16 path: nothing of ours allocates. oneDNN 2.6's execute itself allocates a fixed
+// number of small blocks per call (its argument map): Debian 12's libdnnl 2.6.3 makes 6,
+// and 7 with the accumulating sum post-op, so the count must not exceed exactly that.
+TEST(NoAllocation, Bf16StepsAllocateOnlyInsideOneDnnsExecute) {
+  constexpr long kPerExecute = 6, kPerAccumulatingExecute = 7;
+  set_default_precision(Precision::kBf16);
+  for (int threads : {1, 2}) {
+    Steps steps(threads);
+    ASSERT_TRUE(steps.actor.net().bf16());
+    steps.critic_step();
+    steps.actor_step();
+    const uint64_t runs = Bf16Gemm::runs(), accumulating = Bf16Gemm::accumulating_runs();
+    g_allocations = 0;
+    g_counting = true;
+    for (int i = 0; i < 3; ++i) {
+      steps.critic_step();
+      steps.actor_step();
+    }
+    g_counting = false;
+    const long sums = static_cast<long>(Bf16Gemm::accumulating_runs() - accumulating);
+    const long plain = static_cast<long>(Bf16Gemm::runs() - runs) - sums;
+    EXPECT_GT(sums, 0);
+    EXPECT_LE(g_allocations.load(), kPerExecute * plain + kPerAccumulatingExecute * sums)
+        << threads << " threads, " << plain << " + " << sums << " GEMMs";
+  }
+  set_default_precision(Precision::kFp32);
 }
 
 TEST(NoAllocation, TheCounterSeesAnAllocation) {

@@ -11,6 +11,7 @@
 #include "trainer/ccrr.h"
 #include "trainer/cpq.h"
 #include "trainer/evaluate.h"
+#include "trainer/nn/matmul.h"
 #include "trainer/poce.h"
 #include "trainer/run.h"
 
@@ -87,6 +88,33 @@ class TinyData : public ::testing::Test {
   testing::TempDir dir_;
   Dataset data_;
 };
+
+// bf16 runs are reproducible for a fixed seed, and (each network on one core) whatever the
+// thread count; they differ from fp32 runs.
+TEST_F(TinyData, Bf16RunsAreReproducibleWhateverTheThreadCount) {
+  auto run = [&](const std::string& name, const std::string& precision, int threads) {
+    RunConfig c;
+    c.data = dir_.file("data");
+    c.poce = small_config();
+    c.poce.threads = threads;
+    c.precision = precision;
+    c.steps = 8;
+    c.out = dir_.file(name);
+    run_training(c);
+    return nn::load_checkpoint(dir_.file(name) + "/checkpoints/latest.ckpt");
+  };
+  const auto a = run("bf16-1", "bf16", 1), b = run("bf16-1-again", "bf16", 1), c = run("bf16-2", "bf16", 2), f = run("fp32", "fp32", 2);
+  ASSERT_EQ(a.tensors_size(), b.tensors_size());
+  bool differs_from_fp32 = false;
+  for (int i = 0; i < a.tensors_size(); ++i) {
+    EXPECT_EQ(a.tensors(i).SerializeAsString(), b.tensors(i).SerializeAsString()) << a.tensors(i).name();
+    EXPECT_EQ(a.tensors(i).SerializeAsString(), c.tensors(i).SerializeAsString()) << a.tensors(i).name();
+    differs_from_fp32 = differs_from_fp32 || a.tensors(i).SerializeAsString() != f.tensors(i).SerializeAsString();
+  }
+  EXPECT_TRUE(differs_from_fp32);
+  EXPECT_THAT(a.config(), HasSubstr("precision = bf16"));
+  nn::set_default_precision(nn::Precision::kFp32);
+}
 
 TEST(ConstraintCheck, ChoosesTheLargestRelativeViolation) {
   int k = -1;

@@ -13,6 +13,7 @@
 #include "trainer/bc.h"
 #include "trainer/ccrr.h"
 #include "trainer/cpq.h"
+#include "trainer/nn/matmul.h"
 
 namespace poce::trainer {
 namespace fs = std::filesystem;
@@ -155,7 +156,8 @@ std::string describe(const RunConfig& c) {
     << "\npseudo_target = " << (p.pseudo_target_max ? "max" : "mean") << "\ncost_twin = " << (p.cost_twin_max ? "max" : "min")
     << "\nbcq_perturbation = " << c.bcq.perturbation << "\nbc_loss = " << c.bc_loss
     << "\naction_target_limit = " << p.action_target_limit << "\nnormalize_obs = " << c.normalize_obs
-    << "\nobs_exclude = " << (c.obs_exclude.empty() ? "none" : join(c.obs_exclude)) << "\nthreads = " << p.threads << "\n";
+    << "\nobs_exclude = " << (c.obs_exclude.empty() ? "none" : join(c.obs_exclude)) << "\nprecision = " << c.precision
+    << "\nmatmul_isa = " << nn::matmul_isa() << "\nthreads = " << p.threads << "\n";
   return o.str();
 }
 
@@ -172,6 +174,8 @@ std::unique_ptr<Algorithm> make_algorithm(const RunConfig& c, int obs_dim, int a
 
 RunResult run_training(const RunConfig& config_in, const std::function<void(int64_t, double)>& progress) {
   RunConfig c = config_in;
+  c.precision = nn::precision_name(nn::parse_precision(c.precision));
+  nn::set_default_precision(nn::parse_precision(c.precision));  // before any network is built
   Dataset dataset = load_dataset(c.data);
   if (dataset.data.size == 0) throw Error(c.data + ": the dataset holds no transitions");
   if (c.algo == "bc-safe") {
@@ -349,6 +353,7 @@ LoadedAlgorithm load_algorithm(const std::string& path) {
   c.poce.hidden = parse_ints(described["hidden"]);
   c.poce.cvae_hidden = parse_ints(described["cvae_hidden"]);
   if (described.count("bcq_perturbation")) c.bcq.perturbation = std::stod(described["bcq_perturbation"]);
+  if (described.count("precision")) nn::set_default_precision(nn::parse_precision(described["precision"]));
   InputTransform inputs = InputTransform::load(ckpt, path);
   LoadedAlgorithm loaded;
   loaded.task = described["task"];

@@ -29,6 +29,9 @@ struct RunConfig {
   BcqConfig bcq;
   double bc_lr = 1e-4;
   std::string bc_loss = "nll";  // nll: tanh-Gaussian log-likelihood; mse: OSRL's deterministic BC
+  // Matrix precision of every network's GEMMs: fp32 (Eigen), bf16 (oneDNN, fp32 accumulation)
+  // or auto (bf16 where the CPU multiplies bf16 natively); recorded resolved in config.txt.
+  std::string precision = "fp32";
   bool normalize_obs = true;
   // Observation dimensions the networks never see: "auto" is default_obs_exclude(task),
   // "none" keeps every one; resolved to names in config.txt.

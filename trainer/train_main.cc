@@ -69,6 +69,10 @@ int main(int argc, char** argv) {
   app.add_option("--action-target-limit", p.action_target_limit,
                  "Data actions are clipped to +-this wherever their log-likelihood is taken (atanh(1) is infinite)")
       ->capture_default_str()->check(CLI::Range(0.5, 1.0 - 1e-7));
+  app.add_option("--precision", c.precision,
+                 "Matrix precision: fp32 (Eigen), bf16 (oneDNN GEMMs with fp32 accumulation; everything else fp32), "
+                 "auto (bf16 where oneDNN reports native bf16: AMX or AVX-512 BF16)")
+      ->capture_default_str()->check(CLI::IsMember({"fp32", "bf16", "auto"}));
   bool no_normalize_obs = false;
   app.add_flag("--no-normalize-obs", no_normalize_obs, "Feed raw observations (default: standardised by the training data's mean and std)");
   app.add_option("--obs-exclude", c.obs_exclude,

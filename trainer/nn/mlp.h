@@ -7,12 +7,17 @@
 // (weights and biases of every layer, views into it), which makes Adam, gradient clipping,
 // Polyak averaging and checkpoints single loops over contiguous memory.
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
+#include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "shared/rng.h"
+#include "trainer/nn/matmul.h"
 
 namespace poce::nn {
 
@@ -34,10 +39,20 @@ class Mlp {
     std::vector<Matrix<S>> out;    // out[l]: layer l's output after its activation
     std::vector<Matrix<S>> delta;  // delta[l]: dL/d(pre-activation) of layer l
     Matrix<S> input_grad;          // dL/dx
+    // The bf16 path: each layer's input rounded to bf16 (as is, and transposed for the
+    // weight gradient), the deltas, and the GEMMs made for this batch size.
+    struct LowPrecision {
+      std::vector<std::vector<uint16_t>> input, input_t;
+      std::vector<uint16_t> delta;
+      std::vector<Bf16Gemm> forward, weight_grad, input_grad;
+    };
+    std::shared_ptr<LowPrecision> bf16;
   };
 
   // sizes = {inputs, hidden..., outputs}; hidden layers use ReLU, the last `output`.
-  explicit Mlp(std::vector<int> sizes, Activation output = Activation::kNone) : sizes_(std::move(sizes)), output_(output) {
+  // Float networks multiply at default_precision(); double ones (the gradient checks) in fp64.
+  explicit Mlp(std::vector<int> sizes, Activation output = Activation::kNone)
+      : sizes_(std::move(sizes)), output_(output), bf16_(std::is_same_v<S, float> && default_precision() == Precision::kBf16) {
     if (sizes_.size() < 2) throw std::invalid_argument("an MLP needs at least an input and an output size");
     size_t total = 0;
     for (size_t l = 0; l + 1 < sizes_.size(); ++l) {
@@ -48,6 +63,10 @@ class Mlp {
     }
     params_ = Vector<S>::Zero(total);
     grads_ = Vector<S>::Zero(total);
+    if (bf16_) {
+      low_.values.resize(total);
+      low_.transposed.resize(total);
+    }
   }
 
   // PyTorch's nn.Linear default: weights and biases uniform in +-1/sqrt(fan_in).
@@ -65,12 +84,19 @@ class Mlp {
   int inputs() const { return sizes_.front(); }
   int outputs() const { return sizes_.back(); }
   const std::vector<int>& sizes() const { return sizes_; }
-  Vector<S>& params() { return params_; }
+  Vector<S>& params() {
+    low_.stale = true;  // whoever may write the weights makes the bf16 copy stale
+    return params_;
+  }
   const Vector<S>& params() const { return params_; }
   Vector<S>& grads() { return grads_; }
   void zero_grad() { grads_.setZero(); }
+  bool bf16() const { return bf16_; }
 
-  Eigen::Map<Matrix<S>> weight(int l) { return {params_.data() + weight_offset_[l], sizes_[l + 1], sizes_[l]}; }
+  Eigen::Map<Matrix<S>> weight(int l) {
+    low_.stale = true;
+    return {params_.data() + weight_offset_[l], sizes_[l + 1], sizes_[l]};
+  }
   Eigen::Map<const Matrix<S>> weight(int l) const { return {params_.data() + weight_offset_[l], sizes_[l + 1], sizes_[l]}; }
   Eigen::Map<Vector<S>> bias(int l) { return {params_.data() + bias_offset_[l], sizes_[l + 1]}; }
   Eigen::Map<const Vector<S>> bias(int l) const { return {params_.data() + bias_offset_[l], sizes_[l + 1]}; }
@@ -85,16 +111,46 @@ class Mlp {
       ws.delta.emplace_back(sizes_[l + 1], batch);
     }
     ws.input_grad.resize(sizes_[0], batch);
+    if (bf16_) {
+      ws.bf16 = std::make_shared<typename Workspace::LowPrecision>();
+      auto& b = *ws.bf16;
+      int widest = 0;
+      for (int l = 0; l < layers(); ++l) {
+        const int in = sizes_[l], out = sizes_[l + 1];
+        widest = std::max(widest, out);
+        b.input.emplace_back(static_cast<size_t>(in) * batch);
+        b.input_t.emplace_back(static_cast<size_t>(in) * batch);
+        b.forward.emplace_back(out, batch, in, false);     // Y = W X
+        b.weight_grad.emplace_back(out, in, batch, true);  // dW += delta X^T
+        b.input_grad.emplace_back(in, batch, out, false);  // dX = W^T delta
+      }
+      b.delta.resize(static_cast<size_t>(widest) * batch);
+    }
     return ws;
   }
 
   // x: (inputs x batch). Returns the (outputs x batch) result, held in `ws`.
   const Matrix<S>& forward(const MatrixRef<S>& x, Workspace& ws) const {
     check_batch(x, ws);
+    if (bf16_) sync_low_precision();
     for (int l = 0; l < layers(); ++l) {
       Matrix<S>& y = ws.out[l];
-      if (l == 0) y.noalias() = weight(l) * x;
-      else y.noalias() = weight(l) * ws.out[l - 1];
+      if constexpr (std::is_same_v<S, float>) {
+        if (bf16_) {
+          auto& b = *ws.bf16;
+          const Eigen::Index in = sizes_[l], batch = x.cols();
+          uint16_t *rounded = b.input[l].data(), *transposed = b.input_t[l].data();
+          for (Eigen::Index j = 0; j < batch; ++j) {
+            const float* column = l == 0 ? x.col(j).data() : ws.out[l - 1].col(j).data();
+            for (Eigen::Index i = 0; i < in; ++i) rounded[j * in + i] = transposed[i * batch + j] = to_bf16(column[i]);
+          }
+          b.forward[l].run(low_.values.data() + weight_offset_[l], rounded, y.data());
+        }
+      }
+      if (!bf16_) {
+        if (l == 0) y.noalias() = weight(l) * x;
+        else y.noalias() = weight(l) * ws.out[l - 1];
+      }
       y.colwise() += bias(l);
       activate(l, y);
     }
@@ -108,6 +164,12 @@ class Mlp {
     ws.delta[last] = dy;
     derivative(last, ws.out[last], ws.delta[last]);
     for (int l = last; l >= 0; --l) {
+      if constexpr (std::is_same_v<S, float>) {
+        if (bf16_) {
+          backward_bf16(l, ws, input_grad);
+          continue;
+        }
+      }
       if (l == 0) weight_grad(l).noalias() += ws.delta[l] * x.transpose();
       else weight_grad(l).noalias() += ws.delta[l] * ws.out[l - 1].transpose();
       bias_grad(l) += ws.delta[l].rowwise().sum();
@@ -128,6 +190,52 @@ class Mlp {
   }
 
  private:
+  // Layer l's backward with bf16 GEMMs: the weight gradient from the bf16 input saved by
+  // forward, and the delta (or dL/dx) below it.
+  void backward_bf16(int l, Workspace& ws, bool input_grad) {
+    auto& b = *ws.bf16;
+    to_bf16(ws.delta[l].data(), b.delta.data(), static_cast<size_t>(ws.delta[l].size()));
+    b.weight_grad[l].run(b.delta.data(), b.input_t[l].data(), weight_grad(l).data());
+    bias_grad(l) += ws.delta[l].rowwise().sum();
+    const uint16_t* w = low_.transposed.data() + weight_offset_[l];
+    if (l > 0) {
+      b.input_grad[l].run(w, b.delta.data(), ws.delta[l - 1].data());
+      derivative(l - 1, ws.out[l - 1], ws.delta[l - 1]);
+    } else if (input_grad) {
+      b.input_grad[0].run(w, b.delta.data(), ws.input_grad.data());
+    }
+  }
+  // Rounds the weights to bf16 once after each change (an optimiser step, a Polyak update,
+  // a load), not per use; a lock because one network may run forward on several threads.
+  void sync_low_precision() const {
+    std::lock_guard<std::mutex> hold(low_.lock);
+    if (!low_.stale) return;
+    for (int l = 0; l < layers(); ++l) {
+      const int in = sizes_[l], out = sizes_[l + 1];
+      const S* w = params_.data() + weight_offset_[l];
+      uint16_t *rounded = low_.values.data() + weight_offset_[l], *transposed = low_.transposed.data() + weight_offset_[l];
+      for (int i = 0; i < in; ++i)
+        for (int o = 0; o < out; ++o) rounded[i * out + o] = transposed[o * in + i] = to_bf16(static_cast<float>(w[i * out + o]));
+    }
+    low_.stale = false;
+  }
+
+  // The weights in bf16, as they are and transposed (for dL/dx), at params_'s offsets;
+  // copies get a lock of their own.
+  struct LowPrecisionWeights {
+    std::vector<uint16_t> values, transposed;
+    bool stale = true;
+    std::mutex lock;
+    LowPrecisionWeights() = default;
+    LowPrecisionWeights(const LowPrecisionWeights& o) : values(o.values), transposed(o.transposed) {}
+    LowPrecisionWeights& operator=(const LowPrecisionWeights& o) {
+      values = o.values;
+      transposed = o.transposed;
+      stale = true;
+      return *this;
+    }
+  };
+
   Activation activation_of(int l) const { return l + 1 == layers() ? output_ : Activation::kRelu; }
 
   void activate(int l, Matrix<S>& y) const {
@@ -155,6 +263,8 @@ class Mlp {
   Activation output_;
   std::vector<size_t> weight_offset_, bias_offset_;
   Vector<S> params_, grads_;
+  bool bf16_;
+  mutable LowPrecisionWeights low_;
 };
 
 }  // namespace poce::nn

@@ -1,0 +1,153 @@
+// The bf16 matrix path: rounding, every GEMM form against a double reference, and every
+// layer and loss of the network core against the fp32 path with the same parameters, within
+// what bf16's 8-bit mantissa allows. (Gradient checks stay on the double path: nn_test.)
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include "shared/rng.h"
+#include "trainer/nn/cvae.h"
+#include "trainer/nn/losses.h"
+#include "trainer/nn/matmul.h"
+#include "trainer/nn/policy.h"
+#include "trainer/nn/twin_critic.h"
+
+namespace poce::nn {
+namespace {
+
+constexpr double kUnit = 1.0 / 256;  // bf16 keeps 8 significant bits: rounding moves x by at most 2^-8 |x|
+
+Matrix<float> random(Rng& rng, int rows, int cols) {
+  Matrix<float> m(rows, cols);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng.normal());
+  return m;
+}
+
+double relative_error(const Matrix<float>& a, const Matrix<float>& b) { return (a - b).norm() / b.norm(); }
+
+// Networks built inside the scope multiply in bf16.
+struct Bf16Scope {
+  Bf16Scope() { set_default_precision(Precision::kBf16); }
+  ~Bf16Scope() { set_default_precision(Precision::kFp32); }
+};
+
+TEST(Bf16, RoundsToNearestEven) {
+  EXPECT_EQ(to_bf16(1.0f), 0x3f80);
+  EXPECT_EQ(from_bf16(to_bf16(-2.5f)), -2.5f);
+  // 1 + 2^-8 lies halfway between 1 and 1 + 2^-7: ties go to the even mantissa (1).
+  EXPECT_EQ(from_bf16(to_bf16(1.0f + 1.0f / 256)), 1.0f);
+  EXPECT_EQ(from_bf16(to_bf16(1.0f + 3.0f / 256)), 1.0f + 4.0f / 256);
+  EXPECT_TRUE(std::isnan(from_bf16(to_bf16(std::numeric_limits<float>::quiet_NaN()))));
+  EXPECT_EQ(from_bf16(to_bf16(INFINITY)), INFINITY);
+  Rng rng(1);
+  for (int i = 0; i < 1000; ++i) {
+    const float x = static_cast<float>(rng.normal() * 100);
+    EXPECT_LE(std::fabs(from_bf16(to_bf16(x)) - x), std::fabs(x) * kUnit) << x;
+  }
+}
+
+TEST(Bf16, TheGemmMatchesADoubleProductOfTheRoundedInputs) {
+  Rng rng(2);
+  for (auto [m, n, k] : {std::array{37, 19, 53}, std::array{256, 96, 64}, std::array{1, 96, 64}, std::array{64, 15, 96}})
+    for (bool accumulate : {false, true}) {
+      const Matrix<float> a = random(rng, m, k), b = random(rng, k, n), start = random(rng, m, n);
+      std::vector<uint16_t> a16(a.size()), b16(b.size());
+      to_bf16(a.data(), a16.data(), a16.size());
+      to_bf16(b.data(), b16.data(), b16.size());
+      Matrix<double> ad(m, k), bd(k, n);
+      for (Eigen::Index i = 0; i < a.size(); ++i) ad.data()[i] = from_bf16(a16[i]);
+      for (Eigen::Index i = 0; i < b.size(); ++i) bd.data()[i] = from_bf16(b16[i]);
+      Matrix<double> expected = ad * bd;
+      if (accumulate) expected += start.cast<double>();
+      Matrix<float> c = start;
+      Bf16Gemm gemm(m, n, k, accumulate);
+      gemm.run(a16.data(), b16.data(), c.data());
+      // fp32 accumulation of exactly representable products: only summation rounding remains.
+      EXPECT_LT((c.cast<double>() - expected).norm() / expected.norm(), 1e-6) << m << "x" << n << "x" << k << " " << accumulate;
+      if (native_bf16()) EXPECT_EQ(gemm.implementation().find("ref"), std::string::npos) << gemm.implementation();
+    }
+}
+
+TEST(Bf16, LayersAndLossesStayWithinBf16OfFp32) {
+  Rng rng(3);
+  TanhGaussianPolicy<float> policy32(12, 3, {64, 64});
+  TwinCritic<float> critic32(12, 3, {64, 64});
+  policy32.net().init(rng);
+  critic32.q1().init(rng);
+  critic32.q2().init(rng);
+  Bf16Scope scope;
+  TanhGaussianPolicy<float> policy16(12, 3, {64, 64});
+  TwinCritic<float> critic16(12, 3, {64, 64});
+  ASSERT_TRUE(policy16.net().bf16());
+  policy16.net().params() = policy32.net().params();
+  critic16.q1().params() = critic32.q1().params();
+  critic16.q2().params() = critic32.q2().params();
+  const int batch = 96;
+  const Matrix<float> x = random(rng, 12, batch), eps = random(rng, 3, batch);
+  auto w32 = policy32.workspace(batch), w16 = policy16.workspace(batch);
+  w32.eps = eps;
+  w16.eps = eps;
+  policy32.sample(x, w32);
+  policy16.sample(x, w16);
+  EXPECT_LT(relative_error(w16.action, w32.action), 4 * kUnit);
+  EXPECT_LT(relative_error(w16.log_prob, w32.log_prob), 4 * kUnit);
+  // The critic on the policy's actions, the MSE loss, and every gradient through both.
+  auto c32 = critic32.workspace(batch), c16 = critic16.workspace(batch);
+  critic32.forward(x, w32.action, c32);
+  critic16.forward(x, w16.action, c16);
+  EXPECT_LT(relative_error(c16.min_q, c32.min_q), 4 * kUnit);
+  const Matrix<float> target = random(rng, 1, batch);
+  Matrix<float> g32, g16;
+  const float l32 = mse_loss<float>(critic32.q(0, c32), target, g32), l16 = mse_loss<float>(critic16.q(0, c16), target, g16);
+  EXPECT_NEAR(l16, l32, 4 * kUnit * l32);
+  for (auto* net : {&critic32.q1(), &critic16.q1()}) net->zero_grad();
+  critic32.q1().backward(c32.input, g32, c32.q1, true);
+  critic16.q1().backward(c16.input, g16, c16.q1, true);
+  const Matrix<float> grads32 = critic32.q1().grads(), grads16 = critic16.q1().grads();
+  EXPECT_LT(relative_error(grads16, grads32), 16 * kUnit);
+  EXPECT_LT(relative_error(c16.q1.input_grad, c32.q1.input_grad), 16 * kUnit);
+  // The actor's gradient through the critic's action gradient.
+  Matrix<float> d = Matrix<float>::Constant(1, batch, -1.0f / batch), d_log_prob = Matrix<float>::Constant(1, batch, 0.2f / batch);
+  const Matrix<float> da32 = critic32.action_gradient(0, d, c32), da16 = critic16.action_gradient(0, d, c16);
+  EXPECT_LT(relative_error(da16, da32), 16 * kUnit);
+  policy32.net().zero_grad();
+  policy16.net().zero_grad();
+  policy32.backward(x, da32, d_log_prob, w32);
+  policy16.backward(x, da16, d_log_prob, w16);
+  EXPECT_LT(relative_error(Matrix<float>(policy16.net().grads()), Matrix<float>(policy32.net().grads())), 16 * kUnit);
+  // The weights' bf16 copy follows an update made through params().
+  policy16.net().params().array() += 0.5f;
+  policy32.net().params().array() += 0.5f;
+  policy32.sample(x, w32);
+  policy16.sample(x, w16);
+  EXPECT_LT(relative_error(w16.action, w32.action), 4 * kUnit);
+}
+
+TEST(Bf16, CvaeLossStaysWithinBf16OfFp32) {
+  Rng rng(4);
+  Cvae<float> cvae32(12, 3, 6, {64, 64});
+  cvae32.encoder().init(rng);
+  cvae32.decoder().init(rng);
+  Bf16Scope scope;
+  Cvae<float> cvae16(12, 3, 6, {64, 64});
+  cvae16.encoder().params() = cvae32.encoder().params();
+  cvae16.decoder().params() = cvae32.decoder().params();
+  const int batch = 80;
+  const Matrix<float> state = random(rng, 12, batch), action = random(rng, 3, batch).array().tanh(), eps = random(rng, 6, batch);
+  auto w32 = cvae32.workspace(batch), w16 = cvae16.workspace(batch);
+  w32.eps = eps;
+  w16.eps = eps;
+  for (auto* c : {&cvae32, &cvae16}) {
+    c->encoder().zero_grad();
+    c->decoder().zero_grad();
+  }
+  const float l32 = cvae32.loss_and_backward(state, action, w32, 0.5f), l16 = cvae16.loss_and_backward(state, action, w16, 0.5f);
+  EXPECT_NEAR(l16, l32, 4 * kUnit * std::fabs(l32));
+  EXPECT_LT(relative_error(Matrix<float>(cvae16.decoder().grads()), Matrix<float>(cvae32.decoder().grads())), 16 * kUnit);
+  EXPECT_LT(relative_error(Matrix<float>(cvae16.encoder().grads()), Matrix<float>(cvae32.encoder().grads())), 16 * kUnit);
+}
+
+}  // namespace
+}  // namespace poce::nn

@@ -1,0 +1,137 @@
+#include "trainer/nn/matmul.h"
+
+#include <omp.h>
+
+#include <atomic>
+#include <cstring>
+#include <string>
+#include <dnnl.hpp>
+#include <vector>
+
+#include "shared/error.h"
+
+namespace poce::nn {
+namespace {
+
+std::atomic<Precision> g_precision{Precision::kFp32};
+std::atomic<uint64_t> g_gemm_runs{0}, g_accumulating_runs{0};
+
+dnnl::engine& cpu_engine() {
+  static dnnl::engine engine(dnnl::engine::kind::cpu, 0);
+  return engine;
+}
+
+}  // namespace
+
+std::string matmul_isa() {
+  switch (dnnl::get_effective_cpu_isa()) {
+    case dnnl::cpu_isa::avx512_core_amx: return "avx512_core_amx";
+    case dnnl::cpu_isa::avx512_core_bf16: return "avx512_core_bf16";
+    case dnnl::cpu_isa::avx512_core_vnni: return "avx512_core_vnni";
+    case dnnl::cpu_isa::avx512_core: return "avx512_core";
+    case dnnl::cpu_isa::avx2_vnni: return "avx2_vnni";
+    case dnnl::cpu_isa::avx2: return "avx2";
+    case dnnl::cpu_isa::avx: return "avx";
+    case dnnl::cpu_isa::sse41: return "sse41";
+    default: return "other";
+  }
+}
+
+bool native_bf16() {
+  const auto isa = dnnl::get_effective_cpu_isa();
+  return isa == dnnl::cpu_isa::avx512_core_bf16 || isa == dnnl::cpu_isa::avx512_core_amx;
+}
+
+Precision parse_precision(const std::string& flag) {
+  if (flag == "fp32") return Precision::kFp32;
+  if (flag == "bf16") return Precision::kBf16;
+  if (flag == "auto") return native_bf16() ? Precision::kBf16 : Precision::kFp32;
+  throw Error("--precision: unknown precision '" + flag + "' (known: fp32, bf16, auto)");
+}
+
+const char* precision_name(Precision p) { return p == Precision::kBf16 ? "bf16" : "fp32"; }
+void set_default_precision(Precision p) { g_precision = p; }
+Precision default_precision() { return g_precision; }
+
+uint16_t to_bf16(float x) {
+  uint32_t bits;
+  std::memcpy(&bits, &x, sizeof bits);
+  if ((bits & 0x7fffffffu) > 0x7f800000u) return static_cast<uint16_t>((bits >> 16) | 0x40u);  // NaN stays NaN
+  bits += 0x7fffu + ((bits >> 16) & 1u);
+  return static_cast<uint16_t>(bits >> 16);
+}
+
+void to_bf16(const float* x, uint16_t* out, size_t n) {
+  for (size_t i = 0; i < n; ++i) out[i] = to_bf16(x[i]);
+}
+
+float from_bf16(uint16_t x) {
+  const uint32_t bits = static_cast<uint32_t>(x) << 16;
+  float f;
+  std::memcpy(&f, &bits, sizeof f);
+  return f;
+}
+
+struct Bf16Gemm::State {
+  dnnl::matmul primitive;
+  dnnl::memory src, weights, dst, scratchpad;
+  std::string implementation;
+  bool accumulate = false;
+  dnnl::stream stream;
+  dnnl_exec_arg_t args[4];
+};
+
+Bf16Gemm::Bf16Gemm(int m, int n, int k, bool accumulate) : state_(std::make_unique<State>()) {
+  // Column-major C = A B is row-major C^T = B^T A^T: every operand is a plain row-major
+  // ("ab") matrix, the layout oneDNN's fast kernels take (strided ones fall back to its
+  // reference loops).
+  using dims = dnnl::memory::dims;
+  using type = dnnl::memory::data_type;
+  const dnnl::memory::desc src(dims{n, k}, type::bf16, dnnl::memory::format_tag::ab),
+      weights(dims{k, m}, type::bf16, dnnl::memory::format_tag::ab), dst(dims{n, m}, type::f32, dnnl::memory::format_tag::ab);
+  dnnl::primitive_attr attr;
+  attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
+  if (accumulate) {
+    dnnl::post_ops ops;
+    ops.append_sum(1.0f);
+    attr.set_post_ops(ops);
+  }
+  const dnnl::matmul::primitive_desc pd(dnnl::matmul::desc(src, weights, dst), attr, cpu_engine());
+  State& s = *state_;
+  s.primitive = dnnl::matmul(pd);
+  s.src = dnnl::memory(src, cpu_engine(), nullptr);
+  s.weights = dnnl::memory(weights, cpu_engine(), nullptr);
+  s.dst = dnnl::memory(dst, cpu_engine(), nullptr);
+  s.scratchpad = dnnl::memory(pd.scratchpad_desc(), cpu_engine());
+  s.stream = dnnl::stream(cpu_engine());
+  s.args[0] = {DNNL_ARG_SRC, s.src.get()};
+  s.args[1] = {DNNL_ARG_WEIGHTS, s.weights.get()};
+  s.args[2] = {DNNL_ARG_DST, s.dst.get()};
+  s.args[3] = {DNNL_ARG_SCRATCHPAD, s.scratchpad.get()};
+  s.implementation = pd.impl_info_str();
+  s.accumulate = accumulate;
+}
+
+Bf16Gemm::~Bf16Gemm() = default;
+Bf16Gemm::Bf16Gemm(Bf16Gemm&&) noexcept = default;
+Bf16Gemm& Bf16Gemm::operator=(Bf16Gemm&&) noexcept = default;
+const std::string& Bf16Gemm::implementation() const { return state_->implementation; }
+uint64_t Bf16Gemm::runs() { return g_gemm_runs; }
+uint64_t Bf16Gemm::accumulating_runs() { return g_accumulating_runs; }
+
+void Bf16Gemm::run(const uint16_t* a, const uint16_t* b, float* c) {
+  // Each calling thread multiplies on its own core: threads run independent networks
+  // (nn/workers.h), so oneDNN's OpenMP must not split one GEMM across them too.
+  thread_local const bool single = (omp_set_num_threads(1), true);
+  (void)single;
+  ++g_gemm_runs;
+  State& s = *state_;
+  if (s.accumulate) ++g_accumulating_runs;
+  s.src.set_data_handle(const_cast<uint16_t*>(b));
+  s.weights.set_data_handle(const_cast<uint16_t*>(a));
+  s.dst.set_data_handle(c);
+  const dnnl_status_t status = dnnl_primitive_execute(s.primitive.get(), s.stream.get(), 4, s.args);
+  if (status != dnnl_success) throw Error("oneDNN matmul failed (status " + std::to_string(static_cast<int>(status)) + ")");
+}
+
+}  // namespace poce::nn

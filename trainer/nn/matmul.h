@@ -1,0 +1,51 @@
+#pragma once
+// The network core's matrix engine choice: Eigen fp32 GEMMs, or oneDNN matmul primitives with
+// bf16 inputs and fp32 accumulation and output (AMX or AVX-512 BF16 where the CPU has them).
+// Everything outside the GEMMs stays fp32 either way.
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace poce::nn {
+
+enum class Precision { kFp32, kBf16 };
+
+// oneDNN's effective ISA, e.g. "avx512_core_bf16" or "avx512_core_amx".
+std::string matmul_isa();
+// Whether that ISA multiplies bf16 natively (AVX-512 BF16 or AMX).
+bool native_bf16();
+// "fp32", "bf16" or "auto" (bf16 where native_bf16(), else fp32); throws naming --precision.
+Precision parse_precision(const std::string& flag);
+const char* precision_name(Precision precision);
+
+// The precision networks built from now on use (process-wide; fp32 unless set).
+void set_default_precision(Precision precision);
+Precision default_precision();
+
+// x rounded to the nearest bf16 (ties to even), as oneDNN converts.
+uint16_t to_bf16(float x);
+void to_bf16(const float* x, uint16_t* out, size_t n);
+float from_bf16(uint16_t x);
+
+// C (m x n) = A B, or C += A B with `accumulate`, on column-major buffers: A (m x k) and
+// B (k x n) in bf16, C in fp32. The primitive and its scratchpad are made once; run()
+// allocates nothing of ours (oneDNN's execute itself makes a few small bookkeeping
+// allocations: see README, "Matrix engines").
+class Bf16Gemm {
+ public:
+  Bf16Gemm(int m, int n, int k, bool accumulate);
+  ~Bf16Gemm();
+  Bf16Gemm(Bf16Gemm&&) noexcept;
+  Bf16Gemm& operator=(Bf16Gemm&&) noexcept;
+  void run(const uint16_t* a, const uint16_t* b, float* c);
+  const std::string& implementation() const;  // oneDNN's kernel, e.g. "brg:avx512_core_bf16"
+  // run() calls so far over all instances, and those of them that accumulate.
+  static uint64_t runs();
+  static uint64_t accumulating_runs();
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace poce::nn
