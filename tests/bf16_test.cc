@@ -48,26 +48,31 @@ TEST(Bf16, RoundsToNearestEven) {
   }
 }
 
-TEST(Bf16, TheGemmMatchesADoubleProductOfTheRoundedInputs) {
+TEST(Bf16, EveryGemmFormMatchesADoubleProductOfTheRoundedInputs) {
   Rng rng(2);
   for (auto [m, n, k] : {std::array{37, 19, 53}, std::array{256, 96, 64}, std::array{1, 96, 64}, std::array{64, 15, 96}})
-    for (bool accumulate : {false, true}) {
-      const Matrix<float> a = random(rng, m, k), b = random(rng, k, n), start = random(rng, m, n);
-      std::vector<uint16_t> a16(a.size()), b16(b.size());
-      to_bf16(a.data(), a16.data(), a16.size());
-      to_bf16(b.data(), b16.data(), b16.size());
-      Matrix<double> ad(m, k), bd(k, n);
-      for (Eigen::Index i = 0; i < a.size(); ++i) ad.data()[i] = from_bf16(a16[i]);
-      for (Eigen::Index i = 0; i < b.size(); ++i) bd.data()[i] = from_bf16(b16[i]);
-      Matrix<double> expected = ad * bd;
-      if (accumulate) expected += start.cast<double>();
-      Matrix<float> c = start;
-      Bf16Gemm gemm(m, n, k, accumulate);
-      gemm.run(a16.data(), b16.data(), c.data());
-      // fp32 accumulation of exactly representable products: only summation rounding remains.
-      EXPECT_LT((c.cast<double>() - expected).norm() / expected.norm(), 1e-6) << m << "x" << n << "x" << k << " " << accumulate;
-      if (native_bf16()) EXPECT_EQ(gemm.implementation().find("ref"), std::string::npos) << gemm.implementation();
-    }
+    for (bool trans_a : {false, true})
+      for (bool trans_b : {false, true})
+        for (bool accumulate : {false, true}) {
+          const Matrix<float> a = trans_a ? random(rng, k, m) : random(rng, m, k), b = trans_b ? random(rng, n, k) : random(rng, k, n);
+          const Matrix<float> start = random(rng, m, n);
+          std::vector<uint16_t> a16(a.size()), b16(b.size());
+          to_bf16(a.data(), a16.data(), a16.size());
+          to_bf16(b.data(), b16.data(), b16.size());
+          Matrix<double> ad(a.rows(), a.cols()), bd(b.rows(), b.cols());
+          for (Eigen::Index i = 0; i < a.size(); ++i) ad.data()[i] = from_bf16(a16[i]);
+          for (Eigen::Index i = 0; i < b.size(); ++i) bd.data()[i] = from_bf16(b16[i]);
+          Matrix<double> expected = (trans_a ? Matrix<double>(ad.transpose()) : ad) * (trans_b ? Matrix<double>(bd.transpose()) : bd);
+          if (accumulate) expected += start.cast<double>();
+          Matrix<float> c = start;
+          Bf16Gemm gemm(m, n, k, trans_a, trans_b, accumulate);
+          gemm.run(a16.data(), b16.data(), c.data());
+          // fp32 accumulation of exactly representable products: only summation rounding remains.
+          const std::string form = std::to_string(m) + "x" + std::to_string(n) + "x" + std::to_string(k) + (trans_a ? " A^T" : "") +
+                                   (trans_b ? " B^T" : "") + (accumulate ? " +=" : "");
+          EXPECT_LT((c.cast<double>() - expected).norm() / expected.norm(), 1e-6) << form;
+          if (native_bf16()) EXPECT_EQ(gemm.implementation().find("ref"), std::string::npos) << form << ": " << gemm.implementation();
+        }
 }
 
 TEST(Bf16, LayersAndLossesStayWithinBf16OfFp32) {

@@ -53,18 +53,6 @@ const char* precision_name(Precision p) { return p == Precision::kBf16 ? "bf16" 
 void set_default_precision(Precision p) { g_precision = p; }
 Precision default_precision() { return g_precision; }
 
-uint16_t to_bf16(float x) {
-  uint32_t bits;
-  std::memcpy(&bits, &x, sizeof bits);
-  if ((bits & 0x7fffffffu) > 0x7f800000u) return static_cast<uint16_t>((bits >> 16) | 0x40u);  // NaN stays NaN
-  bits += 0x7fffu + ((bits >> 16) & 1u);
-  return static_cast<uint16_t>(bits >> 16);
-}
-
-void to_bf16(const float* x, uint16_t* out, size_t n) {
-  for (size_t i = 0; i < n; ++i) out[i] = to_bf16(x[i]);
-}
-
 float from_bf16(uint16_t x) {
   const uint32_t bits = static_cast<uint32_t>(x) << 16;
   float f;
@@ -81,14 +69,15 @@ struct Bf16Gemm::State {
   dnnl_exec_arg_t args[4];
 };
 
-Bf16Gemm::Bf16Gemm(int m, int n, int k, bool accumulate) : state_(std::make_unique<State>()) {
-  // Column-major C = A B is row-major C^T = B^T A^T: every operand is a plain row-major
-  // ("ab") matrix, the layout oneDNN's fast kernels take (strided ones fall back to its
-  // reference loops).
+Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, bool accumulate) : state_(std::make_unique<State>()) {
+  // Column-major C = op(A) op(B) is row-major C^T = op(B)^T op(A)^T: the destination is a
+  // plain row-major ("ab") matrix, the layout oneDNN's fast kernels write, and a transposed
+  // operand is only a transposed ("ba") source or weights, which they read as fast.
   using dims = dnnl::memory::dims;
   using type = dnnl::memory::data_type;
-  const dnnl::memory::desc src(dims{n, k}, type::bf16, dnnl::memory::format_tag::ab),
-      weights(dims{k, m}, type::bf16, dnnl::memory::format_tag::ab), dst(dims{n, m}, type::f32, dnnl::memory::format_tag::ab);
+  using tag = dnnl::memory::format_tag;
+  const dnnl::memory::desc src(dims{n, k}, type::bf16, trans_b ? tag::ba : tag::ab),
+      weights(dims{k, m}, type::bf16, trans_a ? tag::ba : tag::ab), dst(dims{n, m}, type::f32, tag::ab);
   dnnl::primitive_attr attr;
   attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
   if (accumulate) {

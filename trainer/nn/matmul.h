@@ -2,6 +2,8 @@
 // The network core's matrix engine choice: Eigen fp32 GEMMs, or oneDNN matmul primitives with
 // bf16 inputs and fp32 accumulation and output (AMX or AVX-512 BF16 where the CPU has them).
 // Everything outside the GEMMs stays fp32 either way.
+#include <bit>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -22,18 +24,26 @@ const char* precision_name(Precision precision);
 void set_default_precision(Precision precision);
 Precision default_precision();
 
-// x rounded to the nearest bf16 (ties to even), as oneDNN converts.
-uint16_t to_bf16(float x);
-void to_bf16(const float* x, uint16_t* out, size_t n);
+// x rounded to the nearest bf16 (ties to even; NaN stays NaN), as oneDNN converts.
+// Branch-free and inline, so that loops over it vectorise.
+inline uint16_t to_bf16(float x) {
+  const uint32_t bits = std::bit_cast<uint32_t>(x);
+  const uint32_t rounded = (bits + 0x7fffu + ((bits >> 16) & 1u)) >> 16, quiet_nan = (bits >> 16) | 0x40u;
+  return static_cast<uint16_t>((bits & 0x7fffffffu) > 0x7f800000u ? quiet_nan : rounded);
+}
+inline void to_bf16(const float* x, uint16_t* out, size_t n) {
+  for (size_t i = 0; i < n; ++i) out[i] = to_bf16(x[i]);
+}
 float from_bf16(uint16_t x);
 
-// C (m x n) = A B, or C += A B with `accumulate`, on column-major buffers: A (m x k) and
-// B (k x n) in bf16, C in fp32. The primitive and its scratchpad are made once; run()
-// allocates nothing of ours (oneDNN's execute itself makes a few small bookkeeping
-// allocations: see README, "Matrix engines").
+// C (m x n) = op(A) op(B), or C += op(A) op(B) with `accumulate`, on column-major buffers:
+// A holds m x k (k x m when trans_a, op(A) = A^T), B holds k x n (n x k when trans_b), both
+// bf16; C is fp32. The primitive and its scratchpad are made once; run() allocates nothing of
+// ours (oneDNN's execute itself makes a few small bookkeeping allocations: README, "Matrix
+// engines").
 class Bf16Gemm {
  public:
-  Bf16Gemm(int m, int n, int k, bool accumulate);
+  Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, bool accumulate);
   ~Bf16Gemm();
   Bf16Gemm(Bf16Gemm&&) noexcept;
   Bf16Gemm& operator=(Bf16Gemm&&) noexcept;

@@ -39,10 +39,10 @@ class Mlp {
     std::vector<Matrix<S>> out;    // out[l]: layer l's output after its activation
     std::vector<Matrix<S>> delta;  // delta[l]: dL/d(pre-activation) of layer l
     Matrix<S> input_grad;          // dL/dx
-    // The bf16 path: each layer's input rounded to bf16 (as is, and transposed for the
-    // weight gradient), the deltas, and the GEMMs made for this batch size.
+    // The bf16 path: each layer's input and the deltas rounded to bf16, and the GEMMs made
+    // for this batch size.
     struct LowPrecision {
-      std::vector<std::vector<uint16_t>> input, input_t;
+      std::vector<std::vector<uint16_t>> input;
       std::vector<uint16_t> delta;
       std::vector<Bf16Gemm> forward, weight_grad, input_grad;
     };
@@ -63,10 +63,7 @@ class Mlp {
     }
     params_ = Vector<S>::Zero(total);
     grads_ = Vector<S>::Zero(total);
-    if (bf16_) {
-      low_.values.resize(total);
-      low_.transposed.resize(total);
-    }
+    if (bf16_) low_.values.resize(total);
   }
 
   // PyTorch's nn.Linear default: weights and biases uniform in +-1/sqrt(fan_in).
@@ -119,10 +116,9 @@ class Mlp {
         const int in = sizes_[l], out = sizes_[l + 1];
         widest = std::max(widest, out);
         b.input.emplace_back(static_cast<size_t>(in) * batch);
-        b.input_t.emplace_back(static_cast<size_t>(in) * batch);
-        b.forward.emplace_back(out, batch, in, false);     // Y = W X
-        b.weight_grad.emplace_back(out, in, batch, true);  // dW += delta X^T
-        b.input_grad.emplace_back(in, batch, out, false);  // dX = W^T delta
+        b.forward.emplace_back(out, batch, in, false, false, false);    // Y = W X
+        b.weight_grad.emplace_back(out, in, batch, false, true, true);  // dW += delta X^T
+        b.input_grad.emplace_back(in, batch, out, true, false, false);  // dX = W^T delta
       }
       b.delta.resize(static_cast<size_t>(widest) * batch);
     }
@@ -138,13 +134,11 @@ class Mlp {
       if constexpr (std::is_same_v<S, float>) {
         if (bf16_) {
           auto& b = *ws.bf16;
-          const Eigen::Index in = sizes_[l], batch = x.cols();
-          uint16_t *rounded = b.input[l].data(), *transposed = b.input_t[l].data();
-          for (Eigen::Index j = 0; j < batch; ++j) {
-            const float* column = l == 0 ? x.col(j).data() : ws.out[l - 1].col(j).data();
-            for (Eigen::Index i = 0; i < in; ++i) rounded[j * in + i] = transposed[i * batch + j] = to_bf16(column[i]);
-          }
-          b.forward[l].run(low_.values.data() + weight_offset_[l], rounded, y.data());
+          const Eigen::Index in = sizes_[l];
+          if (l > 0) to_bf16(ws.out[l - 1].data(), b.input[l].data(), static_cast<size_t>(ws.out[l - 1].size()));
+          else
+            for (Eigen::Index j = 0; j < x.cols(); ++j) to_bf16(x.col(j).data(), b.input[0].data() + j * in, static_cast<size_t>(in));
+          b.forward[l].run(low_.values.data() + weight_offset_[l], b.input[l].data(), y.data());
         }
       }
       if (!bf16_) {
@@ -195,9 +189,9 @@ class Mlp {
   void backward_bf16(int l, Workspace& ws, bool input_grad) {
     auto& b = *ws.bf16;
     to_bf16(ws.delta[l].data(), b.delta.data(), static_cast<size_t>(ws.delta[l].size()));
-    b.weight_grad[l].run(b.delta.data(), b.input_t[l].data(), weight_grad(l).data());
+    b.weight_grad[l].run(b.delta.data(), b.input[l].data(), weight_grad(l).data());
     bias_grad(l) += ws.delta[l].rowwise().sum();
-    const uint16_t* w = low_.transposed.data() + weight_offset_[l];
+    const uint16_t* w = low_.values.data() + weight_offset_[l];
     if (l > 0) {
       b.input_grad[l].run(w, b.delta.data(), ws.delta[l - 1].data());
       derivative(l - 1, ws.out[l - 1], ws.delta[l - 1]);
@@ -210,27 +204,20 @@ class Mlp {
   void sync_low_precision() const {
     std::lock_guard<std::mutex> hold(low_.lock);
     if (!low_.stale) return;
-    for (int l = 0; l < layers(); ++l) {
-      const int in = sizes_[l], out = sizes_[l + 1];
-      const S* w = params_.data() + weight_offset_[l];
-      uint16_t *rounded = low_.values.data() + weight_offset_[l], *transposed = low_.transposed.data() + weight_offset_[l];
-      for (int i = 0; i < in; ++i)
-        for (int o = 0; o < out; ++o) rounded[i * out + o] = transposed[o * in + i] = to_bf16(static_cast<float>(w[i * out + o]));
-    }
+    for (int l = 0; l < layers(); ++l)
+      for (size_t i = weight_offset_[l]; i < bias_offset_[l]; ++i) low_.values[i] = to_bf16(static_cast<float>(params_[i]));
     low_.stale = false;
   }
 
-  // The weights in bf16, as they are and transposed (for dL/dx), at params_'s offsets;
-  // copies get a lock of their own.
+  // The weights in bf16 at params_'s offsets; copies get a lock of their own.
   struct LowPrecisionWeights {
-    std::vector<uint16_t> values, transposed;
+    std::vector<uint16_t> values;
     bool stale = true;
     std::mutex lock;
     LowPrecisionWeights() = default;
-    LowPrecisionWeights(const LowPrecisionWeights& o) : values(o.values), transposed(o.transposed) {}
+    LowPrecisionWeights(const LowPrecisionWeights& o) : values(o.values) {}
     LowPrecisionWeights& operator=(const LowPrecisionWeights& o) {
       values = o.values;
-      transposed = o.transposed;
       stale = true;
       return *this;
     }
