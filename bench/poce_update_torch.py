@@ -3,7 +3,8 @@
 trainer/poce.cc (CVAE; reward twin critic with CQL's 30 samples; cumulative and increment
 twin critics with policy OOD actions at s and s' and CVAE pseudo targets; the constraint
 check; the actor through the chosen critic; Polyak targets). Prints seconds per update at
-1 and 2 threads: "threads seconds"."""
+1 and 2 threads, in fp32 and inside bf16 autocast (PyTorch's oneDNN path): "precision threads
+seconds"."""
 import copy
 import statistics
 import sys
@@ -129,16 +130,19 @@ def main():
     repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 5
     torch.manual_seed(0)
     batch = (torch.rand(B, S), torch.rand(B, ACT) * 2 - 1, torch.rand(B), torch.rand(B, K), torch.rand(B, K), torch.rand(B, S), torch.ones(B))
-    for threads in (1, 2):
-        torch.set_num_threads(threads)
-        for _ in range(2):
-            update(*batch)
-        times = []
-        for _ in range(repeats):
-            start = time.perf_counter()
-            update(*batch)
-            times.append(time.perf_counter() - start)
-        print(threads, statistics.median(times))
+    for precision in ("fp32", "bf16"):
+        for threads in (1, 2):
+            torch.set_num_threads(threads)
+            # The cast cache breaks backward when weights are first cast under no_grad.
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16", cache_enabled=False):
+                for _ in range(2):
+                    update(*batch)
+                times = []
+                for _ in range(repeats):
+                    start = time.perf_counter()
+                    update(*batch)
+                    times.append(time.perf_counter() - start)
+            print(precision, threads, statistics.median(times), flush=True)
 
 
 if __name__ == "__main__":

@@ -1,9 +1,17 @@
 #!/usr/bin/env bash
-# One full POCE update at the public configuration, here and in PyTorch, in one run.
+# One full POCE update at the public configuration, here (fp32 and bf16) and in PyTorch (fp32
+# and bf16 autocast), in one run, with the CPU model and the ISA oneDNN dispatches to.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repeats=${1:-5}
 bash scripts/install-bench-deps.sh
-build/bench/poce_update_bench --repeats "$repeats"
-/usr/bin/python3 bench/poce_update_torch.py "$repeats" |
-  awk '{printf "PyTorch, %s threads: %.3f s per update, %.2f updates/s\n", $1, $2, 1 / $2}'
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+echo "CPU: $(lscpu | sed -n 's/^Model name: *//p')"
+build/bench/poce_update_bench --repeats "$repeats" --precision fp32,bf16 | tee "$tmp/ours"
+/usr/bin/python3 bench/poce_update_torch.py "$repeats" | tee "$tmp/torch" |
+  awk '{printf "PyTorch %s, %s threads: %.3f s per update, %.2f updates/s\n", $1, $2, $3, 1 / $3}'
+# Ratios: the peer's time over ours, at the same precision and thread count.
+awk 'NR == FNR { t[$1 " " $2] = $3; next }
+     /^(fp32|bf16), threads/ { p = substr($1, 1, 4); n = $3 + 0; key = p " " n; if (key in t) printf "ratio %s, %d threads: PyTorch / ours = %.2fx\n", p, n, t[key] / $4 }' \
+  "$tmp/torch" "$tmp/ours"
