@@ -105,19 +105,33 @@ struct Steps {
   }
 };
 
+// Allocations during three critic and actor steps after a warm-up (thread pools, first-use
+// buffers), and the bf16 GEMMs run meanwhile: plain ones and accumulating ones.
+struct Counted {
+  long allocations = 0, plain_gemms = 0, accumulating_gemms = 0;
+};
+Counted allocations_in_steps(Steps& steps) {
+  steps.critic_step();
+  steps.actor_step();
+  const uint64_t runs = Bf16Gemm::runs(), accumulating = Bf16Gemm::accumulating_runs();
+  g_allocations = 0;
+  g_counting = true;
+  for (int i = 0; i < 3; ++i) {
+    steps.critic_step();
+    steps.actor_step();
+  }
+  g_counting = false;
+  Counted c;
+  c.allocations = g_allocations.load();
+  c.accumulating_gemms = static_cast<long>(Bf16Gemm::accumulating_runs() - accumulating);
+  c.plain_gemms = static_cast<long>(Bf16Gemm::runs() - runs) - c.accumulating_gemms;
+  return c;
+}
+
 TEST(NoAllocation, CriticAndActorStepsAllocateNothing) {
   for (int threads : {1, 2}) {
     Steps steps(threads);
-    steps.critic_step();  // warm-up: thread pools, first-use buffers
-    steps.actor_step();
-    g_allocations = 0;
-    g_counting = true;
-    for (int i = 0; i < 3; ++i) {
-      steps.critic_step();
-      steps.actor_step();
-    }
-    g_counting = false;
-    EXPECT_EQ(g_allocations.load(), 0) << threads << " threads";
+    EXPECT_EQ(allocations_in_steps(steps).allocations, 0) << threads << " threads";
   }
 }
 
@@ -130,21 +144,10 @@ TEST(NoAllocation, Bf16StepsAllocateOnlyInsideOneDnnsExecute) {
   for (int threads : {1, 2}) {
     Steps steps(threads);
     ASSERT_TRUE(steps.actor.net().bf16());
-    steps.critic_step();
-    steps.actor_step();
-    const uint64_t runs = Bf16Gemm::runs(), accumulating = Bf16Gemm::accumulating_runs();
-    g_allocations = 0;
-    g_counting = true;
-    for (int i = 0; i < 3; ++i) {
-      steps.critic_step();
-      steps.actor_step();
-    }
-    g_counting = false;
-    const long sums = static_cast<long>(Bf16Gemm::accumulating_runs() - accumulating);
-    const long plain = static_cast<long>(Bf16Gemm::runs() - runs) - sums;
-    EXPECT_GT(sums, 0);
-    EXPECT_LE(g_allocations.load(), kPerExecute * plain + kPerAccumulatingExecute * sums)
-        << threads << " threads, " << plain << " + " << sums << " GEMMs";
+    const Counted c = allocations_in_steps(steps);
+    EXPECT_GT(c.accumulating_gemms, 0);
+    EXPECT_LE(c.allocations, kPerExecute * c.plain_gemms + kPerAccumulatingExecute * c.accumulating_gemms)
+        << threads << " threads, " << c.plain_gemms << " + " << c.accumulating_gemms << " GEMMs";
   }
   set_default_precision(Precision::kFp32);
 }
