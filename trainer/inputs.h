@@ -22,7 +22,6 @@ struct InputTransform {
   std::vector<float> mean, scale;  // per kept dimension: (x - mean) * scale
   float clip = INFINITY;           // kClip when normalising; raw values pass unclipped
 
-  int input_dim() const { return static_cast<int>(kept.size()) + num_costs; }
   int kept_obs_dim() const { return static_cast<int>(kept.size()); }
   // One raw observation (obs_dim values) into the kept, normalised values (kept_obs_dim()).
   void apply(const float* raw_obs, float* out) const;
