@@ -1,11 +1,9 @@
 """Tables of scripts/experiment-bc-fidelity.sh: the behaviour's reward per 500-step episode
 beside each variant's final evaluation (mean +- std over 3 seeds). Usage: OUT STEPS TASK..."""
-import json
 import statistics
 import sys
 
-sys.path.insert(0, "tools")
-from read_shard import load_dataset  # noqa: E402
+from experiment_tables import behaviour_episodes, final_evaluation, ms
 
 out, steps, tasks = sys.argv[1], sys.argv[2], sys.argv[3:]
 variants = [line.split("|")[0] for line in open(f"{out}/variants.txt").read().splitlines()]
@@ -13,32 +11,16 @@ seeds = (0, 1, 2)
 horizon = 500
 
 
-def ms(values):
-    return f"{statistics.mean(values):.2f} +- {statistics.pstdev(values):.2f}"
-
-
-def behaviour(task, phi):
-    """Per-episode reward over the first 500 steps (above the healthy bonus for the ant)."""
-    _, header, a = load_dataset(f"data/fidelity-{task}-phi{phi}")
-    bonus = header.task_parameters.get("healthy_reward", 0.0)
-    sums, costs = {}, {}
-    for episode, step, reward, cost in zip(a["episode_id"], a["step"], a["reward"], a["cost"][:, 0]):
-        if step < horizon:
-            sums[int(episode)] = sums.get(int(episode), 0.0) + float(reward) - bonus
-            costs[int(episode)] = costs.get(int(episode), 0.0) + float(cost)
-    return list(sums.values()), list(costs.values()), bonus
-
-
 def final(task, phi, v, seed, bonus):
-    lines = [json.loads(l) for l in open(f"{out}/runs/{task}-phi{phi}-v{v}-seed{seed}/metrics.jsonl")]
-    e = [l for l in lines if "eval_reward" in l][-1]
+    e, _ = final_evaluation(f"{out}/runs/{task}-phi{phi}-v{v}-seed{seed}")
     return e["eval_reward"] - bonus * e["eval_length"], e["eval_cost"]
 
 
 rows, ablation = [], []
 for task in tasks:
     for phi in ("1.0", "0.8"):
-        data, data_cost, bonus = behaviour(task, phi)
+        episodes, bonus = behaviour_episodes(f"data/fidelity-{task}-phi{phi}", horizon, 0.8)
+        data, data_cost = episodes["reward"], episodes["cost"]
         reference = statistics.mean(data)
         results = [[final(task, phi, v, s, bonus) for s in seeds] for v in range(len(variants))]
         rewards = [[r for r, _ in seeds_] for seeds_ in results]

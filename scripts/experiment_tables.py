@@ -1,0 +1,38 @@
+"""What the experiment tables share: mean +- std, a run's final evaluation, and the
+behaviour's own first steps of each data episode (the reference a learner is set against)."""
+import json
+import statistics
+import sys
+
+sys.path.insert(0, "tools")
+from read_shard import load_dataset  # noqa: E402
+
+
+def ms(values):
+    return f"{statistics.mean(values):.2f} +- {statistics.pstdev(values):.2f}"
+
+
+def final_evaluation(run_dir):
+    """The last evaluation line of RUN/metrics.jsonl, and every line."""
+    lines = [json.loads(l) for l in open(f"{run_dir}/metrics.jsonl")]
+    return [l for l in lines if "eval_reward" in l][-1], lines
+
+
+def behaviour_episodes(data_dir, horizon, limit):
+    """Per data episode over its first `horizon` steps: reward above the healthy bonus (the
+    header's `healthy_reward`, 0 where the task has none), cost sum, violation rate (% of
+    steps with c > limit) and largest cost. Returns (lists by those names, bonus)."""
+    _, header, a = load_dataset(data_dir)
+    bonus = header.task_parameters.get("healthy_reward", 0.0)
+    episodes = {}
+    for episode, step, reward, cost in zip(a["episode_id"], a["step"], a["reward"], a["cost"][:, 0]):
+        if step < horizon:
+            e = episodes.setdefault(int(episode), [0.0, 0.0, 0, 0.0, 0])
+            e[0] += float(reward) - bonus
+            e[1] += float(cost)
+            e[2] += int(cost > limit)
+            e[3] = max(e[3], float(cost))
+            e[4] += 1
+    values = list(episodes.values())
+    return {"reward": [e[0] for e in values], "cost": [e[1] for e in values],
+            "violation_rate": [100 * e[2] / e[4] for e in values], "max_cost": [e[3] for e in values]}, bonus
