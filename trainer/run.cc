@@ -174,8 +174,9 @@ std::unique_ptr<Algorithm> make_algorithm(const RunConfig& c, int obs_dim, int a
 
 RunResult run_training(const RunConfig& config_in, const std::function<void(int64_t, double)>& progress) {
   RunConfig c = config_in;
-  c.precision = nn::precision_name(nn::parse_precision(c.precision));
-  nn::set_default_precision(nn::parse_precision(c.precision));  // before any network is built
+  const nn::Precision precision = nn::parse_precision(c.precision);
+  c.precision = nn::precision_name(precision);
+  nn::set_default_precision(precision);  // before any network is built
   Dataset dataset = load_dataset(c.data);
   if (dataset.data.size == 0) throw Error(c.data + ": the dataset holds no transitions");
   if (c.algo == "bc-safe") {
@@ -189,7 +190,9 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
             k = static_cast<int>(dataset.header.num_costs());
   c.eval.task = dataset.header.task();
   c.eval.statewise_limit = static_cast<float>(c.poce.statewise_limit);
-  for (uint64_t episode : dataset.data.episode_id) c.eval.excluded_layouts.insert(derive_seed(dataset.header.dataset_seed(), episode, 0));
+  for (size_t i = 0; i < dataset.data.size; ++i)  // one layout per episode, drawn at its first step
+    if (dataset.data.step[i] == 0)
+      c.eval.excluded_layouts.insert(derive_seed(dataset.header.dataset_seed(), dataset.data.episode_id[i], 0));
   const InputTransform inputs = prepare_inputs(c, dataset);
   const fs::path run(c.out), checkpoints = run / "checkpoints";
   const std::string latest = (checkpoints / "latest.ckpt").string(), best = (checkpoints / "best.ckpt").string();
