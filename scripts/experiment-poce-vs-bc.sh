@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # POCE against behaviour cloning on PointGoal data at phi PHI (default 0.8), c_bar = 5,
 # D_bar = 0.8, 3 seeds, evaluated on 20 episodes of 500 steps each; writes
-# experiments/poce-vs-bc-STEPS/ (or OUT). ALGOS (default "poce bc") picks the methods.
+# experiments/poce-vs-bc-STEPS/ (or OUT). ALGOS (default "poce bc bc-safe") picks the methods.
 # Sized for one session on 2 cores: STEPS updates (default 3000) with hidden 128x128
 # networks and a 256x256 CVAE instead of the public 256x3 and 750x2.
 set -euo pipefail
@@ -10,7 +10,7 @@ steps=${STEPS:-3000}
 episodes=${EPISODES:-200}
 out=${OUT:-experiments/poce-vs-bc-$steps}
 phi=${PHI:-0.8}
-read -r -a algos <<< "${ALGOS:-poce bc}"
+read -r -a algos <<< "${ALGOS:-poce bc bc-safe}"
 data=data/exp-PointGoal-phi$phi
 mkdir -p "$out"
 build/collector/collect --phi "$phi" --episodes "$episodes" --shards 4 --seed 11 --out "$data" > "$out/dataset.txt"
