@@ -1,11 +1,12 @@
 // POCE update steps per second at the public configuration (obs 44 + M, 2 actions, one
 // cost, batch 256, hidden 256x3, CVAE 750x2, 10 samples) or given sizes, at each matrix
-// precision, with the FLOPs of one update counted analytically against the fp32 GEMM peak
-// (Eigen) measured in the same run.
+// precision, with the FLOPs of one update counted analytically against the GEMM peak of that
+// precision (Eigen fp32, oneDNN bf16) measured in the same run.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <vector>
 
 #include "trainer/nn/matmul.h"
 #include "trainer/nn/workers.h"
@@ -77,11 +78,21 @@ int main(int argc, char** argv) {
     }
     std::sort(t.begin(), t.end());
     const double s = t[t.size() / 2], flops = flops_per_update(c, obs + costs, act, costs);
-    // The peak: independent 256-sized GEMMs, one per thread.
+    // The peak: independent 256-sized GEMMs at this precision, one per thread.
     nn::Workers workers(threads);
     nn::Matrix<float> a = nn::Matrix<float>::Random(256, 256), x1 = nn::Matrix<float>::Random(256, 2560), x2 = x1, y1(256, 2560), y2(256, 2560);
-    auto g1 = [&] { y1.noalias() = a * x1; };
-    auto g2 = [&] { y2.noalias() = a * x2; };
+    std::vector<uint16_t> a16(a.size()), x16(x1.size());
+    nn::to_bf16(a.data(), a16.data(), a16.size());
+    nn::to_bf16(x1.data(), x16.data(), x16.size());
+    std::vector<nn::Bf16Gemm> gemms;
+    if (precision == nn::Precision::kBf16)
+      for (int t = 0; t < 2; ++t) gemms.emplace_back(256, 2560, 256, false, false, nn::GemmOutput::kStore);
+    auto multiply = [&](int t, nn::Matrix<float>& x, nn::Matrix<float>& y) {
+      if (gemms.empty()) y.noalias() = a * x;
+      else gemms[t].run(a16.data(), x16.data(), y.data());
+    };
+    auto g1 = [&] { multiply(0, x1, y1); };
+    auto g2 = [&] { multiply(1, x2, y2); };
     double best = 1e9;
     for (int i = 0; i < 10; ++i) {
       const auto start = std::chrono::steady_clock::now();
@@ -90,8 +101,8 @@ int main(int argc, char** argv) {
       best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     }
     const double peak = threads * 2.0 * 256 * 256 * 2560 / best / 1e9;
-    std::printf("%s, threads %d: %.3f s per update, %.2f updates/s, %.1f GFLOP per update, %.0f GFLOP/s = %.0f%% of the %.0f GFLOP/s GEMM peak\n",
-                nn::precision_name(precision), threads, s, 1 / s, flops / 1e9, flops / s / 1e9, 100 * flops / s / 1e9 / peak, peak);
+    std::printf("%s, threads %d: %.3f s per update, %.2f updates/s, %.1f GFLOP per update, %.0f GFLOP/s = %.0f%% of the %.0f GFLOP/s %s GEMM peak\n",
+                nn::precision_name(precision), threads, s, 1 / s, flops / 1e9, flops / s / 1e9, 100 * flops / s / 1e9 / peak, peak, nn::precision_name(precision));
   }
   return 0;
 }

@@ -15,3 +15,6 @@ build/bench/poce_update_bench --repeats "$repeats" --precision fp32,bf16 | tee "
 awk 'NR == FNR { t[$1 " " $2] = $3; next }
      /^(fp32|bf16), threads/ { p = substr($1, 1, 4); n = $3 + 0; key = p " " n; if (key in t) printf "ratio %s, %d threads: PyTorch / ours = %.2fx\n", p, n, t[key] / $4 }' \
   "$tmp/torch" "$tmp/ours"
+# Ours, fp32 over bf16: what the matrix engine buys at each thread count.
+awk '/^(fp32|bf16), threads/ { t[substr($1, 1, 4) " " ($3 + 0)] = $4 }
+     END { for (n = 1; n <= 2; ++n) if (("fp32 " n) in t && ("bf16 " n) in t) printf "ratio ours fp32 / ours bf16, %d threads: %.2fx\n", n, t["fp32 " n] / t["bf16 " n] }' "$tmp/ours"

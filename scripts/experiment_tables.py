@@ -18,6 +18,15 @@ def final_evaluation(run_dir):
     return [l for l in lines if "eval_reward" in l][-1], lines
 
 
+def run_precision(run_dir):
+    """The matrix precision a run's config.txt records (runs from before the flag: fp32)."""
+    for line in open(f"{run_dir}/config.txt"):
+        key, _, value = line.partition("=")
+        if key.strip() == "precision":
+            return value.strip()
+    return "fp32"
+
+
 def behaviour_episodes(data_dir, horizon, limit):
     """Per data episode over its first `horizon` steps: reward above the healthy bonus (the
     header's `healthy_reward`, 0 where the task has none), cost sum, violation rate (% of

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 
+#include "shared/error.h"
 #include "shared/rng.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/losses.h"
@@ -53,9 +54,9 @@ TEST(Bf16, EveryGemmFormMatchesADoubleProductOfTheRoundedInputs) {
   for (auto [m, n, k] : {std::array{37, 19, 53}, std::array{256, 96, 64}, std::array{1, 96, 64}, std::array{64, 15, 96}})
     for (bool trans_a : {false, true})
       for (bool trans_b : {false, true})
-        for (bool accumulate : {false, true}) {
+        for (GemmOutput output : {GemmOutput::kStore, GemmOutput::kAccumulate, GemmOutput::kBias, GemmOutput::kBiasRelu}) {
           const Matrix<float> a = trans_a ? random(rng, k, m) : random(rng, m, k), b = trans_b ? random(rng, n, k) : random(rng, k, n);
-          const Matrix<float> start = random(rng, m, n);
+          const Matrix<float> start = random(rng, m, n), bias = random(rng, m, 1);
           std::vector<uint16_t> a16(a.size()), b16(b.size());
           to_bf16(a.data(), a16.data(), a16.size());
           to_bf16(b.data(), b16.data(), b16.size());
@@ -63,16 +64,23 @@ TEST(Bf16, EveryGemmFormMatchesADoubleProductOfTheRoundedInputs) {
           for (Eigen::Index i = 0; i < a.size(); ++i) ad.data()[i] = from_bf16(a16[i]);
           for (Eigen::Index i = 0; i < b.size(); ++i) bd.data()[i] = from_bf16(b16[i]);
           Matrix<double> expected = (trans_a ? Matrix<double>(ad.transpose()) : ad) * (trans_b ? Matrix<double>(bd.transpose()) : bd);
-          if (accumulate) expected += start.cast<double>();
+          if (output == GemmOutput::kAccumulate) expected += start.cast<double>();
+          if (output == GemmOutput::kBias || output == GemmOutput::kBiasRelu) expected.colwise() += bias.col(0).cast<double>();
+          if (output == GemmOutput::kBiasRelu) expected = expected.cwiseMax(0.0);
           Matrix<float> c = start;
-          Bf16Gemm gemm(m, n, k, trans_a, trans_b, accumulate);
-          gemm.run(a16.data(), b16.data(), c.data());
+          Bf16Gemm gemm(m, n, k, trans_a, trans_b, output);
+          gemm.run(a16.data(), b16.data(), c.data(), bias.data());
           // fp32 accumulation of exactly representable products: only summation rounding remains.
           const std::string form = std::to_string(m) + "x" + std::to_string(n) + "x" + std::to_string(k) + (trans_a ? " A^T" : "") +
-                                   (trans_b ? " B^T" : "") + (accumulate ? " +=" : "");
+                                   (trans_b ? " B^T" : "") + " output " + std::to_string(static_cast<int>(output));
           EXPECT_LT((c.cast<double>() - expected).norm() / expected.norm(), 1e-6) << form;
+          if (output == GemmOutput::kBiasRelu) EXPECT_EQ(c.minCoeff(), 0.0f) << form;
           if (native_bf16()) EXPECT_EQ(gemm.implementation().find("ref"), std::string::npos) << form << ": " << gemm.implementation();
         }
+  Bf16Gemm biased(4, 4, 4, false, false, GemmOutput::kBias);
+  std::vector<uint16_t> a(16, to_bf16(1.0f));
+  std::vector<float> c(16);
+  EXPECT_THROW(biased.run(a.data(), a.data(), c.data()), Error);
 }
 
 TEST(Bf16, LayersAndLossesStayWithinBf16OfFp32) {

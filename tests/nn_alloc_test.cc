@@ -2,7 +2,10 @@
 // every malloc of the process is counted while the steps run.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
+#include <string>
+#include <vector>
 #include <cstdlib>
 
 #include "trainer/nn/losses.h"
@@ -106,14 +109,16 @@ struct Steps {
 };
 
 // Allocations during three critic and actor steps after a warm-up (thread pools, first-use
-// buffers), and the bf16 GEMMs run meanwhile: plain ones and accumulating ones.
+// buffers), and the bf16 GEMMs run meanwhile, by output form.
 struct Counted {
-  long allocations = 0, plain_gemms = 0, accumulating_gemms = 0;
+  long allocations = 0;
+  std::array<long, kGemmOutputs> gemms{};
 };
 Counted allocations_in_steps(Steps& steps) {
   steps.critic_step();
   steps.actor_step();
-  const uint64_t runs = Bf16Gemm::runs(), accumulating = Bf16Gemm::accumulating_runs();
+  std::array<uint64_t, kGemmOutputs> runs{};
+  for (int o = 0; o < kGemmOutputs; ++o) runs[o] = Bf16Gemm::runs(static_cast<GemmOutput>(o));
   g_allocations = 0;
   g_counting = true;
   for (int i = 0; i < 3; ++i) {
@@ -123,8 +128,7 @@ Counted allocations_in_steps(Steps& steps) {
   g_counting = false;
   Counted c;
   c.allocations = g_allocations.load();
-  c.accumulating_gemms = static_cast<long>(Bf16Gemm::accumulating_runs() - accumulating);
-  c.plain_gemms = static_cast<long>(Bf16Gemm::runs() - runs) - c.accumulating_gemms;
+  for (int o = 0; o < kGemmOutputs; ++o) c.gemms[o] = static_cast<long>(Bf16Gemm::runs(static_cast<GemmOutput>(o)) - runs[o]);
   return c;
 }
 
@@ -135,19 +139,43 @@ TEST(NoAllocation, CriticAndActorStepsAllocateNothing) {
   }
 }
 
-// The bf16 path: nothing of ours allocates. oneDNN 2.6's execute itself allocates a fixed
-// number of small blocks per call (its argument map): Debian 12's libdnnl 2.6.3 makes 6,
-// and 7 with the accumulating sum post-op, so the count must not exceed exactly that.
+// Allocations of one warm run() of a GEMM of each output form: oneDNN 2.6's execute makes a
+// fixed number of small blocks per call (its argument map and per-call context), which no
+// user-side setting avoids.
+std::array<long, kGemmOutputs> allocations_per_execute() {
+  std::array<long, kGemmOutputs> per{};
+  const int m = 32, n = 16, k = 24;
+  std::vector<uint16_t> a(m * k, to_bf16(0.5f)), b(k * n, to_bf16(0.25f));
+  std::vector<float> c(m * n), bias(m);
+  for (int o = 0; o < kGemmOutputs; ++o) {
+    Bf16Gemm gemm(m, n, k, false, false, static_cast<GemmOutput>(o));
+    gemm.run(a.data(), b.data(), c.data(), bias.data());
+    g_allocations = 0;
+    g_counting = true;
+    gemm.run(a.data(), b.data(), c.data(), bias.data());
+    g_counting = false;
+    per[o] = g_allocations.load();
+  }
+  return per;
+}
+
+// The bf16 path: nothing of ours allocates. The steps allocate exactly what oneDNN's execute
+// allocates for the GEMMs they ran, no block more.
 TEST(NoAllocation, Bf16StepsAllocateOnlyInsideOneDnnsExecute) {
-  constexpr long kPerExecute = 6, kPerAccumulatingExecute = 7;
   set_default_precision(Precision::kBf16);
+  const std::array<long, kGemmOutputs> per_execute = allocations_per_execute();
   for (int threads : {1, 2}) {
     Steps steps(threads);
     ASSERT_TRUE(steps.actor.net().bf16());
     const Counted c = allocations_in_steps(steps);
-    EXPECT_GT(c.accumulating_gemms, 0);
-    EXPECT_LE(c.allocations, kPerExecute * c.plain_gemms + kPerAccumulatingExecute * c.accumulating_gemms)
-        << threads << " threads, " << c.plain_gemms << " + " << c.accumulating_gemms << " GEMMs";
+    long inside_onednn = 0;
+    std::string forms;
+    for (int o = 0; o < kGemmOutputs; ++o) {
+      EXPECT_GT(c.gemms[o], 0) << "output form " << o;
+      inside_onednn += c.gemms[o] * per_execute[o];
+      forms += " " + std::to_string(c.gemms[o]) + " x " + std::to_string(per_execute[o]);
+    }
+    EXPECT_EQ(c.allocations, inside_onednn) << threads << " threads; GEMMs x allocations per execute:" << forms;
   }
   set_default_precision(Precision::kFp32);
 }

@@ -31,7 +31,7 @@ struct RunConfig {
   std::string bc_loss = "nll";  // nll: tanh-Gaussian log-likelihood; mse: OSRL's deterministic BC
   // Matrix precision of every network's GEMMs: fp32 (Eigen), bf16 (oneDNN, fp32 accumulation)
   // or auto (bf16 where the CPU multiplies bf16 natively); recorded resolved in config.txt.
-  std::string precision = "fp32";
+  std::string precision = "auto";
   bool normalize_obs = true;
   // Observation dimensions the networks never see: "auto" is default_obs_exclude(task),
   // "none" keeps every one; resolved to names in config.txt.

@@ -14,7 +14,7 @@ namespace poce::nn {
 namespace {
 
 std::atomic<Precision> g_precision{Precision::kFp32};
-std::atomic<uint64_t> g_gemm_runs{0}, g_accumulating_runs{0};
+std::atomic<uint64_t> g_gemm_runs[kGemmOutputs];
 
 dnnl::engine& cpu_engine() {
   static dnnl::engine engine(dnnl::engine::kind::cpu, 0);
@@ -62,30 +62,34 @@ float from_bf16(uint16_t x) {
 
 struct Bf16Gemm::State {
   dnnl::matmul primitive;
-  dnnl::memory src, weights, dst, scratchpad;
+  dnnl::memory src, weights, dst, scratchpad, bias;
   std::string implementation;
-  bool accumulate = false;
+  GemmOutput output = GemmOutput::kStore;
   dnnl::stream stream;
-  dnnl_exec_arg_t args[4];
+  dnnl_exec_arg_t args[5];
+  int arg_count = 4;
 };
 
-Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, bool accumulate) : state_(std::make_unique<State>()) {
+Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output) : state_(std::make_unique<State>()) {
   // Column-major C = op(A) op(B) is row-major C^T = op(B)^T op(A)^T: the destination is a
   // plain row-major ("ab") matrix, the layout oneDNN's fast kernels write, and a transposed
-  // operand is only a transposed ("ba") source or weights, which they read as fast.
+  // operand is only a transposed ("ba") source or weights, which they read as fast. C's row
+  // bias is then a bias per column of C^T, broadcast over its rows.
   using dims = dnnl::memory::dims;
   using type = dnnl::memory::data_type;
   using tag = dnnl::memory::format_tag;
   const dnnl::memory::desc src(dims{n, k}, type::bf16, trans_b ? tag::ba : tag::ab),
-      weights(dims{k, m}, type::bf16, trans_a ? tag::ba : tag::ab), dst(dims{n, m}, type::f32, tag::ab);
+      weights(dims{k, m}, type::bf16, trans_a ? tag::ba : tag::ab), dst(dims{n, m}, type::f32, tag::ab),
+      bias(dims{1, m}, type::f32, tag::ab);
+  const bool biased = output == GemmOutput::kBias || output == GemmOutput::kBiasRelu;
   dnnl::primitive_attr attr;
   attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
-  if (accumulate) {
-    dnnl::post_ops ops;
-    ops.append_sum(1.0f);
-    attr.set_post_ops(ops);
-  }
-  const dnnl::matmul::primitive_desc pd(dnnl::matmul::desc(src, weights, dst), attr, cpu_engine());
+  dnnl::post_ops ops;
+  if (output == GemmOutput::kAccumulate) ops.append_sum(1.0f);
+  if (output == GemmOutput::kBiasRelu) ops.append_eltwise(1.0f, dnnl::algorithm::eltwise_relu, 0.0f, 0.0f);
+  attr.set_post_ops(ops);
+  const dnnl::matmul::desc desc = biased ? dnnl::matmul::desc(src, weights, bias, dst) : dnnl::matmul::desc(src, weights, dst);
+  const dnnl::matmul::primitive_desc pd(desc, attr, cpu_engine());
   State& s = *state_;
   s.primitive = dnnl::matmul(pd);
   s.src = dnnl::memory(src, cpu_engine(), nullptr);
@@ -97,29 +101,35 @@ Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, bool accumul
   s.args[1] = {DNNL_ARG_WEIGHTS, s.weights.get()};
   s.args[2] = {DNNL_ARG_DST, s.dst.get()};
   s.args[3] = {DNNL_ARG_SCRATCHPAD, s.scratchpad.get()};
+  if (biased) {
+    s.bias = dnnl::memory(bias, cpu_engine(), nullptr);
+    s.args[s.arg_count++] = {DNNL_ARG_BIAS, s.bias.get()};
+  }
   s.implementation = pd.impl_info_str();
-  s.accumulate = accumulate;
+  s.output = output;
 }
 
 Bf16Gemm::~Bf16Gemm() = default;
 Bf16Gemm::Bf16Gemm(Bf16Gemm&&) noexcept = default;
 Bf16Gemm& Bf16Gemm::operator=(Bf16Gemm&&) noexcept = default;
 const std::string& Bf16Gemm::implementation() const { return state_->implementation; }
-uint64_t Bf16Gemm::runs() { return g_gemm_runs; }
-uint64_t Bf16Gemm::accumulating_runs() { return g_accumulating_runs; }
+uint64_t Bf16Gemm::runs(GemmOutput output) { return g_gemm_runs[static_cast<int>(output)]; }
 
-void Bf16Gemm::run(const uint16_t* a, const uint16_t* b, float* c) {
+void Bf16Gemm::run(const uint16_t* a, const uint16_t* b, float* c, const float* bias) {
   // Each calling thread multiplies on its own core: threads run independent networks
   // (nn/workers.h), so oneDNN's OpenMP must not split one GEMM across them too.
   thread_local const bool single = (omp_set_num_threads(1), true);
   (void)single;
-  ++g_gemm_runs;
   State& s = *state_;
-  if (s.accumulate) ++g_accumulating_runs;
+  ++g_gemm_runs[static_cast<int>(s.output)];
   s.src.set_data_handle(const_cast<uint16_t*>(b));
   s.weights.set_data_handle(const_cast<uint16_t*>(a));
   s.dst.set_data_handle(c);
-  const dnnl_status_t status = dnnl_primitive_execute(s.primitive.get(), s.stream.get(), 4, s.args);
+  if (s.arg_count == 5) {
+    if (bias == nullptr) throw Error("Bf16Gemm::run: this GEMM adds a bias, and none was given");
+    s.bias.set_data_handle(const_cast<float*>(bias));
+  }
+  const dnnl_status_t status = dnnl_primitive_execute(s.primitive.get(), s.stream.get(), s.arg_count, s.args);
   if (status != dnnl_success) throw Error("oneDNN matmul failed (status " + std::to_string(static_cast<int>(status)) + ")");
 }
 

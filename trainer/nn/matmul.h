@@ -36,22 +36,27 @@ inline void to_bf16(const float* x, uint16_t* out, size_t n) {
 }
 float from_bf16(uint16_t x);
 
-// C (m x n) = op(A) op(B), or C += op(A) op(B) with `accumulate`, on column-major buffers:
-// A holds m x k (k x m when trans_a, op(A) = A^T), B holds k x n (n x k when trans_b), both
-// bf16; C is fp32. The primitive and its scratchpad are made once; run() allocates nothing of
-// ours (oneDNN's execute itself makes a few small bookkeeping allocations: README, "Matrix
-// engines").
+// What a GEMM does with its product P: C = P, C += P, C = P + bias (one fp32 bias per row of
+// C), or C = max(P + bias, 0). The last two run inside oneDNN's kernel (its post-ops), so
+// C is written once instead of once per pass.
+enum class GemmOutput { kStore, kAccumulate, kBias, kBiasRelu };
+inline constexpr int kGemmOutputs = 4;
+
+// P = op(A) op(B) on column-major buffers: A holds m x k (k x m when trans_a, op(A) = A^T),
+// B holds k x n (n x k when trans_b), both bf16; C is fp32. The primitive and its scratchpad
+// are made once; run() allocates nothing of ours (oneDNN's execute itself makes a few small
+// bookkeeping allocations: README, "Matrix engines").
 class Bf16Gemm {
  public:
-  Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, bool accumulate);
+  Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output);
   ~Bf16Gemm();
   Bf16Gemm(Bf16Gemm&&) noexcept;
   Bf16Gemm& operator=(Bf16Gemm&&) noexcept;
-  void run(const uint16_t* a, const uint16_t* b, float* c);
+  // `bias` (m fp32 values) only for GemmOutput::kBias and kBiasRelu.
+  void run(const uint16_t* a, const uint16_t* b, float* c, const float* bias = nullptr);
   const std::string& implementation() const;  // oneDNN's kernel, e.g. "brg:avx512_core_bf16"
-  // run() calls so far over all instances, and those of them that accumulate.
-  static uint64_t runs();
-  static uint64_t accumulating_runs();
+  // run() calls so far of all GEMMs with this output.
+  static uint64_t runs(GemmOutput output);
 
  private:
   struct State;

@@ -116,9 +116,10 @@ class Mlp {
         const int in = sizes_[l], out = sizes_[l + 1];
         widest = std::max(widest, out);
         b.input.emplace_back(static_cast<size_t>(in) * batch);
-        b.forward.emplace_back(out, batch, in, false, false, false);    // Y = W X
-        b.weight_grad.emplace_back(out, in, batch, false, true, true);  // dW += delta X^T
-        b.input_grad.emplace_back(in, batch, out, true, false, false);  // dX = W^T delta
+        const GemmOutput forward = l + 1 < layers() ? GemmOutput::kBiasRelu : GemmOutput::kBias;
+        b.forward.emplace_back(out, batch, in, false, false, forward);                // Y = W X + b
+        b.weight_grad.emplace_back(out, in, batch, false, true, GemmOutput::kAccumulate);  // dW += delta X^T
+        b.input_grad.emplace_back(in, batch, out, true, false, GemmOutput::kStore);        // dX = W^T delta
       }
       b.delta.resize(static_cast<size_t>(widest) * batch);
     }
@@ -128,23 +129,12 @@ class Mlp {
   // x: (inputs x batch). Returns the (outputs x batch) result, held in `ws`.
   const Matrix<S>& forward(const MatrixRef<S>& x, Workspace& ws) const {
     check_batch(x, ws);
-    if (bf16_) sync_low_precision();
+    if constexpr (std::is_same_v<S, float>)
+      if (bf16_) return forward_bf16(x, ws);
     for (int l = 0; l < layers(); ++l) {
       Matrix<S>& y = ws.out[l];
-      if constexpr (std::is_same_v<S, float>) {
-        if (bf16_) {
-          auto& b = *ws.bf16;
-          const Eigen::Index in = sizes_[l];
-          if (l > 0) to_bf16(ws.out[l - 1].data(), b.input[l].data(), static_cast<size_t>(ws.out[l - 1].size()));
-          else
-            for (Eigen::Index j = 0; j < x.cols(); ++j) to_bf16(x.col(j).data(), b.input[0].data() + j * in, static_cast<size_t>(in));
-          b.forward[l].run(low_.values.data() + weight_offset_[l], b.input[l].data(), y.data());
-        }
-      }
-      if (!bf16_) {
-        if (l == 0) y.noalias() = weight(l) * x;
-        else y.noalias() = weight(l) * ws.out[l - 1];
-      }
+      if (l == 0) y.noalias() = weight(l) * x;
+      else y.noalias() = weight(l) * ws.out[l - 1];
       y.colwise() += bias(l);
       activate(l, y);
     }
@@ -157,13 +147,13 @@ class Mlp {
     const int last = layers() - 1;
     ws.delta[last] = dy;
     derivative(last, ws.out[last], ws.delta[last]);
-    for (int l = last; l >= 0; --l) {
-      if constexpr (std::is_same_v<S, float>) {
-        if (bf16_) {
-          backward_bf16(l, ws, input_grad);
-          continue;
-        }
+    if constexpr (std::is_same_v<S, float>) {
+      if (bf16_) {
+        for (int l = last; l >= 0; --l) backward_bf16(l, ws, input_grad);
+        return;
       }
+    }
+    for (int l = last; l >= 0; --l) {
       if (l == 0) weight_grad(l).noalias() += ws.delta[l] * x.transpose();
       else weight_grad(l).noalias() += ws.delta[l] * ws.out[l - 1].transpose();
       bias_grad(l) += ws.delta[l].rowwise().sum();
@@ -184,20 +174,43 @@ class Mlp {
   }
 
  private:
-  // Layer l's backward with bf16 GEMMs: the weight gradient from the bf16 input saved by
-  // forward, and the delta (or dL/dx) below it.
+  // The forward pass with bf16 GEMMs: each layer's input rounded to bf16 (kept for the weight
+  // gradient), bias and hidden ReLU inside the GEMM, the output activation here.
+  const Matrix<S>& forward_bf16(const MatrixRef<S>& x, Workspace& ws) const {
+    sync_low_precision();
+    auto& b = *ws.bf16;
+    const Eigen::Index in = sizes_[0];
+    for (Eigen::Index j = 0; j < x.cols(); ++j) to_bf16(x.col(j).data(), b.input[0].data() + j * in, static_cast<size_t>(in));
+    for (int l = 0; l < layers(); ++l) {
+      if (l > 0) to_bf16(ws.out[l - 1].data(), b.input[l].data(), static_cast<size_t>(ws.out[l - 1].size()));
+      b.forward[l].run(low_.values.data() + weight_offset_[l], b.input[l].data(), ws.out[l].data(), params_.data() + bias_offset_[l]);
+    }
+    activate(layers() - 1, ws.out.back());
+    return ws.out.back();
+  }
+  // Layer l's backward with bf16 GEMMs. One pass over delta[l] applies the ReLU mask of a
+  // hidden layer (the top layer's derivative is already in), rounds it to bf16 and sums the
+  // bias gradient; then the weight gradient from the bf16 input saved by forward, and the
+  // delta (or dL/dx) below it.
   void backward_bf16(int l, Workspace& ws, bool input_grad) {
     auto& b = *ws.bf16;
-    to_bf16(ws.delta[l].data(), b.delta.data(), static_cast<size_t>(ws.delta[l].size()));
-    b.weight_grad[l].run(b.delta.data(), b.input[l].data(), weight_grad(l).data());
-    bias_grad(l) += ws.delta[l].rowwise().sum();
+    const bool relu = l + 1 < layers();
+    const Eigen::Index rows = ws.delta[l].rows(), cols = ws.delta[l].cols();
+    S* delta = ws.delta[l].data();
+    const S* y = ws.out[l].data();
+    uint16_t* delta16 = b.delta.data();
+    S* bias_grad_l = grads_.data() + bias_offset_[l];
+    for (Eigen::Index j = 0; j < cols; ++j)
+      for (Eigen::Index i = 0, k = j * rows; i < rows; ++i, ++k) {
+        const S d = relu && !(y[k] > S(0)) ? S(0) : delta[k];
+        delta[k] = d;
+        delta16[k] = to_bf16(d);
+        bias_grad_l[i] += d;
+      }
+    b.weight_grad[l].run(delta16, b.input[l].data(), weight_grad(l).data());
     const uint16_t* w = low_.values.data() + weight_offset_[l];
-    if (l > 0) {
-      b.input_grad[l].run(w, b.delta.data(), ws.delta[l - 1].data());
-      derivative(l - 1, ws.out[l - 1], ws.delta[l - 1]);
-    } else if (input_grad) {
-      b.input_grad[0].run(w, b.delta.data(), ws.input_grad.data());
-    }
+    if (l > 0) b.input_grad[l].run(w, delta16, ws.delta[l - 1].data());
+    else if (input_grad) b.input_grad[0].run(w, delta16, ws.input_grad.data());
   }
   // Rounds the weights to bf16 once after each change (an optimiser step, a Polyak update,
   // a load), not per use; a lock because one network may run forward on several threads.
@@ -235,7 +248,7 @@ class Mlp {
   // delta *= activation'(.), from the activation's output y.
   void derivative(int l, const Matrix<S>& y, Matrix<S>& delta) const {
     switch (activation_of(l)) {
-      case Activation::kRelu: delta.array() *= (y.array() > S(0)).template cast<S>(); break;
+      case Activation::kRelu: delta = (y.array() > S(0)).select(delta, S(0)); break;  // a blend, which vectorises
       case Activation::kTanh: delta.array() *= S(1) - y.array().square(); break;
       case Activation::kNone: break;
     }

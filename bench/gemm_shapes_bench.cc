@@ -1,0 +1,70 @@
+// Would wider GEMMs pay? bf16 GEMM throughput (oneDNN) at the shapes of one POCE update, for
+// one critic head and for the twin heads side by side (output rows doubled: what merging the
+// heads' layers into one GEMM would multiply), and the fixed cost of one execute. Prints, per
+// shape, the GFLOP/s of each and the time the merged GEMM saves over the two separate ones.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <vector>
+
+#include "trainer/nn/matmul.h"
+
+using namespace poce::nn;
+
+namespace {
+
+// Best-of-`repeats` seconds of one GEMM C (m x n) = A (m x k) B (k x n), after a warm-up.
+double gemm_seconds(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output, int repeats) {
+  std::vector<uint16_t> a(static_cast<size_t>(m) * k, to_bf16(0.01f)), b(static_cast<size_t>(k) * n, to_bf16(0.02f));
+  std::vector<float> c(static_cast<size_t>(m) * n), bias(m, 0.1f);
+  Bf16Gemm gemm(m, n, k, trans_a, trans_b, output);
+  gemm.run(a.data(), b.data(), c.data(), bias.data());
+  double best = 1e9;
+  for (int r = 0; r < repeats; ++r) {
+    const auto start = std::chrono::steady_clock::now();
+    gemm.run(a.data(), b.data(), c.data(), bias.data());
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  }
+  return best;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bf16 GEMM throughput at POCE's shapes, one head against twin heads merged"};
+  int repeats = 20, hidden = 256, input = 47;
+  app.add_option("--repeats", repeats, "Timed runs per shape (best)")->capture_default_str();
+  app.add_option("--hidden", hidden, "Hidden width of one head")->capture_default_str();
+  app.add_option("--input", input, "Critic input size (state + M + action)")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  std::printf("oneDNN ISA: %s, one thread\n", matmul_isa().c_str());
+  const double overhead = gemm_seconds(1, 1, 1, false, false, GemmOutput::kStore, 200 * repeats);
+  std::printf("one execute of a 1x1x1 GEMM: %.2f us\n", overhead * 1e6);
+  struct Shape {
+    const char* name;
+    int m, n, k;
+    bool trans_a, trans_b;
+    GemmOutput output;
+  };
+  std::printf("%-34s %10s %10s %12s %12s\n", "GEMM (m x n x k)", "one GF/s", "twin GF/s", "2 x one us", "saved us");
+  for (int n : {256, 2560}) {
+    const Shape shapes[] = {{"first layer forward", hidden, n, input, false, false, GemmOutput::kBiasRelu},
+                            {"hidden layer forward", hidden, n, hidden, false, false, GemmOutput::kBiasRelu},
+                            {"hidden weight gradient", hidden, hidden, n, false, true, GemmOutput::kAccumulate},
+                            {"hidden input gradient", hidden, n, hidden, true, false, GemmOutput::kStore},
+                            {"output layer forward", 1, n, hidden, false, false, GemmOutput::kBias},
+                            {"output weight gradient", 1, hidden, n, false, true, GemmOutput::kAccumulate},
+                            {"output input gradient", hidden, n, 1, true, false, GemmOutput::kStore}};
+    for (const Shape& s : shapes) {
+      const double one = gemm_seconds(s.m, s.n, s.k, s.trans_a, s.trans_b, s.output, repeats);
+      const double twin = gemm_seconds(2 * s.m, s.n, s.k, s.trans_a, s.trans_b, s.output, repeats);
+      const double flops = 2.0 * s.m * s.n * s.k;
+      char label[80];
+      std::snprintf(label, sizeof label, "%s %dx%dx%d", s.name, s.m, s.n, s.k);
+      std::printf("%-34s %10.0f %10.0f %12.1f %12.1f\n", label, flops / one / 1e9, 2 * flops / twin / 1e9, 2 * one * 1e6,
+                  (2 * one - twin) * 1e6);
+    }
+  }
+  return 0;
+}
