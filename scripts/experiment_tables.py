@@ -6,6 +6,7 @@ import sys
 
 sys.path.insert(0, "tools")
 from read_shard import load_dataset  # noqa: E402
+from report import read_config  # noqa: E402
 
 
 def ms(values):
@@ -20,11 +21,7 @@ def final_evaluation(run_dir):
 
 def run_precision(run_dir):
     """The matrix precision a run's config.txt records (runs from before the flag: fp32)."""
-    for line in open(f"{run_dir}/config.txt"):
-        key, _, value = line.partition("=")
-        if key.strip() == "precision":
-            return value.strip()
-    return "fp32"
+    return read_config(f"{run_dir}/config.txt").get("precision", "fp32")
 
 
 def behaviour_episodes(data_dir, horizon, limit):

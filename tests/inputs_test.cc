@@ -122,8 +122,9 @@ TEST(Inputs, EveryAlgorithmTrainsAndEvaluatesOnTheMaskedInputs) {
     run_training(c);
     std::ifstream config(dir.file(algo) + "/config.txt");
     const std::string text((std::istreambuf_iterator<char>(config)), std::istreambuf_iterator<char>());
-    EXPECT_THAT(text, HasSubstr("obs_exclude = feature_3,goal_dy")) << algo;
-    EXPECT_THAT(text, HasSubstr("normalize_obs = 1")) << algo;
+    const RunConfig saved = config_from_text(text, algo);
+    EXPECT_EQ(saved.obs_exclude, (std::vector<std::string>{"feature_3", "goal_dy"})) << algo;
+    EXPECT_TRUE(saved.normalize_obs) << algo;
     const LoadedAlgorithm loaded = load_algorithm(dir.file(algo) + "/checkpoints/latest.ckpt");
     EXPECT_EQ(loaded.actor->state_dim(), static_cast<int>(spec.obs_dim + spec.num_costs)) << algo;
     const InputTransform t = InputTransform::load(nn::load_checkpoint(dir.file(algo) + "/checkpoints/latest.ckpt"), algo);

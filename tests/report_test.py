@@ -48,6 +48,19 @@ class ReportTest(unittest.TestCase):
             path = make_run(root, "x", "bc", 0, [])
             self.assertEqual(report.main([path, "--out", os.path.join(root, "out")]), 1)
 
+    def test_reads_trains_settings_file_and_the_older_lines_alike(self):
+        with tempfile.TemporaryDirectory() as root:
+            old = make_run(root, "old", "poce", 0, [(1, 2)], cost_limit=7.5)
+            new = os.path.join(root, "new", "config.txt")
+            os.makedirs(os.path.dirname(new))
+            with open(new, "w") as f:
+                f.write('# train settings\ndata="data/D1"\nalgo="poce"\ncost-limit=7.5\nper-step-threshold=true\nhidden="[16,16]"\n')
+            for config in (report.read_config(os.path.join(old, "config.txt")), report.read_config(new)):
+                self.assertEqual(config["algo"], "poce")
+                self.assertEqual(float(config["cost_limit"]), 7.5)
+            self.assertEqual(report.read_config(new)["per_step_threshold"], "true")
+            self.assertEqual(report.read_config(new)["hidden"], "[16,16]")
+
 
 if __name__ == "__main__":
     unittest.main()

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 
 #include "collector/collect.h"
 #include "shared/dataset.h"
@@ -112,7 +113,7 @@ TEST_F(TinyData, Bf16RunsAreReproducibleWhateverTheThreadCount) {
     differs_from_fp32 = differs_from_fp32 || a.tensors(i).SerializeAsString() != f.tensors(i).SerializeAsString();
   }
   EXPECT_TRUE(differs_from_fp32);
-  EXPECT_THAT(a.config(), HasSubstr("precision = bf16"));
+  EXPECT_EQ(config_from_text(a.config(), "checkpoint").precision, "bf16");
   nn::set_default_precision(nn::Precision::kFp32);
 }
 
@@ -592,6 +593,132 @@ TEST(Evaluate, DefaultLayoutsAreNeverTheDatasetsOwn) {
   EXPECT_EQ(skipping[0], layouts[1]);
   EXPECT_EQ(skipping[2], layouts[4]);
   EXPECT_EQ(std::count(skipping.begin(), skipping.end(), layouts[3]), 0);
+}
+
+}  // namespace
+}  // namespace poce::trainer
+
+namespace poce::trainer {
+namespace {
+
+// Every setting of every algorithm survives config.txt: each field moved off its default
+// (awkward doubles included) is read back exactly, and the text reads back to itself.
+TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
+  for (const std::string algo : {"poce", "bcq-lag", "ccrr", "cpq-lag", "bc", "bc-safe"}) {
+    RunConfig c;
+    c.data = "data/some where";
+    c.algo = algo;
+    c.steps = 1234;
+    c.seed = 99;
+    c.eval.task = "CarGoal";
+    c.eval_every = 17;
+    c.eval.episodes = 3;
+    c.eval.max_steps = 77;
+    c.log_every = 9;
+    c.precision = "fp32";
+    c.normalize_obs = false;
+    c.obs_exclude = {"gyro", "goal_dx"};
+    c.bc_lr = 0.1 + 0.2;  // 0.30000000000000004
+    c.bc_loss = "mse";
+    PoceConfig& p = c.poce;
+    p.hidden = {7, 9};
+    p.cvae_hidden = {11};
+    p.batch = 33;
+    p.samples = 3;
+    p.gamma = 0.97;
+    p.tau = 1.0 / 3;
+    p.actor_lr = 3e-7;
+    p.critic_lr = 2.5e-4;
+    p.cvae_lr = 1e-2;
+    p.alpha = 0.0;
+    p.cql_weight = 2.5;
+    p.cost_lambda = 0.9;
+    p.kl_weight = 0.25;
+    p.grad_clip = 7;
+    p.action_target_limit = 0.95;
+    p.cost_limit = 12.5;
+    p.statewise_limit = 0.35;
+    p.check_aggregation = "quantile";
+    p.check_quantile = 0.75;
+    p.per_step_threshold = true;
+    p.threshold_horizon = 123;
+    p.crpo_tolerance = 0.01;
+    p.reward_conservatism = false;
+    p.cost_conservatism = false;
+    p.pseudo_target_max = false;
+    p.cost_twin_max = true;
+    p.threads = 2;
+    c.ccrr = {2.0, 5e-3, 0.5};
+    c.bcq.perturbation = 0.2;
+    const std::string text = config_text(c);
+    const RunConfig r = config_from_text(text, "config.txt");
+    EXPECT_EQ(config_text(r), text) << algo;
+    EXPECT_EQ(r.algo, algo);
+    EXPECT_EQ(r.data, c.data);
+    EXPECT_EQ(r.steps, c.steps);
+    EXPECT_EQ(r.seed, c.seed);
+    EXPECT_EQ(r.eval.task, c.eval.task);
+    EXPECT_EQ(r.eval.max_steps, c.eval.max_steps);
+    EXPECT_EQ(r.obs_exclude, c.obs_exclude);
+    EXPECT_FALSE(r.normalize_obs);
+    EXPECT_EQ(r.bc_lr, c.bc_lr);  // exactly, not to six digits
+    EXPECT_EQ(r.poce.tau, p.tau);
+    EXPECT_EQ(r.poce.actor_lr, p.actor_lr);
+    EXPECT_EQ(r.poce.hidden, p.hidden);
+    EXPECT_EQ(r.poce.statewise_limit, p.statewise_limit);
+    EXPECT_TRUE(r.poce.per_step_threshold);
+    EXPECT_FALSE(r.poce.reward_conservatism);
+    EXPECT_FALSE(r.poce.cost_conservatism);
+    EXPECT_FALSE(r.poce.pseudo_target_max);
+    EXPECT_TRUE(r.poce.cost_twin_max);
+    EXPECT_EQ(r.poce.check_aggregation, "quantile");
+    EXPECT_EQ(r.ccrr.beta, 2.0);
+    EXPECT_EQ(r.ccrr.lambda_lr, 5e-3);
+    EXPECT_EQ(r.ccrr.lambda_init, 0.5);
+    EXPECT_EQ(r.bcq.perturbation, 0.2);
+    EXPECT_EQ(r.poce.threads, 2);
+  }
+}
+
+TEST(Settings, AMisspeltOrImpossibleEntryNamesTheFileAndTheSetting) {
+  const std::string good = config_text(RunConfig{});
+  try {
+    config_from_text(good + "cql-wieght=2\n", "RUN/config.txt");
+    ADD_FAILURE() << "a misspelt setting was accepted";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("RUN/config.txt"));
+    EXPECT_THAT(e.what(), HasSubstr("cql-wieght"));
+  }
+  try {
+    std::string bad = good;
+    bad.replace(bad.find("statewise-limit=0.8"), 19, "statewise-limit=3");
+    config_from_text(bad, "RUN/config.txt");
+    ADD_FAILURE() << "an out-of-range setting was accepted";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("statewise-limit"));
+  }
+}
+
+// `train --out RUN --resume` alone continues with the run's own settings, and `--config`
+// repeats a run exactly.
+TEST_F(TinyData, TrainResumesAndRepeatsFromConfigTxtAlone) {
+  const std::string train = std::string(POCE_TRAIN_BINARY);
+  const std::string flags = " --data " + dir_.file("data") + " --hidden 16 --cvae-hidden 16 --batch 16 --samples 2 --threads 1 --seed 3 --log-every 2";
+  ASSERT_EQ(testing::run_command(train + flags + " --steps 8 --out " + dir_.file("straight")).exit_code, 0);
+  ASSERT_EQ(testing::run_command(train + flags + " --steps 4 --out " + dir_.file("resumed")).exit_code, 0);
+  const auto resumed = testing::run_command(train + " --out " + dir_.file("resumed") + " --resume --steps 8");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.text;
+  const auto repeated = testing::run_command(train + " --config " + dir_.file("straight") + "/config.txt --out " + dir_.file("repeated"));
+  ASSERT_EQ(repeated.exit_code, 0) << repeated.text;
+  auto last_line = [&](const std::string& run) {
+    std::ifstream in(dir_.file(run) + "/metrics.jsonl");
+    std::string line, last;
+    while (std::getline(in, line)) last = line;
+    return last;
+  };
+  EXPECT_THAT(last_line("straight"), HasSubstr("\"step\": 8"));
+  EXPECT_EQ(last_line("resumed"), last_line("straight"));
+  EXPECT_EQ(last_line("repeated"), last_line("straight"));
 }
 
 }  // namespace

@@ -15,18 +15,26 @@ import json
 import os
 import statistics
 import sys
+import tomllib
 
 COLOURS = ["#1f4fbf", "#d0621c", "#2a9d3a", "#8e3bbf", "#b5a000", "#17a2b8", "#d01c6b"]
 PANELS = [("eval_reward", "episode reward", 1.0), ("eval_cost", "episode cost", 1.0), ("eval_violation_rate", "violation rate (%)", 100.0)]
 
 
+def read_config(path):
+    """A run's config.txt as {setting: text}: train's settings file (TOML keyed by flag,
+    cost-limit) or the older "key = value" lines; keys with underscores either way."""
+    with open(path) as f:
+        text = f.read()
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError:
+        raw = dict(line.split(" = ", 1) for line in text.splitlines() if " = " in line)
+    return {k.replace("-", "_"): (str(v).lower() if isinstance(v, bool) else str(v)) for k, v in raw.items()}
+
+
 def read_run(path):
-    config = {}
-    with open(os.path.join(path, "config.txt")) as f:
-        for line in f:
-            if " = " in line:
-                key, value = line.rstrip("\n").split(" = ", 1)
-                config[key] = value
+    config = read_config(os.path.join(path, "config.txt"))
     evals = []
     with open(os.path.join(path, "metrics.jsonl")) as f:
         for line in f:

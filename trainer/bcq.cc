@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "trainer/nn/losses.h"
+#include "trainer/settings.h"
 #include "trainer/nn/noise.h"
 
 namespace poce::trainer {
@@ -50,6 +51,11 @@ class BcqLag::ModeActor final : public Actor {
   nn::PerturbationActor<float>::Workspace perturb_;
   Matrix<float> decoder_input_, z_;
 };
+
+void add_bcq_flags(CLI::App& app, BcqConfig& c) {
+  add_setting(app, "--bcq-perturbation", c.perturbation, "bcq-lag: the largest correction of a CVAE action, per dimension")
+      ->check(CLI::Range(0.0, 2.0))->group("BCQ-Lag");
+}
 
 BcqLag::BcqLag(const PoceConfig& shared, const BcqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : shared_(shared), config_(config), state_dim_(obs_dim + num_costs), action_dim_(action_dim), num_costs_(num_costs), rng_(seed),

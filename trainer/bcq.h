@@ -14,6 +14,10 @@
 #include "trainer/nn/perturbation.h"
 #include "trainer/poce.h"
 
+namespace CLI {
+class App;
+}
+
 namespace poce::trainer {
 
 struct BcqConfig {
@@ -29,6 +33,8 @@ struct PidLagrangian {
   nn::Vector<float> state = nn::Vector<float>::Zero(2);  // [0] integral, [1] previous error
   double update(double error);
 };
+
+void add_bcq_flags(CLI::App& app, BcqConfig& config);
 
 class BcqLag final : public Algorithm {
  public:

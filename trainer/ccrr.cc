@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "shared/error.h"
+#include "trainer/settings.h"
 #include "trainer/nn/losses.h"
 #include "trainer/nn/noise.h"
 
@@ -17,6 +18,12 @@ struct Ccrr::Scratch {
   std::vector<TwinCritic<float>::Workspace> data, next, rep, pi;
   Matrix<float> s_rep, target, grad0, grad1, advantage, weight, bc_grad, value;
 };
+
+void add_ccrr_flags(CLI::App& app, CcrrConfig& c) {
+  add_setting(app, "--ccrr-beta", c.beta, "C-CRR advantage temperature")->check(CLI::PositiveNumber)->group("C-CRR");
+  add_setting(app, "--lambda-lr", c.lambda_lr, "Learning rate of the Lagrange multipliers (ccrr)")->check(CLI::PositiveNumber)->group("C-CRR");
+  add_setting(app, "--lambda-init", c.lambda_init, "Initial Lagrange multipliers (ccrr)")->check(CLI::NonNegativeNumber)->group("C-CRR");
+}
 
 Ccrr::Ccrr(const PoceConfig& shared, const CcrrConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : shared_(shared), config_(config), state_dim_(obs_dim + num_costs), action_dim_(action_dim), num_costs_(num_costs), rng_(seed),

@@ -12,12 +12,18 @@
 #include "trainer/nn/twin_critic.h"
 #include "trainer/poce.h"
 
+namespace CLI {
+class App;
+}
+
 namespace poce::trainer {
 
 struct CcrrConfig {
   double beta = 1.0;
   double lambda_lr = 1e-3, lambda_init = 1.0;
 };
+
+void add_ccrr_flags(CLI::App& app, CcrrConfig& config);
 
 class Ccrr final : public Algorithm {
  public:

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "shared/error.h"
+#include "trainer/settings.h"
 #include "trainer/nn/losses.h"
 #include "trainer/nn/noise.h"
 
@@ -50,6 +51,32 @@ void to_row(const Matrix<float>& by_sample, Matrix<float>& row) {
 }
 
 }  // namespace
+
+void add_poce_flags(CLI::App& app, PoceConfig& p) {
+  const std::string group = "POCE";
+  add_setting(app, "--alpha", p.alpha, "Fixed entropy weight (also C-CRR's and CPQ's)")->check(CLI::NonNegativeNumber)->group(group);
+  add_setting(app, "--cql-weight", p.cql_weight, "kappa: CQL penalty weight (Eq. 9)")->check(CLI::NonNegativeNumber)->group(group);
+  add_setting(app, "--cost-lambda", p.cost_lambda, "lambda: in-distribution weight of the cost critics' loss (Eq. 11)")
+      ->check(CLI::Range(0.0, 1.0))->group(group);
+  add_setting(app, "--kl-weight", p.kl_weight, "CVAE KL weight")->check(CLI::NonNegativeNumber)->group(group);
+  add_setting(app, "--check-aggregation", p.check_aggregation, "Constraint check over the batch: max (paper), mean, quantile")
+      ->check(CLI::IsMember({"max", "mean", "quantile"}))->group(group);
+  add_setting(app, "--check-quantile", p.check_quantile, "Quantile for --check-aggregation quantile")->check(CLI::Range(0.0, 1.0))->group(group);
+  add_switch(app, "--per-step-threshold", p.per_step_threshold, "Compare Q^c with c_bar (1 - g^T) / ((1 - g) T) (OSRL) instead of c_bar")
+      ->group(group);
+  add_setting(app, "--threshold-horizon", p.threshold_horizon, "T of --per-step-threshold")->check(CLI::Range(1, 100000))->group(group);
+  add_setting(app, "--crpo-tolerance", p.crpo_tolerance, "eta: violated only above limit + eta")->check(CLI::NonNegativeNumber)->group(group);
+  add_switch(app, "--reward-conservatism,!--no-reward-conservatism", p.reward_conservatism,
+             "CQL penalty on the reward critic (--no-reward-conservatism: ablation POCE-Qr)")->group(group);
+  add_switch(app, "--cost-conservatism,!--no-cost-conservatism", p.cost_conservatism,
+             "Conservative cost critics (--no-cost-conservatism: ablation POCE-Qx, plain Bellman)")->group(group);
+  app.add_option("--pseudo-target", p.pseudo_target_max, "Pseudo target over CVAE actions: max (paper) or mean")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, bool>{{"max", true}, {"mean", false}}))
+      ->default_str(p.pseudo_target_max ? "max" : "mean")->group(group);
+  app.add_option("--cost-twin", p.cost_twin_max, "Cost critics' targets from the twin's min (public code) or max (never underestimating)")
+      ->transform(CLI::CheckedTransformer(std::map<std::string, bool>{{"max", true}, {"min", false}}))
+      ->default_str(p.cost_twin_max ? "max" : "min")->group(group);
+}
 
 Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : config_(c), obs_dim_(obs_dim), action_dim_(action_dim), num_costs_(num_costs), state_dim_(obs_dim + num_costs),

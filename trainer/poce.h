@@ -13,6 +13,10 @@
 #include "trainer/nn/twin_critic.h"
 #include "trainer/nn/workers.h"
 
+namespace CLI {
+class App;
+}
+
 namespace poce::trainer {
 
 // Defaults: the public POCE configuration (../shared/notes/algorithm.md), the paper where
@@ -47,6 +51,9 @@ struct PoceConfig {
   // The limit a discounted cumulative cost critic is compared with (every method's Q^c).
   double cumulative_threshold() const;
 };
+
+// POCE's own flags (the check, the conservatism, entropy, CVAE); the shared ones are in settings.cc.
+void add_poce_flags(CLI::App& app, PoceConfig& config);
 
 // Which way the primal switch went, per step.
 enum class Branch { kReward = 0, kCumulativeCost = 1, kIncrementCost = 2 };

@@ -15,37 +15,13 @@
 #include "trainer/cpq.h"
 #include "trainer/nn/matmul.h"
 
+#include <charconv>
+#include <cstdlib>
+
 namespace poce::trainer {
 namespace fs = std::filesystem;
 
 namespace {
-
-template <typename T>
-std::string join(const std::vector<T>& v) {
-  std::ostringstream s;
-  for (size_t i = 0; i < v.size(); ++i) s << (i ? "," : "") << v[i];
-  return s.str();
-}
-
-std::vector<int> parse_ints(const std::string& text) {
-  std::vector<int> v;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) v.push_back(std::stoi(item));
-  return v;
-}
-
-// "key = value" lines -> map.
-std::map<std::string, std::string> parse_description(const std::string& text) {
-  std::map<std::string, std::string> m;
-  std::stringstream in(text);
-  std::string line;
-  while (std::getline(in, line)) {
-    const size_t eq = line.find(" = ");
-    if (eq != std::string::npos) m[line.substr(0, eq)] = line.substr(eq + 3);
-  }
-  return m;
-}
 
 std::string json_number(double x) {
   if (!std::isfinite(x)) return "null";
@@ -139,28 +115,6 @@ TransitionArrays episodes_within_limits(const TransitionArrays& d, double cost_l
   return kept;
 }
 
-std::string describe(const RunConfig& c) {
-  const PoceConfig& p = c.poce;
-  std::ostringstream o;
-  o << "data = " << c.data << "\nalgo = " << c.algo << "\nsteps = " << c.steps << "\nseed = " << c.seed
-    << "\neval_every = " << c.eval_every << "\neval_episodes = " << c.eval.episodes << "\neval_steps = " << c.eval.max_steps
-    << "\ntask = " << c.eval.task << "\nhidden = " << join(p.hidden) << "\ncvae_hidden = " << join(p.cvae_hidden)
-    << "\nbatch = " << p.batch << "\nsamples = " << p.samples << "\ngamma = " << p.gamma << "\ntau = " << p.tau
-    << "\nactor_lr = " << p.actor_lr << "\ncritic_lr = " << p.critic_lr << "\ncvae_lr = " << p.cvae_lr << "\nbc_lr = " << c.bc_lr
-    << "\nalpha = " << p.alpha << "\ncql_weight = " << p.cql_weight << "\ncost_lambda = " << p.cost_lambda
-    << "\nkl_weight = " << p.kl_weight << "\ngrad_clip = " << p.grad_clip << "\ncost_limit = " << p.cost_limit
-    << "\nstatewise_limit = " << p.statewise_limit << "\ncheck_aggregation = " << p.check_aggregation
-    << "\ncheck_quantile = " << p.check_quantile << "\nper_step_threshold = " << p.per_step_threshold
-    << "\nthreshold_horizon = " << p.threshold_horizon << "\ncrpo_tolerance = " << p.crpo_tolerance
-    << "\nreward_conservatism = " << p.reward_conservatism << "\ncost_conservatism = " << p.cost_conservatism
-    << "\npseudo_target = " << (p.pseudo_target_max ? "max" : "mean") << "\ncost_twin = " << (p.cost_twin_max ? "max" : "min")
-    << "\nbcq_perturbation = " << c.bcq.perturbation << "\nbc_loss = " << c.bc_loss
-    << "\naction_target_limit = " << p.action_target_limit << "\nnormalize_obs = " << c.normalize_obs
-    << "\nobs_exclude = " << (c.obs_exclude.empty() ? "none" : join(c.obs_exclude)) << "\nprecision = " << c.precision
-    << "\nmatmul_isa = " << nn::matmul_isa() << "\nthreads = " << p.threads << "\n";
-  return o.str();
-}
-
 std::unique_ptr<Algorithm> make_algorithm(const RunConfig& c, int obs_dim, int action_dim, int num_costs) {
   if (c.algo == "poce") return std::make_unique<Poce>(c.poce, obs_dim, action_dim, num_costs, c.seed);
   if (c.algo == "bcq-lag") return std::make_unique<BcqLag>(c.poce, c.bcq, obs_dim, action_dim, num_costs, c.seed);
@@ -179,6 +133,14 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
   nn::set_default_precision(precision);  // before any network is built
   Dataset dataset = load_dataset(c.data);
   if (dataset.data.size == 0) throw Error(c.data + ": the dataset holds no transitions");
+  if (!c.eval.task.empty() && c.eval.task != dataset.header.task())
+    throw Error("--task " + c.eval.task + " differs from the task '" + dataset.header.task() + "' of " + c.data);
+  if (c.statewise_limit_from_data && dataset.header.cost_limits_size() > 0) {
+    // The header's float as the decimal it was written from (0.8, not 0.800000011920929).
+    char text[32];
+    *std::to_chars(text, text + sizeof text - 1, dataset.header.cost_limits(0)).ptr = '\0';
+    c.poce.statewise_limit = std::strtod(text, nullptr);
+  }
   if (c.algo == "bc-safe") {
     const size_t all = dataset.data.size;
     dataset.data = episodes_within_limits(dataset.data, c.poce.cost_limit, c.poce.statewise_limit);
@@ -211,14 +173,14 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
       if (!scalars.count(key) || scalars.at(key) != value)
         throw Error(latest + ": checkpoint " + key + " " + (scalars.count(key) ? json_number(scalars.at(key)) : "missing") +
                     " does not match dataset " + c.data + " (" + std::to_string(value) + ")");
-    auto described = parse_description(ckpt.config());
-    if (described["task"] != c.eval.task)
-      throw Error(latest + ": checkpoint task '" + described["task"] + "' differs from dataset task '" + c.eval.task + "'");
-    if (described["algo"] != c.algo) throw Error(latest + ": checkpoint algorithm '" + described["algo"] + "' differs from --algo " + c.algo);
+    const RunConfig saved = config_from_text(ckpt.config(), latest);
+    if (saved.eval.task != c.eval.task)
+      throw Error(latest + ": checkpoint task '" + saved.eval.task + "' differs from dataset task '" + c.eval.task + "'");
+    if (saved.algo != c.algo) throw Error(latest + ": checkpoint algorithm '" + saved.algo + "' differs from --algo " + c.algo);
     algorithm->load(ckpt);
     start = ckpt.step();
   }
-  write_file_atomically((run / "config.txt").string(), describe(c));
+  write_file_atomically((run / "config.txt").string(), config_text(c));
 
   std::ofstream metrics(run / "metrics.jsonl", std::ios::app);
   const bool can_evaluate = is_our_task(c.eval.task);
@@ -230,7 +192,7 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
     algorithm->save(ckpt);
     inputs.save(ckpt);
     ckpt.set_step(step);
-    ckpt.set_config(describe(c));
+    ckpt.set_config(config_text(c));
     (*ckpt.mutable_scalars())["obs_dim"] = od;
     (*ckpt.mutable_scalars())["action_dim"] = ad;
     (*ckpt.mutable_scalars())["num_costs"] = k;
@@ -344,22 +306,14 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
 
 LoadedAlgorithm load_algorithm(const std::string& path) {
   const nn::Checkpoint ckpt = nn::load_checkpoint(path);
-  auto described = parse_description(ckpt.config());
   const auto& scalars = ckpt.scalars();
   for (const char* key : {"obs_dim", "action_dim", "num_costs"})
     if (!scalars.count(key)) throw Error(path + ": checkpoint lacks '" + key + "'");
-  for (const char* key : {"algo", "task", "hidden", "cvae_hidden"})
-    if (!described.count(key)) throw Error(path + ": checkpoint config lacks '" + key + "'");
-  // Only what shapes the networks and the acting matters here; the rest is training's.
-  RunConfig c;
-  c.algo = described["algo"];
-  c.poce.hidden = parse_ints(described["hidden"]);
-  c.poce.cvae_hidden = parse_ints(described["cvae_hidden"]);
-  if (described.count("bcq_perturbation")) c.bcq.perturbation = std::stod(described["bcq_perturbation"]);
-  if (described.count("precision")) nn::set_default_precision(nn::parse_precision(described["precision"]));
+  const RunConfig c = config_from_text(ckpt.config(), path + " (its settings)");
+  nn::set_default_precision(nn::parse_precision(c.precision));
   InputTransform inputs = InputTransform::load(ckpt, path);
   LoadedAlgorithm loaded;
-  loaded.task = described["task"];
+  loaded.task = c.eval.task;
   loaded.step = ckpt.step();
   loaded.algorithm = make_algorithm(c, inputs.kept_obs_dim(), static_cast<int>(scalars.at("action_dim")),
                                     static_cast<int>(scalars.at("num_costs")));

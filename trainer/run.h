@@ -12,6 +12,7 @@
 #include "trainer/evaluate.h"
 #include "trainer/inputs.h"
 #include "trainer/poce.h"
+#include "trainer/settings.h"
 
 namespace poce::trainer {
 
@@ -36,12 +37,12 @@ struct RunConfig {
   // Observation dimensions the networks never see: "auto" is default_obs_exclude(task),
   // "none" keeps every one; resolved to names in config.txt.
   std::vector<std::string> obs_exclude{"auto"};
+  // D_bar from the dataset header's cost limit instead of poce.statewise_limit (`train`
+  // sets it when --statewise-limit is not given).
+  bool statewise_limit_from_data = false;
   bool resume = false;
   bool force = false;
 };
-
-// Text "key = value" lines of the configuration, as written to RUN/config.txt.
-std::string describe(const RunConfig& config);
 
 // Builds the algorithm for a dataset's dimensions.
 std::unique_ptr<Algorithm> make_algorithm(const RunConfig& config, int obs_dim, int action_dim, int num_costs);

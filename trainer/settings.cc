@@ -1,0 +1,100 @@
+#include "trainer/settings.h"
+
+#include <charconv>
+#include <sstream>
+
+#include "shared/error.h"
+#include "trainer/nn/matmul.h"
+#include "trainer/run.h"
+
+namespace poce::trainer {
+
+std::string setting_text(double value) {
+  char buffer[32];
+  const auto end = std::to_chars(buffer, buffer + sizeof buffer, value).ptr;  // shortest form that reads back exactly
+  return std::string(buffer, end);
+}
+std::string setting_text(int64_t value) { return std::to_string(value); }
+std::string setting_text(const std::string& value) { return value; }
+std::string setting_text(const std::vector<int>& value) {
+  std::string s = "[";
+  for (size_t i = 0; i < value.size(); ++i) s += (i ? "," : "") + std::to_string(value[i]);
+  return s + "]";
+}
+std::string setting_text(const std::vector<std::string>& value) {
+  std::string s = "[";
+  for (size_t i = 0; i < value.size(); ++i) s += (i ? "," : "") + value[i];
+  return s + "]";
+}
+
+void add_run_flags(CLI::App& app, RunConfig& c) {
+  PoceConfig& p = c.poce;
+  add_setting(app, "--data", c.data, "Dataset directory (default: the newest under data/)");
+  add_setting(app, "--algo", c.algo, "Algorithm: poce, bcq-lag, ccrr, cpq-lag, bc (all data), bc-safe (only episodes within both limits)")
+      ->check(CLI::IsMember({"poce", "bcq-lag", "ccrr", "cpq-lag", "bc", "bc-safe"}));
+  add_setting(app, "--steps", c.steps, "Update steps")->check(CLI::Range(int64_t{1}, int64_t{1} << 40));
+  add_setting(app, "--seed", c.seed, "Seed");
+  add_setting(app, "--task", c.eval.task, "The dataset's task (recorded; checked against the dataset when given)")->group("");
+  add_setting(app, "--cost-limit", p.cost_limit, "c_bar, the cumulative cost limit")->check(CLI::NonNegativeNumber);
+  add_setting(app, "--statewise-limit", p.statewise_limit, "D_bar, the state-wise limit (default: the dataset header's cost limit)")
+      ->check(CLI::Range(0.0, 1.0));
+  add_setting(app, "--eval-every", c.eval_every, "Evaluate every K steps (0: at the end only)")->check(CLI::NonNegativeNumber);
+  add_setting(app, "--eval-episodes", c.eval.episodes, "Evaluation episodes")->check(CLI::Range(1, 100000));
+  add_setting(app, "--eval-steps", c.eval.max_steps, "Steps per evaluation episode (500 as the paper's figures)")->check(CLI::Range(1u, 1000u));
+  add_setting(app, "--log-every", c.log_every, "Metrics line every K steps")->check(CLI::Range(int64_t{1}, int64_t{1} << 40));
+  add_setting(app, "--threads", p.threads, "Threads")->check(CLI::Range(1, 256));
+  add_setting(app, "--precision", c.precision,
+              "Matrix precision: fp32 (Eigen), bf16 (oneDNN GEMMs with fp32 accumulation; everything else fp32), "
+              "auto (bf16 where oneDNN reports native bf16: AMX or AVX-512 BF16)")
+      ->check(CLI::IsMember({"fp32", "bf16", "auto"}));
+  add_setting(app, "--hidden", p.hidden, "Hidden sizes of actor and critics")->delimiter(',');
+  add_setting(app, "--cvae-hidden", p.cvae_hidden, "Hidden sizes of the CVAE")->delimiter(',');
+  add_setting(app, "--batch", p.batch, "Batch size")->check(CLI::Range(1, 1 << 20));
+  add_setting(app, "--samples", p.samples, "Sampled actions (CQL, pseudo targets, BCQ's candidate next actions)")->check(CLI::Range(1, 1000));
+  add_setting(app, "--gamma", p.gamma, "Discount")->check(CLI::Range(0.0, 1.0));
+  add_setting(app, "--tau", p.tau, "Polyak rate")->check(CLI::Range(0.0, 1.0));
+  add_setting(app, "--actor-lr", p.actor_lr, "Actor learning rate")->check(CLI::PositiveNumber);
+  add_setting(app, "--critic-lr", p.critic_lr, "Critic learning rate")->check(CLI::PositiveNumber);
+  add_setting(app, "--cvae-lr", p.cvae_lr, "CVAE learning rate")->check(CLI::PositiveNumber);
+  add_setting(app, "--grad-clip", p.grad_clip, "Gradient-norm clip")->check(CLI::PositiveNumber);
+  add_setting(app, "--action-target-limit", p.action_target_limit,
+              "Data actions are clipped to +-this wherever their log-likelihood is taken (atanh(1) is infinite)")
+      ->check(CLI::Range(0.5, 1.0 - 1e-7));
+  add_switch(app, "--normalize-obs,!--no-normalize-obs", c.normalize_obs,
+             "Standardise observations by the training data's mean and std (--no-normalize-obs: feed them raw)");
+  add_setting(app, "--obs-exclude", c.obs_exclude,
+              "Observation dimensions the networks never see, by the header's names or their prefixes (gyro: gyro_x..z); "
+              "auto: the motion sensors the task's scripted behaviour never reads (PointGoal, CarGoal: accelerometer, "
+              "velocimeter, gyro; AntVelocity: torso); none: keep all")
+      ->delimiter(',');
+  add_setting(app, "--bc-lr", c.bc_lr, "Learning rate of --algo bc and bc-safe")->check(CLI::PositiveNumber)->group("BC");
+  add_setting(app, "--bc-loss", c.bc_loss, "bc, bc-safe: nll (tanh-Gaussian log-likelihood) or mse (tanh(mean) to the data's actions)")
+      ->check(CLI::IsMember({"nll", "mse"}))->group("BC");
+  add_poce_flags(app, p);
+  add_ccrr_flags(app, c.ccrr);
+  add_bcq_flags(app, c.bcq);
+}
+
+std::string config_text(const RunConfig& config) {
+  RunConfig c = config;
+  if (c.obs_exclude.empty()) c.obs_exclude = {"none"};
+  CLI::App app;
+  add_run_flags(app, c);
+  return "# train settings (train --config FILE reads them back); oneDNN ISA: " + nn::matmul_isa() + "\n" + app.config_to_str(true, false);
+}
+
+RunConfig config_from_text(const std::string& text, const std::string& origin) {
+  RunConfig c;
+  CLI::App app;
+  add_run_flags(app, c);
+  app.allow_config_extras(CLI::config_extras_mode::error);
+  std::istringstream in(text);
+  try {
+    app.parse_from_stream(in);
+  } catch (const CLI::ParseError& e) {
+    throw Error(origin + ": " + e.what());
+  }
+  return c;
+}
+
+}  // namespace poce::trainer
