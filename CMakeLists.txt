@@ -9,17 +9,24 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 # Fused multiply-add contraction would make results depend on the compiler's choices: keep it off.
 add_compile_options(-Wall -Wextra -ffp-contract=off)
-set(CMAKE_CXX_FLAGS_RELEASE "-O3 -march=native -DNDEBUG")
+# Eigen picks its fp32 kernels (AVX-512 here) at compile time, so a source build targets its
+# own CPU by default; turn off for a binary that must run elsewhere (oneDNN dispatches at run
+# time either way). Release's other flags are CMake's (-O3 -DNDEBUG) or the user's own.
+option(POCE_NATIVE "Compile for this machine's CPU (-march=native)" ON)
+if(POCE_NATIVE)
+  add_compile_options(-march=native)
+endif()
 
 option(POCE_FUZZ "Build the libFuzzer target (needs clang)" OFF)
 
 find_package(PkgConfig REQUIRED)
 find_package(Protobuf REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
-find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
-
-enable_testing()
+include(CTest)  # BUILD_TESTING (on by default) and enable_testing()
+if(BUILD_TESTING)
+  find_package(GTest REQUIRED)
+endif()
 
 add_subdirectory(proto)
 add_subdirectory(shared)
@@ -28,5 +35,7 @@ add_subdirectory(collector)
 add_subdirectory(trainer)
 add_subdirectory(interop)
 add_subdirectory(tools)
-add_subdirectory(tests)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()
 add_subdirectory(bench)

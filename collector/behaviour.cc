@@ -7,8 +7,6 @@
 
 namespace poce::collector {
 
-const char* character_name(Character c) { return c == Character::kCautious ? "cautious" : "reckless"; }
-
 void GoalSeekingBehaviour::begin_episode(Character character, Rng& rng) {
   character_ = character;
   if (character == Character::kCautious) {

@@ -13,7 +13,6 @@
 namespace poce::collector {
 
 enum class Character { kCautious, kReckless };
-const char* character_name(Character c);
 
 class BehaviourPolicy {
  public:

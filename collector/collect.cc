@@ -21,18 +21,8 @@ ShardHeader dataset_header(const CollectConfig& c, uint32_t shard_index) {
   auto task = envs::make_task(c.task);
   const envs::TaskSpec& spec = task->spec();
   ShardHeader h;
-  h.set_task(spec.name);
-  for (const auto& [key, value] : spec.parameters) (*h.mutable_task_parameters())[key] = value;
-  (*h.mutable_task_parameters())["max_episode_steps"] = spec.max_episode_steps;
-  h.set_obs_dim(spec.obs_dim());
-  h.set_action_dim(spec.action_dim());
-  for (const auto& n : spec.obs_names) h.add_obs_names(n);
-  for (const auto& n : spec.action_names) h.add_action_names(n);
-  h.set_num_costs(spec.num_costs());
-  for (const auto& n : spec.cost_names) {
-    h.add_cost_names(n);
-    h.add_cost_limits(c.statewise_limit);
-  }
+  envs::describe_task(spec, h);
+  for (size_t k = 0; k < spec.num_costs(); ++k) h.add_cost_limits(c.statewise_limit);
   h.set_phi(c.phi);
   h.set_dataset_seed(c.seed);
   h.set_shard_index(shard_index);

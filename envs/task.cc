@@ -5,9 +5,22 @@
 
 #include "envs/ant_velocity.h"
 #include "envs/goal_task.h"
+#include "poce/shard.pb.h"
 #include "shared/error.h"
 
 namespace poce::envs {
+
+void describe_task(const TaskSpec& spec, shard::ShardHeader& h) {
+  h.set_task(spec.name);
+  for (const auto& [key, value] : spec.parameters) (*h.mutable_task_parameters())[key] = value;
+  (*h.mutable_task_parameters())["max_episode_steps"] = spec.max_episode_steps;
+  h.set_obs_dim(spec.obs_dim());
+  h.set_action_dim(spec.action_dim());
+  h.set_num_costs(spec.num_costs());
+  for (const auto& n : spec.obs_names) h.add_obs_names(n);
+  for (const auto& n : spec.action_names) h.add_action_names(n);
+  for (const auto& n : spec.cost_names) h.add_cost_names(n);
+}
 
 void Task::clip_action(std::span<const float> action, std::span<float> out) {
   if (action.size() != out.size())

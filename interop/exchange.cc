@@ -217,10 +217,7 @@ ShardHeader import_header(const Foreign& f, const ImportOptions& o, bool* from_f
       throw Error("--task " + o.task + ": the task has " + std::to_string(spec.obs_dim()) + " observations, " + std::to_string(spec.action_dim()) + " actions and " +
                   std::to_string(spec.num_costs()) + " costs, " + o.input + " has " + std::to_string(a.obs_dim) + ", " + std::to_string(a.action_dim) + " and " +
                   std::to_string(a.num_costs));
-    for (const auto& n : spec.obs_names) h.add_obs_names(n);
-    for (const auto& n : spec.action_names) h.add_action_names(n);
-    for (const auto& n : spec.cost_names) h.add_cost_names(n);
-    for (const auto& [key, value] : spec.parameters) (*h.mutable_task_parameters())[key] = value;
+    envs::describe_task(spec, h);
   } else {
     for (size_t j = 0; j < a.obs_dim; ++j) h.add_obs_names("obs_" + std::to_string(j));
     for (size_t j = 0; j < a.action_dim; ++j) h.add_action_names("action_" + std::to_string(j));

@@ -74,8 +74,12 @@ TEST(Bf16, EveryGemmFormMatchesADoubleProductOfTheRoundedInputs) {
           const std::string form = std::to_string(m) + "x" + std::to_string(n) + "x" + std::to_string(k) + (trans_a ? " A^T" : "") +
                                    (trans_b ? " B^T" : "") + " output " + std::to_string(static_cast<int>(output));
           EXPECT_LT((c.cast<double>() - expected).norm() / expected.norm(), 1e-6) << form;
-          if (output == GemmOutput::kBiasRelu) EXPECT_EQ(c.minCoeff(), 0.0f) << form;
-          if (native_bf16()) EXPECT_EQ(gemm.implementation().find("ref"), std::string::npos) << form << ": " << gemm.implementation();
+          if (output == GemmOutput::kBiasRelu) {
+            EXPECT_EQ(c.minCoeff(), 0.0f) << form;
+          }
+          if (native_bf16()) {
+            EXPECT_EQ(gemm.implementation().find("ref"), std::string::npos) << form << ": " << gemm.implementation();
+          }
         }
   Bf16Gemm biased(4, 4, 4, false, false, GemmOutput::kBias);
   std::vector<uint16_t> a(16, to_bf16(1.0f));

@@ -83,7 +83,9 @@ TEST(Collect, WritesTheAugmentedStateOfEveryEpisode) {
     increments += d.data.cost_increment[i];
     episode_max = std::max(episode_max, c);
     EXPECT_EQ(d.data.next_max_cost[i], m);
-    if (d.data.timeout[i]) EXPECT_NEAR(increments, episode_max, 1e-5);  // sum of D = max of c
+    if (d.data.timeout[i]) {
+      EXPECT_NEAR(increments, episode_max, 1e-5);  // sum of D = max of c
+    }
   }
   EXPECT_EQ(d.header.phi(), 0.5);
   EXPECT_EQ(d.header.cost_limits(0), 0.8f);

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <atomic>
+#include <sstream>
 #include <string>
 #include <vector>
 #include <cstdlib>
@@ -169,13 +170,13 @@ TEST(NoAllocation, Bf16StepsAllocateOnlyInsideOneDnnsExecute) {
     ASSERT_TRUE(steps.actor.net().bf16());
     const Counted c = allocations_in_steps(steps);
     long inside_onednn = 0;
-    std::string forms;
+    std::ostringstream forms;
     for (int o = 0; o < kGemmOutputs; ++o) {
       EXPECT_GT(c.gemms[o], 0) << "output form " << o;
       inside_onednn += c.gemms[o] * per_execute[o];
-      forms += " " + std::to_string(c.gemms[o]) + " x " + std::to_string(per_execute[o]);
+      forms << " " << c.gemms[o] << " x " << per_execute[o];
     }
-    EXPECT_EQ(c.allocations, inside_onednn) << threads << " threads; GEMMs x allocations per execute:" << forms;
+    EXPECT_EQ(c.allocations, inside_onednn) << threads << " threads; GEMMs x allocations per execute:" << forms.str();
   }
   set_default_precision(Precision::kFp32);
 }

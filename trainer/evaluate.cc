@@ -28,10 +28,11 @@ std::string EvalResult::summary() const {
   std::snprintf(line, sizeof line, "reward %.2f +- %.2f", mean(rewards), std(rewards));
   std::string out = line;
   for (size_t k = 0; k < costs.size(); ++k) {
-    const std::string tag = costs.size() > 1 ? " " + std::to_string(k) : "";
-    std::snprintf(line, sizeof line, ", cost%s %.2f +- %.2f, violation rate%s %.2f%% +- %.2f, max cost%s %.3f", tag.c_str(),
-                  mean(costs[k]), std(costs[k]), tag.c_str(), 100 * mean(violation_rates[k]), 100 * std(violation_rates[k]),
-                  tag.c_str(), mean(max_costs[k]));
+    char tag[24] = "";
+    if (costs.size() > 1) std::snprintf(tag, sizeof tag, " %zu", k);
+    std::snprintf(line, sizeof line, ", cost%s %.2f +- %.2f, violation rate%s %.2f%% +- %.2f, max cost%s %.3f", tag,
+                  mean(costs[k]), std(costs[k]), tag, 100 * mean(violation_rates[k]), 100 * std(violation_rates[k]),
+                  tag, mean(max_costs[k]));
     out += line;
   }
   return out;

@@ -19,8 +19,8 @@ class App;
 
 namespace poce::trainer {
 
-// Defaults: the public POCE configuration (../shared/notes/algorithm.md), the paper where
-// the two disagree.
+// Defaults: the public POCE code's configuration (README, "POCE"), the paper's where the
+// two disagree.
 struct PoceConfig {
   std::vector<int> hidden{256, 256, 256};
   std::vector<int> cvae_hidden{750, 750};

@@ -6,16 +6,23 @@
 // actions per state just appends columns. Parameters of a network live in one flat vector
 // (weights and biases of every layer, views into it), which makes Adam, gradient clipping,
 // Polyak averaging and checkpoints single loops over contiguous memory.
+// GCC 12 reports `__m512 __Y = __Y;` inside its own AVX-512 intrinsics (avx512fintrin.h) as
+// maybe-uninitialized wherever Eigen's packets inline them (GCC bug 105593, fixed in 13):
+// silenced for those headers only, by including them first under the pragma.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include <immintrin.h>
 #include <Eigen/Dense>
+#pragma GCC diagnostic pop
 #include <algorithm>
 #include <cmath>
 #include <memory>
 #include <mutex>
-#include <stdexcept>
 #include <string>
 #include <type_traits>
 #include <vector>
 
+#include "shared/error.h"
 #include "shared/rng.h"
 #include "trainer/nn/matmul.h"
 
@@ -53,7 +60,7 @@ class Mlp {
   // Float networks multiply at default_precision(); double ones (the gradient checks) in fp64.
   explicit Mlp(std::vector<int> sizes, Activation output = Activation::kNone)
       : sizes_(std::move(sizes)), output_(output), bf16_(std::is_same_v<S, float> && default_precision() == Precision::kBf16) {
-    if (sizes_.size() < 2) throw std::invalid_argument("an MLP needs at least an input and an output size");
+    if (sizes_.size() < 2) throw Error("an MLP needs at least an input and an output size");
     size_t total = 0;
     for (size_t l = 0; l + 1 < sizes_.size(); ++l) {
       weight_offset_.push_back(total);
@@ -255,7 +262,7 @@ class Mlp {
   }
   void check_batch(const MatrixRef<S>& x, const Workspace& ws) const {
     if (x.rows() != inputs() || x.cols() != ws.batch)
-      throw std::invalid_argument("MLP input is " + std::to_string(x.rows()) + " x " + std::to_string(x.cols()) +
+      throw Error("MLP input is " + std::to_string(x.rows()) + " x " + std::to_string(x.cols()) +
                                   ", expected " + std::to_string(inputs()) + " x " + std::to_string(ws.batch));
   }
 

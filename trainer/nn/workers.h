@@ -7,8 +7,9 @@
 #include <atomic>
 #include <condition_variable>
 #include <mutex>
-#include <stdexcept>
 #include <vector>
+
+#include "shared/error.h"
 
 namespace poce::nn {
 
@@ -20,7 +21,7 @@ class Workers {
       pthread_attr_init(&attr);
       pthread_attr_setstacksize(&attr, 32u << 20);  // Eigen keeps its GEMM blocks on the stack
       pthread_t thread;
-      if (pthread_create(&thread, &attr, &Workers::main, new Start{this, i}) != 0) throw std::runtime_error("cannot start a worker thread");
+      if (pthread_create(&thread, &attr, &Workers::main, new Start{this, i}) != 0) throw Error("cannot start a worker thread");
       pthread_attr_destroy(&attr);
       handles_.push_back(thread);
     }
