@@ -14,7 +14,9 @@
 #include "trainer/evaluate.h"
 #include "trainer/nn/matmul.h"
 #include "trainer/poce.h"
+#include "trainer/registry.h"
 #include "trainer/run.h"
+#include "trainer/run_dir.h"
 
 namespace poce::trainer {
 namespace {
@@ -141,7 +143,8 @@ TEST_F(TinyData, TheSwitchFollowsConstructedCostCritics) {
     }
     const StepStats stats = poce.update(batch(3));
     EXPECT_NEAR(stats.at("check_cumulative_1"), q_value, 0.1);
-    EXPECT_EQ(stats.at("branch"), q_value > 5 ? 1.0 : 0.0) << q_value;
+    EXPECT_EQ(stats.at("branch_cumulative_cost"), q_value > 5 ? 1.0 : 0.0) << q_value;
+    EXPECT_EQ(stats.at("branch_reward"), q_value > 5 ? 0.0 : 1.0) << q_value;
   }
 }
 
@@ -719,6 +722,35 @@ TEST_F(TinyData, TrainResumesAndRepeatsFromConfigTxtAlone) {
   EXPECT_THAT(last_line("straight"), HasSubstr("\"step\": 8"));
   EXPECT_EQ(last_line("resumed"), last_line("straight"));
   EXPECT_EQ(last_line("repeated"), last_line("straight"));
+}
+
+}  // namespace
+}  // namespace poce::trainer
+
+namespace poce::trainer {
+namespace {
+
+// best.ckpt's rule: the lowest cost until an evaluation is within the limit, then only a
+// higher reward within it.
+TEST(BestCheckpoint, PrefersSafetyThenReward) {
+  BestCheckpoint best;
+  EXPECT_TRUE(best.improves(9.0, 8.0, 5.0));    // the first evaluation always
+  EXPECT_FALSE(best.improves(12.0, 9.0, 5.0));  // unsafe and costlier
+  EXPECT_TRUE(best.improves(1.0, 7.0, 5.0));    // unsafe but cheaper
+  EXPECT_TRUE(best.improves(0.5, 5.0, 5.0));    // within the limit (equal counts)
+  EXPECT_FALSE(best.improves(20.0, 4.0, 5.0 - 1.5));  // higher reward, over this limit
+  EXPECT_FALSE(best.improves(0.4, 1.0, 5.0));   // safe, lower reward
+  EXPECT_TRUE(best.improves(3.0, 4.9, 5.0));    // safe, higher reward
+}
+
+TEST(Registry, EveryAlgorithmIsBuiltUnderItsOwnName) {
+  for (const std::string& name : algorithm_names()) {
+    RunConfig c;
+    c.algo = name;
+    c.poce = small_config();
+    EXPECT_EQ(make_algorithm(c, 8, 2, 1)->name(), name);
+  }
+  EXPECT_THROW(find_algorithm("magic"), Error);
 }
 
 }  // namespace

@@ -22,6 +22,8 @@ class Algorithm {
   // Mean critic values on the batch's own (s, a), named as the Monte-Carlo returns of
   // run.cc's diagnostics ("reward", "cumulative_K", "increment_K"); none for critic-free methods.
   virtual StepStats critic_values(const Batch& /*batch*/) { return {}; }
+  // What the run's end should warn of (a check that never or always fired), or nothing.
+  virtual std::string end_of_run_warning() const { return {}; }
   virtual void save(nn::Checkpoint& checkpoint) const = 0;
   virtual void load(const nn::Checkpoint& checkpoint) = 0;
 };

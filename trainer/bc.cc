@@ -5,9 +5,9 @@
 
 namespace poce::trainer {
 
-BehaviourCloning::BehaviourCloning(std::vector<int> hidden, double lr, std::string loss, double target_limit, int batch, int obs_dim,
-                                   int action_dim, int num_costs, uint64_t seed)
-    : mse_(loss == "mse"), target_limit_(static_cast<float>(target_limit)), rng_(seed),
+BehaviourCloning::BehaviourCloning(std::string name, std::vector<int> hidden, double lr, std::string loss, double target_limit, int batch,
+                                   int obs_dim, int action_dim, int num_costs, uint64_t seed)
+    : name_(std::move(name)), mse_(loss == "mse"), target_limit_(static_cast<float>(target_limit)), rng_(seed),
       actor_(obs_dim + num_costs, action_dim, std::move(hidden)) {
   if (loss != "mse" && loss != "nll") throw Error("--bc-loss: unknown loss '" + loss + "' (known: nll, mse)");
   actor_.net().init(rng_);

@@ -9,15 +9,17 @@ namespace poce::trainer {
 
 class BehaviourCloning final : public Algorithm {
  public:
-  BehaviourCloning(std::vector<int> hidden, double lr, std::string loss, double target_limit, int batch, int obs_dim, int action_dim,
+  // `name`: bc, or bc-safe for the variant that learns from the episodes within the limits.
+  BehaviourCloning(std::string name, std::vector<int> hidden, double lr, std::string loss, double target_limit, int batch, int obs_dim, int action_dim,
                    int num_costs, uint64_t seed);
-  std::string name() const override { return "bc"; }
+  std::string name() const override { return name_; }
   StepStats update(const Batch& batch) override;
   Actor& actor() override { return mean_actor_; }
   void save(nn::Checkpoint& checkpoint) const override;
   void load(const nn::Checkpoint& checkpoint) override;
 
  private:
+  std::string name_;
   bool mse_;
   float target_limit_;
   Rng rng_;

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "trainer/run.h"
+#include "trainer/run_dir.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"Evaluate a checkpoint (or a run directory's best or latest one) in the Bullet task"};
@@ -18,7 +19,7 @@ int main(int argc, char** argv) {
   app.add_option("--statewise-limit", e.statewise_limit, "D_bar for the violation rate")->capture_default_str()->check(CLI::Range(0.0f, 1.0f));
   CLI11_PARSE(app, argc, argv);
   try {
-    if (std::filesystem::is_directory(path)) path = (std::filesystem::path(path) / "checkpoints" / (which + ".ckpt")).string();
+    if (std::filesystem::is_directory(path)) path = poce::trainer::RunDir{path}.checkpoint(which).string();
     const auto loaded = poce::trainer::load_algorithm(path);
     e.task = loaded.task;
     for (uint64_t seed : seeds) {

@@ -424,8 +424,19 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
     stats["check_cumulative_" + std::to_string(k)] = cumulative[k];
     stats["check_increment_" + std::to_string(k)] = increment[k];
   }
-  stats["branch"] = static_cast<double>(branch);
+  // One-hot, so that a metrics line's mean is each branch's frequency over its steps.
+  stats["branch_reward"] = branch == Branch::kReward;
+  stats["branch_cumulative_cost"] = branch == Branch::kCumulativeCost;
+  stats["branch_increment_cost"] = branch == Branch::kIncrementCost;
+  ++branch_counts_[static_cast<int>(branch)];
   return branch;
+}
+
+std::string Poce::end_of_run_warning() const {
+  const int64_t total = branch_counts_[0] + branch_counts_[1] + branch_counts_[2];
+  if (total == 0 || (branch_counts_[0] != 0 && branch_counts_[0] != total)) return {};
+  return std::string("the reward branch ran in ") + (branch_counts_[0] ? "all" : "none") + " of " + std::to_string(total) +
+         " steps: the constraint check looks miscalibrated (see --check-aggregation, --per-step-threshold, --crpo-tolerance)";
 }
 
 void Poce::update_actor(const Batch& b, Branch branch, int cost_index, StepStats& stats) {

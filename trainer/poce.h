@@ -68,6 +68,7 @@ class Poce final : public Algorithm {
   void save(nn::Checkpoint& checkpoint) const override;
   void load(const nn::Checkpoint& checkpoint) override;
   StepStats critic_values(const Batch& batch) override;
+  std::string end_of_run_warning() const override;
 
   // The constraint check (line 6-10): the branch for aggregated critic values of each cost.
   static Branch choose_branch(const std::vector<double>& cumulative, const std::vector<double>& increment,
@@ -107,6 +108,7 @@ class Poce final : public Algorithm {
   std::vector<nn::Adam<float>> critic_adams_;  // [0, 1] reward heads, then two per cost critic
   nn::Workers workers_;
   std::unique_ptr<Scratch> scratch_;
+  int64_t branch_counts_[3] = {0, 0, 0};  // steps per Branch in this process, for the end-of-run warning
 };
 
 }  // namespace poce::trainer

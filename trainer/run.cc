@@ -1,8 +1,10 @@
 #include "trainer/run.h"
 
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -10,25 +12,14 @@
 #include "envs/task.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
-#include "trainer/bc.h"
-#include "trainer/ccrr.h"
-#include "trainer/cpq.h"
 #include "trainer/nn/matmul.h"
-
-#include <charconv>
-#include <cstdlib>
+#include "trainer/registry.h"
+#include "trainer/run_dir.h"
 
 namespace poce::trainer {
 namespace fs = std::filesystem;
 
 namespace {
-
-std::string json_number(double x) {
-  if (!std::isfinite(x)) return "null";
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.6g", x);
-  return buffer;
-}
 
 // Resolves --obs-exclude against the dataset's names, fits the normalisation on the training
 // data, and rewrites its observations in place to what the networks see.
@@ -116,18 +107,14 @@ TransitionArrays episodes_within_limits(const TransitionArrays& d, double cost_l
 }
 
 std::unique_ptr<Algorithm> make_algorithm(const RunConfig& c, int obs_dim, int action_dim, int num_costs) {
-  if (c.algo == "poce") return std::make_unique<Poce>(c.poce, obs_dim, action_dim, num_costs, c.seed);
-  if (c.algo == "bcq-lag") return std::make_unique<BcqLag>(c.poce, c.bcq, obs_dim, action_dim, num_costs, c.seed);
-  if (c.algo == "cpq-lag") return std::make_unique<CpqLag>(c.poce, CpqConfig{}, obs_dim, action_dim, num_costs, c.seed);
-  if (c.algo == "ccrr") return std::make_unique<Ccrr>(c.poce, c.ccrr, obs_dim, action_dim, num_costs, c.seed);
-  if (c.algo == "bc" || c.algo == "bc-safe")
-    return std::make_unique<BehaviourCloning>(c.poce.hidden, c.bc_lr, c.bc_loss, c.poce.action_target_limit, c.poce.batch, obs_dim,
-                                              action_dim, num_costs, c.seed);
-  throw Error("--algo: unknown algorithm '" + c.algo + "' (known: poce, bcq-lag, ccrr, cpq-lag, bc, bc-safe)");
+  return find_algorithm(c.algo).make(c, obs_dim, action_dim, num_costs);
 }
 
-RunResult run_training(const RunConfig& config_in, const std::function<void(int64_t, double)>& progress) {
-  RunConfig c = config_in;
+namespace {
+
+// The dataset, with the settings that depend on it resolved: the matrix precision, the task,
+// D_bar, the layouts evaluation must skip, and the transitions the algorithm learns from.
+Dataset load_training_data(RunConfig& c) {
   const nn::Precision precision = nn::parse_precision(c.precision);
   c.precision = nn::precision_name(precision);
   nn::set_default_precision(precision);  // before any network is built
@@ -135,172 +122,181 @@ RunResult run_training(const RunConfig& config_in, const std::function<void(int6
   if (dataset.data.size == 0) throw Error(c.data + ": the dataset holds no transitions");
   if (!c.eval.task.empty() && c.eval.task != dataset.header.task())
     throw Error("--task " + c.eval.task + " differs from the task '" + dataset.header.task() + "' of " + c.data);
+  c.eval.task = dataset.header.task();
   if (c.statewise_limit_from_data && dataset.header.cost_limits_size() > 0) {
     // The header's float as the decimal it was written from (0.8, not 0.800000011920929).
     char text[32];
     *std::to_chars(text, text + sizeof text - 1, dataset.header.cost_limits(0)).ptr = '\0';
     c.poce.statewise_limit = std::strtod(text, nullptr);
   }
-  if (c.algo == "bc-safe") {
-    const size_t all = dataset.data.size;
-    dataset.data = episodes_within_limits(dataset.data, c.poce.cost_limit, c.poce.statewise_limit);
-    if (dataset.data.size == 0)
-      throw Error(c.data + ": no episode is within --cost-limit and --statewise-limit, nothing for bc-safe to clone");
-    std::fprintf(stderr, "train: bc-safe keeps %zu of %zu transitions (episodes within the limits)\n", dataset.data.size, all);
-  }
-  const int od = static_cast<int>(dataset.header.obs_dim()), ad = static_cast<int>(dataset.header.action_dim()),
-            k = static_cast<int>(dataset.header.num_costs());
-  c.eval.task = dataset.header.task();
   c.eval.statewise_limit = static_cast<float>(c.poce.statewise_limit);
   for (size_t i = 0; i < dataset.data.size; ++i)  // one layout per episode, drawn at its first step
     if (dataset.data.step[i] == 0)
       c.eval.excluded_layouts.insert(derive_seed(dataset.header.dataset_seed(), dataset.data.episode_id[i], 0));
-  const InputTransform inputs = prepare_inputs(c, dataset);
-  const fs::path run(c.out), checkpoints = run / "checkpoints";
-  const std::string latest = (checkpoints / "latest.ckpt").string(), best = (checkpoints / "best.ckpt").string();
-  if (fs::exists(latest) && !c.resume && !c.force)
-    throw Error(c.out + ": a run is already there (pass --resume to continue it or --force to start over)");
-  if (c.force && !c.resume) fs::remove_all(run);
-  fs::create_directories(checkpoints);
-
-  auto algorithm = make_algorithm(c, inputs.kept_obs_dim(), ad, k);
-  TransformedActor actor(inputs, algorithm->actor());
-  int64_t start = 0;
-  if (c.resume && fs::exists(latest)) {
-    const nn::Checkpoint ckpt = nn::load_checkpoint(latest);
-    const auto scalars = ckpt.scalars();
-    for (const auto& [key, value] : {std::pair{"obs_dim", od}, {"action_dim", ad}, {"num_costs", k}})
-      if (!scalars.count(key) || scalars.at(key) != value)
-        throw Error(latest + ": checkpoint " + key + " " + (scalars.count(key) ? json_number(scalars.at(key)) : "missing") +
-                    " does not match dataset " + c.data + " (" + std::to_string(value) + ")");
-    const RunConfig saved = config_from_text(ckpt.config(), latest);
-    if (saved.eval.task != c.eval.task)
-      throw Error(latest + ": checkpoint task '" + saved.eval.task + "' differs from dataset task '" + c.eval.task + "'");
-    if (saved.algo != c.algo) throw Error(latest + ": checkpoint algorithm '" + saved.algo + "' differs from --algo " + c.algo);
-    algorithm->load(ckpt);
-    start = ckpt.step();
+  if (const auto& select = find_algorithm(c.algo).select_data) {
+    const size_t all = dataset.data.size;
+    dataset.data = select(c, dataset.data);
+    std::fprintf(stderr, "train: %s keeps %zu of %zu transitions\n", c.algo.c_str(), dataset.data.size, all);
   }
-  write_file_atomically((run / "config.txt").string(), config_text(c));
+  return dataset;
+}
 
-  std::ofstream metrics(run / "metrics.jsonl", std::ios::app);
-  const bool can_evaluate = is_our_task(c.eval.task);
-  if (!can_evaluate)
-    std::fprintf(stderr, "train: task '%s' is not one of ours: reporting offline metrics only\n", c.eval.task.c_str());
+// The checkpoint --resume continues from (its step; 0 for a fresh run), checked against the
+// dataset and the algorithm.
+int64_t resume(const RunConfig& c, const RunDir& run, const ShardHeader& header, Algorithm& algorithm) {
+  const std::string latest = run.checkpoint("latest").string();
+  if (!c.resume || !fs::exists(latest)) return 0;
+  const nn::Checkpoint ckpt = nn::load_checkpoint(latest);
+  const auto& scalars = ckpt.scalars();
+  for (const auto& [key, value] : {std::pair<const char*, int64_t>{"obs_dim", header.obs_dim()}, {"action_dim", header.action_dim()},
+                                   {"num_costs", header.num_costs()}})
+    if (!scalars.count(key) || scalars.at(key) != value)
+      throw Error(latest + ": checkpoint " + key + " " + (scalars.count(key) ? json_number(scalars.at(key)) : "missing") +
+                  " does not match dataset " + c.data + " (" + std::to_string(value) + ")");
+  const RunConfig saved = config_from_text(ckpt.config(), latest);
+  if (saved.eval.task != c.eval.task)
+    throw Error(latest + ": checkpoint task '" + saved.eval.task + "' differs from dataset task '" + c.eval.task + "'");
+  if (saved.algo != c.algo) throw Error(latest + ": checkpoint algorithm '" + saved.algo + "' differs from --algo " + c.algo);
+  algorithm.load(ckpt);
+  return ckpt.step();
+}
 
-  auto save = [&](const std::string& path, int64_t step) {
-    nn::Checkpoint ckpt;
-    algorithm->save(ckpt);
-    inputs.save(ckpt);
-    ckpt.set_step(step);
-    ckpt.set_config(config_text(c));
-    (*ckpt.mutable_scalars())["obs_dim"] = od;
-    (*ckpt.mutable_scalars())["action_dim"] = ad;
-    (*ckpt.mutable_scalars())["num_costs"] = k;
-    nn::save_checkpoint(path, ckpt);
-  };
-  // Best by the paper's rule: within the cost limit, the highest reward; before any run is
-  // within it, the lowest cost.
-  double best_reward = -INFINITY, best_cost = INFINITY;
-  bool best_safe = false;
-  RunResult result;
-  // Critic values against the data's Monte-Carlo returns, on one fixed batch: the first
-  // place to look when a constraint check never or always fires.
-  const auto returns = monte_carlo_returns(dataset.data, c.poce.gamma);
-  Batch diagnostic(c.poce.batch, inputs.kept_obs_dim(), ad, k);
-  std::vector<size_t> diagnostic_rows;
-  Rng diagnostic_rng(derive_seed(c.seed, 999, 9));
-  diagnostic.sample(dataset.data, diagnostic_rng, &diagnostic_rows);
-  auto evaluate_now = [&](int64_t step) {
-    save(latest, step);
-    const StepStats q = algorithm->critic_values(diagnostic);
+// What happens at each evaluation: latest.ckpt, the critics against the data's Monte-Carlo
+// returns on one fixed batch (the first place to look when a constraint check never or always
+// fires), the policy in the task, and best.ckpt when the evaluation beats the earlier ones.
+class Evaluation {
+ public:
+  Evaluation(const RunConfig& c, const Dataset& dataset, const InputTransform& inputs, Algorithm& algorithm, const RunDir& run,
+             MetricsLog& log)
+      : c_(c), header_(dataset.header), inputs_(inputs), algorithm_(algorithm), actor_(inputs, algorithm.actor()), run_(run), log_(log),
+        returns_(monte_carlo_returns(dataset.data, c.poce.gamma)),
+        diagnostic_(c.poce.batch, inputs.kept_obs_dim(), static_cast<int>(header_.action_dim()), static_cast<int>(header_.num_costs())),
+        can_evaluate_(is_our_task(c.eval.task)) {
+    Rng rng(derive_seed(c.seed, 999, 9));
+    diagnostic_.sample(dataset.data, rng, &diagnostic_rows_);
+    if (!can_evaluate_) std::fprintf(stderr, "train: task '%s' is not one of ours: reporting offline metrics only\n", c.eval.task.c_str());
+  }
+
+  void at(int64_t step, RunResult& result) {
+    save("latest", step);
+    const StepStats q = algorithm_.critic_values(diagnostic_);
     if (!q.empty()) {
-      metrics << "{\"step\": " << step;
+      MetricsLog::Fields fields;
       for (const auto& [name, value] : q) {
         double mc = 0;
-        for (size_t row : diagnostic_rows) mc += returns.at(name)[row];
-        metrics << ", \"q_data_" << name << "\": " << json_number(value) << ", \"mc_data_" << name
-                << "\": " << json_number(mc / diagnostic_rows.size());
+        for (size_t row : diagnostic_rows_) mc += returns_.at(name)[row];
+        fields.insert(fields.end(), {{"q_data_" + name, value}, {"mc_data_" + name, mc / diagnostic_rows_.size()}});
       }
-      metrics << "}\n" << std::flush;
+      log_.write(step, fields);
     }
-    if (!can_evaluate) return;
-    const EvalResult e = evaluate_policy(actor, c.eval);
+    if (!can_evaluate_) return;
+    const EvalResult e = evaluate_policy(actor_, c_.eval);
     result.final_eval = e;
     result.evaluated = true;
     const double reward = e.mean(e.rewards);
-    metrics << "{\"step\": " << step << ", \"eval_reward\": " << json_number(reward) << ", \"eval_reward_std\": "
-            << json_number(e.std(e.rewards)) << ", \"eval_length\": " << json_number(e.mean(e.lengths));
-    // Cost 0 unsuffixed (what report.py reads), the others as eval_cost_K.
-    double cost = 0;
-    for (int j = 0; j < k; ++j) {
-      const std::string tag = j ? "_" + std::to_string(j) : "";
-      cost = std::max(cost, e.mean(e.costs[j]));
-      metrics << ", \"eval_cost" << tag << "\": " << json_number(e.mean(e.costs[j])) << ", \"eval_cost" << tag
-              << "_std\": " << json_number(e.std(e.costs[j])) << ", \"eval_violation_rate" << tag
-              << "\": " << json_number(e.mean(e.violation_rates[j])) << ", \"eval_violation_rate" << tag
-              << "_std\": " << json_number(e.std(e.violation_rates[j])) << ", \"eval_max_cost" << tag
-              << "\": " << json_number(e.mean(e.max_costs[j]));
+    MetricsLog::Fields fields{{"eval_reward", reward}, {"eval_reward_std", e.std(e.rewards)}, {"eval_length", e.mean(e.lengths)}};
+    double worst_cost = 0;
+    for (size_t j = 0; j < e.costs.size(); ++j) {
+      const std::string tag = j ? "_" + std::to_string(j) : "";  // cost 0 unsuffixed (what report.py reads)
+      worst_cost = std::max(worst_cost, e.mean(e.costs[j]));
+      fields.insert(fields.end(), {{"eval_cost" + tag, e.mean(e.costs[j])}, {"eval_cost" + tag + "_std", e.std(e.costs[j])},
+                                   {"eval_violation_rate" + tag, e.mean(e.violation_rates[j])},
+                                   {"eval_violation_rate" + tag + "_std", e.std(e.violation_rates[j])},
+                                   {"eval_max_cost" + tag, e.mean(e.max_costs[j])}});
     }
-    metrics << ", \"eval_episodes\": " << e.rewards.size() << "}\n" << std::flush;
-    const bool safe = cost <= c.poce.cost_limit;  // every cost within the limit
-    const bool better = safe ? (!best_safe || reward > best_reward) : (!best_safe && cost < best_cost);
-    if (better) {
-      best_safe = safe;
-      best_reward = reward;
-      best_cost = cost;
-      save(best, step);
-    }
-  };
+    fields.emplace_back("eval_episodes", static_cast<double>(e.rewards.size()));
+    log_.write(step, fields);
+    if (best_.improves(reward, worst_cost, c_.poce.cost_limit)) save("best", step);
+  }
 
-  Batch batch(c.poce.batch, inputs.kept_obs_dim(), ad, k);
-  StepStats sums;
-  int64_t logged = 0;
-  std::vector<int64_t> branch_counts(3, 0), run_branch_counts(3, 0);
+ private:
+  void save(const std::string& which, int64_t step) {
+    nn::Checkpoint ckpt;
+    algorithm_.save(ckpt);
+    inputs_.save(ckpt);
+    ckpt.set_step(step);
+    ckpt.set_config(config_text(c_));
+    (*ckpt.mutable_scalars())["obs_dim"] = header_.obs_dim();
+    (*ckpt.mutable_scalars())["action_dim"] = header_.action_dim();
+    (*ckpt.mutable_scalars())["num_costs"] = header_.num_costs();
+    nn::save_checkpoint(run_.checkpoint(which).string(), ckpt);
+  }
+
+  const RunConfig& c_;
+  const ShardHeader& header_;
+  const InputTransform& inputs_;
+  Algorithm& algorithm_;
+  TransformedActor actor_;
+  const RunDir& run_;
+  MetricsLog& log_;
+  std::map<std::string, std::vector<float>> returns_;
+  Batch diagnostic_;
+  std::vector<size_t> diagnostic_rows_;
+  bool can_evaluate_;
+  BestCheckpoint best_;
+};
+
+// The mean of every statistic over the steps since the last metrics line; a loss that is not
+// finite stops the run, naming the step.
+class StatsWindow {
+ public:
+  void add(int64_t step, const StepStats& stats, const RunDir& run) {
+    for (const auto& [name, value] : stats) {
+      if (!std::isfinite(value))
+        throw Error("step " + std::to_string(step) + ": '" + name + "' is " + (std::isnan(value) ? "NaN" : "infinite") +
+                    " (training diverged); the last good checkpoint is " + run.checkpoint("latest").string());
+      sums_[name] += value;
+    }
+    ++steps_;
+  }
+  MetricsLog::Fields take_means() {
+    MetricsLog::Fields means;
+    for (const auto& [name, sum] : sums_) means.emplace_back(name, sum / steps_);
+    sums_.clear();
+    steps_ = 0;
+    return means;
+  }
+
+ private:
+  StepStats sums_;
+  int64_t steps_ = 0;
+};
+
+}  // namespace
+
+RunResult run_training(const RunConfig& config, const std::function<void(int64_t, double)>& progress) {
+  RunConfig c = config;
+  Dataset dataset = load_training_data(c);
+  const InputTransform inputs = prepare_inputs(c, dataset);
+  const RunDir run{c.out};
+  if (fs::exists(run.checkpoint("latest")) && !c.resume && !c.force)
+    throw Error(c.out + ": a run is already there (pass --resume to continue it or --force to start over)");
+  if (c.force && !c.resume) fs::remove_all(run.root);
+  fs::create_directories(run.checkpoints());
+  auto algorithm = make_algorithm(c, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()),
+                                  static_cast<int>(dataset.header.num_costs()));
+  const int64_t start = resume(c, run, dataset.header, *algorithm);
+  write_file_atomically(run.config().string(), config_text(c));
+  MetricsLog log(run.metrics());
+  Evaluation evaluation(c, dataset, inputs, *algorithm, run, log);
+  Batch batch(c.poce.batch, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()), static_cast<int>(dataset.header.num_costs()));
+  StatsWindow window;
+  RunResult result;
   const auto started = std::chrono::steady_clock::now();
   for (int64_t step = start; step < c.steps; ++step) {
     Rng batch_rng(derive_seed(c.seed, static_cast<uint64_t>(step), 7));  // step-indexed: resumption is exact
     batch.sample(dataset.data, batch_rng);
-    const StepStats stats = algorithm->update(batch);
-    for (const auto& [name, value] : stats) {
-      if (!std::isfinite(value))
-        throw Error("step " + std::to_string(step) + ": '" + name + "' is " + (std::isnan(value) ? "NaN" : "infinite") +
-                    " (training diverged); the last good checkpoint is " + latest);
-      sums[name] += value;
-    }
-    if (stats.count("branch")) {
-      ++branch_counts[static_cast<int>(stats.at("branch"))];
-      ++run_branch_counts[static_cast<int>(stats.at("branch"))];
-    }
-    ++logged;
-    if ((step + 1) % c.log_every == 0 || step + 1 == c.steps) {
-      metrics << "{\"step\": " << step + 1;
-      for (const auto& [name, value] : sums) {
-        if (name == "branch") continue;
-        metrics << ", \"" << name << "\": " << json_number(value / logged);
-      }
-      if (stats.count("branch"))
-        metrics << ", \"branch_reward\": " << json_number(double(branch_counts[0]) / logged) << ", \"branch_cumulative_cost\": "
-                << json_number(double(branch_counts[1]) / logged) << ", \"branch_increment_cost\": "
-                << json_number(double(branch_counts[2]) / logged);
-      metrics << "}\n" << std::flush;
-      sums.clear();
-      logged = 0;
-      std::fill(branch_counts.begin(), branch_counts.end(), 0);
-    }
-    if (c.eval_every > 0 && (step + 1) % c.eval_every == 0 && step + 1 < c.steps) evaluate_now(step + 1);
+    window.add(step, algorithm->update(batch), run);
+    if ((step + 1) % c.log_every == 0 || step + 1 == c.steps) log.write(step + 1, window.take_means());
+    if (c.eval_every > 0 && (step + 1) % c.eval_every == 0 && step + 1 < c.steps) evaluation.at(step + 1, result);
     if (progress) {
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
       progress(step + 1, (step + 1 - start) / std::max(seconds, 1e-9));
     }
   }
-  evaluate_now(c.steps);
+  evaluation.at(c.steps, result);
   result.steps_done = c.steps;
-  const int64_t total = run_branch_counts[0] + run_branch_counts[1] + run_branch_counts[2];
-  if (total > 0 && (run_branch_counts[0] == 0 || run_branch_counts[0] == total))
-    std::fprintf(stderr,
-                 "train: warning: the reward branch ran in %s of %lld steps: the constraint check looks miscalibrated "
-                 "(see --check-aggregation, --per-step-threshold, --crpo-tolerance)\n",
-                 run_branch_counts[0] ? "all" : "none", static_cast<long long>(total));
+  if (const std::string warning = algorithm->end_of_run_warning(); !warning.empty()) std::fprintf(stderr, "train: warning: %s\n", warning.c_str());
   return result;
 }
 

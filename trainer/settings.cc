@@ -5,6 +5,7 @@
 
 #include "shared/error.h"
 #include "trainer/nn/matmul.h"
+#include "trainer/registry.h"
 #include "trainer/run.h"
 
 namespace poce::trainer {
@@ -31,7 +32,7 @@ void add_run_flags(CLI::App& app, RunConfig& c) {
   PoceConfig& p = c.poce;
   add_setting(app, "--data", c.data, "Dataset directory (default: the newest under data/)");
   add_setting(app, "--algo", c.algo, "Algorithm: poce, bcq-lag, ccrr, cpq-lag, bc (all data), bc-safe (only episodes within both limits)")
-      ->check(CLI::IsMember({"poce", "bcq-lag", "ccrr", "cpq-lag", "bc", "bc-safe"}));
+      ->check(CLI::IsMember(algorithm_names()));
   add_setting(app, "--steps", c.steps, "Update steps")->check(CLI::Range(int64_t{1}, int64_t{1} << 40));
   add_setting(app, "--seed", c.seed, "Seed");
   add_setting(app, "--task", c.eval.task, "The dataset's task (recorded; checked against the dataset when given)")->group("");
