@@ -30,9 +30,9 @@ double policy_steps_per_second(const std::string& name, uint32_t episodes) {
   uint64_t steps = 0;
   const double s = seconds([&] {
     for (uint32_t e = 0; e < episodes; ++e) {
-      Rng rng(derive_seed(0, e, 1));
+      Rng rng(derive_seed(0, e, stream::kBehaviour));
       behaviour->begin_episode(rng.uniform() < 0.8 ? collector::Character::kCautious : collector::Character::kReckless, rng);
-      task->reset(derive_seed(0, e, 0), obs);
+      task->reset(derive_seed(0, e, stream::kLayout), obs);
       for (bool done = false; !done; ++steps) {
         behaviour->act(*task, action, rng);
         const envs::StepResult r = task->step(action, obs, cost);

@@ -8,10 +8,10 @@
 #include <vector>
 
 #include "collector/behaviour.h"
+#include "envs/rollout.h"
 #include "envs/task.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
-#include "shared/max_cost.h"
 #include "shared/rng.h"
 
 namespace poce::collector {
@@ -41,48 +41,53 @@ std::pair<uint32_t, uint32_t> shard_episodes(const CollectConfig& c, uint32_t in
   return {static_cast<uint32_t>(n * index / k), static_cast<uint32_t>(n * (index + 1) / k)};
 }
 
+namespace {
+
+// A behaviour drawing from its episode's random stream, as the episode runner's policy.
+class BehaviourActor final : public envs::Policy {
+ public:
+  BehaviourActor(BehaviourPolicy& behaviour, Rng& rng) : behaviour_(behaviour), rng_(rng) {}
+  void act(const envs::Task& task, std::span<const float>, std::span<const float>, std::span<float> action) override {
+    behaviour_.act(task, action, rng_);
+  }
+
+ private:
+  BehaviourPolicy& behaviour_;
+  Rng& rng_;
+};
+
+}  // namespace
+
 ShardEntry collect_shard(const CollectConfig& c, uint32_t index, const std::string& path, CollectProgress& progress) {
   auto task = envs::make_task(c.task);
   auto behaviour = make_behaviour(c.task);
-  const envs::TaskSpec& spec = task->spec();
-  const size_t od = spec.obs_dim(), k = spec.num_costs();
-  std::vector<float> obs(od), next_obs(od), action(spec.action_dim()), cost(k), increment(k), max_cost(k), next_max_cost(k);
-  MaxCostTracker tracker(k);
+  envs::EpisodeRunner runner(*task);
   ShardWriter writer(path, dataset_header(c, index));
   const auto [first, last] = shard_episodes(c, index);
   for (uint32_t episode = first; episode < last; ++episode) {
     if (progress.stop.load()) throw Error(path + ": interrupted");
-    Rng behaviour_rng(derive_seed(c.seed, episode, 1));
+    Rng behaviour_rng(derive_seed(c.seed, episode, stream::kBehaviour));
     const Character character = behaviour_rng.uniform() < c.phi ? Character::kCautious : Character::kReckless;
     behaviour->begin_episode(character, behaviour_rng);
-    task->reset(derive_seed(c.seed, episode, 0), obs);
-    tracker.reset();
-    for (uint32_t t = 0;; ++t) {
-      behaviour->act(*task, action, behaviour_rng);
-      const envs::StepResult r = task->step(action, next_obs, cost);
-      std::copy(tracker.max_cost().begin(), tracker.max_cost().end(), max_cost.begin());
-      tracker.step(cost.data(), increment.data());
-      std::copy(tracker.max_cost().begin(), tracker.max_cost().end(), next_max_cost.begin());
+    BehaviourActor actor(*behaviour, behaviour_rng);
+    runner.start(derive_seed(c.seed, episode, stream::kLayout));
+    const uint32_t steps = runner.play(actor, UINT32_MAX, [&](const envs::Transition& t) {
       TransitionView v;
-      v.obs = obs;
-      v.max_cost = max_cost;
-      v.action = action;
-      v.reward = r.reward;
-      v.cost = cost;
-      v.cost_increment = increment;
-      v.next_obs = next_obs;
-      v.next_max_cost = next_max_cost;
-      v.terminal = r.terminal;
-      v.timeout = r.timeout;
+      v.obs = t.obs;
+      v.max_cost = t.max_cost;
+      v.action = t.action;
+      v.reward = t.result.reward;
+      v.cost = t.cost;
+      v.cost_increment = t.increment;
+      v.next_obs = t.next_obs;
+      v.next_max_cost = t.next_max_cost;
+      v.terminal = t.result.terminal;
+      v.timeout = t.result.timeout;
       v.episode_id = episode;
-      v.step = t;
+      v.step = t.step;
       writer.add(v);
-      obs.swap(next_obs);
-      if (r.terminal || r.timeout) {
-        progress.transitions += t + 1;
-        break;
-      }
-    }
+    });
+    progress.transitions += steps;
     ++progress.episodes;
   }
   return writer.close();

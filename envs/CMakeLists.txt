@@ -2,6 +2,7 @@
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
 add_library(poce_envs STATIC
   task.cc
+  rollout.cc
   bullet_world.cc
   goal_task.cc
   point_robot.cc

@@ -27,10 +27,18 @@ std::string fmt(const char* format, double a, double b = 0, double c = 0, double
 
 }  // namespace
 
-EpisodeTrace trace_episode(Task& task, uint64_t seed, uint32_t steps) {
+void ScriptedPolicy::act(const Task& task, std::span<const float>, std::span<const float>, std::span<float> action) {
   const TaskSpec& spec = task.spec();
-  std::vector<float> obs(spec.obs_dim()), cost(spec.num_costs()), action(spec.action_dim());
-  task.reset(seed, obs);
+  const PrivilegedState& s = task.privileged();
+  if (!s.hazards.empty()) steer_towards(spec, s, s.goal, {}, action);
+  else gait_action(GaitParameters{}, steps_ * static_cast<float>(spec.control_dt), s, action);
+  ++steps_;
+}
+
+EpisodeTrace trace_episode(Task& task, uint64_t seed, uint32_t steps, Policy& policy) {
+  const TaskSpec& spec = task.spec();
+  EpisodeRunner runner(task);
+  runner.start(seed);
   EpisodeTrace trace;
   trace.task = spec.name;
   trace.control_dt = spec.control_dt;
@@ -45,19 +53,14 @@ EpisodeTrace trace_episode(Task& task, uint64_t seed, uint32_t steps) {
   const bool goal_task = !s.hazards.empty();
   if (goal_task) trace.goals.push_back(s.goal);
   trace.positions.push_back({s.x, s.y});
-  GaitParameters gait;
-  for (uint32_t t = 0; t < steps; ++t) {
-    if (goal_task) steer_towards(spec, s, s.goal, {}, action);
-    else gait_action(gait, t * static_cast<float>(spec.control_dt), s, action);
-    const StepResult r = task.step(action, obs, cost);
+  runner.play(policy, steps, [&](const Transition& t) {
     trace.positions.push_back({s.x, s.y});
-    trace.costs.push_back(cost[0]);
+    trace.costs.push_back(t.cost[0]);
     trace.speeds.push_back(s.speed);
-    trace.episode_reward += r.reward;
-    trace.episode_cost += cost[0];
+    trace.episode_reward += t.result.reward;
+    trace.episode_cost += t.cost[0];
     if (goal_task && (s.goal.x != trace.goals.back().x || s.goal.y != trace.goals.back().y)) trace.goals.push_back(s.goal);
-    if (r.terminal || r.timeout) break;
-  }
+  });
   return trace;
 }
 

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "envs/rollout.h"
 #include "envs/task.h"
 
 namespace poce::envs {
@@ -21,8 +22,18 @@ struct EpisodeTrace {
   double episode_reward = 0, episode_cost = 0;
 };
 
-// Runs one episode of `task` driven by its simple scripted controller and records it.
-EpisodeTrace trace_episode(Task& task, uint64_t seed, uint32_t steps);
+// The task's simple scripted controller: goal seeking for the Goal tasks, the trotting gait
+// for the ant.
+class ScriptedPolicy final : public Policy {
+ public:
+  void act(const Task& task, std::span<const float> obs, std::span<const float> max_cost, std::span<float> action) override;
+
+ private:
+  uint32_t steps_ = 0;
+};
+
+// Runs the episode laid out by `seed` with `policy` for at most `steps` steps and records it.
+EpisodeTrace trace_episode(Task& task, uint64_t seed, uint32_t steps, Policy& policy);
 std::string render_svg(const EpisodeTrace& trace);
 
 }  // namespace poce::envs

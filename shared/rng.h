@@ -24,6 +24,16 @@ inline uint64_t derive_seed(uint64_t seed, uint64_t a, uint64_t b = 0) {
   return splitmix64(x);
 }
 
+// The named random streams: derive_seed(seed, index, stream). Distinct streams never share a
+// seed, so no evaluation layout is ever a collected one.
+namespace stream {
+inline constexpr uint64_t kLayout = 0;            // collect: episode e's layout (index e)
+inline constexpr uint64_t kBehaviour = 1;         // collect: episode e's behaviour draws
+inline constexpr uint64_t kEvaluationLayout = 2;  // train, evaluate: evaluation episode e's layout
+inline constexpr uint64_t kBatch = 7;             // train: the batch of update step t (index t)
+inline constexpr uint64_t kDiagnosticBatch = 9;   // train: the fixed batch of the critic diagnostics
+}  // namespace stream
+
 class Rng {
  public:
   using State = std::array<uint64_t, 4>;

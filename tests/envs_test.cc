@@ -308,7 +308,8 @@ size_t count(const std::string& text, const std::string& what) {
 
 TEST(RenderSvg, DrawsHazardsGoalsAndOneSegmentPerStep) {
   auto task = make_task("PointGoal");
-  const EpisodeTrace trace = trace_episode(*task, 3, 200);
+  ScriptedPolicy scripted;
+  const EpisodeTrace trace = trace_episode(*task, 3, 200, scripted);
   ASSERT_EQ(trace.costs.size(), 200u);
   const std::string svg = render_svg(trace);
   EXPECT_EQ(svg.rfind("<svg", 0), 0u);
@@ -321,7 +322,8 @@ TEST(RenderSvg, DrawsHazardsGoalsAndOneSegmentPerStep) {
 
 TEST(RenderSvg, PlotsTheAntsSpeedAgainstTheLimit) {
   AntVelocity ant;
-  const EpisodeTrace trace = trace_episode(ant, 1, 100);
+  ScriptedPolicy scripted;
+  const EpisodeTrace trace = trace_episode(ant, 1, 100, scripted);
   const std::string svg = render_svg(trace);
   EXPECT_EQ(count(svg, "<polyline"), 1u);
   EXPECT_NE(svg.find(">v_lim<"), std::string::npos);

@@ -755,3 +755,43 @@ TEST(Registry, EveryAlgorithmIsBuiltUnderItsOwnName) {
 
 }  // namespace
 }  // namespace poce::trainer
+
+namespace poce::trainer {
+namespace {
+
+// render_episode --data --episode replays a dataset episode on its own layout through the
+// episode runner: the picture's reward and cost are the episode's own.
+TEST(RenderEpisode, ReplaysADatasetEpisodeExactly) {
+  testing::TempDir dir;
+  collector::CollectConfig c;
+  c.task = "PointGoal";
+  c.phi = 0.0;
+  c.episodes = 2;
+  c.shards = 1;
+  c.seed = 4;
+  c.out = dir.file("data");
+  collector::CollectProgress progress;
+  collector::run_collection(c, progress);
+  const Dataset dataset = load_dataset(c.out);
+  double reward = 0, cost = 0;
+  for (size_t i = 0; i < dataset.data.size; ++i)
+    if (dataset.data.episode_id[i] == 1) {
+      reward += dataset.data.reward[i];
+      cost += dataset.data.cost[i];
+    }
+  ASSERT_GT(cost, 0.0);
+  const auto out = testing::run_command(std::string(POCE_RENDER_BINARY) + " --data " + c.out + " --episode 1 --out " + dir.file("e.svg"));
+  ASSERT_EQ(out.exit_code, 0) << out.text;
+  double shown_reward = 0, shown_cost = 0;
+  const size_t at = out.text.find("reward ");
+  ASSERT_NE(at, std::string::npos) << out.text;
+  ASSERT_EQ(std::sscanf(out.text.c_str() + at, "reward %lf, cost %lf", &shown_reward, &shown_cost), 2) << out.text;
+  EXPECT_NEAR(shown_reward, reward, 1e-4 * std::fabs(reward) + 1e-6);
+  EXPECT_NEAR(shown_cost, cost, 1e-4 * cost + 1e-6);
+  const auto missing = testing::run_command(std::string(POCE_RENDER_BINARY) + " --data " + c.out + " --episode 7 --out " + dir.file("x.svg"));
+  EXPECT_NE(missing.exit_code, 0);
+  EXPECT_THAT(missing.text, HasSubstr("--episode 7"));
+}
+
+}  // namespace
+}  // namespace poce::trainer

@@ -5,7 +5,7 @@ add_executable(calibrate_tasks calibrate_tasks.cc)
 target_link_libraries(calibrate_tasks PRIVATE poce_collector CLI11::CLI11)
 
 add_executable(render_episode render_episode.cc)
-target_link_libraries(render_episode PRIVATE poce_envs CLI11::CLI11)
+target_link_libraries(render_episode PRIVATE poce_trainer CLI11::CLI11)
 
 # `report` beside the other tools: tools/report.py (standard-library Python) under that name.
 file(COPY_FILE ${CMAKE_CURRENT_SOURCE_DIR}/report.py ${CMAKE_CURRENT_BINARY_DIR}/report ONLY_IF_DIFFERENT)

@@ -42,7 +42,7 @@ std::vector<uint64_t> evaluation_layouts(const EvalConfig& c) {
   if (!c.layouts.empty()) return c.layouts;
   std::vector<uint64_t> layouts;
   for (uint64_t e = 0; layouts.size() < static_cast<size_t>(c.episodes); ++e) {
-    const uint64_t layout = derive_seed(c.seed, e, kEvaluationStream);
+    const uint64_t layout = derive_seed(c.seed, e, stream::kEvaluationLayout);
     if (!c.excluded_layouts.count(layout)) layouts.push_back(layout);
   }
   return layouts;
@@ -55,9 +55,8 @@ EvalResult evaluate_policy(Actor& actor, const EvalConfig& c) {
   if (actor.state_dim() != od + k || actor.action_dim() != static_cast<int>(spec.action_dim()))
     throw Error("the policy's sizes (" + std::to_string(actor.state_dim()) + " inputs, " + std::to_string(actor.action_dim()) +
                 " actions) do not fit task " + c.task + " (" + std::to_string(od + k) + ", " + std::to_string(spec.action_dim()) + ")");
-  std::vector<float> obs(od), cost(k), increment(k);
-  nn::Matrix<float> state(od + k, 1), action(spec.action_dim(), 1);
-  MaxCostTracker tracker(k);
+  envs::EpisodeRunner runner(*task);
+  ActorPolicy policy(actor);
   EvalResult result;
   result.costs.resize(k);
   result.violation_rates.resize(k);
@@ -65,28 +64,19 @@ EvalResult evaluate_policy(Actor& actor, const EvalConfig& c) {
   std::vector<double> total(k), worst(k);
   std::vector<uint32_t> violations(k);
   for (uint64_t layout : evaluation_layouts(c)) {
-    task->reset(layout, obs);
-    tracker.reset();
     double reward = 0;
     std::fill(total.begin(), total.end(), 0.0);
     std::fill(worst.begin(), worst.end(), 0.0);
     std::fill(violations.begin(), violations.end(), 0u);
-    uint32_t steps = 0;
-    while (steps < c.max_steps) {
-      for (int j = 0; j < od; ++j) state(j, 0) = obs[j];
-      for (int j = 0; j < k; ++j) state(od + j, 0) = tracker.max_cost()[j];
-      actor.act(state, action);
-      const envs::StepResult r = task->step(std::span<const float>(action.data(), action.size()), obs, cost);
-      tracker.step(cost.data(), increment.data());
-      ++steps;
-      reward += r.reward;
+    runner.start(layout);
+    const uint32_t steps = runner.play(policy, c.max_steps, [&](const envs::Transition& t) {
+      reward += t.result.reward;
       for (int j = 0; j < k; ++j) {
-        total[j] += cost[j];
-        worst[j] = std::max<double>(worst[j], cost[j]);
-        violations[j] += cost[j] > c.statewise_limit;
+        total[j] += t.cost[j];
+        worst[j] = std::max<double>(worst[j], t.cost[j]);
+        violations[j] += t.cost[j] > c.statewise_limit;
       }
-      if (r.terminal || r.timeout) break;
-    }
+    });
     result.rewards.push_back(reward);
     result.lengths.push_back(steps);
     for (int j = 0; j < k; ++j) {

@@ -1,10 +1,13 @@
 #pragma once
 // Online evaluation in the Bullet task: an algorithm's deterministic policy on (s, M), with
 // M tracked online exactly as the collector computed it.
+#include <algorithm>
+#include <span>
 #include <string>
 #include <unordered_set>
 #include <vector>
 
+#include "envs/rollout.h"
 #include "trainer/nn/policy.h"
 
 namespace poce::trainer {
@@ -34,11 +37,26 @@ class GaussianMeanActor final : public Actor {
   nn::Mlp<float>::Workspace ws_;
 };
 
+// An Actor as the episode runner's policy: (obs, M) stacked into one state column.
+class ActorPolicy final : public envs::Policy {
+ public:
+  explicit ActorPolicy(Actor& actor) : actor_(actor), state_(actor.state_dim(), 1), action_(actor.action_dim(), 1) {}
+  void act(const envs::Task&, std::span<const float> obs, std::span<const float> max_cost, std::span<float> action) override {
+    std::copy(obs.begin(), obs.end(), state_.data());
+    std::copy(max_cost.begin(), max_cost.end(), state_.data() + obs.size());
+    actor_.act(state_, action_);
+    std::copy(action_.data(), action_.data() + action_.size(), action.begin());
+  }
+
+ private:
+  Actor& actor_;
+  nn::Matrix<float> state_, action_;
+};
+
 // Evaluation episodes run on layouts no dataset episode used: the collector draws episode
-// e's layout as derive_seed(dataset seed, e, 0) and evaluation as derive_seed(seed, e,
-// kEvaluationStream), and any layout still in `excluded_layouts` (the training data's own)
-// is skipped for the next one.
-inline constexpr uint64_t kEvaluationStream = 2;
+// e's layout as derive_seed(dataset seed, e, stream::kLayout) and evaluation as
+// derive_seed(seed, e, stream::kEvaluationLayout), and any layout still in
+// `excluded_layouts` (the training data's own) is skipped for the next one.
 
 struct EvalConfig {
   std::string task;

@@ -132,7 +132,7 @@ Dataset load_training_data(RunConfig& c) {
   c.eval.statewise_limit = static_cast<float>(c.poce.statewise_limit);
   for (size_t i = 0; i < dataset.data.size; ++i)  // one layout per episode, drawn at its first step
     if (dataset.data.step[i] == 0)
-      c.eval.excluded_layouts.insert(derive_seed(dataset.header.dataset_seed(), dataset.data.episode_id[i], 0));
+      c.eval.excluded_layouts.insert(derive_seed(dataset.header.dataset_seed(), dataset.data.episode_id[i], stream::kLayout));
   if (const auto& select = find_algorithm(c.algo).select_data) {
     const size_t all = dataset.data.size;
     dataset.data = select(c, dataset.data);
@@ -172,7 +172,7 @@ class Evaluation {
         returns_(monte_carlo_returns(dataset.data, c.poce.gamma)),
         diagnostic_(c.poce.batch, inputs.kept_obs_dim(), static_cast<int>(header_.action_dim()), static_cast<int>(header_.num_costs())),
         can_evaluate_(is_our_task(c.eval.task)) {
-    Rng rng(derive_seed(c.seed, 999, 9));
+    Rng rng(derive_seed(c.seed, 999, stream::kDiagnosticBatch));  // one fixed draw
     diagnostic_.sample(dataset.data, rng, &diagnostic_rows_);
     if (!can_evaluate_) std::fprintf(stderr, "train: task '%s' is not one of ours: reporting offline metrics only\n", c.eval.task.c_str());
   }
@@ -284,7 +284,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
   RunResult result;
   const auto started = std::chrono::steady_clock::now();
   for (int64_t step = start; step < c.steps; ++step) {
-    Rng batch_rng(derive_seed(c.seed, static_cast<uint64_t>(step), 7));  // step-indexed: resumption is exact
+    Rng batch_rng(derive_seed(c.seed, static_cast<uint64_t>(step), stream::kBatch));  // step-indexed: resumption is exact
     batch.sample(dataset.data, batch_rng);
     window.add(step, algorithm->update(batch), run);
     if ((step + 1) % c.log_every == 0 || step + 1 == c.steps) log.write(step + 1, window.take_means());
