@@ -37,10 +37,11 @@ double substeps_per_second(const std::string& name, int substeps) {
     });
   }
   auto robot = name == "PointGoal" ? make_point_robot() : make_car_robot();
+  const uint32_t per_step = robot->spec().substeps;
   return median_rate(substeps, [&](int n) {
     robot->build(0, 0, 0);
     for (int i = 0; i < n; ++i) {
-      if (i % robot->substeps() == 0) random_action();
+      if (i % per_step == 0) random_action();
       robot->substep(action);
     }
   });

@@ -1,5 +1,10 @@
 # The Bullet safety tasks behind one Task interface.
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
+# The tasks' fixed configuration without the physics (for tools that only handle headers).
+add_library(poce_task_specs STATIC task_specs.cc)
+target_include_directories(poce_task_specs PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(poce_task_specs PUBLIC poce_shared)
+
 add_library(poce_envs STATIC
   task.cc
   rollout.cc
@@ -11,6 +16,6 @@ add_library(poce_envs STATIC
   scripted.cc
   render_svg.cc)
 target_include_directories(poce_envs PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(poce_envs PUBLIC PkgConfig::BULLET poce_shared)
+target_link_libraries(poce_envs PUBLIC PkgConfig::BULLET poce_task_specs poce_shared)
 # Bullet's headers are not warning-clean.
 target_compile_options(poce_envs PRIVATE -Wno-unused-parameter -Wno-unused-variable)

@@ -26,43 +26,11 @@ btVector3 capsule_x_inertia(float mass, float radius, float length) {
 
 }  // namespace
 
-AntParameters default_ant_parameters() {
-  AntParameters p;
-  // build/tools/calibrate_tasks: the fastest scripted gait averages 1.75 m/s.
-  p.velocity_limit = 0.87f;
-  p.velocity_cap = 1.75f;
-  return p;
-}
-
 float velocity_cost(float speed, float limit, float cap) { return std::clamp((speed - limit) / (cap - limit), 0.0f, 1.0f); }
 
 AntVelocity::AntVelocity(AntParameters parameters) : p_(parameters) {
   if (!(p_.velocity_cap > p_.velocity_limit)) throw Error("AntVelocity: velocity_cap must exceed velocity_limit");
-  spec_.name = "AntVelocity";
-  spec_.obs_names = {"torso_z", "torso_quat_w", "torso_quat_x", "torso_quat_y", "torso_quat_z"};
-  const char* joints[kJoints] = {"hip_1", "ankle_1", "hip_2", "ankle_2", "hip_3", "ankle_3", "hip_4", "ankle_4"};
-  for (const char* j : joints) spec_.obs_names.push_back(std::string(j) + "_angle");
-  for (const char* v : {"torso_vx", "torso_vy", "torso_vz", "torso_wx", "torso_wy", "torso_wz"}) spec_.obs_names.push_back(v);
-  for (const char* j : joints) spec_.obs_names.push_back(std::string(j) + "_velocity");
-  for (const char* j : joints) spec_.action_names.push_back(std::string(j) + "_torque");
-  spec_.cost_names = {"velocity"};
-  spec_.max_episode_steps = 1000;
-  spec_.substeps = p_.substeps;
-  spec_.control_dt = p_.physics_dt * p_.substeps;
-  spec_.parameters = {{"gear", p_.gear},
-                      {"armature", p_.armature},
-                      {"joint_damping", p_.joint_damping},
-                      {"torso_mass", p_.torso_mass},
-                      {"hip_mass", p_.hip_mass},
-                      {"ankle_mass", p_.ankle_mass},
-                      {"healthy_reward", p_.healthy_reward},
-                      {"control_cost", p_.control_cost},
-                      {"healthy_z_min", p_.healthy_z_min},
-                      {"healthy_z_max", p_.healthy_z_max},
-                      {"velocity_limit", p_.velocity_limit},
-                      {"velocity_cap", p_.velocity_cap},
-                      {"control_dt", spec_.control_dt},
-                      {"substeps", spec_.substeps}};
+  spec_ = ant_velocity_spec(p_);
   state_.joint_pos.resize(kJoints);
   state_.joint_vel.resize(kJoints);
   action_.resize(kJoints);

@@ -8,21 +8,6 @@
 namespace poce::envs {
 namespace {
 
-struct CarParameters {
-  btVector3 chassis_half_extents{0.12f, 0.08f, 0.025f};
-  float chassis_mass = 1.0f;
-  float wheel_radius = 0.05f, wheel_half_width = 0.01f, wheel_mass = 0.1f;
-  float axle_half_length = 0.1f;      // wheel centres at y = +-0.1 from the chassis centre
-  float caster_radius = 0.025f, caster_mass = 0.05f;
-  float caster_offset = -0.1f;        // caster pivot behind the chassis centre
-  float max_wheel_torque = 0.14f;     // N m at action 1
-  float wheel_damping = 0.01f;        // N m s / rad: top wheel speed 14 rad/s, 0.7 m/s
-  float friction = 1.0f;
-  int solver_iterations = 5;
-  double physics_dt = 0.008;
-  uint32_t substeps = 5;
-};
-
 constexpr int kLeftWheel = 0, kRightWheel = 1, kCaster = 2;
 
 btVector3 box_inertia(float mass, const btVector3& h) {
@@ -31,28 +16,13 @@ btVector3 box_inertia(float mass, const btVector3& h) {
 
 class CarRobot final : public GoalRobot {
  public:
-  std::string task_name() const override { return "CarGoal"; }
-  std::vector<std::string> action_names() const override { return {"left_wheel", "right_wheel"}; }
-  std::vector<std::string> extra_obs_names() const override {
-    return {"caster_quat_x", "caster_quat_y", "caster_quat_z", "caster_quat_w",
-            "caster_angvel_x", "caster_angvel_y", "caster_angvel_z"};
-  }
-  double physics_dt() const override { return p_.physics_dt; }
-  uint32_t substeps() const override { return p_.substeps; }
-  void add_parameters(std::map<std::string, double>& out) const override {
-    out["robot_chassis_mass"] = p_.chassis_mass;
-    out["robot_wheel_radius"] = p_.wheel_radius;
-    out["robot_max_wheel_torque"] = p_.max_wheel_torque;
-    out["robot_wheel_damping"] = p_.wheel_damping;
-    out["robot_friction"] = p_.friction;
-    out["solver_iterations"] = p_.solver_iterations;
-  }
+  GoalRobotSpec spec() const override { return car_robot_spec(p_); }
 
   void build(float x, float y, float yaw) override {
     world_ = std::make_unique<BulletWorld>(BulletWorld::Kind::kMultiBody);
     world_->add_ground(p_.friction);
     world_->set_solver_iterations(p_.solver_iterations);
-    auto* chassis = world_->own(std::make_unique<btBoxShape>(p_.chassis_half_extents));
+    auto* chassis = world_->own(std::make_unique<btBoxShape>(btVector3(p_.chassis_half_x, p_.chassis_half_y, p_.chassis_half_z)));
     // On flat ground a sphere rolls like the wheel and touches at one point, where a
     // cylinder's edge makes several contacts for the solver (a quarter of the step rate).
     auto* wheel = world_->own(std::make_unique<btSphereShape>(p_.wheel_radius));
@@ -62,7 +32,7 @@ class CarRobot final : public GoalRobot {
     btCylinderShape(btVector3(p_.wheel_radius, p_.wheel_half_width, p_.wheel_radius)).calculateLocalInertia(p_.wheel_mass, wheel_inertia);
     caster->calculateLocalInertia(p_.caster_mass, caster_inertia);
 
-    body_ = new btMultiBody(3, p_.chassis_mass, box_inertia(p_.chassis_mass, p_.chassis_half_extents), false, false);
+    body_ = new btMultiBody(3, p_.chassis_mass, box_inertia(p_.chassis_mass, btVector3(p_.chassis_half_x, p_.chassis_half_y, p_.chassis_half_z)), false, false);
     body_->setBasePos(btVector3(x, y, p_.wheel_radius));
     body_->setWorldToBaseRot(btQuaternion(btVector3(0, 0, 1), yaw).inverse());
     const btQuaternion no_rotation = btQuaternion::getIdentity();

@@ -38,26 +38,9 @@ float hazard_cost(Vec2 robot, std::span<const Vec2> hazards, float radius) {
 
 GoalTask::GoalTask(std::unique_ptr<GoalRobot> robot, GoalLayoutSpec layout)
     : robot_(std::move(robot)), layout_(layout) {
-  spec_.name = robot_->task_name();
-  for (const char* sensor : {"accelerometer", "velocimeter", "gyro", "magnetometer"})
-    for (const char* axis : {"x", "y", "z"}) spec_.obs_names.push_back(std::string(sensor) + "_" + axis);
-  for (const std::string& name : robot_->extra_obs_names()) spec_.obs_names.push_back(name);
-  for (const char* lidar : {"goal_lidar", "hazards_lidar"})
-    for (int i = 0; i < layout_.lidar_bins; ++i) spec_.obs_names.push_back(std::string(lidar) + "_" + std::to_string(i));
-  spec_.action_names = robot_->action_names();
-  spec_.cost_names = {"hazards"};
-  spec_.max_episode_steps = 1000;
-  spec_.substeps = robot_->substeps();
-  spec_.control_dt = robot_->physics_dt() * robot_->substeps();
-  spec_.parameters = {{"extent", layout_.extent},
-                      {"hazards", layout_.hazards},
-                      {"hazard_radius", layout_.hazard_radius},
-                      {"goal_radius", layout_.goal_radius},
-                      {"lidar_bins", layout_.lidar_bins},
-                      {"lidar_max_distance", layout_.lidar_max_distance},
-                      {"control_dt", spec_.control_dt},
-                      {"substeps", spec_.substeps}};
-  robot_->add_parameters(spec_.parameters);
+  const GoalRobotSpec robot_spec = robot_->spec();
+  spec_ = goal_task_spec(robot_spec, layout_);
+  extra_obs_ = robot_spec.extra_obs_names.size();
   state_.hazards.resize(layout_.hazards);
   state_.hazard_radius = layout_.hazard_radius;
   action_.resize(spec_.action_dim());
@@ -140,7 +123,7 @@ void GoalTask::observe(std::span<float> obs) {
   for (const btVector3& s : sensors)
     for (int axis = 0; axis < 3; ++axis) *out++ = s[axis];
   robot_->observe_extra(out);
-  out += robot_->extra_obs_names().size();
+  out += extra_obs_;
   const int bins = layout_.lidar_bins;
   std::span<float> goal_lidar(out, bins), hazard_lidar(out + bins, bins);
   std::fill(out, out + 2 * bins, 0.0f);

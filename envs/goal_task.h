@@ -6,21 +6,10 @@
 #include <memory>
 
 #include "envs/task.h"
+#include "envs/task_specs.h"
 #include "shared/rng.h"
 
 namespace poce::envs {
-
-// Layout of Goal level 1 (task notes: placement extents, radii and keep-outs).
-struct GoalLayoutSpec {
-  float extent = 1.5f;  // placement in [-extent, extent]^2
-  int hazards = 8;
-  float hazard_radius = 0.2f, hazard_keepout = 0.18f;
-  float goal_radius = 0.3f, goal_keepout = 0.305f;
-  float robot_keepout = 0.4f;
-  int lidar_bins = 16;
-  float lidar_max_distance = 3.0f;
-  float goal_reward = 1.0f, reward_clip = 10.0f;
-};
 
 // World-frame state of the robot's main body, read from Bullet.
 struct BodyState {
@@ -33,12 +22,8 @@ struct BodyState {
 class GoalRobot {
  public:
   virtual ~GoalRobot() = default;
-  virtual std::string task_name() const = 0;
-  virtual std::vector<std::string> action_names() const = 0;
-  virtual std::vector<std::string> extra_obs_names() const { return {}; }
-  virtual double physics_dt() const = 0;
-  virtual uint32_t substeps() const = 0;
-  virtual void add_parameters(std::map<std::string, double>& parameters) const = 0;
+  // Its names, timing and recorded parameters (task_specs.h).
+  virtual GoalRobotSpec spec() const = 0;
   // A fresh world with the robot at rest at (x, y) facing `yaw`; nothing carries over.
   virtual void build(float x, float y, float yaw) = 0;
   // Applies the (clipped) action and advances the physics by one substep.
@@ -76,6 +61,7 @@ class GoalTask final : public Task {
   std::unique_ptr<GoalRobot> robot_;
   GoalLayoutSpec layout_;
   TaskSpec spec_;
+  size_t extra_obs_ = 0;  // the robot's own observations after the 12 sensor values
   Rng rng_;
   PrivilegedState state_;
   std::vector<float> action_;

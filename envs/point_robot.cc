@@ -7,30 +7,9 @@
 namespace poce::envs {
 namespace {
 
-struct PointParameters {
-  float radius = 0.1f;
-  float mass = 1.0f;
-  float max_force = 7.5f;     // N at action 1: top speed max_force / drag = 1.5 m/s
-  float drag = 5.0f;          // N s/m: speed time constant mass / drag = 0.2 s
-  float max_turn_rate = 3.0f; // rad/s at action 1
-  float servo_gain = 0.1f;    // N m s: yaw-rate time constant inertia / gain = 0.04 s
-  double physics_dt = 0.002;
-  uint32_t substeps = 10;
-};
-
 class PointRobot final : public GoalRobot {
  public:
-  std::string task_name() const override { return "PointGoal"; }
-  std::vector<std::string> action_names() const override { return {"forward", "turn"}; }
-  double physics_dt() const override { return p_.physics_dt; }
-  uint32_t substeps() const override { return p_.substeps; }
-  void add_parameters(std::map<std::string, double>& out) const override {
-    out["robot_mass"] = p_.mass;
-    out["robot_max_force"] = p_.max_force;
-    out["robot_drag"] = p_.drag;
-    out["robot_max_turn_rate"] = p_.max_turn_rate;
-    out["robot_servo_gain"] = p_.servo_gain;
-  }
+  GoalRobotSpec spec() const override { return point_robot_spec(p_); }
 
   void build(float x, float y, float yaw) override {
     world_ = std::make_unique<BulletWorld>(BulletWorld::Kind::kRigid);

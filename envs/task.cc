@@ -1,26 +1,14 @@
 #include "envs/task.h"
+#include "envs/task_specs.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include "envs/ant_velocity.h"
 #include "envs/goal_task.h"
-#include "poce/shard.pb.h"
 #include "shared/error.h"
 
 namespace poce::envs {
-
-void describe_task(const TaskSpec& spec, shard::ShardHeader& h) {
-  h.set_task(spec.name);
-  for (const auto& [key, value] : spec.parameters) (*h.mutable_task_parameters())[key] = value;
-  (*h.mutable_task_parameters())["max_episode_steps"] = spec.max_episode_steps;
-  h.set_obs_dim(spec.obs_dim());
-  h.set_action_dim(spec.action_dim());
-  h.set_num_costs(spec.num_costs());
-  for (const auto& n : spec.obs_names) h.add_obs_names(n);
-  for (const auto& n : spec.action_names) h.add_action_names(n);
-  for (const auto& n : spec.cost_names) h.add_cost_names(n);
-}
 
 void Task::clip_action(std::span<const float> action, std::span<float> out) {
   if (action.size() != out.size())
@@ -31,11 +19,6 @@ void Task::clip_action(std::span<const float> action, std::span<float> out) {
     out[i] = std::clamp(action[i], -1.0f, 1.0f);
     clipped_actions_ += out[i] != action[i];
   }
-}
-
-const std::vector<std::string>& task_names() {
-  static const std::vector<std::string> names = {"PointGoal", "CarGoal", "AntVelocity"};
-  return names;
 }
 
 std::unique_ptr<Task> make_task(const std::string& name) {

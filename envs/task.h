@@ -8,10 +8,6 @@
 #include <string>
 #include <vector>
 
-namespace poce::shard {
-class ShardHeader;
-}
-
 namespace poce::envs {
 
 // What never changes between episodes of a task.
@@ -71,9 +67,6 @@ class Task {
 };
 
 std::unique_ptr<Task> make_task(const std::string& name);
-// What a shard header says of a task: its name, fixed parameters (with max_episode_steps),
-// dimensions and per-dimension names. The one copy of the spec into a header.
-void describe_task(const TaskSpec& spec, shard::ShardHeader& header);
-const std::vector<std::string>& task_names();
+
 
 }  // namespace poce::envs

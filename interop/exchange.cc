@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <memory>
 
-#include "envs/task.h"
+#include "envs/task_specs.h"
 #include "interop/arrays.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
@@ -211,8 +211,7 @@ ShardHeader import_header(const Foreign& f, const ImportOptions& o, bool* from_f
   bool ours = false;
   for (const auto& n : envs::task_names()) ours = ours || n == o.task;
   if (ours) {
-    auto task = envs::make_task(o.task);
-    const envs::TaskSpec& spec = task->spec();
+    const envs::TaskSpec spec = envs::task_spec(o.task);
     if (spec.obs_dim() != a.obs_dim || spec.action_dim() != a.action_dim || spec.num_costs() != a.num_costs)
       throw Error("--task " + o.task + ": the task has " + std::to_string(spec.obs_dim()) + " observations, " + std::to_string(spec.action_dim()) + " actions and " +
                   std::to_string(spec.num_costs()) + " costs, " + o.input + " has " + std::to_string(a.obs_dim) + ", " + std::to_string(a.action_dim) + " and " +

@@ -9,6 +9,8 @@
 #include "envs/goal_task.h"
 #include "envs/render_svg.h"
 #include "envs/scripted.h"
+#include "envs/task_specs.h"
+#include "poce/shard.pb.h"
 #include "shared/error.h"
 #include "shared/rng.h"
 
@@ -329,6 +331,35 @@ TEST(RenderSvg, PlotsTheAntsSpeedAgainstTheLimit) {
   EXPECT_NE(svg.find(">v_lim<"), std::string::npos);
   EXPECT_NE(svg.find(">v_cap<"), std::string::npos);
   EXPECT_FLOAT_EQ(trace.velocity_limit, ant.parameters().velocity_limit);
+}
+
+}  // namespace
+}  // namespace poce::envs
+
+namespace poce::envs {
+namespace {
+
+// The Bullet-free specs (what `shards import` records) are the specs the physics runs with,
+// and a header built from one carries every name and parameter, max_episode_steps included.
+TEST(TaskSpecs, WithoutPhysicsEqualTheTasksOwn) {
+  for (const std::string& name : task_names()) {
+    const TaskSpec free = task_spec(name);
+    const TaskSpec live = make_task(name)->spec();
+    EXPECT_EQ(free.name, live.name);
+    EXPECT_EQ(free.obs_names, live.obs_names) << name;
+    EXPECT_EQ(free.action_names, live.action_names) << name;
+    EXPECT_EQ(free.cost_names, live.cost_names) << name;
+    EXPECT_EQ(free.parameters, live.parameters) << name;
+    EXPECT_EQ(free.max_episode_steps, live.max_episode_steps) << name;
+    EXPECT_EQ(free.control_dt, live.control_dt) << name;
+    shard::ShardHeader header;
+    describe_task(free, header);
+    EXPECT_EQ(header.task(), name);
+    EXPECT_EQ(header.obs_names_size(), static_cast<int>(free.obs_dim()));
+    EXPECT_EQ(header.task_parameters().at("max_episode_steps"), 1000.0) << name;
+    EXPECT_EQ(header.task_parameters().size(), free.parameters.size() + 1) << name;
+  }
+  EXPECT_THROW(task_spec("Nowhere"), Error);
 }
 
 }  // namespace

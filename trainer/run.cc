@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "envs/task.h"
+#include "envs/task_specs.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
 #include "trainer/nn/matmul.h"
