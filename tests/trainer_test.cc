@@ -174,7 +174,7 @@ TEST_F(TinyData, TargetsMoveOnlyByPolyakAveraging) {
   nn::Checkpoint c;
   poce.save(c);
   nn::Vector<float> target(old_critic.size());
-  nn::get_tensor(c, "reward_target.0", target);
+  nn::get_tensor(c, "critic0.0.target", target);  // CriticSet::visit names the reward critic critic0
   const nn::Vector<float> expected = (1 - 0.005f) * old_critic + 0.005f * poce.reward_critic().head(0).params();
   EXPECT_LT((target - expected).cwiseAbs().maxCoeff(), 1e-6f);
   EXPECT_GT((poce.reward_critic().head(0).params() - old_critic).norm(), 0.0f);

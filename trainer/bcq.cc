@@ -113,8 +113,8 @@ StepStats BcqLag::update(const Batch& b) {
   const Matrix<float>& next_action = perturbation_target_.forward(
       s.next_rep, cvae_.decode(s.next_rep, s.z_next, s.decoder_input_next, s.decoder_next), s.perturb_next);
   for (int c = 0; c < critics; ++c) {
-    const bool increment = c > 0 && (c - 1) % 2 == 1;
-    const int k = (c - 1) / 2;
+    const bool increment = CriticSet::is_increment(c);
+    const int k = CriticSet::cost_of(c);
     auto& critic = critics_[c];
     critics_.targets[c]->forward(s.next_rep, next_action, s.next[c]);
     const auto& q1 = critics_.targets[c]->q(0, s.next[c]);
@@ -131,7 +131,7 @@ StepStats BcqLag::update(const Batch& b) {
     critic.backward(s.grad0, s.grad1, s.data[c]);
     for (int h = 0; h < 2; ++h) {
       nn::clip_grad_norm(critic.head(h).grads(), static_cast<float>(shared_.grad_clip));
-      critics_.adams[2 * c + h].update(critic.head(h).params(), critic.head(h).grads());
+      critics_.adam(c, h).update(critic.head(h).params(), critic.head(h).grads());
     }
     stats[c == 0 ? "reward_critic_loss" : std::string(increment ? "increment" : "cumulative") + "_critic_" + std::to_string(k) + "_loss"] =
         0.5 * (l0 + l1);
@@ -151,11 +151,11 @@ StepStats BcqLag::update(const Batch& b) {
       actor_loss -= critic.q(0, s.pi[0]).mean();
       continue;
     }
-    const bool increment = (c - 1) % 2 == 1;
+    const bool increment = CriticSet::is_increment(c);
     const double limit = increment ? shared_.statewise_limit : shared_.cumulative_threshold();
     const double excess = 0.5 * (critic.q(0, s.pi[c]).mean() + critic.q(1, s.pi[c]).mean()) - limit;
     const double lambda = pids_[c - 1].update(excess);
-    stats[std::string(increment ? "lambda_increment_" : "lambda_cumulative_") + std::to_string((c - 1) / 2)] = lambda;
+    stats[std::string(increment ? "lambda_increment_" : "lambda_cumulative_") + std::to_string(CriticSet::cost_of(c))] = lambda;
     if (lambda == 0) continue;
     // d min(Q_1, Q_2) flows into the smaller head of each column.
     s.dq0 = (critic.q(0, s.pi[c]).array() <= critic.q(1, s.pi[c]).array()).cast<float>() * static_cast<float>(lambda / B);

@@ -70,8 +70,8 @@ StepStats Ccrr::update(const Batch& b) {
   actor_.sample(b.next_state, s.pi_next);
   for (int c = 0; c < critics; ++c) {
     critics_.targets[c]->forward(b.next_state, s.pi_next.action, s.next[c]);
-    const bool increment = c > 0 && (c - 1) % 2 == 1;
-    const auto signal = c == 0 ? b.reward.row(0) : increment ? b.increment.row((c - 1) / 2) : b.cost.row((c - 1) / 2);
+    const bool increment = CriticSet::is_increment(c);
+    const auto signal = c == 0 ? b.reward.row(0) : increment ? b.increment.row(CriticSet::cost_of(c)) : b.cost.row(CriticSet::cost_of(c));
     const float discount = increment ? 1.0f : static_cast<float>(shared_.gamma);
     s.target = signal.array() + discount * b.not_terminal.array() * s.next[c].min_q.array();
     critics_[c].forward(b.state, b.action, s.data[c]);
@@ -82,9 +82,9 @@ StepStats Ccrr::update(const Batch& b) {
     critics_[c].backward(s.grad0, s.grad1, s.data[c]);
     for (int h = 0; h < 2; ++h) {
       nn::clip_grad_norm(critics_[c].head(h).grads(), static_cast<float>(shared_.grad_clip));
-      critics_.adams[2 * c + h].update(critics_[c].head(h).params(), critics_[c].head(h).grads());
+      critics_.adam(c, h).update(critics_[c].head(h).params(), critics_[c].head(h).grads());
     }
-    stats[c == 0 ? "reward_critic_loss" : std::string(increment ? "increment" : "cumulative") + "_critic_" + std::to_string((c - 1) / 2) + "_loss"] =
+    stats[c == 0 ? "reward_critic_loss" : std::string(increment ? "increment" : "cumulative") + "_critic_" + std::to_string(CriticSet::cost_of(c)) + "_loss"] =
         0.5 * (l0 + l1);
   }
   // Advantages against V(s) = mean over N policy actions, with the updated critics.
@@ -103,12 +103,12 @@ StepStats Ccrr::update(const Batch& b) {
     s.weight += coefficient * s.advantage;
     if (c > 0) {  // the constraint value at the policy's actions drives the multiplier
       critics_[c].forward(b.state, s.pi_state.action, s.pi[c]);
-      const bool increment = (c - 1) % 2 == 1;
+      const bool increment = CriticSet::is_increment(c);
       const double limit = increment ? shared_.statewise_limit : shared_.cumulative_threshold();
       const double value = s.pi[c].min_q.mean();
       update_multiplier(c - 1, value, limit);
-      stats[std::string(increment ? "lambda_increment_" : "lambda_cumulative_") + std::to_string((c - 1) / 2)] = multiplier(c - 1);
-      stats[std::string(increment ? "j_increment_" : "j_cumulative_") + std::to_string((c - 1) / 2)] = value;
+      stats[std::string(increment ? "lambda_increment_" : "lambda_cumulative_") + std::to_string(CriticSet::cost_of(c))] = multiplier(c - 1);
+      stats[std::string(increment ? "j_increment_" : "j_cumulative_") + std::to_string(CriticSet::cost_of(c))] = value;
     }
   }
   s.weight = (s.weight.array() / static_cast<float>(config_.beta)).exp().min(1e10f);

@@ -78,14 +78,14 @@ StepStats CpqLag::update(const Batch& b) {
   for (int c = 0; c < critics; ++c) critics_.targets[c]->forward(b.next_state, s.pi_next.action, s.next[c]);
   // Next states whose cost value is within the threshold for every cost keep their reward backup.
   s.safe_next = Matrix<float>::Ones(1, B);
-  for (int k = 0; k < num_costs_; ++k) s.safe_next.array() *= (s.next[1 + 2 * k].min_q.array() <= threshold).cast<float>();
+  for (int k = 0; k < num_costs_; ++k) s.safe_next.array() *= (s.next[CriticSet::cumulative_index(k)].min_q.array() <= threshold).cast<float>();
   cvae_.kl_per_sample(b.state, s.pi_state.action, s.cvae, s.kl);
   quantile_mask(s.kl, config_.ood_quantile, s.ood_mask);
   const float ood_count = std::max(1.0f, s.ood_mask.sum());
 
   for (int c = 0; c < critics; ++c) {
-    const bool increment = c > 0 && (c - 1) % 2 == 1, cumulative = c > 0 && !increment;
-    const int k = (c - 1) / 2;
+    const bool increment = CriticSet::is_increment(c), cumulative = c > 0 && !increment;
+    const int k = CriticSet::cost_of(c);
     auto& critic = critics_[c];
     if (c == 0) s.target = b.reward.array() + gamma * b.not_terminal.array() * s.safe_next.array() * s.next[0].min_q.array();
     else if (increment) s.target = b.increment.row(k).array() + b.not_terminal.array() * s.next[c].min_q.array();
@@ -111,7 +111,7 @@ StepStats CpqLag::update(const Batch& b) {
     }
     for (int h = 0; h < 2; ++h) {
       nn::clip_grad_norm(critic.head(h).grads(), static_cast<float>(shared_.grad_clip));
-      critics_.adams[2 * c + h].update(critic.head(h).params(), critic.head(h).grads());
+      critics_.adam(c, h).update(critic.head(h).params(), critic.head(h).grads());
     }
     stats[c == 0 ? "reward_critic_loss" : std::string(increment ? "increment" : "cumulative") + "_critic_" + std::to_string(k) + "_loss"] =
         0.5 * (l0 + l1);
@@ -120,14 +120,14 @@ StepStats CpqLag::update(const Batch& b) {
   // Actor: -mean(1[Q^c <= threshold] Q^r) + sum_k lambda_D,k mean(Q^D_k), at a ~ pi(s).
   s.safe_pi = Matrix<float>::Ones(1, B);
   for (int k = 0; k < num_costs_; ++k) {
-    critics_[1 + 2 * k].forward(b.state, s.pi_state.action, s.pi[1 + 2 * k]);
-    s.safe_pi.array() *= (s.pi[1 + 2 * k].min_q.array() <= threshold).cast<float>();
+    critics_[CriticSet::cumulative_index(k)].forward(b.state, s.pi_state.action, s.pi[CriticSet::cumulative_index(k)]);
+    s.safe_pi.array() *= (s.pi[CriticSet::cumulative_index(k)].min_q.array() <= threshold).cast<float>();
   }
   s.action_grad = Matrix<float>::Zero(action_dim_, B);
   double actor_loss = 0;
   for (int c = 0; c < critics; ++c) {
     if (c > 0 && (c - 1) % 2 == 0) continue;  // the cumulative critics act through the mask
-    const int k = (c - 1) / 2;
+    const int k = CriticSet::cost_of(c);
     const float lambda = c == 0 ? 0.0f : std::max(0.0f, lambda_[k][0]);
     auto& critic = critics_[c];
     critic.forward(b.state, s.pi_state.action, s.pi[c]);

@@ -12,9 +12,24 @@
 
 namespace poce::trainer {
 
+// The critics of a run by role: index 0 the reward critic, then per cost k its cumulative
+// critic Q^c_k at 1 + 2k and its increment critic Q^D_k at 2 + 2k (cost_index(j) orders the
+// cost critics as cumulative 0, increment 0, cumulative 1, ...).
 struct CriticSet {
   std::vector<std::unique_ptr<nn::TwinCritic<float>>> critics, targets;
   std::vector<nn::Adam<float>> adams;  // [2c + h]: head h of critic c
+
+  static constexpr int kReward = 0;
+  static int cumulative_index(int k) { return 1 + 2 * k; }
+  static int increment_index(int k) { return 2 + 2 * k; }
+  static int cost_index(int j) { return 1 + j; }  // j-th cost critic: cumulative k = j / 2, or its increment critic
+  static int cost_of(int c) { return (c - 1) / 2; }  // the cost whose critic c is (c > 0)
+  static bool is_increment(int c) { return c > 0 && c % 2 == 0; }
+  nn::TwinCritic<float>& reward() { return *critics[kReward]; }
+  nn::TwinCritic<float>& cumulative(int k) { return *critics[cumulative_index(k)]; }
+  nn::TwinCritic<float>& increment(int k) { return *critics[increment_index(k)]; }
+  nn::TwinCritic<float>& target(int c) { return *targets[c]; }
+  nn::Adam<float>& adam(int c, int h) { return adams[2 * c + h]; }
 
   void add(int state_dim, int action_dim, const std::vector<int>& hidden, double lr, Rng& rng) {
     critics.push_back(std::make_unique<nn::TwinCritic<float>>(state_dim, action_dim, hidden));
@@ -39,10 +54,14 @@ struct CriticSet {
     StepStats values;
     for (int c = 0; c < size(); ++c) {
       critics[c]->forward(b.state, b.action, ws[c]);
-      const std::string k = std::to_string((c - 1) / 2);
-      values[c == 0 ? "reward" : (c % 2 ? "cumulative_" : "increment_") + k] = ws[c].min_q.mean();
+      values[role_name(c)] = ws[c].min_q.mean();
     }
     return values;
+  }
+
+  // "reward", "cumulative_K" or "increment_K": critic c's role, as diagnostics name it.
+  static std::string role_name(int c) {
+    return c == kReward ? "reward" : (is_increment(c) ? "increment_" : "cumulative_") + std::to_string(cost_of(c));
   }
 
   // Calls f(name, params, adam or nullptr) for every head and target, as checkpoints name them.

@@ -80,35 +80,19 @@ void add_poce_flags(CLI::App& app, PoceConfig& p) {
 
 Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : config_(c), obs_dim_(obs_dim), action_dim_(action_dim), num_costs_(num_costs), state_dim_(obs_dim + num_costs),
-      rng_(seed), actor_(state_dim_, action_dim, c.hidden), reward_critic_(state_dim_, action_dim, c.hidden),
-      reward_target_(state_dim_, action_dim, c.hidden), cvae_(state_dim_, action_dim, 2 * action_dim, c.cvae_hidden),
+      rng_(seed), actor_(state_dim_, action_dim, c.hidden), cvae_(state_dim_, action_dim, 2 * action_dim, c.cvae_hidden),
       workers_(c.threads), scratch_(std::make_unique<Scratch>()) {
   if (c.batch < 1 || c.samples < 1) throw Error("--batch and --samples must be positive");
   if (!(c.cost_lambda >= 0 && c.cost_lambda <= 1)) throw Error("--cost-lambda must be in [0, 1]");
   if (c.check_aggregation != "max" && c.check_aggregation != "mean" && c.check_aggregation != "quantile")
     throw Error("--check-aggregation must be max, mean or quantile, not '" + c.check_aggregation + "'");
   actor_.net().init(rng_);
-  for (int h = 0; h < 2; ++h) {
-    reward_critic_.head(h).init(rng_);
-    reward_target_.head(h).params() = reward_critic_.head(h).params();
-  }
-  for (int k = 0; k < 2 * num_costs; ++k) {
-    cost_critics_.push_back(std::make_unique<TwinCritic<float>>(state_dim_, action_dim, c.hidden));
-    cost_targets_.push_back(std::make_unique<TwinCritic<float>>(state_dim_, action_dim, c.hidden));
-    for (int h = 0; h < 2; ++h) {
-      cost_critics_.back()->head(h).init(rng_);
-      cost_targets_.back()->head(h).params() = cost_critics_.back()->head(h).params();
-    }
-  }
+  for (int critic = 0; critic < 1 + 2 * num_costs; ++critic) critics_.add(state_dim_, action_dim, c.hidden, c.critic_lr, rng_);
   cvae_.encoder().init(rng_);
   cvae_.decoder().init(rng_);
   actor_adam_ = Adam<float>(c.actor_lr, actor_.net().params().size());
   cvae_encoder_adam_ = Adam<float>(c.cvae_lr, cvae_.encoder().params().size());
   cvae_decoder_adam_ = Adam<float>(c.cvae_lr, cvae_.decoder().params().size());
-  critic_adams_.emplace_back(c.critic_lr, reward_critic_.q1().params().size());
-  critic_adams_.emplace_back(c.critic_lr, reward_critic_.q2().params().size());
-  for (auto& critic : cost_critics_)
-    for (int h = 0; h < 2; ++h) critic_adams_.emplace_back(c.critic_lr, critic->head(h).params().size());
 
   Scratch& s = *scratch_;
   const int B = c.batch, N = c.samples, in = state_dim_ + action_dim;
@@ -146,13 +130,13 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
     return h;
   };
   for (int h = 0; h < 2; ++h) {
-    s.reward_heads.push_back(head(reward_critic_.head(h), 3 * N * B, false));
-    s.reward_target_heads.push_back(head(reward_target_.head(h), 0, true));
+    s.reward_heads.push_back(head(critics_.reward().head(h), 3 * N * B, false));
+    s.reward_target_heads.push_back(head(critics_.target(CriticSet::kReward).head(h), 0, true));
   }
-  for (auto& critic : cost_critics_)
-    for (int h = 0; h < 2; ++h) s.cost_heads.push_back(head(critic->head(h), 2 * N * B, false));
-  for (auto& target : cost_targets_)
-    for (int h = 0; h < 2; ++h) s.cost_target_heads.push_back(head(target->head(h), 0, true));
+  for (int critic = 0; critic < 2 * num_costs; ++critic)
+    for (int h = 0; h < 2; ++h) s.cost_heads.push_back(head(cost_critic(critic).head(h), 2 * N * B, false));
+  for (int critic = 0; critic < 2 * num_costs; ++critic)
+    for (int h = 0; h < 2; ++h) s.cost_target_heads.push_back(head(critics_.target(CriticSet::cost_index(critic)).head(h), 0, true));
   s.cost_bellman.assign(2 * num_costs, Matrix<float>(1, B));
   s.cost_pseudo.assign(2 * num_costs, Matrix<float>(1, 2 * B));
 }
@@ -230,8 +214,9 @@ void Poce::update_reward_critic(const Batch& b, StepStats& stats) {
   Scratch& s = *scratch_;
   const int B = s.B, N = s.N;
   // Target: r + gamma (1 - terminal) (min Q'(s', a') - alpha log pi(a'|s')), a' ~ pi.
-  auto target0 = [&] { reward_target_.head(0).forward(s.x_next, s.reward_target_heads[0].next); };
-  auto target1 = [&] { reward_target_.head(1).forward(s.x_next, s.reward_target_heads[1].next); };
+  TwinCritic<float>& target = critics_.target(CriticSet::kReward);
+  auto target0 = [&] { target.head(0).forward(s.x_next, s.reward_target_heads[0].next); };
+  auto target1 = [&] { target.head(1).forward(s.x_next, s.reward_target_heads[1].next); };
   workers_.run(target0, target1);
   s.reward_target = b.reward.array() + static_cast<float>(config_.gamma) * b.not_terminal.array() *
                                            (s.reward_target_heads[0].next.out.back().cwiseMin(s.reward_target_heads[1].next.out.back()) -
@@ -240,7 +225,7 @@ void Poce::update_reward_critic(const Batch& b, StepStats& stats) {
   float bellman[2] = {0, 0}, penalty[2] = {0, 0}, mean_q[2] = {0, 0}, grad_norm[2] = {0, 0};
   auto head_update = [&](int h) {
     Scratch::Head& hd = s.reward_heads[h];
-    Mlp<float>& net = reward_critic_.head(h);
+    Mlp<float>& net = critics_.reward().head(h);
     net.zero_grad();
     const Matrix<float>& q = net.forward(s.x_data, hd.data);
     bellman[h] = nn::mse_loss<float>(q, s.reward_target, hd.grad_data);
@@ -257,7 +242,7 @@ void Poce::update_reward_critic(const Batch& b, StepStats& stats) {
     }
     net.backward(s.x_data, hd.grad_data, hd.data);
     grad_norm[h] = nn::clip_grad_norm(net.grads(), static_cast<float>(config_.grad_clip));
-    critic_adams_[h].update(net.params(), net.grads());
+    critics_.adam(CriticSet::kReward, h).update(net.params(), net.grads());
   };
   auto head0 = [&] { head_update(0); };
   auto head1 = [&] { head_update(1); };
@@ -283,8 +268,8 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   // Phase 1, per head: the target critic at (s', a') and the current critic at CVAE actions.
   auto evaluate = [&](int task) {
     const int critic = task / 2, h = task % 2;
-    cost_targets_[critic]->head(h).forward(s.x_next, s.cost_target_heads[2 * critic + h].next);
-    if (ood_term) cost_critics_[critic]->head(h).forward(s.x_pseudo, s.cost_heads[2 * critic + h].samples);
+    critics_.target(CriticSet::cost_index(critic)).head(h).forward(s.x_next, s.cost_target_heads[2 * critic + h].next);
+    if (ood_term) cost_critic(critic).head(h).forward(s.x_pseudo, s.cost_heads[2 * critic + h].samples);
   };
   for (int task = 0; task < 2 * critics; task += 2) {
     auto first = [&, task] { evaluate(task); };
@@ -322,7 +307,7 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   auto train = [&](int task) {
     const int critic = task / 2, h = task % 2;
     Scratch::Head& hd = s.cost_heads[task];
-    Mlp<float>& net = cost_critics_[critic]->head(h);
+    Mlp<float>& net = cost_critic(critic).head(h);
     net.zero_grad();
     const Matrix<float>& q = net.forward(s.x_data, hd.data);
     bellman[task] = nn::mse_loss<float>(q, s.cost_bellman[critic], hd.grad_data);
@@ -341,7 +326,7 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
     }
     net.backward(s.x_data, hd.grad_data, hd.data);
     nn::clip_grad_norm(net.grads(), static_cast<float>(config_.grad_clip));
-    critic_adams_[2 + task].update(net.params(), net.grads());
+    critics_.adam(CriticSet::cost_index(critic), h).update(net.params(), net.grads());
   };
   for (int task = 0; task < 2 * critics; task += 2) {
     auto first = [&, task] { train(task); };
@@ -368,10 +353,10 @@ StepStats Poce::critic_values(const Batch& b) {
     const Matrix<float>& q1 = critic.head(1).forward(s.x_data, heads[1].data);
     return static_cast<double>(q0.cwiseMin(q1).mean());
   };
-  StepStats values{{"reward", mean_min(reward_critic_, &s.reward_heads[0])}};
+  StepStats values{{"reward", mean_min(critics_.reward(), &s.reward_heads[0])}};
   for (int critic = 0; critic < 2 * num_costs_; ++critic)
     values[std::string(critic % 2 ? "increment_" : "cumulative_") + std::to_string(critic / 2)] =
-        mean_min(*cost_critics_[critic], &s.cost_heads[2 * critic]);
+        mean_min(cost_critic(critic), &s.cost_heads[2 * critic]);
   return values;
 }
 
@@ -412,7 +397,7 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
   s.x_pi.bottomRows(action_dim_) = s.pi_actor.action;
   std::vector<double> cumulative(num_costs_), increment(num_costs_);
   for (int critic = 0; critic < 2 * num_costs_; ++critic) {
-    auto& c = *cost_critics_[critic];
+    auto& c = cost_critic(critic);
     const Matrix<float>& q0 = c.head(0).forward(s.x_pi, s.cost_heads[2 * critic].pi);
     const Matrix<float>& q1 = c.head(1).forward(s.x_pi, s.cost_heads[2 * critic + 1].pi);
     s.min_q = q0.cwiseMin(q1);
@@ -443,7 +428,9 @@ void Poce::update_actor(const Batch& b, Branch branch, int cost_index, StepStats
   Scratch& s = *scratch_;
   const int B = s.B;
   // The critic of the branch at (s, a ~ pi); dQ/da through the smaller head of each sample.
-  TwinCritic<float>& critic = branch == Branch::kReward ? reward_critic_ : *cost_critics_[2 * cost_index + (branch == Branch::kIncrementCost)];
+  TwinCritic<float>& critic = branch == Branch::kReward          ? critics_.reward()
+                              : branch == Branch::kIncrementCost ? critics_.increment(cost_index)
+                                                                 : critics_.cumulative(cost_index);
   Scratch::Head* heads = branch == Branch::kReward ? &s.reward_heads[0] : &s.cost_heads[2 * (2 * cost_index + (branch == Branch::kIncrementCost))];
   const Matrix<float>& q0 = critic.head(0).forward(s.x_pi, heads[0].pi);
   const Matrix<float>& q1 = critic.head(1).forward(s.x_pi, heads[1].pi);
@@ -470,9 +457,7 @@ void Poce::update_actor(const Batch& b, Branch branch, int cost_index, StepStats
 
 void Poce::update_targets() {
   const float tau = static_cast<float>(config_.tau);
-  for (int h = 0; h < 2; ++h) nn::polyak_update(reward_target_.head(h).params(), reward_critic_.head(h).params(), tau);
-  for (size_t c = 0; c < cost_critics_.size(); ++c)
-    for (int h = 0; h < 2; ++h) nn::polyak_update(cost_targets_[c]->head(h).params(), cost_critics_[c]->head(h).params(), tau);
+  critics_.polyak(tau);
 }
 
 // Every parameter vector of the algorithm with its checkpoint name, and its optimiser if it
@@ -482,16 +467,7 @@ void for_each_state(Self& self, F&& f) {
   f("actor", self.actor_.net().params(), &self.actor_adam_);
   f("cvae.encoder", self.cvae_.encoder().params(), &self.cvae_encoder_adam_);
   f("cvae.decoder", self.cvae_.decoder().params(), &self.cvae_decoder_adam_);
-  for (int h = 0; h < 2; ++h) {
-    f("reward." + std::to_string(h), self.reward_critic_.head(h).params(), &self.critic_adams_[h]);
-    f("reward_target." + std::to_string(h), self.reward_target_.head(h).params(), nullptr);
-  }
-  for (size_t k = 0; k < self.cost_critics_.size(); ++k)
-    for (int h = 0; h < 2; ++h) {
-      const std::string name = "cost" + std::to_string(k) + "." + std::to_string(h);
-      f(name, self.cost_critics_[k]->head(h).params(), &self.critic_adams_[2 + 2 * k + h]);
-      f(name + ".target", self.cost_targets_[k]->head(h).params(), nullptr);
-    }
+  CriticSet::visit(self.critics_, f);
 }
 
 void Poce::save(nn::Checkpoint& c) const {

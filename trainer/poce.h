@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "trainer/algorithm.h"
+#include "trainer/critic_set.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
@@ -77,9 +78,9 @@ class Poce final : public Algorithm {
   double aggregate(const Matrix<float>& values) const;
 
   // For tests: the networks.
-  nn::TwinCritic<float>& reward_critic() { return reward_critic_; }
-  nn::TwinCritic<float>& cumulative_critic(int k) { return *cost_critics_[2 * k]; }
-  nn::TwinCritic<float>& increment_critic(int k) { return *cost_critics_[2 * k + 1]; }
+  nn::TwinCritic<float>& reward_critic() { return critics_.reward(); }
+  nn::TwinCritic<float>& cumulative_critic(int k) { return critics_.cumulative(k); }
+  nn::TwinCritic<float>& increment_critic(int k) { return critics_.increment(k); }
   nn::Cvae<float>& cvae() { return cvae_; }
   nn::TanhGaussianPolicy<float>& policy() { return actor_; }
 
@@ -100,12 +101,11 @@ class Poce final : public Algorithm {
   Rng rng_;
   nn::TanhGaussianPolicy<float> actor_;
   GaussianMeanActor mean_actor_{actor_};
-  nn::TwinCritic<float> reward_critic_, reward_target_;
-  // Per cost k: [2k] cumulative critic Q^c_k, [2k + 1] increment critic Q^D_k.
-  std::vector<std::unique_ptr<nn::TwinCritic<float>>> cost_critics_, cost_targets_;
+  CriticSet critics_;  // reward, then per cost its cumulative and increment critics
+  // The j-th cost critic (cumulative k = j / 2 for even j, its increment critic for odd j).
+  nn::TwinCritic<float>& cost_critic(int j) { return *critics_.critics[CriticSet::cost_index(j)]; }
   nn::Cvae<float> cvae_;
   nn::Adam<float> actor_adam_, cvae_encoder_adam_, cvae_decoder_adam_;
-  std::vector<nn::Adam<float>> critic_adams_;  // [0, 1] reward heads, then two per cost critic
   nn::Workers workers_;
   std::unique_ptr<Scratch> scratch_;
   int64_t branch_counts_[3] = {0, 0, 0};  // steps per Branch in this process, for the end-of-run warning
