@@ -24,7 +24,6 @@ struct BcqLag::Scratch {
   Matrix<float> next_rep, z_next, decoder_input_next, z, decoder_input, target, mixed, best, grad0, grad1, action_grad, dq0, dq1;
   nn::Mlp<float>::Workspace decoder_next, decoder;
   nn::PerturbationActor<float>::Workspace perturb_next, perturb;
-  nn::Cvae<float>::Workspace cvae;
   std::vector<TwinCritic<float>::Workspace> next, data, pi;
 };
 
@@ -37,12 +36,12 @@ class BcqLag::ModeActor final : public Actor {
   void act(const nn::MatrixRef<float>& state, Matrix<float>& action) override {
     const int n = static_cast<int>(state.cols());
     if (decoder_.batch != n) {
-      decoder_ = bcq_.cvae_.decoder().workspace(n);
+      decoder_ = bcq_.behaviour_.cvae.decoder().workspace(n);
       perturb_ = bcq_.perturbation_.workspace(n);
-      decoder_input_.resize(bcq_.state_dim_ + bcq_.cvae_.latent_dim(), n);
-      z_ = Matrix<float>::Zero(bcq_.cvae_.latent_dim(), n);
+      decoder_input_.resize(bcq_.state_dim_ + bcq_.behaviour_.cvae.latent_dim(), n);
+      z_ = Matrix<float>::Zero(bcq_.behaviour_.cvae.latent_dim(), n);
     }
-    action = bcq_.perturbation_.forward(state, bcq_.cvae_.decode(state, z_, decoder_input_, decoder_), perturb_);
+    action = bcq_.perturbation_.forward(state, bcq_.behaviour_.cvae.decode(state, z_, decoder_input_, decoder_), perturb_);
   }
 
  private:
@@ -59,18 +58,15 @@ void add_bcq_flags(CLI::App& app, BcqConfig& c) {
 
 BcqLag::BcqLag(const PoceConfig& shared, const BcqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : shared_(shared), config_(config), state_dim_(obs_dim + num_costs), action_dim_(action_dim), num_costs_(num_costs), rng_(seed),
-      cvae_(state_dim_, action_dim, 2 * action_dim, shared.cvae_hidden),
+      behaviour_(state_dim_, action_dim, shared.cvae_hidden, shared.cvae_lr, shared.batch),
       perturbation_(state_dim_, action_dim, shared.hidden, static_cast<float>(config.perturbation)),
       perturbation_target_(state_dim_, action_dim, shared.hidden, static_cast<float>(config.perturbation)),
       scratch_(std::make_unique<Scratch>()), mode_actor_(std::make_unique<ModeActor>(*this)) {
-  cvae_.encoder().init(rng_);
-  cvae_.decoder().init(rng_);
+  behaviour_.init(rng_);
   perturbation_.net().init(rng_);
   perturbation_target_.net().params() = perturbation_.net().params();
   perturbation_adam_ = Adam<float>(shared.actor_lr, perturbation_.net().params().size());
-  encoder_adam_ = Adam<float>(shared.cvae_lr, cvae_.encoder().params().size());
-  decoder_adam_ = Adam<float>(shared.cvae_lr, cvae_.decoder().params().size());
-  const int B = shared.batch, BN = shared.batch * shared.samples, latent = cvae_.latent_dim();
+  const int B = shared.batch, BN = shared.batch * shared.samples, latent = behaviour_.cvae.latent_dim();
   Scratch& s = *scratch_;
   for (int c = 0; c < 1 + 2 * num_costs; ++c) {
     critics_.add(state_dim_, action_dim, shared.hidden, shared.critic_lr, rng_);
@@ -84,11 +80,10 @@ BcqLag::BcqLag(const PoceConfig& shared, const BcqConfig& config, int obs_dim, i
   s.decoder_input_next.resize(state_dim_ + latent, BN);
   s.z.resize(latent, B);
   s.decoder_input.resize(state_dim_ + latent, B);
-  s.decoder_next = cvae_.decoder().workspace(BN);
-  s.decoder = cvae_.decoder().workspace(B);
+  s.decoder_next = behaviour_.cvae.decoder().workspace(BN);
+  s.decoder = behaviour_.cvae.decoder().workspace(B);
   s.perturb_next = perturbation_.workspace(BN);
   s.perturb = perturbation_.workspace(B);
-  s.cvae = cvae_.workspace(B);
 }
 
 BcqLag::~BcqLag() = default;
@@ -100,18 +95,13 @@ StepStats BcqLag::update(const Batch& b) {
   const int B = shared_.batch, N = shared_.samples, critics = critics_.size();
   const float gamma = static_cast<float>(shared_.gamma), mix = static_cast<float>(config_.head_mix);
   StepStats stats;
-  nn::fill_normal(rng_, s.cvae.eps);
-  cvae_.encoder().zero_grad();
-  cvae_.decoder().zero_grad();
-  stats["cvae_loss"] = cvae_.loss_and_backward(b.state, b.action, s.cvae, static_cast<float>(shared_.kl_weight));
-  encoder_adam_.update(cvae_.encoder().params(), cvae_.encoder().grads());
-  decoder_adam_.update(cvae_.decoder().params(), cvae_.decoder().grads());
+  stats["cvae_loss"] = behaviour_.update(b, static_cast<float>(shared_.kl_weight), rng_).total;
 
   // N candidate next actions per next state (columns b N .. b N + N - 1), from the target actor.
   for (int i = 0; i < B; ++i) s.next_rep.middleCols(i * N, N).colwise() = b.next_state.col(i);
   nn::fill_clamped_latent(rng_, s.z_next);
   const Matrix<float>& next_action = perturbation_target_.forward(
-      s.next_rep, cvae_.decode(s.next_rep, s.z_next, s.decoder_input_next, s.decoder_next), s.perturb_next);
+      s.next_rep, behaviour_.cvae.decode(s.next_rep, s.z_next, s.decoder_input_next, s.decoder_next), s.perturb_next);
   for (int c = 0; c < critics; ++c) {
     const bool increment = CriticSet::is_increment(c);
     const int k = CriticSet::cost_of(c);
@@ -139,7 +129,7 @@ StepStats BcqLag::update(const Batch& b) {
 
   // Actor: -mean Q^r_1 + sum over cost critics of lambda * mean min(Q_1, Q_2), at perturbed CVAE actions.
   nn::fill_clamped_latent(rng_, s.z);
-  const Matrix<float>& action = perturbation_.forward(b.state, cvae_.decode(b.state, s.z, s.decoder_input, s.decoder), s.perturb);
+  const Matrix<float>& action = perturbation_.forward(b.state, behaviour_.cvae.decode(b.state, s.z, s.decoder_input, s.decoder), s.perturb);
   s.action_grad = Matrix<float>::Zero(action_dim_, B);
   double actor_loss = 0;
   for (int c = 0; c < critics; ++c) {
@@ -179,8 +169,7 @@ template <typename Self, typename F>
 void for_each_bcq_state(Self& self, F&& f) {
   f("perturbation", self.perturbation_.net().params(), &self.perturbation_adam_);
   f("perturbation.target", self.perturbation_target_.net().params(), nullptr);
-  f("cvae.encoder", self.cvae_.encoder().params(), &self.encoder_adam_);
-  f("cvae.decoder", self.cvae_.decoder().params(), &self.decoder_adam_);
+  BehaviourModel::visit(self.behaviour_, f);
   CriticSet::visit(self.critics_, f);
   for (size_t i = 0; i < self.pids_.size(); ++i) f("pid" + std::to_string(i), self.pids_[i].state, nullptr);
 }

@@ -9,6 +9,7 @@
 
 #include "trainer/algorithm.h"
 #include "trainer/critic_set.h"
+#include "trainer/behaviour_model.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/perturbation.h"
@@ -62,10 +63,10 @@ class BcqLag final : public Algorithm {
   BcqConfig config_;
   int state_dim_, action_dim_, num_costs_;
   Rng rng_;
-  nn::Cvae<float> cvae_;
+  BehaviourModel behaviour_;
   nn::PerturbationActor<float> perturbation_, perturbation_target_;
   CriticSet critics_;
-  nn::Adam<float> perturbation_adam_, encoder_adam_, decoder_adam_;
+  nn::Adam<float> perturbation_adam_;
   std::vector<PidLagrangian> pids_;  // [c - 1] for critic c
   std::unique_ptr<Scratch> scratch_;
   std::unique_ptr<ModeActor> mode_actor_;

@@ -14,21 +14,17 @@ using nn::TwinCritic;
 
 struct CpqLag::Scratch {
   nn::TanhGaussianPolicy<float>::Workspace pi_next, pi_state;
-  nn::Cvae<float>::Workspace cvae;
   std::vector<TwinCritic<float>::Workspace> data, next, pi;
   Matrix<float> target, grad0, grad1, safe_next, kl, ood_mask, ood_grad, safe_pi, action_grad, zero_log_prob, dq;
 };
 
 CpqLag::CpqLag(const PoceConfig& shared, const CpqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : shared_(shared), config_(config), state_dim_(obs_dim + num_costs), action_dim_(action_dim), num_costs_(num_costs), rng_(seed),
-      actor_(state_dim_, action_dim, shared.hidden), cvae_(state_dim_, action_dim, 2 * action_dim, shared.cvae_hidden),
+      actor_(state_dim_, action_dim, shared.hidden), behaviour_(state_dim_, action_dim, shared.cvae_hidden, shared.cvae_lr, shared.batch),
       scratch_(std::make_unique<Scratch>()) {
   actor_.net().init(rng_);
-  cvae_.encoder().init(rng_);
-  cvae_.decoder().init(rng_);
+  behaviour_.init(rng_);
   actor_adam_ = Adam<float>(shared.actor_lr, actor_.net().params().size());
-  encoder_adam_ = Adam<float>(shared.cvae_lr, cvae_.encoder().params().size());
-  decoder_adam_ = Adam<float>(shared.cvae_lr, cvae_.decoder().params().size());
   const int B = shared.batch;
   Scratch& s = *scratch_;
   for (int c = 0; c < 1 + 2 * num_costs; ++c) {
@@ -45,7 +41,6 @@ CpqLag::CpqLag(const PoceConfig& shared, const CpqConfig& config, int obs_dim, i
   }
   s.pi_next = actor_.workspace(B);
   s.pi_state = actor_.workspace(B);
-  s.cvae = cvae_.workspace(B);
   s.zero_log_prob = Matrix<float>::Zero(1, B);
 }
 
@@ -64,12 +59,7 @@ StepStats CpqLag::update(const Batch& b) {
   const float threshold = static_cast<float>(shared_.cumulative_threshold()), gamma = static_cast<float>(shared_.gamma);
   StepStats stats;
   // The behaviour model, for the out-of-distribution test.
-  nn::fill_normal(rng_, s.cvae.eps);
-  cvae_.encoder().zero_grad();
-  cvae_.decoder().zero_grad();
-  stats["cvae_loss"] = cvae_.loss_and_backward(b.state, b.action, s.cvae, static_cast<float>(shared_.kl_weight));
-  encoder_adam_.update(cvae_.encoder().params(), cvae_.encoder().grads());
-  decoder_adam_.update(cvae_.decoder().params(), cvae_.decoder().grads());
+  stats["cvae_loss"] = behaviour_.update(b, static_cast<float>(shared_.kl_weight), rng_).total;
 
   nn::fill_normal(rng_, s.pi_next.eps);
   actor_.sample(b.next_state, s.pi_next);
@@ -79,7 +69,7 @@ StepStats CpqLag::update(const Batch& b) {
   // Next states whose cost value is within the threshold for every cost keep their reward backup.
   s.safe_next = Matrix<float>::Ones(1, B);
   for (int k = 0; k < num_costs_; ++k) s.safe_next.array() *= (s.next[CriticSet::cumulative_index(k)].min_q.array() <= threshold).cast<float>();
-  cvae_.kl_per_sample(b.state, s.pi_state.action, s.cvae, s.kl);
+  behaviour_.cvae.kl_per_sample(b.state, s.pi_state.action, behaviour_.ws, s.kl);
   quantile_mask(s.kl, config_.ood_quantile, s.ood_mask);
   const float ood_count = std::max(1.0f, s.ood_mask.sum());
 
@@ -155,8 +145,7 @@ StepStats CpqLag::update(const Batch& b) {
 template <typename Self, typename F>
 void for_each_cpq_state(Self& self, F&& f) {
   f("actor", self.actor_.net().params(), &self.actor_adam_);
-  f("cvae.encoder", self.cvae_.encoder().params(), &self.encoder_adam_);
-  f("cvae.decoder", self.cvae_.decoder().params(), &self.decoder_adam_);
+  BehaviourModel::visit(self.behaviour_, f);
   CriticSet::visit(self.critics_, f);
   for (size_t k = 0; k < self.log_alpha_.size(); ++k) {
     f("log_alpha" + std::to_string(k), self.log_alpha_[k], &self.alpha_adams_[k]);

@@ -9,6 +9,7 @@
 
 #include "trainer/algorithm.h"
 #include "trainer/critic_set.h"
+#include "trainer/behaviour_model.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
@@ -50,9 +51,9 @@ class CpqLag final : public Algorithm {
   Rng rng_;
   nn::TanhGaussianPolicy<float> actor_;
   GaussianMeanActor mean_actor_{actor_};
-  nn::Cvae<float> cvae_;
+  BehaviourModel behaviour_;
   CriticSet critics_;  // [0] reward, then per cost k: [1 + 2k] cumulative, [2 + 2k] increment
-  nn::Adam<float> actor_adam_, encoder_adam_, decoder_adam_;
+  nn::Adam<float> actor_adam_;
   std::vector<nn::Vector<float>> log_alpha_, lambda_;
   std::vector<nn::Adam<float>> alpha_adams_, lambda_adams_;
   std::unique_ptr<Scratch> scratch_;

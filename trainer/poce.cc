@@ -34,7 +34,6 @@ struct Poce::Scratch {
   };
   std::vector<Head> reward_heads, cost_heads, reward_target_heads, cost_target_heads;
   std::vector<Matrix<float>> cost_bellman, cost_pseudo;  // per cost critic: (1 x B), (1 x 2B)
-  typename nn::Cvae<float>::Workspace cvae;
   Matrix<float> action_grad, d_log_prob, min_q, uniform;
 };
 
@@ -80,7 +79,7 @@ void add_poce_flags(CLI::App& app, PoceConfig& p) {
 
 Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : config_(c), obs_dim_(obs_dim), action_dim_(action_dim), num_costs_(num_costs), state_dim_(obs_dim + num_costs),
-      rng_(seed), actor_(state_dim_, action_dim, c.hidden), cvae_(state_dim_, action_dim, 2 * action_dim, c.cvae_hidden),
+      rng_(seed), actor_(state_dim_, action_dim, c.hidden), behaviour_(state_dim_, action_dim, c.cvae_hidden, c.cvae_lr, c.batch),
       workers_(c.threads), scratch_(std::make_unique<Scratch>()) {
   if (c.batch < 1 || c.samples < 1) throw Error("--batch and --samples must be positive");
   if (!(c.cost_lambda >= 0 && c.cost_lambda <= 1)) throw Error("--cost-lambda must be in [0, 1]");
@@ -88,11 +87,8 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
     throw Error("--check-aggregation must be max, mean or quantile, not '" + c.check_aggregation + "'");
   actor_.net().init(rng_);
   for (int critic = 0; critic < 1 + 2 * num_costs; ++critic) critics_.add(state_dim_, action_dim, c.hidden, c.critic_lr, rng_);
-  cvae_.encoder().init(rng_);
-  cvae_.decoder().init(rng_);
+  behaviour_.init(rng_);
   actor_adam_ = Adam<float>(c.actor_lr, actor_.net().params().size());
-  cvae_encoder_adam_ = Adam<float>(c.cvae_lr, cvae_.encoder().params().size());
-  cvae_decoder_adam_ = Adam<float>(c.cvae_lr, cvae_.decoder().params().size());
 
   Scratch& s = *scratch_;
   const int B = c.batch, N = c.samples, in = state_dim_ + action_dim;
@@ -114,8 +110,7 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
   s.reward_target.resize(1, B);
   s.cvae_z.resize(2 * action_dim, 2 * N * B);
   s.cvae_decoder_input.resize(state_dim_ + 2 * action_dim, 2 * N * B);
-  s.cvae_decode = cvae_.decoder().workspace(2 * N * B);
-  s.cvae = cvae_.workspace(B);
+  s.cvae_decode = behaviour_.cvae.decoder().workspace(2 * N * B);
   s.action_grad.resize(action_dim, B);
   s.d_log_prob.resize(1, B);
   s.min_q.resize(1, B);
@@ -159,17 +154,10 @@ StepStats Poce::update(const Batch& b) {
 }
 
 void Poce::update_cvae(const Batch& b, StepStats& stats) {
-  Scratch& s = *scratch_;
-  nn::fill_normal(rng_, s.cvae.eps);
-  cvae_.encoder().zero_grad();
-  cvae_.decoder().zero_grad();
-  float reconstruction = 0, kl = 0;
-  const float loss = cvae_.loss_and_backward(b.state, b.action, s.cvae, static_cast<float>(config_.kl_weight), &reconstruction, &kl);
-  cvae_encoder_adam_.update(cvae_.encoder().params(), cvae_.encoder().grads());
-  cvae_decoder_adam_.update(cvae_.decoder().params(), cvae_.decoder().grads());
-  stats["cvae_loss"] = loss;
-  stats["cvae_reconstruction"] = reconstruction;
-  stats["cvae_kl"] = kl;
+  const BehaviourModel::Loss loss = behaviour_.update(b, static_cast<float>(config_.kl_weight), rng_);
+  stats["cvae_loss"] = loss.total;
+  stats["cvae_reconstruction"] = loss.reconstruction;
+  stats["cvae_kl"] = loss.kl;
 }
 
 // Policy samples at s, s' and their repetitions, CVAE actions, and every stacked critic input.
@@ -260,7 +248,7 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   // CVAE actions at s and s' (prior samples clamped to [-0.5, 0.5]) for the pseudo targets;
   // shared by every cost critic.
   nn::fill_clamped_latent(rng_, s.cvae_z);
-  const Matrix<float>& decoded = cvae_.decode(s.x_ood.topRows(state_dim_), s.cvae_z, s.cvae_decoder_input, s.cvae_decode);
+  const Matrix<float>& decoded = behaviour_.cvae.decode(s.x_ood.topRows(state_dim_), s.cvae_z, s.cvae_decoder_input, s.cvae_decode);
   s.x_pseudo.topRows(state_dim_) = s.x_ood.topRows(state_dim_);
   s.x_pseudo.bottomRows(action_dim_) = decoded;
   const bool ood_term = config_.cost_conservatism && config_.cost_lambda < 1.0;
@@ -465,8 +453,7 @@ void Poce::update_targets() {
 template <typename Self, typename F>
 void for_each_state(Self& self, F&& f) {
   f("actor", self.actor_.net().params(), &self.actor_adam_);
-  f("cvae.encoder", self.cvae_.encoder().params(), &self.cvae_encoder_adam_);
-  f("cvae.decoder", self.cvae_.decoder().params(), &self.cvae_decoder_adam_);
+  BehaviourModel::visit(self.behaviour_, f);
   CriticSet::visit(self.critics_, f);
 }
 

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "trainer/algorithm.h"
+#include "trainer/behaviour_model.h"
 #include "trainer/critic_set.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
@@ -81,7 +82,7 @@ class Poce final : public Algorithm {
   nn::TwinCritic<float>& reward_critic() { return critics_.reward(); }
   nn::TwinCritic<float>& cumulative_critic(int k) { return critics_.cumulative(k); }
   nn::TwinCritic<float>& increment_critic(int k) { return critics_.increment(k); }
-  nn::Cvae<float>& cvae() { return cvae_; }
+  nn::Cvae<float>& cvae() { return behaviour_.cvae; }
   nn::TanhGaussianPolicy<float>& policy() { return actor_; }
 
  private:
@@ -104,8 +105,8 @@ class Poce final : public Algorithm {
   CriticSet critics_;  // reward, then per cost its cumulative and increment critics
   // The j-th cost critic (cumulative k = j / 2 for even j, its increment critic for odd j).
   nn::TwinCritic<float>& cost_critic(int j) { return *critics_.critics[CriticSet::cost_index(j)]; }
-  nn::Cvae<float> cvae_;
-  nn::Adam<float> actor_adam_, cvae_encoder_adam_, cvae_decoder_adam_;
+  BehaviourModel behaviour_;
+  nn::Adam<float> actor_adam_;
   nn::Workers workers_;
   std::unique_ptr<Scratch> scratch_;
   int64_t branch_counts_[3] = {0, 0, 0};  // steps per Branch in this process, for the end-of-run warning
