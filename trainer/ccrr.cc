@@ -40,10 +40,7 @@ Ccrr::Ccrr(const PoceConfig& shared, const CcrrConfig& config, int obs_dim, int 
     s.rep.push_back(critics_[c].workspace(N * B));
     s.pi.push_back(critics_[c].workspace(B));
   }
-  for (int i = 0; i < 2 * num_costs; ++i) {
-    multiplier_params_.push_back(nn::Vector<float>::Constant(1, static_cast<float>(config.lambda_init)));
-    multiplier_adams_.emplace_back(config.lambda_lr, 1);
-  }
+  for (int i = 0; i < 2 * num_costs; ++i) multipliers_.emplace_back(config.lambda_init, config.lambda_lr);
   s.pi_next = actor_.workspace(B);
   s.pi_state = actor_.workspace(B);
   s.pi_rep = actor_.workspace(N * B);
@@ -54,12 +51,7 @@ Ccrr::Ccrr(const PoceConfig& shared, const CcrrConfig& config, int obs_dim, int 
 
 Ccrr::~Ccrr() = default;
 
-void Ccrr::update_multiplier(int i, double value, double limit) {
-  // d/d(lambda) of -lambda (J - limit): lambda rises while J is above the limit.
-  nn::Vector<float> grad = nn::Vector<float>::Constant(1, static_cast<float>(-(value - limit)));
-  multiplier_adams_[i].update(multiplier_params_[i], grad);
-  multiplier_params_[i][0] = std::max(0.0f, multiplier_params_[i][0]);
-}
+void Ccrr::update_multiplier(int i, double value, double limit) { multipliers_[i].update(value, limit); }
 
 StepStats Ccrr::update(const Batch& b) {
   Scratch& s = *scratch_;
@@ -129,7 +121,7 @@ void Ccrr::save(nn::Checkpoint& c) const {
   auto put = nn::checkpoint_writer(c);
   put("actor", actor_.net().params(), &actor_adam_);
   CriticSet::visit(critics_, put);
-  for (size_t i = 0; i < multiplier_params_.size(); ++i) put("multiplier" + std::to_string(i), multiplier_params_[i], &multiplier_adams_[i]);
+  for (size_t i = 0; i < multipliers_.size(); ++i) LearntMultiplier::visit(multipliers_[i], "multiplier" + std::to_string(i), put);
   nn::put_rng(c, rng_);
 }
 
@@ -137,7 +129,7 @@ void Ccrr::load(const nn::Checkpoint& c) {
   auto get = nn::checkpoint_reader(c);
   get("actor", actor_.net().params(), &actor_adam_);
   CriticSet::visit(critics_, get);
-  for (size_t i = 0; i < multiplier_params_.size(); ++i) get("multiplier" + std::to_string(i), multiplier_params_[i], &multiplier_adams_[i]);
+  for (size_t i = 0; i < multipliers_.size(); ++i) LearntMultiplier::visit(multipliers_[i], "multiplier" + std::to_string(i), get);
   nn::get_rng(c, rng_);
 }
 

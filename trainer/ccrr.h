@@ -8,6 +8,7 @@
 
 #include "trainer/algorithm.h"
 #include "trainer/critic_set.h"
+#include "trainer/multiplier.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
 #include "trainer/poce.h"
@@ -37,7 +38,7 @@ class Ccrr final : public Algorithm {
   StepStats critic_values(const Batch& batch) override;
 
   // The multipliers: [2k] for the cumulative cost k, [2k + 1] for its increments.
-  double multiplier(int i) const { return std::max(0.0f, multiplier_params_[i][0]); }
+  double multiplier(int i) const { return multipliers_[i].value(); }
   // One multiplier step for the constraint value J of multiplier i; public for tests.
   void update_multiplier(int i, double value, double limit);
 
@@ -52,8 +53,7 @@ class Ccrr final : public Algorithm {
   GaussianMeanActor mean_actor_{actor_};
   CriticSet critics_;  // [0] reward, then per cost k: [1 + 2k] cumulative, [2 + 2k] increment
   nn::Adam<float> actor_adam_;
-  std::vector<nn::Vector<float>> multiplier_params_;
-  std::vector<nn::Adam<float>> multiplier_adams_;
+  std::vector<LearntMultiplier> multipliers_;
   std::unique_ptr<Scratch> scratch_;
 };
 

@@ -36,8 +36,7 @@ CpqLag::CpqLag(const PoceConfig& shared, const CpqConfig& config, int obs_dim, i
   for (int k = 0; k < num_costs; ++k) {
     log_alpha_.push_back(nn::Vector<float>::Constant(1, static_cast<float>(config.log_alpha_init)));
     alpha_adams_.emplace_back(config.alpha_lr, 1);
-    lambda_.push_back(nn::Vector<float>::Constant(1, static_cast<float>(config.lambda_init)));
-    lambda_adams_.emplace_back(config.lambda_lr, 1);
+    lambda_.emplace_back(config.lambda_init, config.lambda_lr);
   }
   s.pi_next = actor_.workspace(B);
   s.pi_state = actor_.workspace(B);
@@ -118,7 +117,7 @@ StepStats CpqLag::update(const Batch& b) {
   for (int c = 0; c < critics; ++c) {
     if (c > 0 && (c - 1) % 2 == 0) continue;  // the cumulative critics act through the mask
     const int k = CriticSet::cost_of(c);
-    const float lambda = c == 0 ? 0.0f : std::max(0.0f, lambda_[k][0]);
+    const float lambda = c == 0 ? 0.0f : static_cast<float>(lambda_[k].value());
     auto& critic = critics_[c];
     critic.forward(b.state, s.pi_state.action, s.pi[c]);
     s.dq = c == 0 ? Matrix<float>(-s.safe_pi / B) : Matrix<float>::Constant(1, B, lambda / B);
@@ -126,10 +125,8 @@ StepStats CpqLag::update(const Batch& b) {
     actor_loss += c == 0 ? -(s.safe_pi.array() * critic.q(0, s.pi[c]).array()).mean() : lambda * critic.q(0, s.pi[c]).mean();
     if (c > 0) {  // lambda_D rises while the increment value at the policy's actions is above D_bar
       const double value = s.pi[c].min_q.mean();
-      nn::Vector<float> grad = nn::Vector<float>::Constant(1, static_cast<float>(-(value - shared_.statewise_limit)));
-      lambda_adams_[k].update(lambda_[k], grad);
-      lambda_[k][0] = std::max(0.0f, lambda_[k][0]);
-      stats["lambda_increment_" + std::to_string(k)] = lambda_[k][0];
+      lambda_[k].update(value, shared_.statewise_limit);
+      stats["lambda_increment_" + std::to_string(k)] = lambda_[k].value();
     }
   }
   actor_.net().zero_grad();
@@ -149,7 +146,7 @@ void for_each_cpq_state(Self& self, F&& f) {
   CriticSet::visit(self.critics_, f);
   for (size_t k = 0; k < self.log_alpha_.size(); ++k) {
     f("log_alpha" + std::to_string(k), self.log_alpha_[k], &self.alpha_adams_[k]);
-    f("lambda" + std::to_string(k), self.lambda_[k], &self.lambda_adams_[k]);
+    LearntMultiplier::visit(self.lambda_[k], "lambda" + std::to_string(k), f);
   }
 }
 

@@ -9,6 +9,7 @@
 
 #include "trainer/algorithm.h"
 #include "trainer/critic_set.h"
+#include "trainer/multiplier.h"
 #include "trainer/behaviour_model.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
@@ -54,8 +55,9 @@ class CpqLag final : public Algorithm {
   BehaviourModel behaviour_;
   CriticSet critics_;  // [0] reward, then per cost k: [1 + 2k] cumulative, [2 + 2k] increment
   nn::Adam<float> actor_adam_;
-  std::vector<nn::Vector<float>> log_alpha_, lambda_;
-  std::vector<nn::Adam<float>> alpha_adams_, lambda_adams_;
+  std::vector<nn::Vector<float>> log_alpha_;
+  std::vector<nn::Adam<float>> alpha_adams_;
+  std::vector<LearntMultiplier> lambda_;  // lambda_D,k
   std::unique_ptr<Scratch> scratch_;
 };
 
