@@ -32,16 +32,6 @@ StepStats BehaviourCloning::update(const Batch& b) {
   return {{"bc_loss", loss}};
 }
 
-void BehaviourCloning::save(nn::Checkpoint& c) const {
-  nn::put_tensor(c, "actor", actor_.net().params());
-  nn::put_adam(c, "actor", adam_);
-  nn::put_rng(c, rng_);
-}
-
-void BehaviourCloning::load(const nn::Checkpoint& c) {
-  nn::get_tensor(c, "actor", actor_.net().params());
-  nn::get_adam(c, "actor", adam_);
-  nn::get_rng(c, rng_);
-}
+void BehaviourCloning::visit_state(const StateVisitor& visit) { visit("actor", actor_.net().params(), &adam_); }
 
 }  // namespace poce::trainer

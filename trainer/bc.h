@@ -15,8 +15,8 @@ class BehaviourCloning final : public Algorithm {
   std::string name() const override { return name_; }
   StepStats update(const Batch& batch) override;
   Actor& actor() override { return mean_actor_; }
-  void save(nn::Checkpoint& checkpoint) const override;
-  void load(const nn::Checkpoint& checkpoint) override;
+  void visit_state(const StateVisitor& visit) override;
+  Rng& rng() override { return rng_; }
 
  private:
   std::string name_;

@@ -165,23 +165,12 @@ StepStats BcqLag::update(const Batch& b) {
   return stats;
 }
 
-template <typename Self, typename F>
-void for_each_bcq_state(Self& self, F&& f) {
-  f("perturbation", self.perturbation_.net().params(), &self.perturbation_adam_);
-  f("perturbation.target", self.perturbation_target_.net().params(), nullptr);
-  BehaviourModel::visit(self.behaviour_, f);
-  CriticSet::visit(self.critics_, f);
-  for (size_t i = 0; i < self.pids_.size(); ++i) f("pid" + std::to_string(i), self.pids_[i].state, nullptr);
-}
-
-void BcqLag::save(nn::Checkpoint& c) const {
-  for_each_bcq_state(*this, nn::checkpoint_writer(c));
-  nn::put_rng(c, rng_);
-}
-
-void BcqLag::load(const nn::Checkpoint& c) {
-  for_each_bcq_state(*this, nn::checkpoint_reader(c));
-  nn::get_rng(c, rng_);
+void BcqLag::visit_state(const StateVisitor& f) {
+  f("perturbation", perturbation_.net().params(), &perturbation_adam_);
+  f("perturbation.target", perturbation_target_.net().params(), nullptr);
+  BehaviourModel::visit(behaviour_, f);
+  CriticSet::visit(critics_, f);
+  for (size_t i = 0; i < pids_.size(); ++i) f("pid" + std::to_string(i), pids_[i].state, nullptr);
 }
 
 StepStats BcqLag::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }

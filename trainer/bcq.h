@@ -45,8 +45,8 @@ class BcqLag final : public Algorithm {
   StepStats update(const Batch& batch) override;
   // The decoder's action at the latent mode z = 0, perturbed: deterministic, as evaluation asks.
   Actor& actor() override;
-  void save(nn::Checkpoint& checkpoint) const override;
-  void load(const nn::Checkpoint& checkpoint) override;
+  void visit_state(const StateVisitor& visit) override;
+  Rng& rng() override { return rng_; }
   StepStats critic_values(const Batch& batch) override;
 
   // For tests: [0] reward, [1 + 2k] cumulative cost k, [2 + 2k] its increments.
@@ -56,8 +56,6 @@ class BcqLag final : public Algorithm {
  private:
   struct Scratch;
   class ModeActor;
-  template <typename Self, typename F>
-  friend void for_each_bcq_state(Self& self, F&& f);
 
   PoceConfig shared_;
   BcqConfig config_;

@@ -117,20 +117,10 @@ StepStats Ccrr::update(const Batch& b) {
   return stats;
 }
 
-void Ccrr::save(nn::Checkpoint& c) const {
-  auto put = nn::checkpoint_writer(c);
-  put("actor", actor_.net().params(), &actor_adam_);
-  CriticSet::visit(critics_, put);
-  for (size_t i = 0; i < multipliers_.size(); ++i) LearntMultiplier::visit(multipliers_[i], "multiplier" + std::to_string(i), put);
-  nn::put_rng(c, rng_);
-}
-
-void Ccrr::load(const nn::Checkpoint& c) {
-  auto get = nn::checkpoint_reader(c);
-  get("actor", actor_.net().params(), &actor_adam_);
-  CriticSet::visit(critics_, get);
-  for (size_t i = 0; i < multipliers_.size(); ++i) LearntMultiplier::visit(multipliers_[i], "multiplier" + std::to_string(i), get);
-  nn::get_rng(c, rng_);
+void Ccrr::visit_state(const StateVisitor& visit) {
+  visit("actor", actor_.net().params(), &actor_adam_);
+  CriticSet::visit(critics_, visit);
+  for (size_t i = 0; i < multipliers_.size(); ++i) LearntMultiplier::visit(multipliers_[i], "multiplier" + std::to_string(i), visit);
 }
 
 StepStats Ccrr::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }

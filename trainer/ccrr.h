@@ -33,8 +33,8 @@ class Ccrr final : public Algorithm {
   std::string name() const override { return "ccrr"; }
   StepStats update(const Batch& batch) override;
   Actor& actor() override { return mean_actor_; }
-  void save(nn::Checkpoint& checkpoint) const override;
-  void load(const nn::Checkpoint& checkpoint) override;
+  void visit_state(const StateVisitor& visit) override;
+  Rng& rng() override { return rng_; }
   StepStats critic_values(const Batch& batch) override;
 
   // The multipliers: [2k] for the cumulative cost k, [2k + 1] for its increments.

@@ -139,25 +139,14 @@ StepStats CpqLag::update(const Batch& b) {
   return stats;
 }
 
-template <typename Self, typename F>
-void for_each_cpq_state(Self& self, F&& f) {
-  f("actor", self.actor_.net().params(), &self.actor_adam_);
-  BehaviourModel::visit(self.behaviour_, f);
-  CriticSet::visit(self.critics_, f);
-  for (size_t k = 0; k < self.log_alpha_.size(); ++k) {
-    f("log_alpha" + std::to_string(k), self.log_alpha_[k], &self.alpha_adams_[k]);
-    LearntMultiplier::visit(self.lambda_[k], "lambda" + std::to_string(k), f);
+void CpqLag::visit_state(const StateVisitor& f) {
+  f("actor", actor_.net().params(), &actor_adam_);
+  BehaviourModel::visit(behaviour_, f);
+  CriticSet::visit(critics_, f);
+  for (size_t k = 0; k < log_alpha_.size(); ++k) {
+    f("log_alpha" + std::to_string(k), log_alpha_[k], &alpha_adams_[k]);
+    LearntMultiplier::visit(lambda_[k], "lambda" + std::to_string(k), f);
   }
-}
-
-void CpqLag::save(nn::Checkpoint& c) const {
-  for_each_cpq_state(*this, nn::checkpoint_writer(c));
-  nn::put_rng(c, rng_);
-}
-
-void CpqLag::load(const nn::Checkpoint& c) {
-  for_each_cpq_state(*this, nn::checkpoint_reader(c));
-  nn::get_rng(c, rng_);
 }
 
 StepStats CpqLag::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }

@@ -31,8 +31,8 @@ class CpqLag final : public Algorithm {
   std::string name() const override { return "cpq-lag"; }
   StepStats update(const Batch& batch) override;
   Actor& actor() override { return mean_actor_; }
-  void save(nn::Checkpoint& checkpoint) const override;
-  void load(const nn::Checkpoint& checkpoint) override;
+  void visit_state(const StateVisitor& visit) override;
+  Rng& rng() override { return rng_; }
   StepStats critic_values(const Batch& batch) override;
 
   // Columns whose value is above the q-quantile of the row (1 x n), as 0/1; public for tests.
@@ -43,8 +43,6 @@ class CpqLag final : public Algorithm {
 
  private:
   struct Scratch;
-  template <typename Self, typename F>
-  friend void for_each_cpq_state(Self& self, F&& f);
 
   PoceConfig shared_;
   CpqConfig config_;

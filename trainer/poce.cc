@@ -450,21 +450,10 @@ void Poce::update_targets() {
 
 // Every parameter vector of the algorithm with its checkpoint name, and its optimiser if it
 // has one: save() and load() walk the same list.
-template <typename Self, typename F>
-void for_each_state(Self& self, F&& f) {
-  f("actor", self.actor_.net().params(), &self.actor_adam_);
-  BehaviourModel::visit(self.behaviour_, f);
-  CriticSet::visit(self.critics_, f);
-}
-
-void Poce::save(nn::Checkpoint& c) const {
-  for_each_state(*this, nn::checkpoint_writer(c));
-  nn::put_rng(c, rng_);
-}
-
-void Poce::load(const nn::Checkpoint& c) {
-  for_each_state(*this, nn::checkpoint_reader(c));
-  nn::get_rng(c, rng_);
+void Poce::visit_state(const StateVisitor& f) {
+  f("actor", actor_.net().params(), &actor_adam_);
+  BehaviourModel::visit(behaviour_, f);
+  CriticSet::visit(critics_, f);
 }
 
 }  // namespace poce::trainer

@@ -67,8 +67,8 @@ class Poce final : public Algorithm {
   std::string name() const override { return "poce"; }
   StepStats update(const Batch& batch) override;
   Actor& actor() override { return mean_actor_; }
-  void save(nn::Checkpoint& checkpoint) const override;
-  void load(const nn::Checkpoint& checkpoint) override;
+  void visit_state(const StateVisitor& visit) override;
+  Rng& rng() override { return rng_; }
   StepStats critic_values(const Batch& batch) override;
   std::string end_of_run_warning() const override;
 
@@ -87,8 +87,6 @@ class Poce final : public Algorithm {
 
  private:
   struct Scratch;
-  template <typename Self, typename F>
-  friend void for_each_state(Self& self, F&& f);
   void update_cvae(const Batch& b, StepStats& stats);
   void prepare_samples(const Batch& b);
   void update_reward_critic(const Batch& b, StepStats& stats);
