@@ -105,26 +105,15 @@ StepStats BcqLag::update(const Batch& b) {
   for (int c = 0; c < critics; ++c) {
     const bool increment = CriticSet::is_increment(c);
     const int k = CriticSet::cost_of(c);
-    auto& critic = critics_[c];
-    critics_.targets[c]->forward(s.next_rep, next_action, s.next[c]);
-    const auto& q1 = critics_.targets[c]->q(0, s.next[c]);
-    const auto& q2 = critics_.targets[c]->q(1, s.next[c]);
+    critics_.target(c).forward(s.next_rep, next_action, s.next[c]);
+    const auto& q1 = critics_.target(c).q(0, s.next[c]);
+    const auto& q2 = critics_.target(c).q(1, s.next[c]);
     s.mixed = mix * q1.cwiseMin(q2) + (1 - mix) * q1.cwiseMax(q2);
     s.best = Eigen::Map<const Matrix<float>>(s.mixed.data(), N, B).colwise().maxCoeff();
     if (c == 0) s.target = b.reward.array() + gamma * b.not_terminal.array() * s.best.array();
     else if (increment) s.target = b.increment.row(k).array() + b.not_terminal.array() * s.best.array();
     else s.target = b.cost.row(k).array() + gamma * b.not_terminal.array() * s.best.array();
-    critic.forward(b.state, b.action, s.data[c]);
-    for (int h = 0; h < 2; ++h) critic.head(h).zero_grad();
-    const float l0 = nn::mse_loss<float>(critic.q(0, s.data[c]), s.target, s.grad0);
-    const float l1 = nn::mse_loss<float>(critic.q(1, s.data[c]), s.target, s.grad1);
-    critic.backward(s.grad0, s.grad1, s.data[c]);
-    for (int h = 0; h < 2; ++h) {
-      nn::clip_grad_norm(critic.head(h).grads(), static_cast<float>(shared_.grad_clip));
-      critics_.adam(c, h).update(critic.head(h).params(), critic.head(h).grads());
-    }
-    stats[c == 0 ? "reward_critic_loss" : std::string(increment ? "increment" : "cumulative") + "_critic_" + std::to_string(k) + "_loss"] =
-        0.5 * (l0 + l1);
+    stats[CriticSet::loss_name(c)] = critics_.fit(c, b, s.target, s.data[c], s.grad0, s.grad1, static_cast<float>(shared_.grad_clip));
   }
 
   // Actor: -mean Q^r_1 + sum over cost critics of lambda * mean min(Q_1, Q_2), at perturbed CVAE actions.

@@ -61,23 +61,12 @@ StepStats Ccrr::update(const Batch& b) {
   nn::fill_normal(rng_, s.pi_next.eps);
   actor_.sample(b.next_state, s.pi_next);
   for (int c = 0; c < critics; ++c) {
-    critics_.targets[c]->forward(b.next_state, s.pi_next.action, s.next[c]);
+    critics_.target(c).forward(b.next_state, s.pi_next.action, s.next[c]);
     const bool increment = CriticSet::is_increment(c);
     const auto signal = c == 0 ? b.reward.row(0) : increment ? b.increment.row(CriticSet::cost_of(c)) : b.cost.row(CriticSet::cost_of(c));
     const float discount = increment ? 1.0f : static_cast<float>(shared_.gamma);
     s.target = signal.array() + discount * b.not_terminal.array() * s.next[c].min_q.array();
-    critics_[c].forward(b.state, b.action, s.data[c]);
-    critics_[c].q1().zero_grad();
-    critics_[c].q2().zero_grad();
-    const float l0 = nn::mse_loss<float>(critics_[c].q(0, s.data[c]), s.target, s.grad0);
-    const float l1 = nn::mse_loss<float>(critics_[c].q(1, s.data[c]), s.target, s.grad1);
-    critics_[c].backward(s.grad0, s.grad1, s.data[c]);
-    for (int h = 0; h < 2; ++h) {
-      nn::clip_grad_norm(critics_[c].head(h).grads(), static_cast<float>(shared_.grad_clip));
-      critics_.adam(c, h).update(critics_[c].head(h).params(), critics_[c].head(h).grads());
-    }
-    stats[c == 0 ? "reward_critic_loss" : std::string(increment ? "increment" : "cumulative") + "_critic_" + std::to_string(CriticSet::cost_of(c)) + "_loss"] =
-        0.5 * (l0 + l1);
+    stats[CriticSet::loss_name(c)] = critics_.fit(c, b, s.target, s.data[c], s.grad0, s.grad1, static_cast<float>(shared_.grad_clip));
   }
   // Advantages against V(s) = mean over N policy actions, with the updated critics.
   for (int n = 0; n < N; ++n) s.s_rep.middleCols(n * B, B) = b.state;

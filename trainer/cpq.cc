@@ -64,7 +64,7 @@ StepStats CpqLag::update(const Batch& b) {
   actor_.sample(b.next_state, s.pi_next);
   nn::fill_normal(rng_, s.pi_state.eps);
   actor_.sample(b.state, s.pi_state);
-  for (int c = 0; c < critics; ++c) critics_.targets[c]->forward(b.next_state, s.pi_next.action, s.next[c]);
+  for (int c = 0; c < critics; ++c) critics_.target(c).forward(b.next_state, s.pi_next.action, s.next[c]);
   // Next states whose cost value is within the threshold for every cost keep their reward backup.
   s.safe_next = Matrix<float>::Ones(1, B);
   for (int k = 0; k < num_costs_; ++k) s.safe_next.array() *= (s.next[CriticSet::cumulative_index(k)].min_q.array() <= threshold).cast<float>();
@@ -79,12 +79,8 @@ StepStats CpqLag::update(const Batch& b) {
     if (c == 0) s.target = b.reward.array() + gamma * b.not_terminal.array() * s.safe_next.array() * s.next[0].min_q.array();
     else if (increment) s.target = b.increment.row(k).array() + b.not_terminal.array() * s.next[c].min_q.array();
     else s.target = b.cost.row(k).array() + gamma * b.not_terminal.array() * s.next[c].min_q.array();
-    critic.forward(b.state, b.action, s.data[c]);
-    for (int h = 0; h < 2; ++h) critic.head(h).zero_grad();
-    const float l0 = nn::mse_loss<float>(critic.q(0, s.data[c]), s.target, s.grad0);
-    const float l1 = nn::mse_loss<float>(critic.q(1, s.data[c]), s.target, s.grad1);
-    critic.backward(s.grad0, s.grad1, s.data[c]);
-    if (cumulative) {
+    auto ood_penalty = [&] {
+      if (!cumulative) return;
       // Push the cost value up on out-of-distribution policy actions: loss -= alpha * mean_ood Q^c.
       const float alpha = std::exp(log_alpha_[k][0]);
       critic.forward(b.state, s.pi_state.action, s.pi[c]);
@@ -97,13 +93,8 @@ StepStats CpqLag::update(const Batch& b) {
       log_alpha_[k][0] = std::clamp(log_alpha_[k][0], static_cast<float>(config_.log_alpha_min), static_cast<float>(config_.log_alpha_max));
       stats["ood_cost_value_" + std::to_string(k)] = penalty;
       stats["log_alpha_" + std::to_string(k)] = log_alpha_[k][0];
-    }
-    for (int h = 0; h < 2; ++h) {
-      nn::clip_grad_norm(critic.head(h).grads(), static_cast<float>(shared_.grad_clip));
-      critics_.adam(c, h).update(critic.head(h).params(), critic.head(h).grads());
-    }
-    stats[c == 0 ? "reward_critic_loss" : std::string(increment ? "increment" : "cumulative") + "_critic_" + std::to_string(k) + "_loss"] =
-        0.5 * (l0 + l1);
+    };
+    stats[CriticSet::loss_name(c)] = critics_.fit(c, b, s.target, s.data[c], s.grad0, s.grad1, static_cast<float>(shared_.grad_clip), ood_penalty);
   }
 
   // Actor: -mean(1[Q^c <= threshold] Q^r) + sum_k lambda_D,k mean(Q^D_k), at a ~ pi(s).

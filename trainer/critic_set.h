@@ -7,6 +7,7 @@
 
 #include "shared/rng.h"
 #include "trainer/algorithm.h"
+#include "trainer/nn/losses.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
 
@@ -57,6 +58,34 @@ struct CriticSet {
       values[role_name(c)] = ws[c].min_q.mean();
     }
     return values;
+  }
+
+  // The Bellman fit of critic c to `target` (1 x B) on the batch's own (s, a): both heads'
+  // MSE gradients, then `before_step()` (a penalty adding to the gradients), then each head
+  // clipped and stepped by its Adam. Returns the heads' mean MSE.
+  template <typename BeforeStep>
+  float fit(int c, const Batch& b, const Matrix<float>& target, nn::TwinCritic<float>::Workspace& ws, Matrix<float>& grad0,
+            Matrix<float>& grad1, float grad_clip, BeforeStep&& before_step) {
+    nn::TwinCritic<float>& critic = *critics[c];
+    critic.forward(b.state, b.action, ws);
+    for (int h = 0; h < 2; ++h) critic.head(h).zero_grad();
+    const float l0 = nn::mse_loss<float>(critic.q(0, ws), target, grad0);
+    const float l1 = nn::mse_loss<float>(critic.q(1, ws), target, grad1);
+    critic.backward(grad0, grad1, ws);
+    before_step();
+    for (int h = 0; h < 2; ++h) {
+      nn::clip_grad_norm(critic.head(h).grads(), grad_clip);
+      adam(c, h).update(critic.head(h).params(), critic.head(h).grads());
+    }
+    return 0.5f * (l0 + l1);
+  }
+  float fit(int c, const Batch& b, const Matrix<float>& target, nn::TwinCritic<float>::Workspace& ws, Matrix<float>& grad0,
+            Matrix<float>& grad1, float grad_clip) {
+    return fit(c, b, target, ws, grad0, grad1, grad_clip, [] {});
+  }
+  // The metrics name of critic c's fit: reward_critic_loss, cumulative_critic_K_loss, ...
+  static std::string loss_name(int c) {
+    return c == kReward ? "reward_critic_loss" : std::string(is_increment(c) ? "increment" : "cumulative") + "_critic_" + std::to_string(cost_of(c)) + "_loss";
   }
 
   // "reward", "cumulative_K" or "increment_K": critic c's role, as diagnostics name it.
