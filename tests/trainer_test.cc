@@ -653,6 +653,10 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     p.threads = 2;
     c.ccrr = {2.0, 5e-3, 0.5};
     c.bcq.perturbation = 0.2;
+    c.cpq.alpha_lr = 3e-4;
+    c.cpq.log_alpha_init = -1.5;
+    c.cpq.ood_quantile = 0.6;
+    c.cpq.lambda_init = 2.0;
     const std::string text = config_text(c);
     const RunConfig r = config_from_text(text, "config.txt");
     EXPECT_EQ(config_text(r), text) << algo;
@@ -679,6 +683,10 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     EXPECT_EQ(r.ccrr.lambda_lr, 5e-3);
     EXPECT_EQ(r.ccrr.lambda_init, 0.5);
     EXPECT_EQ(r.bcq.perturbation, 0.2);
+    EXPECT_EQ(r.cpq.alpha_lr, 3e-4);
+    EXPECT_EQ(r.cpq.log_alpha_init, -1.5);
+    EXPECT_EQ(r.cpq.ood_quantile, 0.6);
+    EXPECT_EQ(r.cpq.lambda_init, 2.0);
     EXPECT_EQ(r.poce.threads, 2);
   }
 }

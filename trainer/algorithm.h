@@ -5,9 +5,9 @@
 #include <map>
 #include <string>
 
+#include "shared/rng.h"
 #include "trainer/batch.h"
 #include "trainer/evaluate.h"
-#include "shared/rng.h"
 #include "trainer/nn/checkpoint.h"
 #include "trainer/nn/optim.h"
 

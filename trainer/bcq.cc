@@ -4,8 +4,8 @@
 #include <cmath>
 
 #include "trainer/nn/losses.h"
-#include "trainer/settings.h"
 #include "trainer/nn/noise.h"
+#include "trainer/settings.h"
 
 namespace poce::trainer {
 

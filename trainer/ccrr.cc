@@ -4,9 +4,9 @@
 #include <cmath>
 
 #include "shared/error.h"
-#include "trainer/settings.h"
 #include "trainer/nn/losses.h"
 #include "trainer/nn/noise.h"
+#include "trainer/settings.h"
 
 namespace poce::trainer {
 

@@ -6,6 +6,7 @@
 #include "shared/error.h"
 #include "trainer/nn/losses.h"
 #include "trainer/nn/noise.h"
+#include "trainer/settings.h"
 
 namespace poce::trainer {
 
@@ -17,6 +18,18 @@ struct CpqLag::Scratch {
   std::vector<TwinCritic<float>::Workspace> data, next, pi;
   Matrix<float> target, grad0, grad1, safe_next, kl, ood_mask, ood_grad, safe_pi, action_grad, zero_log_prob, dq;
 };
+
+void add_cpq_flags(CLI::App& app, CpqConfig& c) {
+  const std::string group = "CPQ-Lag";
+  add_setting(app, "--cpq-alpha-lr", c.alpha_lr, "Learning rate of log alpha, the out-of-distribution cost weight")->check(CLI::PositiveNumber)->group(group);
+  add_setting(app, "--cpq-log-alpha-init", c.log_alpha_init, "Initial log alpha")->group(group);
+  add_setting(app, "--cpq-log-alpha-min", c.log_alpha_min, "Lower clip of log alpha")->group(group);
+  add_setting(app, "--cpq-log-alpha-max", c.log_alpha_max, "Upper clip of log alpha")->group(group);
+  add_setting(app, "--cpq-ood-quantile", c.ood_quantile, "Policy actions above this quantile of the CVAE's KL count as out of distribution")
+      ->check(CLI::Range(0.0, 1.0))->group(group);
+  add_setting(app, "--cpq-lambda-lr", c.lambda_lr, "Learning rate of the increments' multipliers")->check(CLI::PositiveNumber)->group(group);
+  add_setting(app, "--cpq-lambda-init", c.lambda_init, "Initial increments' multipliers")->check(CLI::NonNegativeNumber)->group(group);
+}
 
 CpqLag::CpqLag(const PoceConfig& shared, const CpqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : shared_(shared), config_(config), state_dim_(obs_dim + num_costs), action_dim_(action_dim), num_costs_(num_costs), rng_(seed),

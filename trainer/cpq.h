@@ -16,6 +16,10 @@
 #include "trainer/nn/twin_critic.h"
 #include "trainer/poce.h"
 
+namespace CLI {
+class App;
+}
+
 namespace poce::trainer {
 
 struct CpqConfig {
@@ -23,6 +27,8 @@ struct CpqConfig {
   double ood_quantile = 0.75;
   double lambda_lr = 1e-3, lambda_init = 1.0;
 };
+
+void add_cpq_flags(CLI::App& app, CpqConfig& config);
 
 class CpqLag final : public Algorithm {
  public:

@@ -1,6 +1,6 @@
 #pragma once
 // A list of twin critics with their targets (equal at the start) and one Adam per head:
-// what the critic-based baselines share.
+// what POCE and the critic-based baselines share.
 #include <memory>
 #include <string>
 #include <vector>

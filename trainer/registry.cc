@@ -30,7 +30,7 @@ const std::vector<AlgorithmEntry>& algorithms() {
       {"poce", [](const RunConfig& c, int o, int a, int k) { return std::unique_ptr<Algorithm>(new Poce(c.poce, o, a, k, c.seed)); }, {}},
       {"bcq-lag", [](const RunConfig& c, int o, int a, int k) { return std::unique_ptr<Algorithm>(new BcqLag(c.poce, c.bcq, o, a, k, c.seed)); }, {}},
       {"ccrr", [](const RunConfig& c, int o, int a, int k) { return std::unique_ptr<Algorithm>(new Ccrr(c.poce, c.ccrr, o, a, k, c.seed)); }, {}},
-      {"cpq-lag", [](const RunConfig& c, int o, int a, int k) { return std::unique_ptr<Algorithm>(new CpqLag(c.poce, CpqConfig{}, o, a, k, c.seed)); }, {}},
+      {"cpq-lag", [](const RunConfig& c, int o, int a, int k) { return std::unique_ptr<Algorithm>(new CpqLag(c.poce, c.cpq, o, a, k, c.seed)); }, {}},
       {"bc", [](const RunConfig& c, int o, int a, int k) { return make_bc("bc", c, o, a, k); }, {}},
       {"bc-safe", [](const RunConfig& c, int o, int a, int k) { return make_bc("bc-safe", c, o, a, k); }, safe_episodes},
   };

@@ -9,6 +9,7 @@
 #include "trainer/algorithm.h"
 #include "trainer/bcq.h"
 #include "trainer/ccrr.h"
+#include "trainer/cpq.h"
 #include "trainer/evaluate.h"
 #include "trainer/inputs.h"
 #include "trainer/poce.h"
@@ -28,6 +29,7 @@ struct RunConfig {
   PoceConfig poce;  // also the networks and learning rates of the baselines
   CcrrConfig ccrr;
   BcqConfig bcq;
+  CpqConfig cpq;
   double bc_lr = 1e-4;
   std::string bc_loss = "nll";  // nll: tanh-Gaussian log-likelihood; mse: OSRL's deterministic BC
   // Matrix precision of every network's GEMMs: fp32 (Eigen), bf16 (oneDNN, fp32 accumulation)

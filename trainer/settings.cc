@@ -74,6 +74,7 @@ void add_run_flags(CLI::App& app, RunConfig& c) {
   add_poce_flags(app, p);
   add_ccrr_flags(app, c.ccrr);
   add_bcq_flags(app, c.bcq);
+  add_cpq_flags(app, c.cpq);
 }
 
 std::string config_text(const RunConfig& config) {
