@@ -6,10 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
-#include "envs/task.h"
 #include "envs/task_specs.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
