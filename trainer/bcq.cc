@@ -56,7 +56,7 @@ void add_bcq_flags(CLI::App& app, BcqConfig& c) {
       ->check(CLI::Range(0.0, 2.0))->group("BCQ-Lag");
 }
 
-BcqLag::BcqLag(const PoceConfig& shared, const BcqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
+BcqLag::BcqLag(const TrainingConfig& shared, const BcqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : shared_(shared), config_(config), state_dim_(obs_dim + num_costs), action_dim_(action_dim), num_costs_(num_costs), rng_(seed),
       behaviour_(state_dim_, action_dim, shared.cvae_hidden, shared.cvae_lr, shared.batch),
       perturbation_(state_dim_, action_dim, shared.hidden, static_cast<float>(config.perturbation)),

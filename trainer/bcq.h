@@ -13,7 +13,7 @@
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/perturbation.h"
-#include "trainer/poce.h"
+#include "trainer/training_config.h"
 
 namespace CLI {
 class App;
@@ -39,7 +39,7 @@ void add_bcq_flags(CLI::App& app, BcqConfig& config);
 
 class BcqLag final : public Algorithm {
  public:
-  BcqLag(const PoceConfig& shared, const BcqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed);
+  BcqLag(const TrainingConfig& shared, const BcqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed);
   ~BcqLag() override;
   std::string name() const override { return "bcq-lag"; }
   StepStats update(const Batch& batch) override;
@@ -57,7 +57,7 @@ class BcqLag final : public Algorithm {
   struct Scratch;
   class ModeActor;
 
-  PoceConfig shared_;
+  TrainingConfig shared_;
   BcqConfig config_;
   int state_dim_, action_dim_, num_costs_;
   Rng rng_;

@@ -25,7 +25,7 @@ void add_ccrr_flags(CLI::App& app, CcrrConfig& c) {
   add_setting(app, "--lambda-init", c.lambda_init, "Initial Lagrange multipliers (ccrr)")->check(CLI::NonNegativeNumber)->group("C-CRR");
 }
 
-Ccrr::Ccrr(const PoceConfig& shared, const CcrrConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
+Ccrr::Ccrr(const TrainingConfig& shared, const CcrrConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : shared_(shared), config_(config), state_dim_(obs_dim + num_costs), action_dim_(action_dim), num_costs_(num_costs), rng_(seed),
       actor_(state_dim_, action_dim, shared.hidden), scratch_(std::make_unique<Scratch>()) {
   if (!(config.beta > 0)) throw Error("--ccrr-beta must be positive");

@@ -11,7 +11,7 @@
 #include "trainer/multiplier.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
-#include "trainer/poce.h"
+#include "trainer/training_config.h"
 
 namespace CLI {
 class App;
@@ -28,7 +28,7 @@ void add_ccrr_flags(CLI::App& app, CcrrConfig& config);
 
 class Ccrr final : public Algorithm {
  public:
-  Ccrr(const PoceConfig& shared, const CcrrConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed);
+  Ccrr(const TrainingConfig& shared, const CcrrConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed);
   ~Ccrr() override;
   std::string name() const override { return "ccrr"; }
   StepStats update(const Batch& batch) override;
@@ -45,7 +45,7 @@ class Ccrr final : public Algorithm {
  private:
   struct Scratch;
 
-  PoceConfig shared_;
+  TrainingConfig shared_;
   CcrrConfig config_;
   int state_dim_, action_dim_, num_costs_;
   Rng rng_;

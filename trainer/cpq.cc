@@ -31,7 +31,7 @@ void add_cpq_flags(CLI::App& app, CpqConfig& c) {
   add_setting(app, "--cpq-lambda-init", c.lambda_init, "Initial increments' multipliers")->check(CLI::NonNegativeNumber)->group(group);
 }
 
-CpqLag::CpqLag(const PoceConfig& shared, const CpqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
+CpqLag::CpqLag(const TrainingConfig& shared, const CpqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : shared_(shared), config_(config), state_dim_(obs_dim + num_costs), action_dim_(action_dim), num_costs_(num_costs), rng_(seed),
       actor_(state_dim_, action_dim, shared.hidden), behaviour_(state_dim_, action_dim, shared.cvae_hidden, shared.cvae_lr, shared.batch),
       scratch_(std::make_unique<Scratch>()) {

@@ -14,7 +14,7 @@
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
-#include "trainer/poce.h"
+#include "trainer/training_config.h"
 
 namespace CLI {
 class App;
@@ -32,7 +32,7 @@ void add_cpq_flags(CLI::App& app, CpqConfig& config);
 
 class CpqLag final : public Algorithm {
  public:
-  CpqLag(const PoceConfig& shared, const CpqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed);
+  CpqLag(const TrainingConfig& shared, const CpqConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed);
   ~CpqLag() override;
   std::string name() const override { return "cpq-lag"; }
   StepStats update(const Batch& batch) override;
@@ -50,7 +50,7 @@ class CpqLag final : public Algorithm {
  private:
   struct Scratch;
 
-  PoceConfig shared_;
+  TrainingConfig shared_;
   CpqConfig config_;
   int state_dim_, action_dim_, num_costs_;
   Rng rng_;

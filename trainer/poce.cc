@@ -53,17 +53,13 @@ void to_row(const Matrix<float>& by_sample, Matrix<float>& row) {
 
 void add_poce_flags(CLI::App& app, PoceConfig& p) {
   const std::string group = "POCE";
-  add_setting(app, "--alpha", p.alpha, "Fixed entropy weight (also C-CRR's and CPQ's)")->check(CLI::NonNegativeNumber)->group(group);
+  add_setting(app, "--alpha", p.alpha, "Fixed entropy weight")->check(CLI::NonNegativeNumber)->group(group);
   add_setting(app, "--cql-weight", p.cql_weight, "kappa: CQL penalty weight (Eq. 9)")->check(CLI::NonNegativeNumber)->group(group);
   add_setting(app, "--cost-lambda", p.cost_lambda, "lambda: in-distribution weight of the cost critics' loss (Eq. 11)")
       ->check(CLI::Range(0.0, 1.0))->group(group);
-  add_setting(app, "--kl-weight", p.kl_weight, "CVAE KL weight")->check(CLI::NonNegativeNumber)->group(group);
   add_setting(app, "--check-aggregation", p.check_aggregation, "Constraint check over the batch: max (paper), mean, quantile")
       ->check(CLI::IsMember({"max", "mean", "quantile"}))->group(group);
   add_setting(app, "--check-quantile", p.check_quantile, "Quantile for --check-aggregation quantile")->check(CLI::Range(0.0, 1.0))->group(group);
-  add_switch(app, "--per-step-threshold", p.per_step_threshold, "Compare Q^c with c_bar (1 - g^T) / ((1 - g) T) (OSRL) instead of c_bar")
-      ->group(group);
-  add_setting(app, "--threshold-horizon", p.threshold_horizon, "T of --per-step-threshold")->check(CLI::Range(1, 100000))->group(group);
   add_setting(app, "--crpo-tolerance", p.crpo_tolerance, "eta: violated only above limit + eta")->check(CLI::NonNegativeNumber)->group(group);
   add_switch(app, "--reward-conservatism,!--no-reward-conservatism", p.reward_conservatism,
              "CQL penalty on the reward critic (--no-reward-conservatism: ablation POCE-Qr)")->group(group);
@@ -357,11 +353,6 @@ double Poce::aggregate(const Matrix<float>& values) const {
   return sorted[i];
 }
 
-double PoceConfig::cumulative_threshold() const {
-  if (!per_step_threshold) return cost_limit;
-  const double g = gamma, T = threshold_horizon;
-  return cost_limit * (1 - std::pow(g, T)) / ((1 - g) * T);
-}
 
 Branch Poce::choose_branch(const std::vector<double>& cumulative, const std::vector<double>& increment, double cumulative_limit,
                            double increment_limit, double tolerance, int* cost_index) {

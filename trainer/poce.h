@@ -14,6 +14,7 @@
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
 #include "trainer/nn/workers.h"
+#include "trainer/training_config.h"
 
 namespace CLI {
 class App;
@@ -21,40 +22,22 @@ class App;
 
 namespace poce::trainer {
 
-// Defaults: the public POCE code's configuration (README, "POCE"), the paper's where the
-// two disagree.
-struct PoceConfig {
-  std::vector<int> hidden{256, 256, 256};
-  std::vector<int> cvae_hidden{750, 750};
-  int batch = 256;
-  int samples = 10;               // sampled actions for CQL and for the pseudo targets
-  double gamma = 0.99, tau = 0.005;
-  double actor_lr = 5e-5, critic_lr = 1e-4, cvae_lr = 1e-3;
+// POCE's own settings beside the shared ones (its defaults: the public code's).
+struct PoceConfig : TrainingConfig {
   double alpha = 0.2;             // fixed entropy weight (SAC-style targets and actor)
   double cql_weight = 1.0;        // kappa of Eq. 9 (min_q_weight)
   double cost_lambda = 0.995;     // lambda of Eq. 11: weight of the in-distribution term
-  double kl_weight = 0.5;
-  double grad_clip = 40.0;
-  double action_target_limit = 0.99;  // data actions are clipped to +-this wherever their log-likelihood is taken
-  double cost_limit = 5.0;        // c_bar
-  double statewise_limit = 0.8;   // D_bar
   std::string check_aggregation = "max";  // max (paper), mean, quantile
   double check_quantile = 0.9;
-  bool per_step_threshold = false;  // compare Q^c with c_bar (1 - g^T) / ((1 - g) T) instead of c_bar
-  int threshold_horizon = 500;
   double crpo_tolerance = 0.0;    // eta: a constraint counts as violated above limit + eta
   bool reward_conservatism = true;  // false: POCE-Qr (no CQL penalty)
   bool cost_conservatism = true;    // false: POCE-Qx (plain Bellman for the cost critics)
   bool pseudo_target_max = true;    // max over CVAE actions (paper, MCQ); false: their mean
   bool cost_twin_max = false;       // cost critics' targets from the max of the twin (never
                                     // underestimating) instead of the min (public code, MCQ)
-  int threads = 1;
-
-  // The limit a discounted cumulative cost critic is compared with (every method's Q^c).
-  double cumulative_threshold() const;
 };
 
-// POCE's own flags (the check, the conservatism, entropy, CVAE); the shared ones are in settings.cc.
+// POCE's own flags (the check, the conservatism, entropy); the shared ones are in settings.cc.
 void add_poce_flags(CLI::App& app, PoceConfig& config);
 
 // Which way the primal switch went, per step.

@@ -58,6 +58,9 @@ void add_run_flags(CLI::App& app, RunConfig& c) {
   add_setting(app, "--critic-lr", p.critic_lr, "Critic learning rate")->check(CLI::PositiveNumber);
   add_setting(app, "--cvae-lr", p.cvae_lr, "CVAE learning rate")->check(CLI::PositiveNumber);
   add_setting(app, "--grad-clip", p.grad_clip, "Gradient-norm clip")->check(CLI::PositiveNumber);
+  add_setting(app, "--kl-weight", p.kl_weight, "CVAE KL weight")->check(CLI::NonNegativeNumber);
+  add_switch(app, "--per-step-threshold", p.per_step_threshold, "Compare Q^c with c_bar (1 - g^T) / ((1 - g) T) (OSRL) instead of c_bar");
+  add_setting(app, "--threshold-horizon", p.threshold_horizon, "T of --per-step-threshold")->check(CLI::Range(1, 100000));
   add_setting(app, "--action-target-limit", p.action_target_limit,
               "Data actions are clipped to +-this wherever their log-likelihood is taken (atanh(1) is infinite)")
       ->check(CLI::Range(0.5, 1.0 - 1e-7));
