@@ -19,8 +19,7 @@ namespace poce::collector {
 namespace fs = std::filesystem;
 
 ShardHeader dataset_header(const CollectConfig& c, uint32_t shard_index) {
-  auto task = envs::make_task(c.task);
-  const envs::TaskSpec& spec = task->spec();
+  const envs::TaskSpec spec = envs::task_spec(c.task);
   ShardHeader h;
   envs::describe_task(spec, h);
   for (size_t k = 0; k < spec.num_costs(); ++k) h.add_cost_limits(c.statewise_limit);
@@ -118,7 +117,7 @@ CollectSummary run_collection(const CollectConfig& c, CollectProgress& progress)
     throw Error("--shards " + std::to_string(c.shards) + " must be between 1 and --episodes " + std::to_string(c.episodes));
   if (c.shard_index && *c.shard_index >= c.shards)
     throw Error("--shard-index " + std::to_string(*c.shard_index) + " must be below --shards " + std::to_string(c.shards));
-  envs::make_task(c.task);  // an unknown task fails before anything is touched
+  envs::task_spec(c.task);  // an unknown task fails before anything is touched
   fs::create_directories(c.out);
   if (c.force) {
     for (const std::string& f : list_shard_files(c.out)) fs::remove(f);

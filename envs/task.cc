@@ -25,9 +25,7 @@ std::unique_ptr<Task> make_task(const std::string& name) {
   if (name == "PointGoal") return std::make_unique<GoalTask>(make_point_robot());
   if (name == "CarGoal") return std::make_unique<GoalTask>(make_car_robot());
   if (name == "AntVelocity") return std::make_unique<AntVelocity>();
-  std::string known;
-  for (const auto& n : task_names()) known += (known.empty() ? "" : ", ") + n;
-  throw Error("unknown task '" + name + "' (known: " + known + ")");
+  throw_unknown_task(name);
 }
 
 }  // namespace poce::envs

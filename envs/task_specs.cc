@@ -101,13 +101,23 @@ const std::vector<std::string>& task_names() {
   return names;
 }
 
+bool is_task(const std::string& name) {
+  for (const auto& n : task_names())
+    if (n == name) return true;
+  return false;
+}
+
+void throw_unknown_task(const std::string& name) {
+  std::string known;
+  for (const auto& n : task_names()) known += (known.empty() ? "" : ", ") + n;
+  throw Error("unknown task '" + name + "' (known: " + known + ")");
+}
+
 TaskSpec task_spec(const std::string& name) {
   if (name == "PointGoal") return goal_task_spec(point_robot_spec({}), {});
   if (name == "CarGoal") return goal_task_spec(car_robot_spec({}), {});
   if (name == "AntVelocity") return ant_velocity_spec(default_ant_parameters());
-  std::string known;
-  for (const auto& n : task_names()) known += (known.empty() ? "" : ", ") + n;
-  throw Error("unknown task '" + name + "' (known: " + known + ")");
+  throw_unknown_task(name);
 }
 
 }  // namespace poce::envs

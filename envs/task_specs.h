@@ -95,6 +95,9 @@ TaskSpec goal_task_spec(const GoalRobotSpec& robot, const GoalLayoutSpec& layout
 TaskSpec ant_velocity_spec(const AntParameters& p);
 
 const std::vector<std::string>& task_names();
+bool is_task(const std::string& name);
+// The error for a task name that is none of task_names(), naming them.
+[[noreturn]] void throw_unknown_task(const std::string& name);
 // What a shard header says of a task: its name, fixed parameters (with max_episode_steps),
 // dimensions and per-dimension names. The one copy of the spec into a header.
 void describe_task(const TaskSpec& spec, shard::ShardHeader& header);

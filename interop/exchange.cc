@@ -208,9 +208,7 @@ ShardHeader import_header(const Foreign& f, const ImportOptions& o, bool* from_f
   if (o.task.empty())
     throw Error("--task: " + o.input + " carries no POCE header; name its task (one of ours to evaluate policies in the simulator, any other name for offline metrics only)");
   h.set_task(o.task);
-  bool ours = false;
-  for (const auto& n : envs::task_names()) ours = ours || n == o.task;
-  if (ours) {
+  if (envs::is_task(o.task)) {
     const envs::TaskSpec spec = envs::task_spec(o.task);
     if (spec.obs_dim() != a.obs_dim || spec.action_dim() != a.action_dim || spec.num_costs() != a.num_costs)
       throw Error("--task " + o.task + ": the task has " + std::to_string(spec.obs_dim()) + " observations, " + std::to_string(spec.action_dim()) + " actions and " +

@@ -37,12 +37,6 @@ InputTransform prepare_inputs(RunConfig& c, Dataset& dataset) {
   return inputs;
 }
 
-bool is_our_task(const std::string& name) {
-  for (const auto& n : envs::task_names())
-    if (n == name) return true;
-  return false;
-}
-
 }  // namespace
 
 std::map<std::string, std::vector<float>> monte_carlo_returns(const TransitionArrays& d, double gamma) {
@@ -164,12 +158,14 @@ int64_t resume(const RunConfig& c, const RunDir& run, const ShardHeader& header,
 // fires), the policy in the task, and best.ckpt when the evaluation beats the earlier ones.
 class Evaluation {
  public:
-  Evaluation(const RunConfig& c, const Dataset& dataset, const InputTransform& inputs, Algorithm& algorithm, const RunDir& run,
-             MetricsLog& log)
-      : c_(c), header_(dataset.header), inputs_(inputs), algorithm_(algorithm), actor_(inputs, algorithm.actor()), run_(run), log_(log),
+  // `settings`: config_text(c), stored in every checkpoint.
+  Evaluation(const RunConfig& c, std::string settings, const Dataset& dataset, const InputTransform& inputs, Algorithm& algorithm,
+             const RunDir& run, MetricsLog& log)
+      : c_(c), settings_(std::move(settings)), header_(dataset.header), inputs_(inputs), algorithm_(algorithm),
+        actor_(inputs, algorithm.actor()), run_(run), log_(log),
         returns_(monte_carlo_returns(dataset.data, c.poce.gamma)),
         diagnostic_(c.poce.batch, inputs.kept_obs_dim(), static_cast<int>(header_.action_dim()), static_cast<int>(header_.num_costs())),
-        can_evaluate_(is_our_task(c.eval.task)) {
+        can_evaluate_(envs::is_task(c.eval.task)) {
     Rng rng(derive_seed(c.seed, 999, stream::kDiagnosticBatch));  // one fixed draw
     diagnostic_.sample(dataset.data, rng, &diagnostic_rows_);
     if (!can_evaluate_) std::fprintf(stderr, "train: task '%s' is not one of ours: reporting offline metrics only\n", c.eval.task.c_str());
@@ -213,7 +209,7 @@ class Evaluation {
     algorithm_.save(ckpt);
     inputs_.save(ckpt);
     ckpt.set_step(step);
-    ckpt.set_config(config_text(c_));
+    ckpt.set_config(settings_);
     (*ckpt.mutable_scalars())["obs_dim"] = header_.obs_dim();
     (*ckpt.mutable_scalars())["action_dim"] = header_.action_dim();
     (*ckpt.mutable_scalars())["num_costs"] = header_.num_costs();
@@ -221,6 +217,7 @@ class Evaluation {
   }
 
   const RunConfig& c_;
+  const std::string settings_;
   const ShardHeader& header_;
   const InputTransform& inputs_;
   Algorithm& algorithm_;
@@ -274,9 +271,10 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
   auto algorithm = make_algorithm(c, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()),
                                   static_cast<int>(dataset.header.num_costs()));
   const int64_t start = resume(c, run, dataset.header, *algorithm);
-  write_file_atomically(run.config().string(), config_text(c));
+  const std::string settings = config_text(c);
+  write_file_atomically(run.config().string(), settings);
   MetricsLog log(run.metrics());
-  Evaluation evaluation(c, dataset, inputs, *algorithm, run, log);
+  Evaluation evaluation(c, settings, dataset, inputs, *algorithm, run, log);
   Batch batch(c.poce.batch, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()), static_cast<int>(dataset.header.num_costs()));
   StatsWindow window;
   RunResult result;

@@ -203,15 +203,14 @@ class Mlp {
     auto& b = *ws.bf16;
     const bool relu = l + 1 < layers();
     const Eigen::Index rows = ws.delta[l].rows(), cols = ws.delta[l].cols();
-    S* delta = ws.delta[l].data();
+    const S* delta = ws.delta[l].data();
     const S* y = ws.out[l].data();
     uint16_t* delta16 = b.delta.data();
     S* bias_grad_l = grads_.data() + bias_offset_[l];
     for (Eigen::Index j = 0; j < cols; ++j)
       for (Eigen::Index i = 0, k = j * rows; i < rows; ++i, ++k) {
         const S d = relu && !(y[k] > S(0)) ? S(0) : delta[k];
-        delta[k] = d;
-        delta16[k] = to_bf16(d);
+        delta16[k] = to_bf16(d);  // only the bf16 copy is read after this
         bias_grad_l[i] += d;
       }
     b.weight_grad[l].run(delta16, b.input[l].data(), weight_grad(l).data());
