@@ -8,6 +8,7 @@
 #include "shared/dataset.h"
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
+#include "trainer/bc.h"
 #include "trainer/bcq.h"
 #include "trainer/ccrr.h"
 #include "trainer/cpq.h"
@@ -50,7 +51,7 @@ class TinyData : public ::testing::Test {
     RunConfig c;
     c.data = dir_.file("data");
     c.algo = algo;
-    c.poce = small_config();
+    c.training = small_config();
     c.steps = 12;
     c.out = dir_.file(algo + "-straight");
     run_training(c);
@@ -98,8 +99,8 @@ TEST_F(TinyData, Bf16RunsAreReproducibleWhateverTheThreadCount) {
   auto run = [&](const std::string& name, const std::string& precision, int threads) {
     RunConfig c;
     c.data = dir_.file("data");
-    c.poce = small_config();
-    c.poce.threads = threads;
+    c.training = small_config();
+    c.training.threads = threads;
     c.precision = precision;
     c.steps = 8;
     c.out = dir_.file(name);
@@ -229,7 +230,7 @@ TEST_F(TinyData, AShortRunReducesEveryLoss) {
 TEST_F(TinyData, ResumingContinuesBitIdentically) {
   RunConfig c;
   c.data = dir_.file("data");
-  c.poce = small_config();
+  c.training = small_config();
   c.steps = 30;
   c.log_every = 10;
   c.out = dir_.file("straight");
@@ -255,13 +256,13 @@ TEST_F(TinyData, ResumingContinuesBitIdentically) {
 TEST_F(TinyData, ClearErrorsForDivergenceAndMismatches) {
   RunConfig c;
   c.data = dir_.file("data");
-  c.poce = small_config();
-  c.poce.critic_lr = 1e30;
+  c.training = small_config();
+  c.training.critic_lr = 1e30;
   c.steps = 200;
   c.out = dir_.file("diverged");
   EXPECT_THAT(testing::error_of([&] { run_training(c); }), ::testing::AllOf(HasSubstr("step "), HasSubstr("diverged")));
   // A checkpoint of other dimensions refuses another dataset.
-  c.poce.critic_lr = 1e-4;
+  c.training.critic_lr = 1e-4;
   c.steps = 5;
   c.out = dir_.file("run");
   run_training(c);
@@ -295,7 +296,7 @@ TEST(Diagnostics, MonteCarloReturnsRestartAtEpisodeEnds) {
 TEST_F(TinyData, MetricsCompareCriticsWithMonteCarloReturns) {
   RunConfig c;
   c.data = dir_.file("data");
-  c.poce = small_config();
+  c.training = small_config();
   c.steps = 10;
   c.out = dir_.file("run");
   run_training(c);
@@ -330,12 +331,12 @@ TEST_F(TinyData, BcSafeKeepsOnlyEpisodesWithinBothLimits) {
   RunConfig c;
   c.data = dir_.file("data");
   c.algo = "bc-safe";
-  c.poce = small_config();
+  c.training = small_config();
   c.steps = 5;
   c.out = dir_.file("bc-safe");
   EXPECT_EQ(run_training(c).steps_done, 5);
-  c.poce.cost_limit = 0;
-  c.poce.statewise_limit = 0;
+  c.training.cost_limit = 0;
+  c.training.statewise_limit = 0;
   c.force = true;
   EXPECT_THAT(testing::error_of([&] { run_training(c); }), HasSubstr("nothing for bc-safe"));
 }
@@ -449,8 +450,8 @@ TEST_F(TinyData, EvaluateRebuildsEachAlgorithmAndEveryCriticReportsItsValues) {
     RunConfig c;
     c.data = dir_.file("data");
     c.algo = algo;
-    c.poce = small_config();
-    c.bcq.perturbation = 0.2;
+    c.training = small_config();
+    c.algorithm_settings.of<BcqConfig>().perturbation = 0.2;
     c.steps = 5;
     c.out = dir_.file("load-" + algo);
     run_training(c);
@@ -621,9 +622,10 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     c.precision = "fp32";
     c.normalize_obs = false;
     c.obs_exclude = {"gyro", "goal_dx"};
-    c.bc_lr = 0.1 + 0.2;  // 0.30000000000000004
-    c.bc_loss = "mse";
-    PoceConfig& p = c.poce;
+    c.algorithm_settings.of<BcConfig>().lr = 0.1 + 0.2;  // 0.30000000000000004
+    c.algorithm_settings.of<BcConfig>().loss = "mse";
+    TrainingConfig& p = c.training;
+    PoceOptions& o = c.algorithm_settings.of<PoceOptions>();
     p.hidden = {7, 9};
     p.cvae_hidden = {11};
     p.batch = 33;
@@ -633,30 +635,31 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     p.actor_lr = 3e-7;
     p.critic_lr = 2.5e-4;
     p.cvae_lr = 1e-2;
-    p.alpha = 0.0;
-    p.cql_weight = 2.5;
-    p.cost_lambda = 0.9;
+    o.alpha = 0.0;
+    o.cql_weight = 2.5;
+    o.cost_lambda = 0.9;
     p.kl_weight = 0.25;
     p.grad_clip = 7;
     p.action_target_limit = 0.95;
     p.cost_limit = 12.5;
     p.statewise_limit = 0.35;
-    p.check_aggregation = "quantile";
-    p.check_quantile = 0.75;
+    o.check_aggregation = "quantile";
+    o.check_quantile = 0.75;
     p.per_step_threshold = true;
     p.threshold_horizon = 123;
-    p.crpo_tolerance = 0.01;
-    p.reward_conservatism = false;
-    p.cost_conservatism = false;
-    p.pseudo_target_max = false;
-    p.cost_twin_max = true;
+    o.crpo_tolerance = 0.01;
+    o.reward_conservatism = false;
+    o.cost_conservatism = false;
+    o.pseudo_target_max = false;
+    o.cost_twin_max = true;
     p.threads = 2;
-    c.ccrr = {2.0, 5e-3, 0.5};
-    c.bcq.perturbation = 0.2;
-    c.cpq.alpha_lr = 3e-4;
-    c.cpq.log_alpha_init = -1.5;
-    c.cpq.ood_quantile = 0.6;
-    c.cpq.lambda_init = 2.0;
+    c.algorithm_settings.of<CcrrConfig>() = {2.0, 5e-3, 0.5};
+    c.algorithm_settings.of<BcqConfig>().perturbation = 0.2;
+    CpqConfig& cpq = c.algorithm_settings.of<CpqConfig>();
+    cpq.alpha_lr = 3e-4;
+    cpq.log_alpha_init = -1.5;
+    cpq.ood_quantile = 0.6;
+    cpq.lambda_init = 2.0;
     const std::string text = config_text(c);
     const RunConfig r = config_from_text(text, "config.txt");
     EXPECT_EQ(config_text(r), text) << algo;
@@ -668,26 +671,28 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     EXPECT_EQ(r.eval.max_steps, c.eval.max_steps);
     EXPECT_EQ(r.obs_exclude, c.obs_exclude);
     EXPECT_FALSE(r.normalize_obs);
-    EXPECT_EQ(r.bc_lr, c.bc_lr);  // exactly, not to six digits
-    EXPECT_EQ(r.poce.tau, p.tau);
-    EXPECT_EQ(r.poce.actor_lr, p.actor_lr);
-    EXPECT_EQ(r.poce.hidden, p.hidden);
-    EXPECT_EQ(r.poce.statewise_limit, p.statewise_limit);
-    EXPECT_TRUE(r.poce.per_step_threshold);
-    EXPECT_FALSE(r.poce.reward_conservatism);
-    EXPECT_FALSE(r.poce.cost_conservatism);
-    EXPECT_FALSE(r.poce.pseudo_target_max);
-    EXPECT_TRUE(r.poce.cost_twin_max);
-    EXPECT_EQ(r.poce.check_aggregation, "quantile");
-    EXPECT_EQ(r.ccrr.beta, 2.0);
-    EXPECT_EQ(r.ccrr.lambda_lr, 5e-3);
-    EXPECT_EQ(r.ccrr.lambda_init, 0.5);
-    EXPECT_EQ(r.bcq.perturbation, 0.2);
-    EXPECT_EQ(r.cpq.alpha_lr, 3e-4);
-    EXPECT_EQ(r.cpq.log_alpha_init, -1.5);
-    EXPECT_EQ(r.cpq.ood_quantile, 0.6);
-    EXPECT_EQ(r.cpq.lambda_init, 2.0);
-    EXPECT_EQ(r.poce.threads, 2);
+    EXPECT_EQ(r.algorithm_settings.of<BcConfig>().lr, 0.1 + 0.2);  // exactly, not to six digits
+    EXPECT_EQ(r.algorithm_settings.of<BcConfig>().loss, "mse");
+    const PoceOptions& ro = r.algorithm_settings.of<PoceOptions>();
+    EXPECT_EQ(r.training.tau, p.tau);
+    EXPECT_EQ(r.training.actor_lr, p.actor_lr);
+    EXPECT_EQ(r.training.hidden, p.hidden);
+    EXPECT_EQ(r.training.statewise_limit, p.statewise_limit);
+    EXPECT_TRUE(r.training.per_step_threshold);
+    EXPECT_FALSE(ro.reward_conservatism);
+    EXPECT_FALSE(ro.cost_conservatism);
+    EXPECT_FALSE(ro.pseudo_target_max);
+    EXPECT_TRUE(ro.cost_twin_max);
+    EXPECT_EQ(ro.check_aggregation, "quantile");
+    EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().beta, 2.0);
+    EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_lr, 5e-3);
+    EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_init, 0.5);
+    EXPECT_EQ(r.algorithm_settings.of<BcqConfig>().perturbation, 0.2);
+    EXPECT_EQ(r.algorithm_settings.of<CpqConfig>().alpha_lr, 3e-4);
+    EXPECT_EQ(r.algorithm_settings.of<CpqConfig>().log_alpha_init, -1.5);
+    EXPECT_EQ(r.algorithm_settings.of<CpqConfig>().ood_quantile, 0.6);
+    EXPECT_EQ(r.algorithm_settings.of<CpqConfig>().lambda_init, 2.0);
+    EXPECT_EQ(r.training.threads, 2);
   }
 }
 
@@ -755,7 +760,7 @@ TEST(Registry, EveryAlgorithmIsBuiltUnderItsOwnName) {
   for (const std::string& name : algorithm_names()) {
     RunConfig c;
     c.algo = name;
-    c.poce = small_config();
+    c.training = small_config();
     EXPECT_EQ(make_algorithm(c, 8, 2, 1)->name(), name);
   }
   EXPECT_THROW(find_algorithm("magic"), Error);

@@ -4,14 +4,27 @@
 // or fit tanh(mean) to them by mean squared error ("mse", OSRL's deterministic BC).
 #include "trainer/algorithm.h"
 #include "trainer/nn/optim.h"
+#include "trainer/registry.h"
+#include "trainer/training_config.h"
 
 namespace poce::trainer {
+
+// The settings of bc and bc-safe.
+struct BcConfig {
+  double lr = 1e-4;
+  std::string loss = "nll";  // nll: tanh-Gaussian log-likelihood; mse: OSRL's deterministic BC
+};
+
+void add_bc_flags(CLI::App& app, BcConfig& config);
+AlgorithmEntry bc_algorithm();
+// BC on the episodes within both limits (OSRL's BC-Safe); bc's settings.
+AlgorithmEntry bc_safe_algorithm();
 
 class BehaviourCloning final : public Algorithm {
  public:
   // `name`: bc, or bc-safe for the variant that learns from the episodes within the limits.
-  BehaviourCloning(std::string name, std::vector<int> hidden, double lr, std::string loss, double target_limit, int batch, int obs_dim, int action_dim,
-                   int num_costs, uint64_t seed);
+  BehaviourCloning(std::string name, const TrainingConfig& shared, const BcConfig& config, int obs_dim, int action_dim, int num_costs,
+                   uint64_t seed);
   std::string name() const override { return name_; }
   StepStats update(const Batch& batch) override;
   Actor& actor() override { return mean_actor_; }

@@ -8,16 +8,13 @@
 #include <vector>
 
 #include "trainer/algorithm.h"
+#include "trainer/registry.h"
 #include "trainer/critic_set.h"
 #include "trainer/behaviour_model.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/perturbation.h"
 #include "trainer/training_config.h"
-
-namespace CLI {
-class App;
-}
 
 namespace poce::trainer {
 
@@ -36,6 +33,7 @@ struct PidLagrangian {
 };
 
 void add_bcq_flags(CLI::App& app, BcqConfig& config);
+AlgorithmEntry bcq_lag_algorithm();
 
 class BcqLag final : public Algorithm {
  public:

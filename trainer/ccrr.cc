@@ -6,6 +6,7 @@
 #include "shared/error.h"
 #include "trainer/nn/losses.h"
 #include "trainer/nn/noise.h"
+#include "trainer/run.h"
 #include "trainer/settings.h"
 
 namespace poce::trainer {
@@ -113,5 +114,13 @@ void Ccrr::visit_state(const StateVisitor& visit) {
 }
 
 StepStats Ccrr::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }
+
+AlgorithmEntry ccrr_algorithm() {
+  return {"ccrr",
+          [](const RunConfig& c, int obs_dim, int action_dim, int num_costs) -> std::unique_ptr<Algorithm> {
+            return std::make_unique<Ccrr>(c.training, c.algorithm_settings.of<CcrrConfig>(), obs_dim, action_dim, num_costs, c.seed);
+          },
+          own_settings(add_ccrr_flags), {}};
+}
 
 }  // namespace poce::trainer

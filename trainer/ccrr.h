@@ -7,15 +7,12 @@
 #include <vector>
 
 #include "trainer/algorithm.h"
+#include "trainer/registry.h"
 #include "trainer/critic_set.h"
 #include "trainer/multiplier.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
 #include "trainer/training_config.h"
-
-namespace CLI {
-class App;
-}
 
 namespace poce::trainer {
 
@@ -25,6 +22,7 @@ struct CcrrConfig {
 };
 
 void add_ccrr_flags(CLI::App& app, CcrrConfig& config);
+AlgorithmEntry ccrr_algorithm();
 
 class Ccrr final : public Algorithm {
  public:

@@ -6,6 +6,7 @@
 #include "shared/error.h"
 #include "trainer/nn/losses.h"
 #include "trainer/nn/noise.h"
+#include "trainer/run.h"
 #include "trainer/settings.h"
 
 namespace poce::trainer {
@@ -154,5 +155,13 @@ void CpqLag::visit_state(const StateVisitor& f) {
 }
 
 StepStats CpqLag::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }
+
+AlgorithmEntry cpq_lag_algorithm() {
+  return {"cpq-lag",
+          [](const RunConfig& c, int obs_dim, int action_dim, int num_costs) -> std::unique_ptr<Algorithm> {
+            return std::make_unique<CpqLag>(c.training, c.algorithm_settings.of<CpqConfig>(), obs_dim, action_dim, num_costs, c.seed);
+          },
+          own_settings(add_cpq_flags), {}};
+}
 
 }  // namespace poce::trainer

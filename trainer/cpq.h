@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "trainer/algorithm.h"
+#include "trainer/registry.h"
 #include "trainer/critic_set.h"
 #include "trainer/multiplier.h"
 #include "trainer/behaviour_model.h"
@@ -15,10 +16,6 @@
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
 #include "trainer/training_config.h"
-
-namespace CLI {
-class App;
-}
 
 namespace poce::trainer {
 
@@ -29,6 +26,7 @@ struct CpqConfig {
 };
 
 void add_cpq_flags(CLI::App& app, CpqConfig& config);
+AlgorithmEntry cpq_lag_algorithm();
 
 class CpqLag final : public Algorithm {
  public:

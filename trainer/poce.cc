@@ -6,6 +6,7 @@
 #include "shared/error.h"
 #include "trainer/nn/losses.h"
 #include "trainer/nn/noise.h"
+#include "trainer/run.h"
 #include "trainer/settings.h"
 
 namespace poce::trainer {
@@ -51,7 +52,7 @@ void to_row(const Matrix<float>& by_sample, Matrix<float>& row) {
 
 }  // namespace
 
-void add_poce_flags(CLI::App& app, PoceConfig& p) {
+void add_poce_flags(CLI::App& app, PoceOptions& p) {
   const std::string group = "POCE";
   add_setting(app, "--alpha", p.alpha, "Fixed entropy weight")->check(CLI::NonNegativeNumber)->group(group);
   add_setting(app, "--cql-weight", p.cql_weight, "kappa: CQL penalty weight (Eq. 9)")->check(CLI::NonNegativeNumber)->group(group);
@@ -445,6 +446,14 @@ void Poce::visit_state(const StateVisitor& f) {
   f("actor", actor_.net().params(), &actor_adam_);
   BehaviourModel::visit(behaviour_, f);
   CriticSet::visit(critics_, f);
+}
+
+AlgorithmEntry poce_algorithm() {
+  return {"poce",
+          [](const RunConfig& c, int obs_dim, int action_dim, int num_costs) -> std::unique_ptr<Algorithm> {
+            return std::make_unique<Poce>(PoceConfig(c.training, c.algorithm_settings.of<PoceOptions>()), obs_dim, action_dim, num_costs, c.seed);
+          },
+          own_settings(add_poce_flags), {}};
 }
 
 }  // namespace poce::trainer

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "trainer/algorithm.h"
+#include "trainer/registry.h"
 #include "trainer/behaviour_model.h"
 #include "trainer/critic_set.h"
 #include "trainer/nn/cvae.h"
@@ -16,14 +17,10 @@
 #include "trainer/nn/workers.h"
 #include "trainer/training_config.h"
 
-namespace CLI {
-class App;
-}
-
 namespace poce::trainer {
 
 // POCE's own settings beside the shared ones (its defaults: the public code's).
-struct PoceConfig : TrainingConfig {
+struct PoceOptions {
   double alpha = 0.2;             // fixed entropy weight (SAC-style targets and actor)
   double cql_weight = 1.0;        // kappa of Eq. 9 (min_q_weight)
   double cost_lambda = 0.995;     // lambda of Eq. 11: weight of the in-distribution term
@@ -37,8 +34,14 @@ struct PoceConfig : TrainingConfig {
                                     // underestimating) instead of the min (public code, MCQ)
 };
 
+struct PoceConfig : TrainingConfig, PoceOptions {
+  PoceConfig() = default;
+  PoceConfig(const TrainingConfig& shared, const PoceOptions& own) : TrainingConfig(shared), PoceOptions(own) {}
+};
+
 // POCE's own flags (the check, the conservatism, entropy); the shared ones are in settings.cc.
-void add_poce_flags(CLI::App& app, PoceConfig& config);
+void add_poce_flags(CLI::App& app, PoceOptions& config);
+AlgorithmEntry poce_algorithm();
 
 // Which way the primal switch went, per step.
 enum class Branch { kReward = 0, kCumulativeCost = 1, kIncrementCost = 2 };

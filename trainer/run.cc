@@ -119,9 +119,9 @@ Dataset load_training_data(RunConfig& c) {
     // The header's float as the decimal it was written from (0.8, not 0.800000011920929).
     char text[32];
     *std::to_chars(text, text + sizeof text - 1, dataset.header.cost_limits(0)).ptr = '\0';
-    c.poce.statewise_limit = std::strtod(text, nullptr);
+    c.training.statewise_limit = std::strtod(text, nullptr);
   }
-  c.eval.statewise_limit = static_cast<float>(c.poce.statewise_limit);
+  c.eval.statewise_limit = static_cast<float>(c.training.statewise_limit);
   for (size_t i = 0; i < dataset.data.size; ++i)  // one layout per episode, drawn at its first step
     if (dataset.data.step[i] == 0)
       c.eval.excluded_layouts.insert(derive_seed(dataset.header.dataset_seed(), dataset.data.episode_id[i], stream::kLayout));
@@ -163,8 +163,8 @@ class Evaluation {
              const RunDir& run, MetricsLog& log)
       : c_(c), settings_(std::move(settings)), header_(dataset.header), inputs_(inputs), algorithm_(algorithm),
         actor_(inputs, algorithm.actor()), run_(run), log_(log),
-        returns_(monte_carlo_returns(dataset.data, c.poce.gamma)),
-        diagnostic_(c.poce.batch, inputs.kept_obs_dim(), static_cast<int>(header_.action_dim()), static_cast<int>(header_.num_costs())),
+        returns_(monte_carlo_returns(dataset.data, c.training.gamma)),
+        diagnostic_(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(header_.action_dim()), static_cast<int>(header_.num_costs())),
         can_evaluate_(envs::is_task(c.eval.task)) {
     Rng rng(derive_seed(c.seed, 999, stream::kDiagnosticBatch));  // one fixed draw
     diagnostic_.sample(dataset.data, rng, &diagnostic_rows_);
@@ -200,7 +200,7 @@ class Evaluation {
     }
     fields.emplace_back("eval_episodes", static_cast<double>(e.rewards.size()));
     log_.write(step, fields);
-    if (best_.improves(reward, worst_cost, c_.poce.cost_limit)) save("best", step);
+    if (best_.improves(reward, worst_cost, c_.training.cost_limit)) save("best", step);
   }
 
  private:
@@ -275,7 +275,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
   write_file_atomically(run.config().string(), settings);
   MetricsLog log(run.metrics());
   Evaluation evaluation(c, settings, dataset, inputs, *algorithm, run, log);
-  Batch batch(c.poce.batch, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()), static_cast<int>(dataset.header.num_costs()));
+  Batch batch(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()), static_cast<int>(dataset.header.num_costs()));
   StatsWindow window;
   RunResult result;
   const auto started = std::chrono::steady_clock::now();

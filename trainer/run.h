@@ -7,13 +7,11 @@
 #include <string>
 
 #include "trainer/algorithm.h"
-#include "trainer/bcq.h"
-#include "trainer/ccrr.h"
-#include "trainer/cpq.h"
 #include "trainer/evaluate.h"
 #include "trainer/inputs.h"
-#include "trainer/poce.h"
+#include "trainer/registry.h"
 #include "trainer/settings.h"
+#include "trainer/training_config.h"
 
 namespace poce::trainer {
 
@@ -26,12 +24,8 @@ struct RunConfig {
   int64_t eval_every = 0;      // 0: only at the end
   int64_t log_every = 100;
   EvalConfig eval;
-  PoceConfig poce;  // also the networks and learning rates of the baselines
-  CcrrConfig ccrr;
-  BcqConfig bcq;
-  CpqConfig cpq;
-  double bc_lr = 1e-4;
-  std::string bc_loss = "nll";  // nll: tanh-Gaussian log-likelihood; mse: OSRL's deterministic BC
+  TrainingConfig training;                 // networks, learning rates, limits, threads
+  AlgorithmSettings algorithm_settings;    // each algorithm's own (registry.h)
   // Matrix precision of every network's GEMMs: fp32 (Eigen), bf16 (oneDNN, fp32 accumulation)
   // or auto (bf16 where the CPU multiplies bf16 natively); recorded resolved in config.txt.
   std::string precision = "auto";
@@ -39,7 +33,7 @@ struct RunConfig {
   // Observation dimensions the networks never see: "auto" is default_obs_exclude(task),
   // "none" keeps every one; resolved to names in config.txt.
   std::vector<std::string> obs_exclude{"auto"};
-  // D_bar from the dataset header's cost limit instead of poce.statewise_limit (`train`
+  // D_bar from the dataset header's cost limit instead of training.statewise_limit (`train`
   // sets it when --statewise-limit is not given).
   bool statewise_limit_from_data = false;
   bool resume = false;

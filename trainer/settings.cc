@@ -29,7 +29,7 @@ std::string setting_text(const std::vector<std::string>& value) {
 }
 
 void add_run_flags(CLI::App& app, RunConfig& c) {
-  PoceConfig& p = c.poce;
+  TrainingConfig& p = c.training;
   add_setting(app, "--data", c.data, "Dataset directory (default: the newest under data/)");
   add_setting(app, "--algo", c.algo, "Algorithm: poce, bcq-lag, ccrr, cpq-lag, bc (all data), bc-safe (only episodes within both limits)")
       ->check(CLI::IsMember(algorithm_names()));
@@ -71,13 +71,7 @@ void add_run_flags(CLI::App& app, RunConfig& c) {
               "auto: the motion sensors the task's scripted behaviour never reads (PointGoal, CarGoal: accelerometer, "
               "velocimeter, gyro; AntVelocity: torso); none: keep all")
       ->delimiter(',');
-  add_setting(app, "--bc-lr", c.bc_lr, "Learning rate of --algo bc and bc-safe")->check(CLI::PositiveNumber)->group("BC");
-  add_setting(app, "--bc-loss", c.bc_loss, "bc, bc-safe: nll (tanh-Gaussian log-likelihood) or mse (tanh(mean) to the data's actions)")
-      ->check(CLI::IsMember({"nll", "mse"}))->group("BC");
-  add_poce_flags(app, p);
-  add_ccrr_flags(app, c.ccrr);
-  add_bcq_flags(app, c.bcq);
-  add_cpq_flags(app, c.cpq);
+  c.algorithm_settings.add_flags(app);
 }
 
 std::string config_text(const RunConfig& config) {

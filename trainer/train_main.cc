@@ -40,7 +40,7 @@ struct TrainApp {
   CLI::App app{"Train POCE (or a baseline) on a shard dataset and evaluate it in the Bullet task.\n"
                "Defaults are the public POCE configuration; see README.md."};
   TrainApp() {
-    c.poce.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    c.training.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     poce::trainer::add_run_flags(app, c);
     app.set_config("--config", "", "Read settings from FILE (a run's config.txt); flags given here override it");
     app.allow_config_extras(CLI::config_extras_mode::error);  // a misspelt setting is an error, not ignored
