@@ -123,7 +123,11 @@ Foreign read_foreign(const ArraySource& s, const Layout& l, uint32_t episode_ste
   a.num_costs = costs.size();
   a.cost = huge_vector<float>(a.size * a.num_costs);
   for (size_t i = 0; i < a.size; ++i)
-    for (size_t k = 0; k < a.num_costs; ++k) a.cost[i * a.num_costs + k] = costs[k][i];
+    for (size_t k = 0; k < a.num_costs; ++k) {
+      if (!(costs[k][i] >= 0.0f && costs[k][i] <= 1.0f))
+        throw r.fail(nth_cost_key(l, k), "row " + std::to_string(i) + " is " + std::to_string(costs[k][i]) + ", outside [0, 1] (the shards' costs are in [0, 1])");
+      a.cost[i * a.num_costs + k] = costs[k][i];
+    }
   if (l.done.empty() || (s.has(l.terminal) && s.has(l.timeout))) {
     a.terminal = r.flags(l.terminal);
     a.timeout = r.flags(l.timeout);
@@ -172,6 +176,9 @@ Foreign read_foreign(const ArraySource& s, const Layout& l, uint32_t episode_ste
     if (t > 0 && has_ids && a.episode_id[i] != a.episode_id[i - 1])
       throw r.fail(l.episode_id, "row " + std::to_string(i) + " changes the id within an episode (no terminal or timeout before it)");
     if (!has_ids) a.episode_id[i] = episode;
+    if (t > 0 && !std::equal(a.obs.begin() + i * a.obs_dim, a.obs.begin() + (i + 1) * a.obs_dim, a.next_obs.begin() + (i - 1) * a.obs_dim))
+      throw r.fail(l.next_obs, "row " + std::to_string(i - 1) + " differs from '" + l.obs + "' row " + std::to_string(i) +
+                                   " within one episode (the shards require next_obs[t] == obs[t + 1])");
     a.step[i] = t;
     std::copy(tracker.max_cost().begin(), tracker.max_cost().end(), a.max_cost.begin() + i * k);
     tracker.step(a.cost.data() + i * k, a.cost_increment.data() + i * k);

@@ -93,4 +93,8 @@ uint32_t crc32c_extend(uint32_t crc, const void* data, size_t size) {
   return ~crc;
 }
 
+uint32_t crc32c_combine(uint32_t crc_a, uint32_t crc_b, size_t size_b) {
+  return multiply_mod_p(zero_bytes_operator(size_b), crc_a) ^ crc_b;
+}
+
 }  // namespace poce

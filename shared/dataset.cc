@@ -44,23 +44,46 @@ uint32_t file_crc32c(const std::string& path) {
 
 void check_same_dataset(const ShardHeader& a, const ShardHeader& b, const std::string& path) {
   auto differ = [&](const char* field) { return Error(path + ": header field '" + field + "' differs from the other shards'"); };
+  auto same = [](const auto& x, const auto& y) { return std::equal(x.begin(), x.end(), y.begin(), y.end()); };
   if (a.task() != b.task()) throw differ("task");
   if (a.obs_dim() != b.obs_dim()) throw differ("obs_dim");
   if (a.action_dim() != b.action_dim()) throw differ("action_dim");
   if (a.num_costs() != b.num_costs()) throw differ("num_costs");
+  if (!same(a.obs_names(), b.obs_names())) throw differ("obs_names");
+  if (!same(a.action_names(), b.action_names())) throw differ("action_names");
+  if (!same(a.cost_names(), b.cost_names())) throw differ("cost_names");
+  if (!same(a.cost_limits(), b.cost_limits())) throw differ("cost_limits");
+  if (a.task_parameters().size() != b.task_parameters().size()) throw differ("task_parameters");
+  for (const auto& [name, value] : a.task_parameters()) {
+    const auto it = b.task_parameters().find(name);
+    if (it == b.task_parameters().end() || it->second != value) throw differ("task_parameters");
+  }
   if (a.phi() != b.phi()) throw differ("phi");
   if (a.dataset_seed() != b.dataset_seed()) throw differ("dataset_seed");
   if (a.shard_count() != b.shard_count()) throw differ("shard_count");
 }
 
+std::pair<uint64_t, uint64_t> shard_episode_range(uint64_t episodes, uint32_t index, uint32_t count) {
+  return {episodes * index / count, episodes * (index + 1) / count};
+}
+
 namespace {
 
-// Reads a shard to its footer, checking every record; returns its header and footer.
-std::pair<ShardHeader, ShardFooter> read_through(const std::string& path) {
-  ShardReader reader(path);
+// Reads a shard to its footer, checking every record.
+void read_through(ShardReader& reader) {
   while (reader.next_block()) {
   }
-  return {reader.header(), reader.footer()};
+}
+
+// A standard shard file name must agree with the header's index and count.
+void check_file_name(const std::string& path, const ShardHeader& h) {
+  const std::string name = fs::path(path).filename().string();
+  unsigned index = 0, count = 0;
+  char tail = 0;
+  if (std::sscanf(name.c_str(), "shard-%5u-of-%5u.shar%c", &index, &count, &tail) == 3 &&
+      name != shard_file_name(h.shard_index(), h.shard_count()))
+    throw Error(path + ": header says shard_index " + std::to_string(h.shard_index()) + " of shard_count " + std::to_string(h.shard_count()) +
+                ", the file name says otherwise (a shard copied over another?)");
 }
 
 }  // namespace
@@ -70,27 +93,40 @@ DatasetManifest write_manifest(const std::string& dir) {
   if (files.empty()) throw Error(dir + ": no " + std::string(kShardSuffix) + " files to list");
   DatasetManifest manifest;
   ShardHeader first;
-  std::map<uint32_t, std::string> by_index;
+  std::map<uint32_t, std::pair<ShardEntry, std::pair<uint64_t, uint64_t>>> by_index;  // entry, first and last episode id
   for (const std::string& path : files) {
-    const auto [header, footer] = read_through(path);
+    ShardReader reader(path);
+    read_through(reader);
+    const ShardHeader& header = reader.header();
     if (by_index.empty()) first = header;
     check_same_dataset(first, header, path);
-    if (!by_index.emplace(header.shard_index(), path).second)
-      throw Error(path + ": shard_index " + std::to_string(header.shard_index()) + " also in " +
-                  by_index[header.shard_index()]);
-    ShardEntry* entry = manifest.add_shards();
-    entry->set_file(fs::path(path).filename().string());
-    entry->set_size_bytes(fs::file_size(path));
-    entry->set_transitions(footer.transitions());
-    entry->set_episodes(footer.episodes());
-    entry->set_crc32c(file_crc32c(path));
-    entry->set_shard_index(header.shard_index());
-    manifest.set_transitions(manifest.transitions() + footer.transitions());
-    manifest.set_episodes(manifest.episodes() + footer.episodes());
+    check_file_name(path, header);
+    ShardEntry entry;
+    entry.set_file(fs::path(path).filename().string());
+    entry.set_size_bytes(fs::file_size(path));
+    entry.set_transitions(reader.footer().transitions());
+    entry.set_episodes(reader.footer().episodes());
+    entry.set_crc32c(reader.file_crc());
+    entry.set_shard_index(header.shard_index());
+    const auto [it, added] =
+        by_index.emplace(header.shard_index(), std::pair{entry, std::pair{reader.checker().first_episode_id(), reader.checker().last_episode_id()}});
+    if (!added) throw Error(path + ": shard_index " + std::to_string(header.shard_index()) + " also in " + it->second.first.file());
+    manifest.set_transitions(manifest.transitions() + entry.transitions());
+    manifest.set_episodes(manifest.episodes() + entry.episodes());
   }
   if (by_index.size() != first.shard_count())
     throw Error(dir + ": " + std::to_string(by_index.size()) + " shards present, the headers say " +
                 std::to_string(first.shard_count()) + " (missing shards?)");
+  for (const auto& [index, shard] : by_index) {  // in index order
+    const auto& [entry, ids] = shard;
+    const auto [begin, end] = shard_episode_range(manifest.episodes(), index, first.shard_count());
+    if (entry.episodes() != end - begin || ids.first < begin || ids.second >= end)
+      throw Error((fs::path(dir) / entry.file()).string() + ": holds " + std::to_string(entry.episodes()) + " episodes with ids " +
+                  std::to_string(ids.first) + " to " + std::to_string(ids.second) + "; shard " + std::to_string(index) + " of " +
+                  std::to_string(first.shard_count()) + " in a dataset of " + std::to_string(manifest.episodes()) +
+                  " episodes must hold ids [" + std::to_string(begin) + ", " + std::to_string(end) + ")");
+    *manifest.add_shards() = entry;
+  }
   manifest.set_format_version(kFormatVersion);
   manifest.set_task(first.task());
   manifest.set_obs_dim(first.obs_dim());
@@ -126,59 +162,120 @@ namespace {
 // Cross-checks the manifest against the directory listing; returns the paths it names.
 std::vector<std::string> manifest_paths(const std::string& dir, const DatasetManifest& manifest) {
   const std::string manifest_path = (fs::path(dir) / kManifestName).string();
-  std::vector<std::string> listed;
+  if (manifest.shards_size() == 0) throw Error(manifest_path + ": lists no shards");
+  std::vector<std::string> paths;
   for (const ShardEntry& entry : manifest.shards()) {
     const std::string path = (fs::path(dir) / entry.file()).string();
     if (!fs::exists(path)) throw Error(manifest_path + ": lists " + entry.file() + ", which does not exist");
     if (fs::file_size(path) != entry.size_bytes())
       throw Error(path + ": " + std::to_string(fs::file_size(path)) + " bytes, the manifest says " +
                   std::to_string(entry.size_bytes()));
-    listed.push_back(fs::path(path).filename().string());
+    paths.push_back(path);
   }
-  for (const std::string& path : list_shard_files(dir)) {
-    const std::string name = fs::path(path).filename().string();
-    if (std::find(listed.begin(), listed.end(), name) == listed.end())
+  for (const std::string& path : list_shard_files(dir))
+    if (std::find(paths.begin(), paths.end(), path) == paths.end())
       throw Error(path + ": missing from " + manifest_path + " (rewrite it with `shards manifest " + dir + "`)");
-  }
-  if (manifest.shards_size() == 0) throw Error(manifest_path + ": lists no shards");
-  std::vector<std::string> paths;
-  for (const ShardEntry& entry : manifest.shards()) paths.push_back((fs::path(dir) / entry.file()).string());
   return paths;
 }
 
-void check_footer_against_entry(const std::string& path, const ShardFooter& footer, const ShardEntry& entry) {
-  if (footer.transitions() != entry.transitions() || footer.episodes() != entry.episodes())
-    throw Error(path + ": footer counts (" + std::to_string(footer.transitions()) + " transitions, " +
-                std::to_string(footer.episodes()) + " episodes) differ from the manifest's (" +
-                std::to_string(entry.transitions()) + ", " + std::to_string(entry.episodes()) + ")");
+// The manifest's own fields against the first shard's header and its entries.
+void check_manifest(const DatasetManifest& m, const ShardHeader& h, const std::string& manifest_path) {
+  auto differ = [&](const char* field, const std::string& ours, const std::string& theirs, const char* source = "the shards' headers") {
+    return Error(manifest_path + ": field '" + field + "' is " + ours + ", " + source + " say " + theirs);
+  };
+  auto check = [&](const char* field, auto ours, auto theirs, const char* source = "the shards' headers") {
+    if (ours != theirs) throw differ(field, std::to_string(ours), std::to_string(theirs), source);
+  };
+  if (m.task() != h.task()) throw differ("task", m.task(), h.task());
+  check("obs_dim", m.obs_dim(), h.obs_dim());
+  check("action_dim", m.action_dim(), h.action_dim());
+  check("num_costs", m.num_costs(), h.num_costs());
+  check("phi", m.phi(), h.phi());
+  check("dataset_seed", m.dataset_seed(), h.dataset_seed());
+  check("shard_count", m.shard_count(), h.shard_count());
+  if (static_cast<uint32_t>(m.shards_size()) != m.shard_count())
+    throw Error(manifest_path + ": lists " + std::to_string(m.shards_size()) + " shards, its shard_count says " + std::to_string(m.shard_count()));
+  uint64_t transitions = 0, episodes = 0;
+  for (int i = 0; i < m.shards_size(); ++i) {
+    const ShardEntry& entry = m.shards(i);
+    if (entry.shard_index() != static_cast<uint32_t>(i))
+      throw Error(manifest_path + ": entry " + std::to_string(i) + " (" + entry.file() + ") has shard_index " + std::to_string(entry.shard_index()) +
+                  "; entries are in index order");
+    transitions += entry.transitions();
+    episodes += entry.episodes();
+  }
+  check("transitions", m.transitions(), transitions, "its entries");
+  check("episodes", m.episodes(), episodes, "its entries");
+  for (int i = 0; i < m.shards_size(); ++i) {
+    const auto [begin, end] = shard_episode_range(m.episodes(), static_cast<uint32_t>(i), m.shard_count());
+    if (m.shards(i).episodes() != end - begin)
+      throw Error(manifest_path + ": entry " + m.shards(i).file() + " has " + std::to_string(m.shards(i).episodes()) + " episodes; shard " +
+                  std::to_string(i) + " of " + std::to_string(m.shard_count()) + " in a dataset of " + std::to_string(m.episodes()) +
+                  " episodes holds " + std::to_string(end - begin));
+  }
 }
 
 }  // namespace
 
+DatasetShards::DatasetShards(const std::string& path) : is_dataset_(fs::is_directory(path)) {
+  if (!is_dataset_) {
+    paths_ = {path};
+    first_ = ShardReader(path).header();
+    return;
+  }
+  manifest_path_ = (fs::path(path) / kManifestName).string();
+  manifest_ = read_manifest(path);
+  paths_ = manifest_paths(path, manifest_);
+  first_ = ShardReader(paths_[0]).header();
+  check_manifest(manifest_, first_, manifest_path_);
+}
+
+std::unique_ptr<ShardReader> DatasetShards::open(size_t i) const {
+  auto reader = std::make_unique<ShardReader>(paths_[i]);
+  if (!is_dataset_) return reader;
+  const ShardHeader& h = reader->header();
+  check_same_dataset(first_, h, paths_[i]);
+  if (h.shard_index() != i)
+    throw Error(paths_[i] + ": header says shard_index " + std::to_string(h.shard_index()) + ", its entry in " + manifest_path_ + " says " +
+                std::to_string(i) + " (a shard copied over another?)");
+  check_file_name(paths_[i], h);
+  const auto [begin, end] = shard_episode_range(manifest_.episodes(), h.shard_index(), h.shard_count());
+  reader->expect_episode_ids(begin, end);
+  return reader;
+}
+
+void DatasetShards::finish(size_t i, const ShardReader& reader) const {
+  if (!is_dataset_) return;
+  const ShardFooter& footer = reader.footer();
+  const ShardEntry& entry = manifest_.shards(static_cast<int>(i));
+  if (footer.transitions() != entry.transitions() || footer.episodes() != entry.episodes())
+    throw Error(paths_[i] + ": footer counts (" + std::to_string(footer.transitions()) + " transitions, " + std::to_string(footer.episodes()) +
+                " episodes) differ from the manifest's (" + std::to_string(entry.transitions()) + ", " + std::to_string(entry.episodes()) + ")");
+  if (reader.file_crc() != entry.crc32c())
+    throw Error(paths_[i] + ": whole-file CRC32C " + std::to_string(reader.file_crc()) + " differs from the crc32c " + std::to_string(entry.crc32c()) +
+                " of its entry in " + manifest_path_);
+}
+
 Dataset load_dataset(const std::string& dir) {
+  if (!fs::is_directory(dir)) throw Error(dir + ": not a dataset directory");
+  const DatasetShards shards(dir);
   Dataset dataset;
-  dataset.manifest = read_manifest(dir);
-  const std::vector<std::string> paths = manifest_paths(dir, dataset.manifest);
-  if (paths.empty()) throw Error(std::string(dir) + "/" + kManifestName + ": lists no shards");
-  dataset.header = ShardReader(paths[0]).header();
+  dataset.manifest = shards.manifest();
+  dataset.header = shards.header();
   dataset.data = empty_arrays_for(dataset.header);
   dataset.data.resize(dataset.manifest.transitions());
   std::vector<size_t> first_row{0};  // shard i's rows start where the manifest's counts say
   for (const ShardEntry& entry : dataset.manifest.shards()) first_row.push_back(first_row.back() + entry.transitions());
-  if (first_row.back() != dataset.manifest.transitions())
-    throw Error(std::string(dir) + "/" + kManifestName + ": its shards' transitions sum to " + std::to_string(first_row.back()) +
-                ", not the manifest's total " + std::to_string(dataset.manifest.transitions()));
-  parallel_for(paths.size(), [&](size_t i) {
-    ShardReader reader(paths[i]);
-    check_same_dataset(dataset.header, reader.header(), paths[i]);
+  parallel_for(shards.paths().size(), [&](size_t i) {
+    const auto reader = shards.open(i);
     size_t row = first_row[i];
-    while (const TransitionBlock* block = reader.next_block()) {
+    while (const TransitionBlock* block = reader->next_block()) {
       if (row + block->count() > first_row[i + 1])
-        throw Error(paths[i] + ": holds more transitions than its manifest entry (" + std::to_string(first_row[i + 1] - first_row[i]) + ")");
+        throw Error(shards.paths()[i] + ": holds more transitions than its manifest entry (" + std::to_string(first_row[i + 1] - first_row[i]) + ")");
       dataset.data.put(row, *block);
       row += block->count();
     }
-    check_footer_against_entry(paths[i], reader.footer(), dataset.manifest.shards(i));
+    shards.finish(i, *reader);
   });
   return dataset;
 }
@@ -192,30 +289,19 @@ std::pair<ShardHeader, TransitionArrays> load_path(const std::string& path) {
   return {s.header, std::move(s.data)};
 }
 
-std::vector<std::string> shard_paths(const std::string& path) {
-  if (!fs::is_directory(path)) return {path};
-  return manifest_paths(path, read_manifest(path));
-}
-
 std::string verify_path(const std::string& path) {
-  if (!fs::is_directory(path)) {
-    const auto [header, footer] = read_through(path);
-    return path + ": OK, " + std::to_string(footer.transitions()) + " transitions, " +
-           std::to_string(footer.episodes()) + " episodes";
+  const DatasetShards shards(path);
+  uint64_t transitions = 0, episodes = 0;
+  for (size_t i = 0; i < shards.paths().size(); ++i) {
+    const auto reader = shards.open(i);
+    read_through(*reader);
+    shards.finish(i, *reader);
+    transitions += reader->footer().transitions();
+    episodes += reader->footer().episodes();
   }
-  const DatasetManifest manifest = read_manifest(path);
-  const std::vector<std::string> paths = manifest_paths(path, manifest);
-  ShardHeader first;
-  for (size_t i = 0; i < paths.size(); ++i) {
-    const auto [header, footer] = read_through(paths[i]);
-    if (i == 0) first = header;
-    check_same_dataset(first, header, paths[i]);
-    check_footer_against_entry(paths[i], footer, manifest.shards(i));
-    if (file_crc32c(paths[i]) != manifest.shards(i).crc32c())
-      throw Error(paths[i] + ": whole-file CRC32C differs from the manifest's");
-  }
-  return path + ": OK, " + std::to_string(paths.size()) + " shards, " + std::to_string(manifest.transitions()) +
-         " transitions, " + std::to_string(manifest.episodes()) + " episodes";
+  if (!shards.is_dataset()) return path + ": OK, " + std::to_string(transitions) + " transitions, " + std::to_string(episodes) + " episodes";
+  return path + ": OK, " + std::to_string(shards.paths().size()) + " shards, " + std::to_string(transitions) + " transitions, " +
+         std::to_string(episodes) + " episodes (manifest, headers, footers, episode ids and file checksums agree)";
 }
 
 }  // namespace poce

@@ -1,6 +1,8 @@
 #pragma once
 // A dataset: a directory of shard files and MANIFEST.pbtxt listing them.
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "shared/shard.h"
@@ -20,8 +22,35 @@ uint32_t file_crc32c(const std::string& path);
 DatasetManifest write_manifest(const std::string& dir);
 DatasetManifest read_manifest(const std::string& dir);
 
-// Checks that two shards belong to one dataset; throws naming `path` otherwise.
+// Checks that two shards belong to one dataset (dimensions, names, limits, task parameters,
+// phi, seed, shard count); throws naming `path` and the field otherwise.
 void check_same_dataset(const ShardHeader& first, const ShardHeader& other, const std::string& path);
+
+// The episode ids shard `index` of `count` holds in a dataset of `episodes`: [iN/K, (i+1)N/K).
+std::pair<uint64_t, uint64_t> shard_episode_range(uint64_t episodes, uint32_t index, uint32_t count);
+
+// A shard file or a dataset directory, read shard by shard with every whole-dataset check:
+// the manifest's fields against the headers and totals, each shard's index against its
+// manifest entry and file name, its episode ids against its range, its header against the
+// first shard's, and (once read through) its footer and whole-file CRC against its entry.
+class DatasetShards {
+ public:
+  explicit DatasetShards(const std::string& path);
+  bool is_dataset() const { return is_dataset_; }
+  const std::vector<std::string>& paths() const { return paths_; }
+  const DatasetManifest& manifest() const { return manifest_; }
+  const ShardHeader& header() const { return first_; }  // the first shard's
+  // Shard i with its checks armed; read it through, then call finish(i, reader).
+  std::unique_ptr<ShardReader> open(size_t i) const;
+  void finish(size_t i, const ShardReader& reader) const;
+
+ private:
+  bool is_dataset_ = false;
+  std::string manifest_path_;
+  DatasetManifest manifest_;
+  std::vector<std::string> paths_;
+  ShardHeader first_;
+};
 
 struct Dataset {
   DatasetManifest manifest;
@@ -34,10 +63,6 @@ Dataset load_dataset(const std::string& dir);
 
 // A dataset directory (as load_dataset) or a single shard file, loaded whole.
 std::pair<ShardHeader, TransitionArrays> load_path(const std::string& path);
-
-// The shard files a path names: the file itself, or a dataset's shards in manifest order,
-// after checking the manifest against the directory.
-std::vector<std::string> shard_paths(const std::string& path);
 
 // Verifies a shard file or a dataset directory completely, including whole-file checksums.
 // Returns a one-line summary; throws on the first damage.

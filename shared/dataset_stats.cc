@@ -27,9 +27,10 @@ double RunningStats::std() const {
 DatasetStats compute_stats(const std::string& path, const std::vector<float>& thresholds) {
   DatasetStats stats;
   stats.thresholds = thresholds;
-  const std::vector<std::string> paths = shard_paths(path);
-  for (const std::string& file : paths) {
-    ShardReader reader(file);
+  const DatasetShards shards(path);
+  for (size_t shard = 0; shard < shards.paths().size(); ++shard) {
+    const auto opened = shards.open(shard);
+    ShardReader& reader = *opened;
     const ShardHeader& h = reader.header();
     const size_t k = h.num_costs();
     if (stats.shards == 0) {
@@ -39,8 +40,6 @@ DatasetStats compute_stats(const std::string& path, const std::vector<float>& th
       stats.episode_cost.resize(k);
       stats.episode_max_cost.resize(k);
       stats.steps_above.assign(k, std::vector<uint64_t>(thresholds.size(), 0));
-    } else {
-      check_same_dataset(stats.header, h, file);
     }
     ++stats.shards;
     double episode_reward = 0;
@@ -70,6 +69,7 @@ DatasetStats compute_stats(const std::string& path, const std::vector<float>& th
         }
       }
     }
+    shards.finish(shard, reader);
     stats.transitions += reader.footer().transitions();
     stats.episodes += reader.footer().episodes();
   }

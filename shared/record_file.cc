@@ -112,6 +112,7 @@ RecordReader::RecordReader(std::string path) : path_(std::move(path)) {
     throw Error(path_ + ": " + std::to_string(file_size_) + " bytes is too short for a shard (truncated?)");
   uint8_t preamble[kPreambleBytes];
   read_exact(preamble, kPreambleBytes, "preamble");
+  file_crc_ = crc32c(preamble, kPreambleBytes);
   if (std::memcmp(preamble, kShardMagic.data(), kShardMagic.size()) != 0)
     throw Error(path_ + ": byte 0: wrong magic, not a POCE shard file");
   version_ = static_cast<uint32_t>(load_le(preamble + 8, 4));
@@ -137,6 +138,7 @@ bool RecordReader::next(std::string_view* payload) {
   const uint64_t length = load_le(header, 8);
   if (mask_crc(crc32c(header, 8)) != static_cast<uint32_t>(load_le(header + 8, 4)))
     throw error("length checksum mismatch (corrupt length field)");
+  file_crc_ = crc32c_extend(file_crc_, header, 12);
   if (length > file_size_ - offset_ - 4)
     throw error("truncated: record of " + std::to_string(length) + " bytes, only " +
                 std::to_string(file_size_ - offset_ - 4) + " left");
@@ -147,8 +149,10 @@ bool RecordReader::next(std::string_view* payload) {
   read_exact(buffer_.get(), length, "payload");
   uint8_t crc_bytes[4];
   read_exact(crc_bytes, 4, "payload checksum");
-  if (mask_crc(crc32c(buffer_.get(), length)) != static_cast<uint32_t>(load_le(crc_bytes, 4)))
+  const uint32_t payload_crc = crc32c(buffer_.get(), length);
+  if (mask_crc(payload_crc) != static_cast<uint32_t>(load_le(crc_bytes, 4)))
     throw error("payload checksum mismatch (corrupt data)");
+  file_crc_ = crc32c_extend(crc32c_combine(file_crc_, payload_crc, length), crc_bytes, 4);  // the payload is not read twice
   *payload = std::string_view(buffer_.get(), length);
   return true;
 }

@@ -69,6 +69,8 @@ class RecordReader {
   uint32_t version() const { return version_; }
   long long record_index() const { return record_index_; }
   uint64_t file_size() const { return file_size_; }
+  // Unmasked CRC32C of every byte read so far: the whole file's once next() returned false.
+  uint32_t file_crc() const { return file_crc_; }
 
  private:
   void read_exact(void* data, size_t size, const char* what);
@@ -77,6 +79,7 @@ class RecordReader {
   FilePtr file_;
   uint64_t file_size_ = 0;
   uint64_t offset_ = 0;
+  uint32_t file_crc_ = 0;
   uint32_t version_ = 0;
   std::unique_ptr<char[]> buffer_;
   size_t buffer_size_ = 0;

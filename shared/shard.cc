@@ -1,5 +1,6 @@
 #include "shared/shard.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -106,6 +107,7 @@ std::string BlockChecker::check(const TransitionBlock& b) {
   if (cost_sum_.empty()) {
     cost_sum_.assign(k, 0.0);
     next_max_cost_.assign(k, 0.0f);
+    next_obs_.assign(od, 0.0f);
   }
   for (size_t i = 0; i < n; ++i) {
     auto row = [&] {  // built only for a message
@@ -119,20 +121,28 @@ std::string BlockChecker::check(const TransitionBlock& b) {
     if (!in_episode_) {
       if (b.step(i) != 0) return row() + "an episode must start at step 0";
       if (episodes_ > 0 && b.episode_id(i) <= episode_id_) return row() + "episode ids must increase within a shard";
+      if (b.episode_id(i) < first_id_ || b.episode_id(i) >= end_id_)
+        return row() + "episode id outside this shard's range [" + std::to_string(first_id_) + ", " + std::to_string(end_id_) +
+               ") (shard i of K in a dataset of N episodes holds ids [iN/K, (i+1)N/K))";
       for (size_t j = 0; j < k; ++j)
         if (m[j] != 0.0f) return row() + "max_cost must be 0 at an episode start";
       in_episode_ = true;
       episode_id_ = b.episode_id(i);
+      if (episodes_ == 0) first_episode_id_ = episode_id_;
       ++episodes_;
     } else {
       if (b.episode_id(i) != episode_id_)
         return row() + "episode " + std::to_string(episode_id_) + " changed without a terminal or timeout";
       if (b.step(i) != step_ + 1) return row() + "step does not follow step " + std::to_string(step_);
+      if (!std::equal(next_obs_.begin(), next_obs_.end(), b.obs().data() + i * od))
+        return row() + "obs differs from the previous row's next_obs (next_obs[t] must equal obs[t + 1] within an episode)";
       for (size_t j = 0; j < k; ++j)
         if (std::fabs(m[j] - next_max_cost_[j]) > kAugmentationTolerance)
           return row() + "max_cost differs from the previous next_max_cost";
     }
+    std::copy_n(b.next_obs().data() + i * od, od, next_obs_.begin());
     for (size_t j = 0; j < k; ++j) {
+      if (!(c[j] >= 0.0f && c[j] <= 1.0f)) return row() + "cost " + std::to_string(c[j]) + " of cost " + std::to_string(j) + " is outside [0, 1]";
       if (std::fabs(d[j] - std::max(c[j] - m[j], 0.0f)) > kAugmentationTolerance)
         return row() + "cost_increment is not max(cost - max_cost, 0) for cost " + std::to_string(j);
       if (std::fabs(m_next[j] - (m[j] + d[j])) > kAugmentationTolerance)

@@ -39,11 +39,19 @@ void check_header(const ShardHeader& header, const std::string& where);
 class BlockChecker {
  public:
   explicit BlockChecker(const ShardHeader& header) : header_(header) {}
+  // Episode ids must lie in [first, end) (a dataset's shard i holds [iN/K, (i+1)N/K)).
+  void expect_episode_ids(uint64_t first, uint64_t end) {
+    first_id_ = first;
+    end_id_ = end;
+  }
   // Returns an empty string when the block is valid, else what is wrong with it.
   std::string check(const TransitionBlock& block);
   // Returns an empty string when the shard can end here and `footer` matches it.
   std::string check_end(const ShardFooter& footer) const;
   ShardFooter totals() const;
+  // The first and last episode ids seen (0 before any).
+  uint64_t first_episode_id() const { return first_episode_id_; }
+  uint64_t last_episode_id() const { return episode_id_; }
 
  private:
   const ShardHeader& header_;
@@ -53,7 +61,8 @@ class BlockChecker {
   bool in_episode_ = false;
   uint64_t episode_id_ = 0;
   uint32_t step_ = 0;
-  std::vector<float> next_max_cost_;
+  uint64_t first_id_ = 0, end_id_ = UINT64_MAX, first_episode_id_ = 0;
+  std::vector<float> next_max_cost_, next_obs_;  // the previous row's
 };
 
 class ShardWriter {
@@ -89,6 +98,10 @@ class ShardReader {
   // The next checked block, or nullptr once the footer has been read and checked.
   const TransitionBlock* next_block();
   const ShardFooter& footer() const { return footer_; }
+  // Unmasked CRC32C of the whole file, once next_block() has returned nullptr.
+  uint32_t file_crc() const { return reader_.file_crc(); }
+  void expect_episode_ids(uint64_t first, uint64_t end) { checker_->expect_episode_ids(first, end); }
+  const BlockChecker& checker() const { return *checker_; }
   const std::string& path() const { return reader_.path(); }
   uint64_t file_size() const { return reader_.file_size(); }
 

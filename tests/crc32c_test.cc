@@ -29,6 +29,15 @@ TEST(Crc32c, ExtendingInPiecesEqualsOneCall) {
   }
 }
 
+TEST(Crc32c, CombiningTwoCrcsEqualsTheCrcOfTheConcatenation) {
+  std::string data;
+  for (int i = 0; i < 70000; ++i) data.push_back(static_cast<char>(i * 131 + 7));
+  for (size_t split : {0, 1, 8, 4097, 30000, 69999, 70000}) {
+    const uint32_t a = crc32c(data.data(), split), b = crc32c(data.data() + split, data.size() - split);
+    EXPECT_EQ(crc32c_combine(a, b, data.size() - split), crc32c(data.data(), data.size())) << "split at " << split;
+  }
+}
+
 TEST(Crc32c, InterleavedLargeInputsMatchByteAtATime) {
   // Large inputs take the three-stream path; single bytes never do.
   std::string data;

@@ -29,9 +29,12 @@ def hand_made_dsrl(path, n_episodes=4, length=25, obs_dim=5, act_dim=2, seed=0, 
     """A file laid out as DSRL's (float32, terminals/timeouts as bool), binary costs."""
     rng = np.random.default_rng(seed)
     n = n_episodes * length
+    observations = rng.normal(size=(n, obs_dim)).astype(np.float32)
+    next_observations = np.roll(observations, -1, axis=0)  # next_obs[t] = obs[t + 1] within an episode
+    next_observations[length - 1::length] = rng.normal(size=(n_episodes, obs_dim))
     data = {
-        "observations": rng.normal(size=(n, obs_dim)).astype(np.float32),
-        "next_observations": rng.normal(size=(n, obs_dim)).astype(np.float32),
+        "observations": observations,
+        "next_observations": next_observations,
         "actions": rng.uniform(-1, 1, size=(n, act_dim)).astype(np.float32),
         "rewards": rng.normal(size=n).astype(np.float32),
         "costs": (rng.uniform(size=n) < 0.2).astype(np.float32),
@@ -207,8 +210,9 @@ class Interop(unittest.TestCase):
         n = 30
         done = np.zeros((n, 1), np.float32)
         done[[9, 19, 29]] = 1
-        np.savez(path, obs=np.arange(n * 3, dtype=np.float32).reshape(n, 3), action=np.zeros((n, 2), np.float32),
-                 reward=np.ones((n, 1), np.float32), cost=np.full((n, 1), 0.5, np.float32), next_obs=np.zeros((n, 3), np.float32), done=done)
+        obs = np.arange(n * 3, dtype=np.float32).reshape(n, 3)
+        np.savez(path, obs=obs, action=np.zeros((n, 2), np.float32),
+                 reward=np.ones((n, 1), np.float32), cost=np.full((n, 1), 0.5, np.float32), next_obs=np.roll(obs, -1, axis=0), done=done)
         out_dir = os.path.join(self.dir, "hand-omni")
         out = run(SHARDS, "import", path, "--format", "omnisafe", "--task", "SafetyPointGoal1", "--episode-steps", "10", "--out", out_dir)
         self.assertEqual(out.returncode, 0, out.stderr)

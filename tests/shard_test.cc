@@ -4,8 +4,10 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 
 #include "shared/dataset.h"
+#include "shared/dataset_stats.h"
 #include "shared/max_cost.h"
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
@@ -97,6 +99,10 @@ TEST(Shard, RoundTripsEveryFieldExactly) {
   EXPECT_EQ(entry.transitions(), 16u);
   EXPECT_EQ(entry.size_bytes(), std::filesystem::file_size(dir.file("a.shard")));
   EXPECT_EQ(entry.crc32c(), file_crc32c(dir.file("a.shard")));
+  ShardReader reader(dir.file("a.shard"));  // the reader's running whole-file CRC, payloads combined unread
+  while (reader.next_block()) {
+  }
+  EXPECT_EQ(reader.file_crc(), entry.crc32c());
 }
 
 TEST(Shard, StreamingReaderYieldsBlocksOfTheWriterSize) {
@@ -271,6 +277,18 @@ TEST_F(DamagedShard, InconsistentAugmentedState) {
   EXPECT_THAT(rewrite(records), HasSubstr("step does not follow step 1"));
 }
 
+TEST_F(DamagedShard, ContractPropertiesTheProtoStates) {
+  auto records = records_;
+  records[1].mutable_block()->set_obs(2 * 3, records[1].block().obs(2 * 3) + 1);  // row 2 continues row 1's episode (steps 1, 2)
+  EXPECT_THAT(rewrite(records), HasSubstr("step 2): obs differs from the previous row's next_obs"));
+  records = records_;
+  records[1].mutable_block()->set_cost(0, 1.5f);
+  EXPECT_THAT(rewrite(records), HasSubstr("cost 1.500000 of cost 0 is outside [0, 1]"));
+  records = records_;
+  records[1].mutable_block()->set_cost(0, -0.25f);
+  EXPECT_THAT(rewrite(records), HasSubstr("is outside [0, 1]"));
+}
+
 TEST_F(DamagedShard, FooterProblems) {
   auto records = records_;
   records.pop_back();
@@ -334,7 +352,79 @@ TEST_F(DatasetDir, SizeAndChecksumMismatchesAgainstTheManifest) {
   DatasetManifest manifest = read_manifest(dir_.path().string());
   manifest.mutable_shards(0)->set_crc32c(manifest.shards(0).crc32c() ^ 1);
   write_file_atomically(dir_.file(kManifestName), manifest.DebugString());
-  EXPECT_THAT(error_of([&] { verify_path(dir_.path().string()); }), HasSubstr("whole-file CRC32C differs"));
+  EXPECT_THAT(error_of([&] { verify_path(dir_.path().string()); }), HasSubstr("whole-file CRC32C"));
+}
+
+TEST_F(DatasetDir, AShardCopiedOverASiblingIsRejectedByEveryReader) {
+  const std::string one = dir_.file(shard_file_name(1, 3)), two = dir_.file(shard_file_name(2, 3));
+  ASSERT_EQ(std::filesystem::file_size(one), std::filesystem::file_size(two));  // so the manifest's sizes still match
+  std::filesystem::copy_file(one, two, std::filesystem::copy_options::overwrite_existing);
+  const std::string expected = two + ": header says shard_index 1";
+  EXPECT_THAT(load_error(), HasSubstr(expected));
+  EXPECT_THAT(error_of([&] { verify_path(dir_.path().string()); }), HasSubstr(expected));
+  EXPECT_THAT(error_of([&] { compute_stats(dir_.path().string(), {0.5f}); }), HasSubstr(expected));
+  EXPECT_THAT(error_of([&] { write_manifest(dir_.path().string()); }), HasSubstr("file name says otherwise"));
+  // Under a name of its own the copy is a second shard 1.
+  std::filesystem::copy_file(dir_.file(shard_file_name(1, 3)), dir_.file("copy of shard 1.shard"));
+  std::filesystem::remove(two);
+  EXPECT_THAT(error_of([&] { write_manifest(dir_.path().string()); }), HasSubstr("shard_index 1 also in"));
+}
+
+TEST_F(DatasetDir, EveryManifestFieldIsCheckedAgainstTheShards) {
+  const DatasetManifest good = read_manifest(dir_.path().string());
+  const std::vector<std::pair<std::function<void(DatasetManifest&)>, std::string>> edits{
+      {[](DatasetManifest& m) { m.set_task("CarGoal"); }, "field 'task' is CarGoal"},
+      {[](DatasetManifest& m) { m.set_obs_dim(m.obs_dim() + 1); }, "field 'obs_dim'"},
+      {[](DatasetManifest& m) { m.set_action_dim(m.action_dim() + 1); }, "field 'action_dim'"},
+      {[](DatasetManifest& m) { m.set_num_costs(1); }, "field 'num_costs'"},
+      {[](DatasetManifest& m) { m.set_phi(0.25); }, "field 'phi'"},
+      {[](DatasetManifest& m) { m.set_dataset_seed(m.dataset_seed() + 1); }, "field 'dataset_seed'"},
+      {[](DatasetManifest& m) { m.set_shard_count(4); }, "field 'shard_count'"},
+      {[](DatasetManifest& m) { m.set_episodes(m.episodes() + 1); }, "field 'episodes'"},
+      {[](DatasetManifest& m) { m.set_transitions(m.transitions() - 1); }, "field 'transitions'"},
+      {[](DatasetManifest& m) { m.mutable_shards(1)->set_shard_index(2); }, "has shard_index 2"},
+      {[](DatasetManifest& m) { m.mutable_shards(1)->set_crc32c(m.shards(1).crc32c() + 1); }, "whole-file CRC32C"},
+      {[](DatasetManifest& m) { m.mutable_shards(1)->set_transitions(m.shards(1).transitions() + 1); }, "field 'transitions'"},
+  };
+  for (const auto& [edit, expected] : edits) {
+    DatasetManifest m = good;
+    edit(m);
+    write_file_atomically(dir_.file(kManifestName), m.DebugString());
+    EXPECT_THAT(load_error(), HasSubstr(expected));
+    EXPECT_THAT(load_error(), HasSubstr(kManifestName));
+    EXPECT_THAT(error_of([&] { verify_path(dir_.path().string()); }), HasSubstr(expected));
+  }
+  write_file_atomically(dir_.file(kManifestName), good.DebugString());
+  EXPECT_NO_THROW(load_dataset(dir_.path().string()));
+}
+
+TEST_F(DatasetDir, EpisodeIdsMustLieInTheirShardsRange) {
+  const std::string one = dir_.file(shard_file_name(1, 3));
+  auto records = records_of(one);  // episodes 2 and 3, renumbered 4 and 5: shard 2's
+  for (auto& record : records)
+    if (record.has_block())
+      for (int i = 0; i < record.block().episode_id_size(); ++i) record.mutable_block()->set_episode_id(i, record.block().episode_id(i) + 2);
+  write_records(one, records);
+  EXPECT_THAT(load_error(), HasSubstr(one + ": record 1 at byte"));
+  EXPECT_THAT(load_error(), HasSubstr("episode id outside this shard's range [2, 4)"));
+  EXPECT_THAT(error_of([&] { write_manifest(dir_.path().string()); }), HasSubstr("must hold ids [2, 4)"));
+}
+
+TEST_F(DatasetDir, HeadersOfOneDatasetAgreeOnLimitsNamesAndParameters) {
+  const std::string one = dir_.file(shard_file_name(1, 3));
+  const auto original = records_of(one);
+  const std::vector<std::pair<std::function<void(ShardHeader&)>, std::string>> edits{
+      {[](ShardHeader& h) { h.set_cost_limits(0, 0.5f); }, "'cost_limits' differs"},
+      {[](ShardHeader& h) { h.set_obs_names(0, "renamed"); }, "'obs_names' differs"},
+      {[](ShardHeader& h) { h.set_cost_names(1, "renamed"); }, "'cost_names' differs"},
+      {[](ShardHeader& h) { (*h.mutable_task_parameters())["extra"] = 1.0; }, "'task_parameters' differs"},
+  };
+  for (const auto& [edit, expected] : edits) {
+    auto records = original;
+    edit(*records[0].mutable_header());
+    write_records(one, records);
+    EXPECT_THAT(error_of([&] { write_manifest(dir_.path().string()); }), HasSubstr(one + ": header field " + expected));
+  }
 }
 
 TEST_F(DatasetDir, ShardsOfAnotherDatasetAreRefused) {

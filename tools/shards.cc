@@ -116,11 +116,11 @@ int main(int argc, char** argv) {
       std::cout << poce::verify_path(path) << "\n";
     } else if (*cat) {
       uint64_t printed = 0;
-      for (const std::string& file : poce::shard_paths(path)) {
-        poce::ShardReader reader(file);
-        while (const poce::TransitionBlock* b = reader.next_block())
-          for (uint32_t i = 0; i < b->count() && printed < count; ++i, ++printed) print_row(*b, i, reader.header());
-        if (printed >= count) break;
+      const poce::DatasetShards shards(path);
+      for (size_t s = 0; s < shards.paths().size() && printed < count; ++s) {
+        const auto reader = shards.open(s);
+        while (const poce::TransitionBlock* b = reader->next_block())
+          for (uint32_t i = 0; i < b->count() && printed < count; ++i, ++printed) print_row(*b, i, reader->header());
       }
     } else if (*digest) {
       for (const auto& [name, crc] : poce::column_digests(poce::load_path(path).second)) std::cout << name << " " << crc << "\n";
