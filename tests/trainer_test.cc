@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <random>
 
 #include "collector/collect.h"
 #include "shared/dataset.h"
@@ -260,7 +261,9 @@ TEST_F(TinyData, ClearErrorsForDivergenceAndMismatches) {
   c.training.critic_lr = 1e30;
   c.steps = 200;
   c.out = dir_.file("diverged");
-  EXPECT_THAT(testing::error_of([&] { run_training(c); }), ::testing::AllOf(HasSubstr("step "), HasSubstr("diverged")));
+  EXPECT_THAT(testing::error_of([&] { run_training(c); }),
+              ::testing::AllOf(HasSubstr("step "), HasSubstr("diverged"), HasSubstr("no checkpoint was written before it")));
+  EXPECT_FALSE(std::filesystem::exists(c.out));  // nothing of worth: no run directory left behind
   // A checkpoint of other dimensions refuses another dataset.
   c.training.critic_lr = 1e-4;
   c.steps = 5;
@@ -476,10 +479,57 @@ TEST_F(TinyData, TrainRejectsBadFlagsNamingThem) {
   for (const auto& [args, expected] : std::vector<std::pair<std::string, std::string>>{
            {"--steps 0", "--steps"}, {"--no-such-flag", "--no-such-flag"}, {"--algo magic", "--algo"},
            {"--statewise-limit 2", "--statewise-limit"}, {"--check-aggregation median", "--check-aggregation"},
+           {"--hidden 0", "--hidden"}, {"--cvae-hidden 64,0", "--cvae-hidden"}, {"--checkpoint-every -1", "--checkpoint-every"},
            {"--data " + dir_.file("missing"), "not a dataset directory"}}) {
     const testing::CommandOutput out = testing::run_command(train + args);
     EXPECT_NE(out.exit_code, 0) << args;
     EXPECT_THAT(out.text, HasSubstr(expected)) << args;
+  }
+  // A run error is the first thing printed, not a banner or a blank line.
+  const testing::CommandOutput out = testing::run_command(train + "--data " + dir_.file("missing"));
+  EXPECT_THAT(out.text, ::testing::StartsWith("train: error: ")) << out.text;
+  EXPECT_FALSE(std::filesystem::exists(dir_.file("cli")));
+}
+
+// A run killed (SIGKILL) or interrupted (SIGINT) at a random step and resumed writes the same
+// metrics.jsonl, best.ckpt and final latest.ckpt, byte for byte, as one never stopped.
+TEST(Train, AResumedRunEqualsAnUninterruptedOneByteForByte) {
+  testing::TempDir dir;
+  collector::CollectConfig collect;
+  collect.task = "PointGoal";
+  collect.phi = 0.5;
+  collect.episodes = 4;
+  collect.shards = 2;
+  collect.seed = 8;
+  collect.out = dir.file("data");
+  collector::CollectProgress collecting;
+  collector::run_collection(collect, collecting);
+  const std::string train = std::string(POCE_TRAIN_BINARY) + " --data " + collect.out +
+                            " --steps 3000 --eval-every 200 --eval-episodes 2 --eval-steps 60 --threads 1 --hidden 16,16 --cvae-hidden 16,16"
+                            " --batch 16 --samples 2 --seed 5 --log-every 3 --checkpoint-every 7 --out ";
+  ASSERT_EQ(testing::run_command(train + dir.file("straight")).exit_code, 0);
+  const std::string straight = dir.file("straight");
+  std::random_device entropy;
+  for (const std::string signal : {"KILL", "INT"}) {
+    const std::string run = dir.file("stopped-" + signal);
+    double delay = std::uniform_real_distribution<double>(0.1, 1.0)(entropy);
+    int64_t stopped_at = 0;
+    for (int attempt = 0; attempt < 8 && (stopped_at == 0 || stopped_at == 3000); ++attempt) {
+      std::filesystem::remove_all(run);
+      const auto out = testing::run_command("timeout --preserve-status -s " + signal + " " + std::to_string(delay) + " " + train + run);
+      stopped_at = std::filesystem::exists(run + "/checkpoints/latest.ckpt") ? nn::load_checkpoint(run + "/checkpoints/latest.ckpt").step() : 0;
+      delay *= stopped_at == 0 ? 1.5 : stopped_at == 3000 ? 0.5 : 1.0;  // stopped before the first checkpoint, or after the end
+      if (stopped_at > 0 && stopped_at < 3000 && signal == "INT") {
+        EXPECT_EQ(out.exit_code, 130) << out.text;
+        EXPECT_THAT(out.text, HasSubstr("holds step " + std::to_string(stopped_at))) << out.text;
+      }
+    }
+    ASSERT_TRUE(stopped_at > 0 && stopped_at < 3000) << signal << ": never stopped mid-run";
+    const auto resumed = testing::run_command(std::string(POCE_TRAIN_BINARY) + " --out " + run + " --resume");
+    ASSERT_EQ(resumed.exit_code, 0) << resumed.text;
+    for (const char* file : {"metrics.jsonl", "checkpoints/best.ckpt", "checkpoints/latest.ckpt"})
+      EXPECT_TRUE(testing::read_bytes(straight + "/" + file) == testing::read_bytes(run + "/" + file))
+          << signal << " after " << delay << " s (checkpoint at step " << stopped_at << "): " << file << " differs";
   }
 }
 
@@ -754,6 +804,30 @@ TEST(BestCheckpoint, PrefersSafetyThenReward) {
   EXPECT_FALSE(best.improves(20.0, 4.0, 5.0 - 1.5));  // higher reward, over this limit
   EXPECT_FALSE(best.improves(0.4, 1.0, 5.0));   // safe, lower reward
   EXPECT_TRUE(best.improves(3.0, 4.9, 5.0));    // safe, higher reward
+}
+
+TEST(BestCheckpoint, ItsStateTravelsInACheckpoint) {
+  BestCheckpoint best;
+  EXPECT_TRUE(best.improves(3.0, 4.0, 5.0));
+  nn::Checkpoint ckpt;
+  best.save(ckpt);
+  BestCheckpoint restored, fresh;
+  restored.load(ckpt);
+  EXPECT_FALSE(restored.improves(2.0, 1.0, 5.0));  // the restored rule remembers reward 3 within the limit
+  EXPECT_TRUE(fresh.improves(2.0, 1.0, 5.0));
+}
+
+TEST(MetricsLog, ResumingDropsWhatWasLoggedPastTheCheckpointAndAHalfWrittenLine) {
+  testing::TempDir dir;
+  const std::string path = dir.file("metrics.jsonl");
+  testing::write_bytes(path, "{\"step\": 1, \"a\": 1}\n{\"step\": 2, \"a\": 2}\n{\"step\": 3, \"a\": 3}\n{\"step\": 4, \"a\"");
+  {
+    MetricsLog log(path, 2);
+    log.write(3, {{"a", 30}});
+  }
+  EXPECT_EQ(testing::read_bytes(path), "{\"step\": 1, \"a\": 1}\n{\"step\": 2, \"a\": 2}\n{\"step\": 3, \"a\": 30}\n");
+  MetricsLog fresh(path, 0);
+  EXPECT_EQ(testing::read_bytes(path), "");
 }
 
 TEST(Registry, EveryAlgorithmIsBuiltUnderItsOwnName) {

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 
 #include "envs/task_specs.h"
 #include "shared/dataset.h"
@@ -133,11 +134,15 @@ Dataset load_training_data(RunConfig& c) {
   return dataset;
 }
 
-// The checkpoint --resume continues from (its step; 0 for a fresh run), checked against the
-// dataset and the algorithm.
-int64_t resume(const RunConfig& c, const RunDir& run, const ShardHeader& header, Algorithm& algorithm) {
+// The checkpoint --resume continues from (none for a fresh run), checked against the dataset
+// and the algorithm, whose state it restores.
+std::optional<nn::Checkpoint> resume(const RunConfig& c, const RunDir& run, const ShardHeader& header, Algorithm& algorithm) {
   const std::string latest = run.checkpoint("latest").string();
-  if (!c.resume || !fs::exists(latest)) return 0;
+  if (!c.resume) return std::nullopt;
+  if (!fs::exists(latest)) {
+    std::fprintf(stderr, "train: %s has no checkpoint yet: starting from step 0\n", c.out.c_str());
+    return std::nullopt;
+  }
   const nn::Checkpoint ckpt = nn::load_checkpoint(latest);
   const auto& scalars = ckpt.scalars();
   for (const auto& [key, value] : {std::pair<const char*, int64_t>{"obs_dim", header.obs_dim()}, {"action_dim", header.action_dim()},
@@ -150,19 +155,60 @@ int64_t resume(const RunConfig& c, const RunDir& run, const ShardHeader& header,
     throw Error(latest + ": checkpoint task '" + saved.eval.task + "' differs from dataset task '" + c.eval.task + "'");
   if (saved.algo != c.algo) throw Error(latest + ": checkpoint algorithm '" + saved.algo + "' differs from --algo " + c.algo);
   algorithm.load(ckpt);
-  return ckpt.step();
+  return ckpt;
 }
 
-// What happens at each evaluation: latest.ckpt, the critics against the data's Monte-Carlo
-// returns on one fixed batch (the first place to look when a constraint check never or always
-// fires), the policy in the task, and best.ckpt when the evaluation beats the earlier ones.
+// The mean of every statistic over the steps since the last metrics line; a loss that is not
+// finite stops the run, naming the step. Its sums travel in checkpoints, so that a run
+// resumed between two metrics lines writes the same next line.
+class StatsWindow {
+ public:
+  void add(int64_t step, const StepStats& stats, const RunDir& run) {
+    for (const auto& [name, value] : stats) {
+      if (!std::isfinite(value)) {
+        const fs::path latest = run.checkpoint("latest");
+        throw Error("step " + std::to_string(step) + ": '" + name + "' is " + (std::isnan(value) ? "NaN" : "infinite") + " (training diverged); " +
+                    (fs::exists(latest) ? "the last good checkpoint is " + latest.string() : "no checkpoint was written before it"));
+      }
+      sums_[name] += value;
+    }
+    ++steps_;
+  }
+  MetricsLog::Fields take_means() {
+    MetricsLog::Fields means;
+    for (const auto& [name, sum] : sums_) means.emplace_back(name, sum / steps_);
+    sums_.clear();
+    steps_ = 0;
+    return means;
+  }
+  void save(nn::Checkpoint& checkpoint) const {
+    auto& scalars = *checkpoint.mutable_scalars();
+    scalars["window/steps"] = static_cast<double>(steps_);
+    for (const auto& [name, sum] : sums_) scalars["window/sum/" + name] = sum;
+  }
+  void load(const nn::Checkpoint& checkpoint) {
+    const std::string prefix = "window/sum/";
+    for (const auto& [key, value] : checkpoint.scalars())
+      if (key.starts_with(prefix)) sums_[key.substr(prefix.size())] = value;
+    if (checkpoint.scalars().count("window/steps")) steps_ = static_cast<int64_t>(checkpoint.scalars().at("window/steps"));
+  }
+
+ private:
+  StepStats sums_;
+  int64_t steps_ = 0;
+};
+
+// What happens at each evaluation: the critics against the data's Monte-Carlo returns on one
+// fixed batch (the first place to look when a constraint check never or always fires), the
+// policy in the task, best.ckpt when the evaluation beats the earlier ones, then latest.ckpt.
+// Between evaluations, checkpoint() writes latest.ckpt alone.
 class Evaluation {
  public:
   // `settings`: config_text(c), stored in every checkpoint.
   Evaluation(const RunConfig& c, std::string settings, const Dataset& dataset, const InputTransform& inputs, Algorithm& algorithm,
-             const RunDir& run, MetricsLog& log)
+             const RunDir& run, MetricsLog& log, const StatsWindow& window, const BestCheckpoint& best)
       : c_(c), settings_(std::move(settings)), header_(dataset.header), inputs_(inputs), algorithm_(algorithm),
-        actor_(inputs, algorithm.actor()), run_(run), log_(log),
+        actor_(inputs, algorithm.actor()), run_(run), log_(log), window_(window), best_(best),
         returns_(monte_carlo_returns(dataset.data, c.training.gamma)),
         diagnostic_(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(header_.action_dim()), static_cast<int>(header_.num_costs())),
         can_evaluate_(envs::is_task(c.eval.task)) {
@@ -171,8 +217,9 @@ class Evaluation {
     if (!can_evaluate_) std::fprintf(stderr, "train: task '%s' is not one of ours: reporting offline metrics only\n", c.eval.task.c_str());
   }
 
+  void checkpoint(int64_t step) { save("latest", step); }
+
   void at(int64_t step, RunResult& result) {
-    save("latest", step);
     const StepStats q = algorithm_.critic_values(diagnostic_);
     if (!q.empty()) {
       MetricsLog::Fields fields;
@@ -183,7 +230,12 @@ class Evaluation {
       }
       log_.write(step, fields);
     }
-    if (!can_evaluate_) return;
+    if (can_evaluate_) evaluate_policy_at(step, result);
+    save("latest", step);
+  }
+
+ private:
+  void evaluate_policy_at(int64_t step, RunResult& result) {
     const EvalResult e = evaluate_policy(actor_, c_.eval);
     result.final_eval = e;
     result.evaluated = true;
@@ -203,11 +255,12 @@ class Evaluation {
     if (best_.improves(reward, worst_cost, c_.training.cost_limit)) save("best", step);
   }
 
- private:
   void save(const std::string& which, int64_t step) {
     nn::Checkpoint ckpt;
     algorithm_.save(ckpt);
     inputs_.save(ckpt);
+    window_.save(ckpt);
+    best_.save(ckpt);
     ckpt.set_step(step);
     ckpt.set_config(settings_);
     (*ckpt.mutable_scalars())["obs_dim"] = header_.obs_dim();
@@ -224,76 +277,75 @@ class Evaluation {
   TransformedActor actor_;
   const RunDir& run_;
   MetricsLog& log_;
+  const StatsWindow& window_;
+  BestCheckpoint best_;
   std::map<std::string, std::vector<float>> returns_;
   Batch diagnostic_;
   std::vector<size_t> diagnostic_rows_;
   bool can_evaluate_;
-  BestCheckpoint best_;
-};
-
-// The mean of every statistic over the steps since the last metrics line; a loss that is not
-// finite stops the run, naming the step.
-class StatsWindow {
- public:
-  void add(int64_t step, const StepStats& stats, const RunDir& run) {
-    for (const auto& [name, value] : stats) {
-      if (!std::isfinite(value))
-        throw Error("step " + std::to_string(step) + ": '" + name + "' is " + (std::isnan(value) ? "NaN" : "infinite") +
-                    " (training diverged); the last good checkpoint is " + run.checkpoint("latest").string());
-      sums_[name] += value;
-    }
-    ++steps_;
-  }
-  MetricsLog::Fields take_means() {
-    MetricsLog::Fields means;
-    for (const auto& [name, sum] : sums_) means.emplace_back(name, sum / steps_);
-    sums_.clear();
-    steps_ = 0;
-    return means;
-  }
-
- private:
-  StepStats sums_;
-  int64_t steps_ = 0;
 };
 
 }  // namespace
 
-RunResult run_training(const RunConfig& config, const std::function<void(int64_t, double)>& progress) {
+RunResult run_training(const RunConfig& config, const std::function<void(int64_t, double)>& progress, const std::atomic<bool>* interrupt) {
   RunConfig c = config;
   Dataset dataset = load_training_data(c);
   const InputTransform inputs = prepare_inputs(c, dataset);
   const RunDir run{c.out};
   if (fs::exists(run.checkpoint("latest")) && !c.resume && !c.force)
     throw Error(c.out + ": a run is already there (pass --resume to continue it or --force to start over)");
-  if (c.force && !c.resume) fs::remove_all(run.root);
-  fs::create_directories(run.checkpoints());
   auto algorithm = make_algorithm(c, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()),
                                   static_cast<int>(dataset.header.num_costs()));
-  const int64_t start = resume(c, run, dataset.header, *algorithm);
-  const std::string settings = config_text(c);
-  write_file_atomically(run.config().string(), settings);
-  MetricsLog log(run.metrics());
-  Evaluation evaluation(c, settings, dataset, inputs, *algorithm, run, log);
-  Batch batch(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()), static_cast<int>(dataset.header.num_costs()));
   StatsWindow window;
-  RunResult result;
-  const auto started = std::chrono::steady_clock::now();
-  for (int64_t step = start; step < c.steps; ++step) {
-    Rng batch_rng(derive_seed(c.seed, static_cast<uint64_t>(step), stream::kBatch));  // step-indexed: resumption is exact
-    batch.sample(dataset.data, batch_rng);
-    window.add(step, algorithm->update(batch), run);
-    if ((step + 1) % c.log_every == 0 || step + 1 == c.steps) log.write(step + 1, window.take_means());
-    if (c.eval_every > 0 && (step + 1) % c.eval_every == 0 && step + 1 < c.steps) evaluation.at(step + 1, result);
-    if (progress) {
-      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-      progress(step + 1, (step + 1 - start) / std::max(seconds, 1e-9));
-    }
+  BestCheckpoint best;
+  int64_t start = 0;
+  if (const auto checkpoint = resume(c, run, dataset.header, *algorithm)) {
+    start = checkpoint->step();
+    if (start > c.steps)
+      throw Error("--steps " + std::to_string(c.steps) + " is below step " + std::to_string(start) + " of " + run.checkpoint("latest").string());
+    if (start == c.steps) return {.steps_done = start, .already_complete = true};
+    window.load(*checkpoint);
+    best.load(*checkpoint);
   }
-  evaluation.at(c.steps, result);
-  result.steps_done = c.steps;
-  if (const std::string warning = algorithm->end_of_run_warning(); !warning.empty()) std::fprintf(stderr, "train: warning: %s\n", warning.c_str());
-  return result;
+  if (c.force && !c.resume) fs::remove_all(run.root);
+  const bool created = !fs::exists(run.root);
+  fs::create_directories(run.checkpoints());
+  try {
+    const std::string settings = config_text(c);
+    write_file_atomically(run.config().string(), settings);
+    MetricsLog log(run.metrics(), start);
+    Evaluation evaluation(c, settings, dataset, inputs, *algorithm, run, log, window, best);
+    Batch batch(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()), static_cast<int>(dataset.header.num_costs()));
+    RunResult result;
+    const auto started = std::chrono::steady_clock::now();
+    for (int64_t step = start; step < c.steps; ++step) {
+      Rng batch_rng(derive_seed(c.seed, static_cast<uint64_t>(step), stream::kBatch));  // step-indexed: resumption is exact
+      batch.sample(dataset.data, batch_rng);
+      window.add(step, algorithm->update(batch), run);
+      const int64_t done = step + 1;
+      if (done % c.log_every == 0 || done == c.steps) log.write(done, window.take_means());
+      const bool evaluating = c.eval_every > 0 && done % c.eval_every == 0 && done < c.steps;
+      if (evaluating) evaluation.at(done, result);
+      const bool stopping = interrupt && interrupt->load();
+      if (!evaluating && done < c.steps && (stopping || (c.checkpoint_every > 0 && done % c.checkpoint_every == 0))) evaluation.checkpoint(done);
+      if (stopping) {
+        result.steps_done = done;
+        result.interrupted = true;
+        return result;
+      }
+      if (progress) {
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+        progress(done, (done - start) / std::max(seconds, 1e-9));
+      }
+    }
+    evaluation.at(c.steps, result);
+    result.steps_done = c.steps;
+    if (const std::string warning = algorithm->end_of_run_warning(); !warning.empty()) std::fprintf(stderr, "train: warning: %s\n", warning.c_str());
+    return result;
+  } catch (...) {
+    if (created && !fs::exists(run.checkpoint("latest"))) fs::remove_all(run.root);  // nothing worth keeping: leave no empty run behind
+    throw;
+  }
 }
 
 LoadedAlgorithm load_algorithm(const std::string& path) {

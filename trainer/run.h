@@ -1,6 +1,7 @@
 #pragma once
 // The training run: configuration, the loop with logging, evaluation, checkpoints and
 // resumption, shared by `train` and the tests.
+#include <atomic>
 #include <functional>
 #include <map>
 #include <memory>
@@ -23,6 +24,7 @@ struct RunConfig {
   uint64_t seed = 0;
   int64_t eval_every = 0;      // 0: only at the end
   int64_t log_every = 100;
+  int64_t checkpoint_every = 1000;  // latest.ckpt between evaluations too (0: only at evaluations)
   EvalConfig eval;
   TrainingConfig training;                 // networks, learning rates, limits, threads
   AlgorithmSettings algorithm_settings;    // each algorithm's own (registry.h)
@@ -47,11 +49,16 @@ struct RunResult {
   int64_t steps_done = 0;
   EvalResult final_eval;
   bool evaluated = false;
+  bool interrupted = false;  // stopped by `interrupt`, with latest.ckpt at steps_done
+  bool already_complete = false;  // resumed at its last step: nothing was done
 };
 
 // Trains, logging to RUN/metrics.jsonl, evaluating every eval_every steps and at the end,
-// keeping RUN/checkpoints/latest.ckpt and best.ckpt. `progress` is called after each step.
-RunResult run_training(const RunConfig& config, const std::function<void(int64_t, double)>& progress = {});
+// keeping RUN/checkpoints/latest.ckpt (also every checkpoint_every steps) and best.ckpt.
+// `progress` is called after each step; once `interrupt` is set, the run checkpoints the step
+// it finished and returns. A resumed run writes the same files as one never stopped.
+RunResult run_training(const RunConfig& config, const std::function<void(int64_t, double)>& progress = {},
+                       const std::atomic<bool>* interrupt = nullptr);
 
 // Monte-Carlo returns of the data from every transition to its episode's end: discounted
 // reward ("reward") and cost ("cumulative_K"), and the undiscounted sum of increments

@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "shared/error.h"
+#include "shared/record_file.h"
 
 namespace poce::trainer {
 
@@ -13,7 +14,16 @@ std::string json_number(double x) {
   return buffer;
 }
 
-MetricsLog::MetricsLog(const std::filesystem::path& path) : out_(path, std::ios::app) {
+MetricsLog::MetricsLog(const std::filesystem::path& path, int64_t step) {
+  std::string kept;
+  if (std::ifstream in(path); in) {
+    std::string line;
+    long long line_step = 0;
+    while (std::getline(in, line) && !in.eof())  // the last line without its newline was cut short
+      if (std::sscanf(line.c_str(), "{\"step\": %lld", &line_step) == 1 && line_step <= step) kept += line + "\n";
+  }
+  write_file_atomically(path.string(), kept);
+  out_.open(path, std::ios::app);
   if (!out_) throw Error(path.string() + ": cannot open for appending");
 }
 
@@ -32,6 +42,21 @@ bool BestCheckpoint::improves(double reward, double worst_cost, double cost_limi
     best_cost_ = worst_cost;
   }
   return better;
+}
+
+void BestCheckpoint::save(nn::Checkpoint& checkpoint) const {
+  auto& scalars = *checkpoint.mutable_scalars();
+  scalars["best/reward"] = best_reward_;
+  scalars["best/cost"] = best_cost_;
+  scalars["best/safe"] = best_safe_;
+}
+
+void BestCheckpoint::load(const nn::Checkpoint& checkpoint) {
+  const auto& scalars = checkpoint.scalars();
+  if (!scalars.count("best/reward")) return;  // a checkpoint from before the rule was saved: judge afresh
+  best_reward_ = scalars.at("best/reward");
+  best_cost_ = scalars.at("best/cost");
+  best_safe_ = scalars.at("best/safe") != 0;
 }
 
 }  // namespace poce::trainer

@@ -10,6 +10,8 @@
 #include <utility>
 #include <vector>
 
+#include "trainer/nn/checkpoint.h"
+
 namespace poce::trainer {
 
 struct RunDir {
@@ -29,7 +31,9 @@ std::string json_number(double x);
 class MetricsLog {
  public:
   using Fields = std::vector<std::pair<std::string, double>>;
-  explicit MetricsLog(const std::filesystem::path& path);
+  // Keeps the lines up to `step` (where the run resumes; what a killed run logged past its
+  // checkpoint, or half wrote, is dropped) and appends after them.
+  MetricsLog(const std::filesystem::path& path, int64_t step);
   void write(int64_t step, const Fields& fields);
 
  private:
@@ -42,6 +46,9 @@ class BestCheckpoint {
  public:
   // Whether this evaluation (its reward and its largest mean cost) beats every earlier one.
   bool improves(double reward, double worst_cost, double cost_limit);
+  // The best so far, carried by every checkpoint so that a resumed run judges as the original.
+  void save(nn::Checkpoint& checkpoint) const;
+  void load(const nn::Checkpoint& checkpoint);
 
  private:
   double best_reward_ = -INFINITY, best_cost_ = INFINITY;

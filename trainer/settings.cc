@@ -42,14 +42,16 @@ void add_run_flags(CLI::App& app, RunConfig& c) {
   add_setting(app, "--eval-every", c.eval_every, "Evaluate every K steps (0: at the end only)")->check(CLI::NonNegativeNumber);
   add_setting(app, "--eval-episodes", c.eval.episodes, "Evaluation episodes")->check(CLI::Range(1, 100000));
   add_setting(app, "--eval-steps", c.eval.max_steps, "Steps per evaluation episode (500 as the paper's figures)")->check(CLI::Range(1u, 1000u));
+  add_setting(app, "--checkpoint-every", c.checkpoint_every, "Write checkpoints/latest.ckpt every K steps besides evaluations (0: only at evaluations)")
+      ->check(CLI::NonNegativeNumber);
   add_setting(app, "--log-every", c.log_every, "Metrics line every K steps")->check(CLI::Range(int64_t{1}, int64_t{1} << 40));
   add_setting(app, "--threads", p.threads, "Threads")->check(CLI::Range(1, 256));
   add_setting(app, "--precision", c.precision,
               "Matrix precision: fp32 (Eigen), bf16 (oneDNN GEMMs with fp32 accumulation; everything else fp32), "
               "auto (bf16 where oneDNN reports native bf16: AMX or AVX-512 BF16)")
       ->check(CLI::IsMember({"fp32", "bf16", "auto"}));
-  add_setting(app, "--hidden", p.hidden, "Hidden sizes of actor and critics")->delimiter(',');
-  add_setting(app, "--cvae-hidden", p.cvae_hidden, "Hidden sizes of the CVAE")->delimiter(',');
+  add_setting(app, "--hidden", p.hidden, "Hidden sizes of actor and critics")->delimiter(',')->check(CLI::Range(1, 1 << 16));
+  add_setting(app, "--cvae-hidden", p.cvae_hidden, "Hidden sizes of the CVAE")->delimiter(',')->check(CLI::Range(1, 1 << 16));
   add_setting(app, "--batch", p.batch, "Batch size")->check(CLI::Range(1, 1 << 20));
   add_setting(app, "--samples", p.samples, "Sampled actions (CQL, pseudo targets, BCQ's candidate next actions)")->check(CLI::Range(1, 1000));
   add_setting(app, "--gamma", p.gamma, "Discount")->check(CLI::Range(0.0, 1.0));

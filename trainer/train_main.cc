@@ -1,6 +1,8 @@
 // train: offline safe RL on a shard dataset (POCE or a baseline), evaluated in the
 // Bullet task that the dataset header names.
 #include <CLI/CLI.hpp>
+#include <atomic>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -31,6 +33,9 @@ std::string newest_dataset() {
   if (best.empty()) throw poce::Error("--data: no dataset under data/ (collect one first: collect --phi 0.8)");
   return best;
 }
+
+std::atomic<bool> interrupted{false};
+void on_signal(int) { interrupted = true; }
 
 }  // namespace
 
@@ -65,24 +70,41 @@ int main(int argc, char** argv) {
   }
   poce::trainer::RunConfig& c = parsed->c;
   c.statewise_limit_from_data = parsed->app.count("--statewise-limit") == 0;
+  bool progress_shown = false;  // a progress line waits for its newline
   try {
     if (c.data.empty()) c.data = newest_dataset();
     if (c.out.empty()) c.out = "runs/" + c.algo + "-" + fs::path(c.data).filename().string() + "-seed" + std::to_string(c.seed);
-    std::cerr << "train: " << c.algo << " on " << c.data << " -> " << c.out << "\n";
     const bool tty = ::isatty(STDERR_FILENO);
-    const auto result = poce::trainer::run_training(c, [&](int64_t step, double rate) {
-      if (!tty || (step % 10 != 0 && step != c.steps)) return;
-      std::fprintf(stderr, "\rtrain: step %lld/%lld, %.1f steps/s, ETA %.0f s   ", static_cast<long long>(step),
-                   static_cast<long long>(c.steps), rate, (c.steps - step) / std::max(rate, 1e-9));
-    });
-    if (tty) std::fprintf(stderr, "\n");
-    if (result.evaluated)
+    bool started = false;  // the banner once training runs, so that an error is the first line
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    const auto result = poce::trainer::run_training(
+        c,
+        [&](int64_t step, double rate) {
+          if (!started) std::cerr << "train: " << c.algo << " on " << c.data << " -> " << c.out << "\n";
+          started = true;
+          if (!tty || (step % 10 != 0 && step != c.steps)) return;
+          std::fprintf(stderr, "\rtrain: step %lld/%lld, %.1f steps/s, ETA %.0f s   ", static_cast<long long>(step),
+                       static_cast<long long>(c.steps), rate, (c.steps - step) / std::max(rate, 1e-9));
+          progress_shown = true;
+        },
+        &interrupted);
+    if (progress_shown) std::fprintf(stderr, "\n");
+    progress_shown = false;
+    if (result.interrupted) {
+      std::cerr << "train: interrupted: " << c.out << "/checkpoints/latest.ckpt holds step " << result.steps_done
+                << "; continue with: train --out " << c.out << " --resume\n";
+      return 130;
+    }
+    if (result.already_complete)
+      std::cout << c.out << ": already at step " << result.steps_done << " (raise --steps to train on)\n";
+    else if (result.evaluated)
       std::cout << c.out << ": step " << result.steps_done << ", " << result.final_eval.rewards.size() << " episodes of "
                 << c.eval.max_steps << " steps: " << result.final_eval.summary() << "\n";
     else
       std::cout << c.out << ": step " << result.steps_done << " (offline metrics only, in metrics.jsonl)\n";
   } catch (const std::exception& e) {
-    std::cerr << "\ntrain: error: " << e.what() << "\n";
+    std::cerr << (progress_shown ? "\n" : "") << "train: error: " << e.what() << "\n";
     return 1;
   }
   return 0;

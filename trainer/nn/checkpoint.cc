@@ -1,5 +1,8 @@
 #include "trainer/nn/checkpoint.h"
 
+#include <google/protobuf/io/coded_stream.h>
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+
 #include <fstream>
 #include <sstream>
 
@@ -25,7 +28,13 @@ void copy_in(const google::protobuf::RepeatedField<float>& from, Vector<float>& 
 void save_checkpoint(const std::string& path, const Checkpoint& checkpoint) {
   Checkpoint c = checkpoint;
   c.set_format_version(kCheckpointVersion);
-  std::string bytes = c.SerializeAsString();
+  std::string bytes;
+  {  // deterministic: the scalars map in key order, so equal checkpoints are equal files
+    google::protobuf::io::StringOutputStream stream(&bytes);
+    google::protobuf::io::CodedOutputStream coded(&stream);
+    coded.SetSerializationDeterministic(true);
+    if (!c.SerializeToCodedStream(&coded)) throw Error(path + ": cannot serialise the checkpoint");
+  }
   const uint32_t crc = mask_crc(crc32c(bytes.data(), bytes.size()));
   for (size_t i = 0; i < kCrcBytes; ++i) bytes.push_back(static_cast<char>(crc >> (8 * i)));
   write_file_atomically(path, bytes);
