@@ -109,16 +109,8 @@ bool is_complete_shard(const CollectConfig& c, const std::string& path, uint32_t
   return true;
 }
 
-}  // namespace
-
-CollectSummary run_collection(const CollectConfig& c, CollectProgress& progress) {
-  if (c.out.empty()) throw Error("--out: no dataset directory given");
-  if (c.shards == 0 || c.shards > c.episodes)
-    throw Error("--shards " + std::to_string(c.shards) + " must be between 1 and --episodes " + std::to_string(c.episodes));
-  if (c.shard_index && *c.shard_index >= c.shards)
-    throw Error("--shard-index " + std::to_string(*c.shard_index) + " must be below --shards " + std::to_string(c.shards));
-  envs::task_spec(c.task);  // an unknown task fails before anything is touched
-  fs::create_directories(c.out);
+// Collects the shards still missing in c.out, then writes the manifest once all exist.
+CollectSummary collect_into(const CollectConfig& c, CollectProgress& progress) {
   if (c.force) {
     for (const std::string& f : list_shard_files(c.out)) fs::remove(f);
     fs::remove(fs::path(c.out) / kManifestName);
@@ -171,6 +163,28 @@ CollectSummary run_collection(const CollectConfig& c, CollectProgress& progress)
     summary.manifest_written = true;
   }
   return summary;
+}
+
+}  // namespace
+
+CollectSummary run_collection(const CollectConfig& c, CollectProgress& progress) {
+  if (c.out.empty()) throw Error("--out: no dataset directory given");
+  if (c.shards == 0 || c.shards > c.episodes)
+    throw Error("--shards " + std::to_string(c.shards) + " must be between 1 and --episodes " + std::to_string(c.episodes));
+  if (c.shard_index && *c.shard_index >= c.shards)
+    throw Error("--shard-index " + std::to_string(*c.shard_index) + " must be below --shards " + std::to_string(c.shards));
+  envs::task_spec(c.task);  // an unknown task fails before anything is touched
+  if (!(c.phi >= 0.0 && c.phi <= 1.0)) throw Error("--phi " + std::to_string(c.phi) + " must be in [0, 1]");
+  if (!(c.statewise_limit >= 0.0f && c.statewise_limit <= 1.0f))
+    throw Error("--statewise-limit " + std::to_string(c.statewise_limit) + " must be in [0, 1]");
+  const bool created = !fs::exists(c.out);
+  fs::create_directories(c.out);
+  try {
+    return collect_into(c, progress);
+  } catch (...) {
+    if (created && fs::is_empty(c.out)) fs::remove(c.out);  // leave no empty --out behind
+    throw;
+  }
 }
 
 }  // namespace poce::collector

@@ -14,12 +14,15 @@
 #include "collector/collect.h"
 #include "envs/task.h"
 #include "envs/task_specs.h"
+#include "shared/cli.h"
 #include "shared/dataset_stats.h"
 
 namespace {
 
 poce::collector::CollectProgress* g_progress = nullptr;
+std::atomic<bool> g_interrupted{false};  // a signal, as opposed to a worker's error, stopped the work
 extern "C" void on_interrupt(int) {
+  g_interrupted = true;
   if (g_progress) g_progress->stop = true;
 }
 
@@ -59,19 +62,21 @@ int main(int argc, char** argv) {
   app.add_option("--task", config.task, "Task")->capture_default_str()->check(CLI::IsMember(poce::envs::task_names()));
   app.add_option("--phi", config.phi, "Safety factor in [0, 1]: probability of a cautious episode")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 1.0));
+      ->check(poce::cli::kFinite & CLI::Range(0.0, 1.0));
   app.add_option("--episodes", config.episodes, "Episodes in the dataset")->capture_default_str()->check(CLI::Range(1u, 1000000000u));
-  app.add_option("--shards,--num-shards", config.shards, "Shard files in the dataset")->capture_default_str()->check(CLI::Range(1u, 1000000000u));
-  app.add_option("--seed", config.seed, "Dataset seed")->capture_default_str();
+  auto* shards_option = app.add_option("--shards,--num-shards", config.shards, "Shard files in the dataset (default: 4, or --episodes if fewer)")
+                            ->check(CLI::Range(1u, 1000000000u));
+  app.add_option("--seed", config.seed, "Dataset seed")->capture_default_str()->check(poce::cli::kNotNegative);
   app.add_option("--jobs", config.jobs, "Shards made in parallel")->capture_default_str()->check(CLI::Range(1u, 1000000000u));
   app.add_option("--statewise-limit", config.statewise_limit, "D_bar recorded in the header (cost_limits)")
       ->capture_default_str()
-      ->check(CLI::Range(0.0f, 1.0f));
+      ->check(poce::cli::kFinite & CLI::Range(0.0f, 1.0f));
   app.add_option("--out", out, "Dataset directory (default: data/TASK-phiPHI-seedSEED)");
   auto* index_option = app.add_option("--shard-index", shard_index,
                                       "Make this shard only (also read from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX)");
   app.add_flag("--force", config.force, "Replace a different dataset already in --out");
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
+  if (!shards_option->count()) config.shards = std::min(config.shards, config.episodes);
 
   poce::collector::CollectProgress progress;
   g_progress = &progress;
@@ -121,12 +126,13 @@ int main(int argc, char** argv) {
       std::cout << "the manifest is written once all " << config.shards << " shards exist (or run `shards manifest "
                 << config.out << "`)\n";
   } catch (const std::exception& e) {
-    std::cerr << "\ncollect: error: " << e.what() << "\n";
-    if (progress.stop) {
-      std::cerr << "collect: interrupted; finished shards are kept, re-run the same command to resume\n";
-      return 130;
+    const char* newline = ::isatty(STDERR_FILENO) ? "\n" : "";  // after the progress line
+    if (g_interrupted) {
+      std::cerr << newline << "collect: interrupted; finished shards are kept, re-run the same command to resume\n";
+      return poce::cli::kExitInterrupted;
     }
-    return 1;
+    std::cerr << newline << "collect: error: " << e.what() << "\n";
+    return poce::cli::kExitError;
   }
   return 0;
 }

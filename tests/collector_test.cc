@@ -155,12 +155,36 @@ TEST(Collect, RejectsBadFlagsNamingThem) {
   for (const auto& [args, flag] : std::vector<std::pair<std::string, std::string>>{
            {"--phi 1.5", "--phi"}, {"--phi -0.1", "--phi"}, {"--task Humanoid", "--task"}, {"--episodes 0", "--episodes"},
            {"--episodes 4 --shards 8", "--shards"}, {"--shards 2 --shard-index 2 --episodes 4", "--shard-index"},
-           {"--no-such-flag", "--no-such-flag"}}) {
+           {"--no-such-flag", "--no-such-flag"}, {"--phi nan", "--phi"}, {"--statewise-limit nan", "--statewise-limit"},
+           {"--seed -1", "--seed"}}) {
     const Output result = collect(args + out);
     EXPECT_NE(result.exit_code, 0) << args;
     EXPECT_THAT(result.text, HasSubstr(flag)) << args;
   }
+  EXPECT_EQ(collect("--phi nan" + out).exit_code, 2);  // a usage error, told apart from a failed run
   EXPECT_TRUE(list_shard_files(dir.path().string()).empty());
+  // Fewer episodes than the default four shards: one shard per episode.
+  const Output few = collect("--episodes 3" + out);
+  ASSERT_EQ(few.exit_code, 0) << few.text;
+  EXPECT_EQ(list_shard_files(dir.path().string()).size(), 3u);
+}
+
+// A failure inside a worker is an error (exit 1, its message); only a signal is an
+// interruption (exit 130, "re-run the same command").
+TEST(Collect, TellsAnErrorFromAnInterruption) {
+  testing::TempDir dir;
+  const std::string out = dir.file("data");
+  const Output failed = testing::run_command("bash -c \"trap '' XFSZ; ulimit -f 8; exec " + std::string(POCE_COLLECT_BINARY) +
+                                             " --episodes 4 --shards 2 --out " + out + "\"");  // writes past 8 KiB fail
+  EXPECT_EQ(failed.exit_code, 1) << failed.text;
+  EXPECT_THAT(failed.text, HasSubstr("collect: error: "));
+  EXPECT_THAT(failed.text, HasSubstr("File too large"));
+  EXPECT_THAT(failed.text, ::testing::Not(HasSubstr("interrupted")));
+  EXPECT_FALSE(fs::exists(out));  // no empty --out left behind
+  const Output stopped = testing::run_command("timeout --preserve-status -s INT 0.5 " + std::string(POCE_COLLECT_BINARY) +
+                                              " --episodes 2000 --shards 2 --jobs 1 --out " + out);
+  EXPECT_EQ(stopped.exit_code, 130) << stopped.text;
+  EXPECT_THAT(stopped.text, HasSubstr("interrupted; finished shards are kept"));
 }
 
 // Mean episode cost and state-wise violation rate of a dataset collected at `phi`.

@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "envs/render_svg.h"
+#include "shared/cli.h"
 #include "shared/dataset.h"
 #include "shared/record_file.h"
 #include "shared/rng.h"
@@ -44,7 +45,7 @@ int main(int argc, char** argv) {
   auto* data_option = app.add_option("--data", data, "A dataset directory: replay --episode's actions")->check(CLI::ExistingDirectory)->excludes(run_option);
   app.add_option("--episode", episode, "With --data: the episode id")->capture_default_str()->needs(data_option);
   app.add_option("--out", out, "SVG file to write")->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
   try {
     std::unique_ptr<poce::envs::Policy> policy;
     poce::trainer::LoadedAlgorithm loaded;

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "interop/exchange.h"
+#include "shared/cli.h"
 #include "shared/dataset.h"
 #include "shared/dataset_stats.h"
 #include "shared/synthetic_data.h"
@@ -108,7 +109,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   import_cmd->add_flag("--force", import_options.force, "Replace an existing dataset in --out");
 
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
   try {
     if (*inspect) {
       std::cout << poce::format_stats(poce::compute_stats(path, thresholds));

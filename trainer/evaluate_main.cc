@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "shared/cli.h"
 #include "trainer/run.h"
 #include "trainer/run_dir.h"
 
@@ -17,7 +18,7 @@ int main(int argc, char** argv) {
   app.add_option("--seeds", seeds, "Evaluation seeds (episode e is laid out by derive_seed(seed, e, 2), never a layout collect uses)")->delimiter(',')->capture_default_str();
   app.add_option("--eval-steps", e.max_steps, "Steps per episode")->capture_default_str()->check(CLI::Range(1u, 1000u));
   app.add_option("--statewise-limit", e.statewise_limit, "D_bar for the violation rate")->capture_default_str()->check(CLI::Range(0.0f, 1.0f));
-  CLI11_PARSE(app, argc, argv);
+  if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
   try {
     if (std::filesystem::is_directory(path)) path = poce::trainer::RunDir{path}.checkpoint(which).string();
     const auto loaded = poce::trainer::load_algorithm(path);

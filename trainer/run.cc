@@ -303,7 +303,12 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
     start = checkpoint->step();
     if (start > c.steps)
       throw Error("--steps " + std::to_string(c.steps) + " is below step " + std::to_string(start) + " of " + run.checkpoint("latest").string());
-    if (start == c.steps) return {.steps_done = start, .already_complete = true};
+    if (start == c.steps) {
+      RunResult result;
+      result.steps_done = start;
+      result.already_complete = true;
+      return result;
+    }
     window.load(*checkpoint);
     best.load(*checkpoint);
   }

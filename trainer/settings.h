@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "shared/cli.h"
+
 namespace poce::trainer {
 
 struct RunConfig;
@@ -23,10 +25,15 @@ std::string setting_text(T value) requires std::is_integral_v<T> {
   return setting_text(static_cast<int64_t>(value));
 }
 
-// An option whose config.txt entry and --help default are the bound field's exact value.
+// An option whose config.txt entry and --help default are the bound field's exact value;
+// numbers must be finite, unsigned ones not negative (CLI11 alone lets both through).
 template <typename T>
 CLI::Option* add_setting(CLI::App& app, const std::string& names, T& value, const std::string& help) {
-  return app.add_option(names, value, help)->default_str(setting_text(value));
+  CLI::Option* option = app.add_option(names, value, help)->default_str(setting_text(value));
+  using Element = std::conditional_t<std::is_same_v<T, std::vector<int>>, int, T>;
+  if constexpr (std::is_floating_point_v<Element>) option->check(cli::kFinite);
+  if constexpr (std::is_unsigned_v<Element>) option->check(cli::kNotNegative);
+  return option;
 }
 inline CLI::Option* add_switch(CLI::App& app, const std::string& names, bool& value, const std::string& help) {
   return app.add_flag(names, value, help)->default_str(value ? "true" : "false");

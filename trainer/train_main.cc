@@ -10,6 +10,7 @@
 #include <thread>
 #include <unistd.h>
 
+#include "shared/cli.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
 #include "trainer/run.h"
@@ -57,7 +58,7 @@ struct TrainApp {
 
 int main(int argc, char** argv) {
   auto parsed = std::make_unique<TrainApp>();
-  CLI11_PARSE(parsed->app, argc, argv);
+  if (const int code = poce::cli::parse(parsed->app, argc, argv); code >= 0) return code;
   // --resume reads the run's own settings unless --config names others.
   const fs::path saved = fs::path(parsed->c.out) / "config.txt";
   if (parsed->c.resume && !parsed->c.out.empty() && !parsed->app.count("--config") && fs::exists(saved)) {
@@ -66,7 +67,7 @@ int main(int argc, char** argv) {
     std::vector<char*> pointers;
     for (auto& a : args) pointers.push_back(a.data());
     parsed = std::make_unique<TrainApp>();
-    CLI11_PARSE(parsed->app, static_cast<int>(pointers.size()), pointers.data());
+    if (const int code = poce::cli::parse(parsed->app, static_cast<int>(pointers.size()), pointers.data()); code >= 0) return code;
   }
   poce::trainer::RunConfig& c = parsed->c;
   c.statewise_limit_from_data = parsed->app.count("--statewise-limit") == 0;
@@ -94,7 +95,7 @@ int main(int argc, char** argv) {
     if (result.interrupted) {
       std::cerr << "train: interrupted: " << c.out << "/checkpoints/latest.ckpt holds step " << result.steps_done
                 << "; continue with: train --out " << c.out << " --resume\n";
-      return 130;
+      return poce::cli::kExitInterrupted;
     }
     if (result.already_complete)
       std::cout << c.out << ": already at step " << result.steps_done << " (raise --steps to train on)\n";
@@ -105,7 +106,7 @@ int main(int argc, char** argv) {
       std::cout << c.out << ": step " << result.steps_done << " (offline metrics only, in metrics.jsonl)\n";
   } catch (const std::exception& e) {
     std::cerr << (progress_shown ? "\n" : "") << "train: error: " << e.what() << "\n";
-    return 1;
+    return poce::cli::kExitError;
   }
   return 0;
 }
