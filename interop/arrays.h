@@ -12,7 +12,25 @@ namespace poce::interop {
 struct Shape {
   size_t rows = 0, cols = 0;
   size_t width() const { return cols == 0 ? 1 : cols; }
+  std::string text() const {  // as numpy prints it
+    std::string out = "(";
+    out += std::to_string(rows);
+    out += cols == 0 ? "," : ", " + std::to_string(cols);
+    return out + ")";
+  }
 };
+
+// The bytes `shape` of `item_size`-byte elements takes; SIZE_MAX when that overflows.
+inline size_t shape_bytes(Shape shape, size_t item_size) {
+  size_t elements = 0, bytes = 0;
+  if (__builtin_mul_overflow(shape.rows, shape.width(), &elements) || __builtin_mul_overflow(elements, item_size, &bytes)) return SIZE_MAX;
+  return bytes;
+}
+
+// Deflate inflates at most about 1032:1: a member or dataset claiming more than that over
+// its stored bytes is refused before anything is allocated for it.
+inline constexpr size_t kMaxInflateRatio = 1032;
+inline constexpr size_t kInflateSlack = 1 << 16;
 
 // Reading: every error names the file and the key.
 class ArraySource {

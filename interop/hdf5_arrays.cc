@@ -66,7 +66,9 @@ class Hdf5Source final : public ArraySource {
     if (rank < 1 || rank > 2) throw fail(key, "has " + std::to_string(rank) + " dimensions, expected 1 or 2");
     hsize_t dims[2] = {0, 0};
     H5Sget_simple_extent_dims(space.get(), dims, nullptr);
-    return {static_cast<size_t>(dims[0]), rank == 2 ? static_cast<size_t>(dims[1]) : 0};
+    const Shape s{static_cast<size_t>(dims[0]), rank == 2 ? static_cast<size_t>(dims[1]) : 0};
+    check_extent_against_storage(d, s, key);
+    return s;
   }
 
   std::vector<float> floats(const std::string& key) const override {
@@ -214,6 +216,20 @@ class Hdf5Source final : public ArraySource {
       if (damaged) throw fail(key, "holds a chunk that does not inflate (damaged file)");
     }
     return true;
+  }
+
+  // A dataset's extent must fit the bytes it stores (inflated, when filtered): a crafted
+  // extent is refused before memory is allocated for it.
+  void check_extent_against_storage(const Handle& d, Shape s, const std::string& key) const {
+    Handle type(H5Dget_type(d.get()), H5Tclose);
+    Handle dcpl(H5Dget_create_plist(d.get()), H5Pclose);
+    const size_t claimed = shape_bytes(s, H5Tget_size(type.get()));
+    const size_t stored = H5Dget_storage_size(d.get());
+    const bool filtered = H5Pget_nfilters(dcpl.get()) > 0;
+    const bool fits = filtered ? claimed / kMaxInflateRatio <= stored + kInflateSlack : claimed <= stored;
+    if (!fits && claimed > 0)
+      throw fail(key, "has extent " + s.text() + ", " + (claimed == SIZE_MAX ? std::string("more bytes than fit in memory") : std::to_string(claimed) + " bytes") +
+                          ", but stores " + std::to_string(stored) + (filtered ? " bytes compressed" : " bytes"));
   }
 
   void read(const Handle& d, hid_t memory_type, void* out, const std::string& key) const {

@@ -20,7 +20,7 @@ struct NpyHeader {
   bool fortran_order = false;
   size_t item_size() const { return std::stoul(descr.substr(2)); }
   char kind() const { return descr[1]; }  // f, b, u, i
-  size_t data_bytes() const { return shape.rows * shape.width() * item_size(); }
+  size_t data_bytes() const { return shape_bytes(shape, item_size()); }
 };
 
 std::string npy_header_value(const std::string& header, const std::string& field) {
@@ -154,8 +154,16 @@ class NpzSource final : public ArraySource {
     Member(const NpzSource& s, const std::string& k) : source(s), key(k) {
       const zip_int64_t index = zip_name_locate(s.zip_, (key + ".npy").c_str(), 0);
       if (index < 0) throw s.fail(key, "is missing");
+      zip_stat_t stat;
+      zip_stat_init(&stat);
+      if (zip_stat_index(s.zip_, index, 0, &stat) != 0 || !(stat.valid & ZIP_STAT_SIZE) || !(stat.valid & ZIP_STAT_COMP_SIZE))
+        throw s.fail(key, "has no size in the archive's directory");
+      if (stat.size / kMaxInflateRatio > stat.comp_size + kInflateSlack)
+        throw s.fail(key, "claims " + std::to_string(stat.size) + " bytes uncompressed from " + std::to_string(stat.comp_size) +
+                              " stored, beyond what deflate can inflate (a damaged or crafted archive)");
       file = zip_fopen_index(s.zip_, index, 0);
       if (!file) throw s.fail(key, "cannot be opened: " + std::string(zip_strerror(s.zip_)));
+      if (stat.size < 10) throw s.fail(key, "is " + std::to_string(stat.size) + " bytes, too short for a .npy array");
       std::string preamble = bytes(10);
       if (preamble.compare(0, 6, "\x93NUMPY") != 0) throw s.fail(key, "is not a .npy array (bad magic)");
       const int major = static_cast<uint8_t>(preamble[6]);
@@ -166,7 +174,14 @@ class NpzSource final : public ArraySource {
       } else if (major != 1) {
         throw s.fail(key, "has .npy version " + std::to_string(major) + ", which is not supported");
       }
+      if (length > stat.size - preamble.size())
+        throw s.fail(key, "declares a .npy header of " + std::to_string(length) + " bytes in a member of " + std::to_string(stat.size));
       header = parse_npy_header(bytes(length), s.path_ + ": key '" + key + "'");
+      const size_t held = stat.size - preamble.size() - length;
+      if (header.data_bytes() != held)
+        throw s.fail(key, "declares shape " + header.shape.text() + " of " + header.descr + ", " +
+                              (header.data_bytes() == SIZE_MAX ? std::string("more bytes than fit in memory") : std::to_string(header.data_bytes()) + " bytes") +
+                              ", but the member holds " + std::to_string(held) + " bytes of data");
     }
     ~Member() { zip_fclose(file); }
 

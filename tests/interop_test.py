@@ -11,6 +11,7 @@ import subprocess
 import sys
 import tempfile
 import unittest
+import zipfile
 
 import h5py
 import numpy as np
@@ -171,6 +172,43 @@ class Interop(unittest.TestCase):
         out = run(SHARDS, "import", path, "--format", "omnisafe", "--task", "X", "--out", os.path.join(self.dir, "nodone"))
         self.assertNotEqual(out.returncode, 0)
         self.assertIn("missing key 'done'", out.stderr)
+
+    def test_declared_sizes_beyond_the_stored_data_are_refused_before_allocating(self):
+        # An npz whose obs.npy header claims (10^11, 44) over 10 rows of data (zip CRCs valid).
+        path = os.path.join(self.dir, "crafted.npz")
+        n = 10
+        np.savez(path, obs=np.zeros((n, 44), np.float32), action=np.zeros((n, 2), np.float32), reward=np.zeros(n, np.float32),
+                 cost=np.zeros(n, np.float32), next_obs=np.zeros((n, 44), np.float32), done=np.ones(n, np.float32))
+        with zipfile.ZipFile(path) as z:
+            members = {name: z.read(name) for name in z.namelist()}
+        obs = members["obs.npy"]
+        claimed = obs.replace(b"(10, 44)", b"(100000000000, 44)")
+        header_end = claimed.index(b"\n") + 1  # keep the header's padded length: trim spaces before the newline
+        extra = len(claimed) - len(obs)
+        claimed = claimed[:header_end - 1 - extra] + claimed[header_end - 1:]
+        self.assertEqual(len(claimed), len(obs))
+        members["obs.npy"] = claimed
+        with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+            for name, data in members.items():
+                z.writestr(name, data)
+        out_dir = os.path.join(self.dir, "crafted")
+        out = run(SHARDS, "import", path, "--format", "omnisafe", "--task", "X", "--out", out_dir)
+        self.assertNotEqual(out.returncode, 0)
+        self.assertIn(path + ": key 'obs' declares shape (100000000000, 44) of <f4, 17600000000000 bytes, but the member holds 1760 bytes",
+                      out.stderr)
+        self.assertNotIn("bad_alloc", out.stderr)
+        self.assertFalse(os.path.exists(out_dir))
+        # HDF5 datasets whose extents no stored data backs (chunked and contiguous, never written).
+        for layout in ("chunked", "contiguous"):
+            path = os.path.join(self.dir, f"sparse-{layout}.hdf5")
+            hand_made_dsrl(path)
+            with h5py.File(path, "a") as f:
+                del f["observations"]
+                f.create_dataset("observations", shape=(10 ** 11, 5), dtype=np.float32,
+                                 **({"chunks": (1024, 5), "compression": "gzip"} if layout == "chunked" else {}))
+            out = run(SHARDS, "import", path, "--format", "dsrl", "--task", "X", "--out", os.path.join(self.dir, "sparse"))
+            self.assertNotEqual(out.returncode, 0, layout)
+            self.assertIn(path + ": key 'observations' has extent (100000000000, 5), 2000000000000 bytes, but stores 0 bytes", out.stderr)
 
     def test_other_hdf5_layouts_read_the_same_values(self):
         # float64, uncompressed, and gzip with column-splitting chunks: HDF5 converts or reads them itself.
