@@ -272,6 +272,17 @@ TEST(Training, SmallRegressionReachesAStatedLoss) {
   EXPECT_LT(tail, 2e-3f);  // the stated target: mean squared error below 0.002
 }
 
+// Equal contents make equal files, whatever order the scalars map was filled in.
+TEST(Checkpoint, EqualCheckpointsAreEqualFiles) {
+  testing::TempDir dir;
+  Checkpoint forward, backward;
+  for (int i = 0; i < 64; ++i) (*forward.mutable_scalars())["scalar/" + std::to_string(i)] = i;
+  for (int i = 63; i >= 0; --i) (*backward.mutable_scalars())["scalar/" + std::to_string(i)] = i;
+  save_checkpoint(dir.file("forward"), forward);
+  save_checkpoint(dir.file("backward"), backward);
+  EXPECT_TRUE(testing::read_bytes(dir.file("forward")) == testing::read_bytes(dir.file("backward")));
+}
+
 TEST(Checkpoint, RoundTripResumesBitIdentically) {
   testing::TempDir dir;
   auto fresh = [] {
