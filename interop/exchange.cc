@@ -4,6 +4,7 @@
 #include <openssl/evp.h>
 
 #include <cmath>
+#include <cstring>
 #include <deque>
 #include <filesystem>
 #include <memory>
@@ -176,7 +177,7 @@ Foreign read_foreign(const ArraySource& s, const Layout& l, uint32_t episode_ste
     if (t > 0 && has_ids && a.episode_id[i] != a.episode_id[i - 1])
       throw r.fail(l.episode_id, "row " + std::to_string(i) + " changes the id within an episode (no terminal or timeout before it)");
     if (!has_ids) a.episode_id[i] = episode;
-    if (t > 0 && !std::equal(a.obs.begin() + i * a.obs_dim, a.obs.begin() + (i + 1) * a.obs_dim, a.next_obs.begin() + (i - 1) * a.obs_dim))
+    if (t > 0 && std::memcmp(a.obs.data() + i * a.obs_dim, a.next_obs.data() + (i - 1) * a.obs_dim, a.obs_dim * sizeof(float)) != 0)  // bit for bit, as the shards
       throw r.fail(l.next_obs, "row " + std::to_string(i - 1) + " differs from '" + l.obs + "' row " + std::to_string(i) +
                                    " within one episode (the shards require next_obs[t] == obs[t + 1])");
     a.step[i] = t;

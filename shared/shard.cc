@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -23,6 +24,21 @@ std::string check_size(const char* field, const Repeated& values, size_t expecte
   if (static_cast<size_t>(values.size()) == expected) return {};
   return std::string("field '") + field + "' has " + std::to_string(values.size()) + " values, expected " +
          std::to_string(expected);
+}
+
+// Values in [0, 1] (NaN is caught by check_finite first), vectorised like it.
+std::string check_unit_interval(const char* field, const google::protobuf::RepeatedField<float>& values, size_t dim) {
+  const float* v = values.data();
+  uint32_t outside = 0;
+  for (int i = 0; i < values.size(); ++i) outside |= static_cast<uint32_t>(v[i] < 0.0f) | static_cast<uint32_t>(v[i] > 1.0f);
+  if (!outside) return {};
+  for (int i = 0; i < values.size(); ++i)
+    if (v[i] < 0.0f || v[i] > 1.0f) {
+      char value[32];
+      std::snprintf(value, sizeof value, "%g", v[i]);
+      return std::string("field '") + field + "' row " + std::to_string(i / dim) + " column " + std::to_string(i % dim) + " is " + value + ", outside [0, 1]";
+    }
+  return {};
 }
 
 std::string check_finite(const char* field, const google::protobuf::RepeatedField<float>& values, size_t dim) {
@@ -102,7 +118,8 @@ std::string BlockChecker::check(const TransitionBlock& b) {
         check_finite("obs", b.obs(), od), check_finite("max_cost", b.max_cost(), k),
         check_finite("action", b.action(), ad), check_finite("reward", b.reward(), 1),
         check_finite("cost", b.cost(), k), check_finite("cost_increment", b.cost_increment(), k),
-        check_finite("next_obs", b.next_obs(), od), check_finite("next_max_cost", b.next_max_cost(), k)})
+        check_finite("next_obs", b.next_obs(), od), check_finite("next_max_cost", b.next_max_cost(), k),
+        check_unit_interval("cost", b.cost(), k)})
     if (!error.empty()) return error;
   if (cost_sum_.empty()) {
     cost_sum_.assign(k, 0.0);
@@ -134,15 +151,14 @@ std::string BlockChecker::check(const TransitionBlock& b) {
       if (b.episode_id(i) != episode_id_)
         return row() + "episode " + std::to_string(episode_id_) + " changed without a terminal or timeout";
       if (b.step(i) != step_ + 1) return row() + "step does not follow step " + std::to_string(step_);
-      if (!std::equal(next_obs_.begin(), next_obs_.end(), b.obs().data() + i * od))
+      const float* previous_next_obs = i == 0 ? next_obs_.data() : b.next_obs().data() + (i - 1) * od;
+      if (std::memcmp(previous_next_obs, b.obs().data() + i * od, od * sizeof(float)) != 0)  // bit for bit: the same values copied
         return row() + "obs differs from the previous row's next_obs (next_obs[t] must equal obs[t + 1] within an episode)";
       for (size_t j = 0; j < k; ++j)
         if (std::fabs(m[j] - next_max_cost_[j]) > kAugmentationTolerance)
           return row() + "max_cost differs from the previous next_max_cost";
     }
-    std::copy_n(b.next_obs().data() + i * od, od, next_obs_.begin());
     for (size_t j = 0; j < k; ++j) {
-      if (!(c[j] >= 0.0f && c[j] <= 1.0f)) return row() + "cost " + std::to_string(c[j]) + " of cost " + std::to_string(j) + " is outside [0, 1]";
       if (std::fabs(d[j] - std::max(c[j] - m[j], 0.0f)) > kAugmentationTolerance)
         return row() + "cost_increment is not max(cost - max_cost, 0) for cost " + std::to_string(j);
       if (std::fabs(m_next[j] - (m[j] + d[j])) > kAugmentationTolerance)
@@ -154,6 +170,7 @@ std::string BlockChecker::check(const TransitionBlock& b) {
     reward_sum_ += b.reward(i);
     if (b.terminal(i) || b.timeout(i)) in_episode_ = false;
   }
+  std::copy_n(b.next_obs().data() + (n - 1) * od, od, next_obs_.begin());  // for the next block's first row
   transitions_ += n;
   ++blocks_;
   return {};

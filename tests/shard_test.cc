@@ -283,10 +283,10 @@ TEST_F(DamagedShard, ContractPropertiesTheProtoStates) {
   EXPECT_THAT(rewrite(records), HasSubstr("step 2): obs differs from the previous row's next_obs"));
   records = records_;
   records[1].mutable_block()->set_cost(0, 1.5f);
-  EXPECT_THAT(rewrite(records), HasSubstr("cost 1.500000 of cost 0 is outside [0, 1]"));
+  EXPECT_THAT(rewrite(records), HasSubstr("field 'cost' row 0 column 0 is 1.5, outside [0, 1]"));
   records = records_;
   records[1].mutable_block()->set_cost(0, -0.25f);
-  EXPECT_THAT(rewrite(records), HasSubstr("is outside [0, 1]"));
+  EXPECT_THAT(rewrite(records), HasSubstr("is -0.25, outside [0, 1]"));
 }
 
 TEST_F(DamagedShard, FooterProblems) {
