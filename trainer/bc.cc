@@ -32,7 +32,8 @@ AlgorithmEntry bc_algorithm() {
   return {"bc", [](const RunConfig& c, int o, int a, int k) { return make_bc("bc", c, o, a, k); }, own_settings(add_bc_flags), {}};
 }
 AlgorithmEntry bc_safe_algorithm() {
-  return {"bc-safe", [](const RunConfig& c, int o, int a, int k) { return make_bc("bc-safe", c, o, a, k); }, {}, safe_episodes};
+  return {"bc-safe", [](const RunConfig& c, int o, int a, int k) { return make_bc("bc-safe", c, o, a, k); }, own_settings(add_bc_flags),
+          safe_episodes};
 }
 
 BehaviourCloning::BehaviourCloning(std::string name, const TrainingConfig& shared, const BcConfig& config, int obs_dim, int action_dim,

@@ -17,7 +17,7 @@ struct BcConfig {
 
 void add_bc_flags(CLI::App& app, BcConfig& config);
 AlgorithmEntry bc_algorithm();
-// BC on the episodes within both limits (OSRL's BC-Safe); bc's settings.
+// BC on the episodes within both limits (OSRL's BC-Safe), with bc's settings.
 AlgorithmEntry bc_safe_algorithm();
 
 class BehaviourCloning final : public Algorithm {

@@ -4,31 +4,80 @@
 #include <iostream>
 
 #include "shared/cli.h"
+#include "shared/record_file.h"
 #include "trainer/run.h"
 #include "trainer/run_dir.h"
+
+namespace {
+
+using poce::trainer::EvalResult;
+
+// Means and standard deviations over episodes, as JSON members (cost 0 unsuffixed).
+std::string result_json(const EvalResult& r) {
+  using poce::trainer::json_number;
+  std::string out = "\"episodes\": " + std::to_string(r.rewards.size()) + ", \"reward\": " + json_number(EvalResult::mean(r.rewards)) +
+                    ", \"reward_std\": " + json_number(EvalResult::std(r.rewards));
+  for (size_t k = 0; k < r.costs.size(); ++k) {
+    const std::string tag = k ? "_" + std::to_string(k) : "";
+    out += ", \"cost" + tag + "\": " + json_number(EvalResult::mean(r.costs[k])) + ", \"cost" + tag + "_std\": " + json_number(EvalResult::std(r.costs[k])) +
+           ", \"violation_rate" + tag + "\": " + json_number(EvalResult::mean(r.violation_rates[k])) + ", \"max_cost" + tag +
+           "\": " + json_number(EvalResult::mean(r.max_costs[k]));
+  }
+  return out;
+}
+
+// All the episodes of `r` after those of `all`.
+void append(EvalResult& all, const EvalResult& r) {
+  auto extend = [](std::vector<double>& to, const std::vector<double>& from) { to.insert(to.end(), from.begin(), from.end()); };
+  extend(all.rewards, r.rewards);
+  extend(all.lengths, r.lengths);
+  all.costs.resize(r.costs.size());
+  all.violation_rates.resize(r.costs.size());
+  all.max_costs.resize(r.costs.size());
+  for (size_t k = 0; k < r.costs.size(); ++k) {
+    extend(all.costs[k], r.costs[k]);
+    extend(all.violation_rates[k], r.violation_rates[k]);
+    extend(all.max_costs[k], r.max_costs[k]);
+  }
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Evaluate a checkpoint (or a run directory's best or latest one) in the Bullet task"};
   std::string path, which = "best";
   poce::trainer::EvalConfig e;
   std::vector<uint64_t> seeds{1000};
+  std::string json_path;
   app.add_option("path", path, "Checkpoint file or run directory")->required()->check(CLI::ExistingPath);
   app.add_option("--which", which, "In a run directory: best or latest")->capture_default_str()->check(CLI::IsMember({"best", "latest"}));
   app.add_option("--episodes", e.episodes, "Episodes per seed")->capture_default_str()->check(CLI::Range(1, 1000000));
   app.add_option("--seeds", seeds, "Evaluation seeds (episode e is laid out by derive_seed(seed, e, 2), never a layout collect uses)")->delimiter(',')->capture_default_str();
   app.add_option("--eval-steps", e.max_steps, "Steps per episode")->capture_default_str()->check(CLI::Range(1u, 1000u));
   app.add_option("--statewise-limit", e.statewise_limit, "D_bar for the violation rate")->capture_default_str()->check(CLI::Range(0.0f, 1.0f));
+  app.add_option("--json", json_path, "Also write the results as JSON to this file ('-': standard output instead of the text)");
   if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
   try {
     if (std::filesystem::is_directory(path)) path = poce::trainer::RunDir{path}.checkpoint(which).string();
     const auto loaded = poce::trainer::load_algorithm(path);
     e.task = loaded.task;
+    std::ostream& text = json_path == "-" ? std::cerr : std::cout;
+    poce::trainer::EvalResult all;
+    std::string per_seed;
     for (uint64_t seed : seeds) {
       e.seed = seed;
       const auto r = poce::trainer::evaluate_policy(*loaded.actor, e);
-      std::cout << path << " (step " << loaded.step << ", " << loaded.task << ", seed " << seed << ", " << e.episodes << " x "
-                << e.max_steps << " steps): " << r.summary() << "\n";
+      text << path << " (step " << loaded.step << ", " << loaded.task << ", seed " << seed << ", " << e.episodes << " x " << e.max_steps
+           << " steps): " << r.summary() << "\n";
+      per_seed += std::string(per_seed.empty() ? "" : ",\n  ") + "{\"seed\": " + std::to_string(seed) + ", " + result_json(r) + "}";
+      append(all, r);
     }
+    if (seeds.size() > 1) text << path << ": all " << seeds.size() << " seeds, " << all.rewards.size() << " episodes: " << all.summary() << "\n";
+    const std::string json = "{\"checkpoint\": \"" + path + "\", \"step\": " + std::to_string(loaded.step) + ", \"task\": \"" + loaded.task +
+                             "\", \"episodes_per_seed\": " + std::to_string(e.episodes) + ", \"eval_steps\": " + std::to_string(e.max_steps) +
+                             ",\n \"seeds\": [" + per_seed + "],\n \"all\": {" + result_json(all) + "}}\n";
+    if (json_path == "-") std::cout << json;
+    else if (!json_path.empty()) poce::write_file_atomically(json_path, json);
   } catch (const std::exception& ex) {
     std::cerr << "evaluate: error: " << ex.what() << "\n";
     return 1;

@@ -1,5 +1,7 @@
 #include "trainer/registry.h"
 
+#include <algorithm>
+
 #include "trainer/bc.h"
 #include "trainer/bcq.h"
 #include "trainer/ccrr.h"
@@ -30,9 +32,24 @@ const AlgorithmEntry& find_algorithm(const std::string& name) {
 }
 
 AlgorithmSettings::AlgorithmSettings() {
-  for (const auto& entry : algorithms())
-    if (entry.own_settings) all_.push_back(entry.own_settings());
+  for (const auto& entry : algorithms()) {
+    if (!entry.own_settings) continue;
+    auto settings = entry.own_settings();
+    const bool shared = std::any_of(all_.begin(), all_.end(), [&](const auto& s) { return s->config_type() == settings->config_type(); });
+    if (!shared) all_.push_back(std::move(settings));
+  }
 }
+std::vector<std::string> own_setting_names(const std::string& name) {
+  const AlgorithmEntry& entry = find_algorithm(name);
+  if (!entry.own_settings) return {};
+  CLI::App app;
+  entry.own_settings()->add_flags(app);
+  std::vector<std::string> names;
+  for (const CLI::Option* option : app.get_options())
+    if (!option->get_lnames().empty() && option->get_lnames()[0] != "help") names.push_back(option->get_lnames()[0]);
+  return names;
+}
+
 AlgorithmSettings::AlgorithmSettings(const AlgorithmSettings& other) {
   for (const auto& s : other.all_) all_.push_back(s->clone());
 }

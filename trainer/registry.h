@@ -23,6 +23,7 @@ class OwnSettings {
   virtual ~OwnSettings() = default;
   virtual void add_flags(CLI::App& app) = 0;
   virtual std::unique_ptr<OwnSettings> clone() const = 0;
+  virtual const std::type_info& config_type() const = 0;
 };
 
 template <typename Config>
@@ -32,6 +33,7 @@ class SettingsOf final : public OwnSettings {
   explicit SettingsOf(AddFlags add) : add_(add) {}
   void add_flags(CLI::App& app) override { add_(app, config); }
   std::unique_ptr<OwnSettings> clone() const override { return std::make_unique<SettingsOf>(*this); }
+  const std::type_info& config_type() const override { return typeid(Config); }
   Config config;
 
  private:
@@ -66,7 +68,8 @@ class AlgorithmSettings {
 struct AlgorithmEntry {
   std::string name;
   std::function<std::unique_ptr<Algorithm>(const RunConfig&, int obs_dim, int action_dim, int num_costs)> make;
-  // Its own settings with their defaults; empty: none, or another entry's (bc-safe uses bc's).
+  // Its own settings with their defaults (entries sharing a config type share one copy, as
+  // bc and bc-safe do); empty: none.
   std::function<std::unique_ptr<OwnSettings>()> own_settings;
   // The transitions it learns from; empty: all of the dataset's.
   std::function<TransitionArrays(const RunConfig&, const TransitionArrays&)> select_data;
@@ -82,5 +85,7 @@ const std::vector<AlgorithmEntry>& algorithms();
 std::vector<std::string> algorithm_names();
 // The entry called `name`; throws naming --algo and the known names.
 const AlgorithmEntry& find_algorithm(const std::string& name);
+// The config.txt keys of the settings `name` owns (what tells its runs apart, beside the shared ones).
+std::vector<std::string> own_setting_names(const std::string& name);
 
 }  // namespace poce::trainer

@@ -1,5 +1,6 @@
 #include "trainer/run.h"
 
+#include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cmath>
@@ -107,7 +108,35 @@ namespace {
 
 // The dataset, with the settings that depend on it resolved: the matrix precision, the task,
 // D_bar, the layouts evaluation must skip, and the transitions the algorithm learns from.
-Dataset load_training_data(RunConfig& c) {
+// The behaviour's episodes over the evaluation's horizon (their first eval_steps steps).
+void summarise_dataset(const Dataset& dataset, const EvalConfig& eval, RunSummary& summary) {
+  const TransitionArrays& d = dataset.data;
+  summary.task = dataset.header.task();
+  summary.phi = dataset.header.phi();
+  summary.dataset_seed = dataset.header.dataset_seed();
+  summary.episodes = dataset.manifest.episodes();
+  summary.transitions = d.size;
+  summary.eval_steps = eval.max_steps;
+  std::vector<double> returns, costs;
+  double reward = 0, cost = 0;
+  for (size_t i = 0; i < d.size; ++i) {
+    if (d.step[i] < eval.max_steps) {
+      reward += d.reward[i];
+      cost += d.cost[i * d.num_costs];
+    }
+    if (d.terminal[i] || d.timeout[i]) {
+      returns.push_back(reward);
+      costs.push_back(cost);
+      reward = cost = 0;
+    }
+  }
+  summary.return_min = *std::min_element(returns.begin(), returns.end());
+  summary.return_max = *std::max_element(returns.begin(), returns.end());
+  summary.return_mean = EvalResult::mean(returns);
+  summary.cost_mean = EvalResult::mean(costs);
+}
+
+Dataset load_training_data(RunConfig& c, RunSummary& summary) {
   const nn::Precision precision = nn::parse_precision(c.precision);
   c.precision = nn::precision_name(precision);
   nn::set_default_precision(precision);  // before any network is built
@@ -126,6 +155,7 @@ Dataset load_training_data(RunConfig& c) {
   for (size_t i = 0; i < dataset.data.size; ++i)  // one layout per episode, drawn at its first step
     if (dataset.data.step[i] == 0)
       c.eval.excluded_layouts.insert(derive_seed(dataset.header.dataset_seed(), dataset.data.episode_id[i], stream::kLayout));
+  summarise_dataset(dataset, c.eval, summary);
   if (const auto& select = find_algorithm(c.algo).select_data) {
     const size_t all = dataset.data.size;
     dataset.data = select(c, dataset.data);
@@ -289,7 +319,13 @@ class Evaluation {
 
 RunResult run_training(const RunConfig& config, const std::function<void(int64_t, double)>& progress, const std::atomic<bool>* interrupt) {
   RunConfig c = config;
-  Dataset dataset = load_training_data(c);
+  RunSummary summary;
+  Dataset dataset = load_training_data(c, summary);
+  summary.algo = c.algo;
+  summary.own_settings = own_setting_names(c.algo);
+  summary.cost_limit = c.training.cost_limit;
+  summary.statewise_limit = c.training.statewise_limit;
+  summary.steps_goal = c.steps;
   const InputTransform inputs = prepare_inputs(c, dataset);
   const RunDir run{c.out};
   if (fs::exists(run.checkpoint("latest")) && !c.resume && !c.force)
@@ -318,6 +354,12 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
   try {
     const std::string settings = config_text(c);
     write_file_atomically(run.config().string(), settings);
+    auto write_summary = [&](int64_t steps, bool complete) {
+      summary.steps = steps;
+      summary.complete = complete;
+      write_file_atomically(run.summary().string(), summary.json());
+    };
+    write_summary(start, false);
     MetricsLog log(run.metrics(), start);
     Evaluation evaluation(c, settings, dataset, inputs, *algorithm, run, log, window, best);
     Batch batch(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()), static_cast<int>(dataset.header.num_costs()));
@@ -334,6 +376,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
       const bool stopping = interrupt && interrupt->load();
       if (!evaluating && done < c.steps && (stopping || (c.checkpoint_every > 0 && done % c.checkpoint_every == 0))) evaluation.checkpoint(done);
       if (stopping) {
+        write_summary(done, false);
         result.steps_done = done;
         result.interrupted = true;
         return result;
@@ -344,6 +387,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
       }
     }
     evaluation.at(c.steps, result);
+    write_summary(c.steps, true);
     result.steps_done = c.steps;
     if (const std::string warning = algorithm->end_of_run_warning(); !warning.empty()) std::fprintf(stderr, "train: warning: %s\n", warning.c_str());
     return result;

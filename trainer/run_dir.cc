@@ -14,6 +14,20 @@ std::string json_number(double x) {
   return buffer;
 }
 
+std::string RunSummary::json() const {
+  std::string names;
+  for (const std::string& n : own_settings) names += (names.empty() ? "\"" : ", \"") + n + "\"";
+  auto q = [](const std::string& text) { return "\"" + text + "\""; };  // names and tasks need no escaping
+  return "{\"algo\": " + q(algo) + ", \"own_settings\": [" + names + "], \"steps\": " + std::to_string(steps) +
+         ", \"steps_goal\": " + std::to_string(steps_goal) + ", \"complete\": " + (complete ? "true" : "false") +
+         ", \"cost_limit\": " + json_number(cost_limit) + ", \"statewise_limit\": " + json_number(statewise_limit) +
+         ",\n \"dataset\": {\"task\": " + q(task) + ", \"phi\": " + json_number(phi) + ", \"seed\": " + std::to_string(dataset_seed) +
+         ", \"episodes\": " + std::to_string(episodes) + ", \"transitions\": " + std::to_string(transitions) +
+         ", \"eval_steps\": " + std::to_string(eval_steps) + ", \"return_min\": " + json_number(return_min) +
+         ", \"return_max\": " + json_number(return_max) + ", \"return_mean\": " + json_number(return_mean) +
+         ", \"cost_mean\": " + json_number(cost_mean) + "}}\n";
+}
+
 MetricsLog::MetricsLog(const std::filesystem::path& path, int64_t step) {
   std::string kept;
   if (std::ifstream in(path); in) {

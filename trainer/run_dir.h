@@ -18,6 +18,7 @@ struct RunDir {
   std::filesystem::path root;
   std::filesystem::path config() const { return root / "config.txt"; }
   std::filesystem::path metrics() const { return root / "metrics.jsonl"; }
+  std::filesystem::path summary() const { return root / "run.json"; }
   std::filesystem::path checkpoints() const { return root / "checkpoints"; }
   // which: "latest" (the newest evaluation) or "best" (BestCheckpoint's choice).
   std::filesystem::path checkpoint(const std::string& which) const { return checkpoints() / (which + ".ckpt"); }
@@ -25,6 +26,23 @@ struct RunDir {
 
 // A number as metrics.jsonl writes it: 6 significant digits, null when not finite.
 std::string json_number(double x);
+
+// RUN/run.json, what tools/report.py and tools/sweep.py read beside config.txt: the dataset's
+// facts (so a report needs the run directory alone), the behaviour's episode returns over the
+// evaluation's horizon (DSRL's normalised reward), the settings the algorithm owns (which
+// labels its variants), and how far the run got.
+struct RunSummary {
+  std::string algo, task;
+  std::vector<std::string> own_settings;
+  double phi = 0, statewise_limit = 0, cost_limit = 0;
+  uint64_t dataset_seed = 0, episodes = 0, transitions = 0;
+  uint32_t eval_steps = 0;
+  double return_min = 0, return_max = 0, return_mean = 0, cost_mean = 0;  // per episode, first eval_steps steps
+  int64_t steps = 0;      // done
+  int64_t steps_goal = 0;  // --steps
+  bool complete = false;
+  std::string json() const;
+};
 
 // metrics.jsonl: one JSON object per line ({"step": N, fields in the order given}), appended
 // and flushed line by line, so a crash loses at most the line being written.
