@@ -45,6 +45,7 @@ add_dependencies(trainer_tests train render_episode)
 gtest_discover_tests(trainer_tests DISCOVERY_TIMEOUT 60)
 
 add_test(NAME report_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_test.py)
+add_test(NAME sweep_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/sweep_test.py)
 
 add_executable(interop_tests interop_test.cc)
 target_link_libraries(interop_tests PRIVATE poce_interop GTest::gtest GTest::gmock GTest::gtest_main)
