@@ -8,7 +8,7 @@ packages=("$@"
   libbullet-dev libeigen3-dev libprotobuf-dev protobuf-compiler
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
   libhdf5-dev libzip-dev libssl-dev zlib1g-dev libdnnl-dev
-  python3 python3-protobuf python3-numpy python3-crc32c python3-h5py
+  python3 python3-protobuf python3-numpy python3-crc32c python3-h5py librsvg2-bin
 )
 missing=()
 for p in "${packages[@]}"; do

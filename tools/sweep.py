@@ -68,14 +68,16 @@ def read_grid_file(path):
 
 
 def expand(fixed, grids):
-    """The runs of a sweep: a list of {flag: text} in order, each grid crossed on its own."""
+    """The runs of a sweep: a list of {flag: text} in order, each grid crossed on its own; a
+    run two grids share (the same flags) is listed once."""
     runs = []
     for grid in grids or [{}]:
         varying = [(k, v if isinstance(v, list) and v else [v]) for k, v in grid.items()]
         for combination in itertools.product(*(values for _, values in varying)):
             flags = {k.lstrip("-"): flag_text(v) for k, v in fixed.items()}
             flags.update({k.lstrip("-"): flag_text(v) for (k, _), v in zip(varying, combination)})
-            runs.append(flags)
+            if flags not in runs:
+                runs.append(flags)
     return runs
 
 
