@@ -40,8 +40,9 @@ gtest_discover_tests(nn_alloc_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(trainer_tests trainer_test.cc inputs_test.cc)
 target_link_libraries(trainer_tests PRIVATE poce_trainer poce_collector GTest::gtest GTest::gmock GTest::gtest_main)
-target_compile_definitions(trainer_tests PRIVATE POCE_TRAIN_BINARY="$<TARGET_FILE:train>" POCE_RENDER_BINARY="$<TARGET_FILE:render_episode>")
-add_dependencies(trainer_tests train render_episode)
+target_compile_definitions(trainer_tests PRIVATE POCE_TRAIN_BINARY="$<TARGET_FILE:train>" POCE_RENDER_BINARY="$<TARGET_FILE:render_episode>"
+                           POCE_EVALUATE_BINARY="$<TARGET_FILE:evaluate>")
+add_dependencies(trainer_tests train evaluate render_episode)
 gtest_discover_tests(trainer_tests DISCOVERY_TIMEOUT 60)
 
 add_test(NAME report_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_test.py)

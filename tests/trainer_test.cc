@@ -491,6 +491,33 @@ TEST_F(TinyData, TrainRejectsBadFlagsNamingThem) {
   EXPECT_FALSE(std::filesystem::exists(dir_.file("cli")));
 }
 
+// train records the dataset's facts in run.json; evaluate pools its seeds and writes JSON.
+TEST(Train, RunJsonAndEvaluatesJsonOverSeeds) {
+  testing::TempDir dir;
+  collector::CollectConfig collect;
+  collect.task = "PointGoal";
+  collect.episodes = 2;
+  collect.shards = 1;
+  collect.out = dir.file("data");
+  collector::CollectProgress collecting;
+  collector::run_collection(collect, collecting);
+  const std::string run = dir.file("run");
+  const auto trained = testing::run_command(std::string(POCE_TRAIN_BINARY) + " --algo bc-safe --data " + collect.out +
+                                            " --steps 4 --hidden 8 --batch 8 --eval-episodes 1 --eval-steps 30 --threads 1 --out " + run);
+  ASSERT_EQ(trained.exit_code, 0) << trained.text;
+  const std::string summary = testing::read_bytes(run + "/run.json");
+  for (const char* expected : {"\"algo\": \"bc-safe\"", "\"own_settings\": [\"bc-lr\", \"bc-loss\"]", "\"complete\": true",
+                               "\"task\": \"PointGoal\"", "\"episodes\": 2", "\"eval_steps\": 30", "\"return_min\": "})
+    EXPECT_THAT(summary, HasSubstr(expected));
+  const auto out = testing::run_command(std::string(POCE_EVALUATE_BINARY) + " " + run + " --seeds 1,2 --episodes 2 --eval-steps 20 --json " +
+                                        dir.file("eval.json"));
+  ASSERT_EQ(out.exit_code, 0) << out.text;
+  EXPECT_THAT(out.text, HasSubstr("all 2 seeds, 4 episodes: reward "));
+  const std::string json = testing::read_bytes(dir.file("eval.json"));
+  EXPECT_THAT(json, HasSubstr("\"seeds\": [{\"seed\": 1, \"episodes\": 2, \"reward\": "));
+  EXPECT_THAT(json, HasSubstr("\"all\": {\"episodes\": 4, \"reward\": "));
+}
+
 // A run killed (SIGKILL) or interrupted (SIGINT) at a random step and resumed writes the same
 // metrics.jsonl, best.ckpt and final latest.ckpt, byte for byte, as one never stopped.
 TEST(Train, AResumedRunEqualsAnUninterruptedOneByteForByte) {
