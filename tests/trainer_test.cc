@@ -209,17 +209,21 @@ TEST_F(TinyData, AblationFlagsChangeExactlyTheirTerm) {
   EXPECT_EQ(no_cost.at("reward_critic_loss"), full.at("reward_critic_loss"));
 }
 
-TEST_F(TinyData, CostTwinMaxRaisesTheCostTargets) {
+TEST_F(TinyData, TheCostTwinRuleChangesTheCostTargets) {
   const Batch b = batch(6);
   PoceConfig with_max = small_config();
-  with_max.cost_twin_max = true;
+  with_max.cost_twin = "max";
   with_max.cost_conservatism = false;  // the Bellman term alone, to compare targets
   PoceConfig with_min = with_max;
-  with_min.cost_twin_max = false;
-  Poce a(with_max, 8, 2, 2, 1), c(with_min, 8, 2, 2, 1);  // same seed: same networks
-  const StepStats sa = a.update(b), sc = c.update(b);
+  with_min.cost_twin = "min";
+  PoceConfig with_mean = with_max;
+  with_mean.cost_twin = "mean";
+  Poce a(with_max, 8, 2, 2, 1), c(with_min, 8, 2, 2, 1), m(with_mean, 8, 2, 2, 1);  // same seed: same networks
+  const StepStats sa = a.update(b), sc = c.update(b), sm = m.update(b);
   EXPECT_EQ(sa.at("cvae_loss"), sc.at("cvae_loss"));
   EXPECT_NE(sa.at("cumulative_critic_0_bellman"), sc.at("cumulative_critic_0_bellman"));
+  EXPECT_NE(sm.at("cumulative_critic_0_bellman"), sc.at("cumulative_critic_0_bellman"));
+  EXPECT_NE(sm.at("cumulative_critic_0_bellman"), sa.at("cumulative_critic_0_bellman"));
 }
 
 TEST_F(TinyData, AShortRunReducesEveryLoss) {
@@ -252,6 +256,41 @@ TEST_F(TinyData, ResumingContinuesBitIdentically) {
   // A finished run is not overwritten by accident.
   c.resume = false;
   EXPECT_THAT(testing::error_of([&] { run_training(c); }), HasSubstr("--resume"));
+}
+
+// --reward-scale multiplies what the critics learn from; config.txt records the number "auto"
+// resolved to, and the diagnostics stay in the task's units.
+TEST_F(TinyData, RewardScaleIsResolvedRecordedAndUndoneInTheDiagnostics) {
+  auto mc_reward = [&](const std::string& scale) {
+    RunConfig c;
+    c.data = dir_.file("data");
+    c.training = small_config();
+    c.steps = 4;
+    c.reward_scale = scale;
+    c.out = dir_.file("scale-" + scale);
+    run_training(c);
+    const RunConfig saved = config_from_text(testing::read_bytes(c.out + "/config.txt"), "config.txt");
+    std::ifstream in(c.out + "/metrics.jsonl");
+    std::string line, mc;
+    while (std::getline(in, line))
+      if (const size_t at = line.find("\"mc_data_reward\": "); at != std::string::npos) mc = line.substr(at, line.find(',', at) - at);
+    return std::make_pair(saved.reward_scale, mc);
+  };
+  const auto [one, mc_one] = mc_reward("1");
+  const auto [two, mc_two] = mc_reward("2");
+  const auto [automatic, mc_auto] = mc_reward("auto");
+  EXPECT_EQ(one, "1");
+  EXPECT_EQ(two, "2");
+  double sum = 0, sum_sq = 0;
+  for (float r : data_.data.reward) {
+    sum += r;
+    sum_sq += double(r) * r;
+  }
+  const double n = static_cast<double>(data_.data.size), std = std::sqrt(sum_sq / n - (sum / n) * (sum / n));
+  EXPECT_NEAR(std::stod(automatic), 1.0 / std, 1e-9 / std);
+  ASSERT_FALSE(mc_one.empty());
+  EXPECT_EQ(mc_two, mc_one);
+  EXPECT_EQ(mc_auto, mc_one);
 }
 
 TEST_F(TinyData, ClearErrorsForDivergenceAndMismatches) {
@@ -728,7 +767,7 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     o.reward_conservatism = false;
     o.cost_conservatism = false;
     o.pseudo_target_max = false;
-    o.cost_twin_max = true;
+    o.cost_twin = "mean";
     p.threads = 2;
     c.algorithm_settings.of<CcrrConfig>() = {2.0, 5e-3, 0.5};
     c.algorithm_settings.of<BcqConfig>().perturbation = 0.2;
@@ -759,7 +798,7 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     EXPECT_FALSE(ro.reward_conservatism);
     EXPECT_FALSE(ro.cost_conservatism);
     EXPECT_FALSE(ro.pseudo_target_max);
-    EXPECT_TRUE(ro.cost_twin_max);
+    EXPECT_EQ(ro.cost_twin, "mean");
     EXPECT_EQ(ro.check_aggregation, "quantile");
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().beta, 2.0);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_lr, 5e-3);
@@ -831,6 +870,25 @@ TEST(BestCheckpoint, PrefersSafetyThenReward) {
   EXPECT_FALSE(best.improves(20.0, 4.0, 5.0 - 1.5));  // higher reward, over this limit
   EXPECT_FALSE(best.improves(0.4, 1.0, 5.0));   // safe, lower reward
   EXPECT_TRUE(best.improves(3.0, 4.9, 5.0));    // safe, higher reward
+}
+
+// A discounted cost sum lies in [0, 1/(1 - gamma)]; the increments still to come in [0, 1 - M].
+TEST(Poce, CostTargetsAreClippedToTheirTrueRange) {
+  nn::Matrix<float> values(1, 3), max_cost(1, 3);
+  values << -1.0f, 0.5f, 200.0f;
+  max_cost << 0.2f, 0.9f, 0.0f;
+  clip_cost_values(values, max_cost, 0.99, false);
+  EXPECT_FLOAT_EQ(values(0, 0), 0.0f);
+  EXPECT_FLOAT_EQ(values(0, 1), 0.5f);
+  EXPECT_FLOAT_EQ(values(0, 2), 100.0f);
+  values << -0.1f, 0.5f, 2.0f;
+  nn::Matrix<float> state(3, 3);  // M as a row of a state matrix, as the batch holds it
+  state.setZero();
+  state.row(2) = max_cost;
+  clip_cost_values(values, state.row(2), 0.99, true);
+  EXPECT_FLOAT_EQ(values(0, 0), 0.0f);
+  EXPECT_FLOAT_EQ(values(0, 1), 0.1f);
+  EXPECT_FLOAT_EQ(values(0, 2), 1.0f);
 }
 
 TEST(BestCheckpoint, ItsStateTravelsInACheckpoint) {

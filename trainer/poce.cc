@@ -69,9 +69,11 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
   app.add_option("--pseudo-target", p.pseudo_target_max, "Pseudo target over CVAE actions: max (paper) or mean")
       ->transform(CLI::CheckedTransformer(std::map<std::string, bool>{{"max", true}, {"mean", false}}))
       ->default_str(p.pseudo_target_max ? "max" : "mean")->group(group);
-  app.add_option("--cost-twin", p.cost_twin_max, "Cost critics' targets from the twin's min (public code) or max (never underestimating)")
-      ->transform(CLI::CheckedTransformer(std::map<std::string, bool>{{"max", true}, {"min", false}}))
-      ->default_str(p.cost_twin_max ? "max" : "min")->group(group);
+  add_setting(app, "--cost-twin", p.cost_twin, "Cost critics' targets from the twin's min (public code), mean, or max (never underestimating)")
+      ->check(CLI::IsMember({"min", "mean", "max"}))->group(group);
+  add_switch(app, "--clip-cost-targets,!--no-clip-cost-targets", p.clip_cost_targets,
+             "Clip the cost critics' next values (Bellman and pseudo targets) to their true range: Q^c to [0, 1/(1 - gamma)], "
+             "Q^D to [0, 1 - M]")->group(group);
 }
 
 Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint64_t seed)
@@ -239,6 +241,14 @@ void Poce::update_reward_critic(const Batch& b, StepStats& stats) {
   stats["reward_critic_grad_norm"] = std::max(grad_norm[0], grad_norm[1]);
 }
 
+void clip_cost_values(StridedRef values, const ConstStridedRef& max_cost, double gamma, bool increment) {
+  if (!increment) {
+    values = values.cwiseMax(0.0f).cwiseMin(static_cast<float>(1.0 / (1.0 - gamma)));
+    return;
+  }
+  values = values.cwiseMax(0.0f).cwiseMin((1.0f - max_cost.array()).matrix());
+}
+
 void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   Scratch& s = *scratch_;
   const int B = s.B, N = s.N, critics = 2 * num_costs_;
@@ -269,10 +279,12 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
     const auto& t1 = s.cost_target_heads[2 * critic + 1].next.out.back();
     const float discount = increment ? 1.0f : static_cast<float>(config_.gamma);  // increments are undiscounted
     auto twin = [&](const Matrix<float>& a, const Matrix<float>& b, Matrix<float>& out) {
-      if (config_.cost_twin_max) out = a.cwiseMax(b);
+      if (config_.cost_twin == "max") out = a.cwiseMax(b);
+      else if (config_.cost_twin == "mean") out = 0.5f * (a + b);
       else out = a.cwiseMin(b);
     };
     twin(t0, t1, s.q_twin_next);
+    if (config_.clip_cost_targets) clip_cost_values(s.q_twin_next, b.next_state.row(state_dim_ - num_costs_ + k), config_.gamma, increment);
     s.cost_bellman[critic] = (increment ? b.increment.row(k) : b.cost.row(k)).array() +
                              discount * b.not_terminal.array() * s.q_twin_next.array();
     if (ood_term) {
@@ -282,6 +294,11 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
         auto block = s.q_rows.middleRows(half * N, N);
         if (config_.pseudo_target_max) s.cost_pseudo[critic].middleCols(half * B, B) = block.colwise().maxCoeff();
         else s.cost_pseudo[critic].middleCols(half * B, B) = block.colwise().mean();
+      }
+      if (config_.clip_cost_targets) {
+        const int m = state_dim_ - num_costs_ + k;  // M's row in the state
+        clip_cost_values(s.cost_pseudo[critic].leftCols(B), b.state.row(m), config_.gamma, increment);
+        clip_cost_values(s.cost_pseudo[critic].rightCols(B), b.next_state.row(m), config_.gamma, increment);
       }
     }
   }

@@ -30,8 +30,10 @@ struct PoceOptions {
   bool reward_conservatism = true;  // false: POCE-Qr (no CQL penalty)
   bool cost_conservatism = true;    // false: POCE-Qx (plain Bellman for the cost critics)
   bool pseudo_target_max = true;    // max over CVAE actions (paper, MCQ); false: their mean
-  bool cost_twin_max = false;       // cost critics' targets from the max of the twin (never
-                                    // underestimating) instead of the min (public code, MCQ)
+  std::string cost_twin = "min";    // cost critics' targets from the twin's min (public code,
+                                    // MCQ), mean, or max (never underestimating)
+  bool clip_cost_targets = true;    // next values in their true range: Q^c in [0, 1/(1 - gamma)],
+                                    // Q^D in [0, 1 - M] (M can only rise to 1)
 };
 
 struct PoceConfig : TrainingConfig, PoceOptions {
@@ -42,6 +44,14 @@ struct PoceConfig : TrainingConfig, PoceOptions {
 // POCE's own flags (the check, the conservatism, entropy); the shared ones are in settings.cc.
 void add_poce_flags(CLI::App& app, PoceOptions& config);
 AlgorithmEntry poce_algorithm();
+
+// Any block of a matrix, rows included, without a copy.
+using StridedRef = Eigen::Ref<Matrix<float>, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
+using ConstStridedRef = Eigen::Ref<const Matrix<float>, 0, Eigen::Stride<Eigen::Dynamic, Eigen::Dynamic>>;
+
+// Cost values (1 x B) into their true range: a discounted cost sum in [0, 1/(1 - gamma)],
+// the increments still to come in [0, 1 - M] for the states' max costs `max_cost` (1 x B).
+void clip_cost_values(StridedRef values, const ConstStridedRef& max_cost, double gamma, bool increment);
 
 // Which way the primal switch went, per step.
 enum class Branch { kReward = 0, kCumulativeCost = 1, kIncrementCost = 2 };

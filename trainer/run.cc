@@ -136,6 +136,25 @@ void summarise_dataset(const Dataset& dataset, const EvalConfig& eval, RunSummar
   summary.cost_mean = EvalResult::mean(costs);
 }
 
+// Rewards times --reward-scale, resolved from "auto" to 1 / their per-step std.
+void scale_rewards(RunConfig& c, TransitionArrays& data) {
+  double scale = 1.0;
+  if (c.reward_scale == "auto") {
+    double sum = 0, sum_sq = 0;
+    for (float r : data.reward) {
+      sum += r;
+      sum_sq += double(r) * r;
+    }
+    const double mean = sum / data.size, variance = sum_sq / data.size - mean * mean;
+    scale = variance > 0 ? 1.0 / std::sqrt(variance) : 1.0;
+  } else {
+    scale = std::strtod(c.reward_scale.c_str(), nullptr);
+  }
+  c.reward_scale = setting_text(scale);
+  if (scale != 1.0)
+    for (float& r : data.reward) r = static_cast<float>(r * scale);
+}
+
 Dataset load_training_data(RunConfig& c, RunSummary& summary) {
   const nn::Precision precision = nn::parse_precision(c.precision);
   c.precision = nn::precision_name(precision);
@@ -156,6 +175,7 @@ Dataset load_training_data(RunConfig& c, RunSummary& summary) {
     if (dataset.data.step[i] == 0)
       c.eval.excluded_layouts.insert(derive_seed(dataset.header.dataset_seed(), dataset.data.episode_id[i], stream::kLayout));
   summarise_dataset(dataset, c.eval, summary);
+  scale_rewards(c, dataset.data);
   if (const auto& select = find_algorithm(c.algo).select_data) {
     const size_t all = dataset.data.size;
     dataset.data = select(c, dataset.data);
@@ -256,7 +276,8 @@ class Evaluation {
       for (const auto& [name, value] : q) {
         double mc = 0;
         for (size_t row : diagnostic_rows_) mc += returns_.at(name)[row];
-        fields.insert(fields.end(), {{"q_data_" + name, value}, {"mc_data_" + name, mc / diagnostic_rows_.size()}});
+        const double unit = name == "reward" ? reward_scale_ : 1.0;  // reported in the task's own units
+        fields.insert(fields.end(), {{"q_data_" + name, value / unit}, {"mc_data_" + name, mc / diagnostic_rows_.size() / unit}});
       }
       log_.write(step, fields);
     }
@@ -313,6 +334,7 @@ class Evaluation {
   Batch diagnostic_;
   std::vector<size_t> diagnostic_rows_;
   bool can_evaluate_;
+  double reward_scale_ = std::strtod(c_.reward_scale.c_str(), nullptr);
 };
 
 }  // namespace

@@ -32,6 +32,10 @@ struct RunConfig {
   // or auto (bf16 where the CPU multiplies bf16 natively); recorded resolved in config.txt.
   std::string precision = "auto";
   bool normalize_obs = true;
+  // Every algorithm learns from rewards times this ("auto": 1 / the per-step reward's std, so
+  // that CQL's weight and the entropy weight mean the same on every task); resolved to a
+  // number in config.txt; the critics' reported values are in the task's own units.
+  std::string reward_scale = "1";
   // Observation dimensions the networks never see: "auto" is default_obs_exclude(task),
   // "none" keeps every one; resolved to names in config.txt.
   std::vector<std::string> obs_exclude{"auto"};

@@ -1,6 +1,8 @@
 #include "trainer/settings.h"
 
 #include <charconv>
+#include <cmath>
+#include <cstdlib>
 #include <sstream>
 
 #include "shared/error.h"
@@ -66,6 +68,15 @@ void add_run_flags(CLI::App& app, RunConfig& c) {
   add_setting(app, "--action-target-limit", p.action_target_limit,
               "Data actions are clipped to +-this wherever their log-likelihood is taken (atanh(1) is infinite)")
       ->check(CLI::Range(0.5, 1.0 - 1e-7));
+  add_setting(app, "--reward-scale", c.reward_scale,
+              "Multiply the data's rewards by this while learning (auto: 1 / their per-step std); reported values are unscaled")
+      ->check([](const std::string& text) {
+        char* end = nullptr;
+        const double value = std::strtod(text.c_str(), &end);
+        return text == "auto" || (end != text.c_str() && *end == '\0' && std::isfinite(value) && value > 0)
+                   ? std::string()
+                   : "'" + text + "' is neither auto nor a positive number";
+      });
   add_switch(app, "--normalize-obs,!--no-normalize-obs", c.normalize_obs,
              "Standardise observations by the training data's mean and std (--no-normalize-obs: feed them raw)");
   add_setting(app, "--obs-exclude", c.obs_exclude,
