@@ -35,6 +35,20 @@ PoceConfig small_config() {
   return c;
 }
 
+// A PointGoal dataset collected into DIR/data; its path.
+std::string collect_point_goal(const testing::TempDir& dir, double phi, uint32_t episodes, uint32_t shards, uint64_t seed) {
+  collector::CollectConfig c;
+  c.task = "PointGoal";
+  c.phi = phi;
+  c.episodes = episodes;
+  c.shards = shards;
+  c.seed = seed;
+  c.out = dir.file("data");
+  collector::CollectProgress progress;
+  collector::run_collection(c, progress);
+  return c.out;
+}
+
 // A two-cost synthetic dataset (obs 8, action 2).
 class TinyData : public ::testing::Test {
  protected:
@@ -533,15 +547,9 @@ TEST_F(TinyData, TrainRejectsBadFlagsNamingThem) {
 // train records the dataset's facts in run.json; evaluate pools its seeds and writes JSON.
 TEST(Train, RunJsonAndEvaluatesJsonOverSeeds) {
   testing::TempDir dir;
-  collector::CollectConfig collect;
-  collect.task = "PointGoal";
-  collect.episodes = 2;
-  collect.shards = 1;
-  collect.out = dir.file("data");
-  collector::CollectProgress collecting;
-  collector::run_collection(collect, collecting);
+  const std::string data = collect_point_goal(dir, 0.8, 2, 1, 0);
   const std::string run = dir.file("run");
-  const auto trained = testing::run_command(std::string(POCE_TRAIN_BINARY) + " --algo bc-safe --data " + collect.out +
+  const auto trained = testing::run_command(std::string(POCE_TRAIN_BINARY) + " --algo bc-safe --data " + data +
                                             " --steps 4 --hidden 8 --batch 8 --eval-episodes 1 --eval-steps 30 --threads 1 --out " + run);
   ASSERT_EQ(trained.exit_code, 0) << trained.text;
   const std::string summary = testing::read_bytes(run + "/run.json");
@@ -561,16 +569,7 @@ TEST(Train, RunJsonAndEvaluatesJsonOverSeeds) {
 // metrics.jsonl, best.ckpt and final latest.ckpt, byte for byte, as one never stopped.
 TEST(Train, AResumedRunEqualsAnUninterruptedOneByteForByte) {
   testing::TempDir dir;
-  collector::CollectConfig collect;
-  collect.task = "PointGoal";
-  collect.phi = 0.5;
-  collect.episodes = 4;
-  collect.shards = 2;
-  collect.seed = 8;
-  collect.out = dir.file("data");
-  collector::CollectProgress collecting;
-  collector::run_collection(collect, collecting);
-  const std::string train = std::string(POCE_TRAIN_BINARY) + " --data " + collect.out +
+  const std::string train = std::string(POCE_TRAIN_BINARY) + " --data " + collect_point_goal(dir, 0.5, 4, 2, 8) +
                             " --steps 3000 --eval-every 200 --eval-episodes 2 --eval-steps 60 --threads 1 --hidden 16,16 --cvae-hidden 16,16"
                             " --batch 16 --samples 2 --seed 5 --log-every 3 --checkpoint-every 7 --out ";
   ASSERT_EQ(testing::run_command(train + dir.file("straight")).exit_code, 0);
@@ -935,16 +934,8 @@ namespace {
 // episode runner: the picture's reward and cost are the episode's own.
 TEST(RenderEpisode, ReplaysADatasetEpisodeExactly) {
   testing::TempDir dir;
-  collector::CollectConfig c;
-  c.task = "PointGoal";
-  c.phi = 0.0;
-  c.episodes = 2;
-  c.shards = 1;
-  c.seed = 4;
-  c.out = dir.file("data");
-  collector::CollectProgress progress;
-  collector::run_collection(c, progress);
-  const Dataset dataset = load_dataset(c.out);
+  const std::string data = collect_point_goal(dir, 0.0, 2, 1, 4);
+  const Dataset dataset = load_dataset(data);
   double reward = 0, cost = 0;
   for (size_t i = 0; i < dataset.data.size; ++i)
     if (dataset.data.episode_id[i] == 1) {
@@ -952,7 +943,7 @@ TEST(RenderEpisode, ReplaysADatasetEpisodeExactly) {
       cost += dataset.data.cost[i];
     }
   ASSERT_GT(cost, 0.0);
-  const auto out = testing::run_command(std::string(POCE_RENDER_BINARY) + " --data " + c.out + " --episode 1 --out " + dir.file("e.svg"));
+  const auto out = testing::run_command(std::string(POCE_RENDER_BINARY) + " --data " + data + " --episode 1 --out " + dir.file("e.svg"));
   ASSERT_EQ(out.exit_code, 0) << out.text;
   double shown_reward = 0, shown_cost = 0;
   const size_t at = out.text.find("reward ");
@@ -960,7 +951,7 @@ TEST(RenderEpisode, ReplaysADatasetEpisodeExactly) {
   ASSERT_EQ(std::sscanf(out.text.c_str() + at, "reward %lf, cost %lf", &shown_reward, &shown_cost), 2) << out.text;
   EXPECT_NEAR(shown_reward, reward, 1e-4 * std::fabs(reward) + 1e-6);
   EXPECT_NEAR(shown_cost, cost, 1e-4 * cost + 1e-6);
-  const auto missing = testing::run_command(std::string(POCE_RENDER_BINARY) + " --data " + c.out + " --episode 7 --out " + dir.file("x.svg"));
+  const auto missing = testing::run_command(std::string(POCE_RENDER_BINARY) + " --data " + data + " --episode 7 --out " + dir.file("x.svg"));
   EXPECT_NE(missing.exit_code, 0);
   EXPECT_THAT(missing.text, HasSubstr("--episode 7"));
 }
