@@ -395,7 +395,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
       if (done % c.log_every == 0 || done == c.steps) log.write(done, window.take_means());
       const bool evaluating = c.eval_every > 0 && done % c.eval_every == 0 && done < c.steps;
       if (evaluating) evaluation.at(done, result);
-      const bool stopping = interrupt && interrupt->load();
+      const bool stopping = done < c.steps && interrupt && interrupt->load();  // at the last step: finish instead
       if (!evaluating && done < c.steps && (stopping || (c.checkpoint_every > 0 && done % c.checkpoint_every == 0))) evaluation.checkpoint(done);
       if (stopping) {
         write_summary(done, false);
