@@ -240,6 +240,28 @@ TEST_F(TinyData, TheCostTwinRuleChangesTheCostTargets) {
   EXPECT_NE(sm.at("cumulative_critic_0_bellman"), sa.at("cumulative_critic_0_bellman"));
 }
 
+// A learnt alpha rises while the entropy is below its target and falls while above it, and
+// travels in the checkpoint.
+TEST_F(TinyData, ALearntAlphaMovesTowardsItsTargetEntropy) {
+  auto alpha_after = [&](double target_per_dim) {
+    PoceConfig c = small_config();
+    c.alpha_lr = 1e-2;
+    c.target_entropy_per_dim = target_per_dim;
+    Poce poce(c, 8, 2, 2, 1);
+    double alpha = 0;
+    for (int i = 0; i < 20; ++i) alpha = poce.update(batch(i)).at("alpha");
+    nn::Checkpoint saved;
+    poce.save(saved);
+    Poce restored(c, 8, 2, 2, 1);
+    restored.load(saved);
+    EXPECT_EQ(restored.update(batch(99)).at("alpha"), poce.update(batch(99)).at("alpha"));
+    return alpha;
+  };
+  EXPECT_GT(alpha_after(10.0), 0.2);   // target entropy 20: always above the policy's
+  EXPECT_LT(alpha_after(-10.0), 0.2);  // target entropy -20: always below it
+  EXPECT_EQ(Poce(small_config(), 8, 2, 2, 1).update(batch(0)).count("alpha"), 0u);  // fixed by default
+}
+
 TEST_F(TinyData, AShortRunReducesEveryLoss) {
   Poce poce(small_config(), 8, 2, 2, 2);
   expect_losses_fall(poce, 100, {"cvae_loss", "reward_critic_loss", "reward_critic_bellman", "cumulative_critic_0_loss",

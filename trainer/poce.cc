@@ -54,7 +54,11 @@ void to_row(const Matrix<float>& by_sample, Matrix<float>& row) {
 
 void add_poce_flags(CLI::App& app, PoceOptions& p) {
   const std::string group = "POCE";
-  add_setting(app, "--alpha", p.alpha, "Fixed entropy weight")->check(CLI::NonNegativeNumber)->group(group);
+  add_setting(app, "--alpha", p.alpha, "Entropy weight (its start when --alpha-lr > 0)")->check(CLI::NonNegativeNumber)->group(group);
+  add_setting(app, "--alpha-lr", p.alpha_lr, "Learn the entropy weight at this rate to hold the entropy at its target (0: fixed)")
+      ->check(CLI::NonNegativeNumber)->group(group);
+  add_setting(app, "--target-entropy-per-dim", p.target_entropy_per_dim, "Target entropy per action dimension for a learnt alpha (SAC: -1)")
+      ->group(group);
   add_setting(app, "--cql-weight", p.cql_weight, "kappa: CQL penalty weight (Eq. 9)")->check(CLI::NonNegativeNumber)->group(group);
   add_setting(app, "--cost-lambda", p.cost_lambda, "lambda: in-distribution weight of the cost critics' loss (Eq. 11)")
       ->check(CLI::Range(0.0, 1.0))->group(group);
@@ -79,7 +83,7 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
 Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : config_(c), obs_dim_(obs_dim), action_dim_(action_dim), num_costs_(num_costs), state_dim_(obs_dim + num_costs),
       rng_(seed), actor_(state_dim_, action_dim, c.hidden), behaviour_(state_dim_, action_dim, c.cvae_hidden, c.cvae_lr, c.batch),
-      workers_(c.threads), scratch_(std::make_unique<Scratch>()) {
+      alpha_(c.alpha, c.alpha_lr > 0 ? c.alpha_lr : 1.0), workers_(c.threads), scratch_(std::make_unique<Scratch>()) {
   if (c.batch < 1 || c.samples < 1) throw Error("--batch and --samples must be positive");
   if (!(c.cost_lambda >= 0 && c.cost_lambda <= 1)) throw Error("--cost-lambda must be in [0, 1]");
   if (c.check_aggregation != "max" && c.check_aggregation != "mean" && c.check_aggregation != "quantile")
@@ -207,7 +211,7 @@ void Poce::update_reward_critic(const Batch& b, StepStats& stats) {
   workers_.run(target0, target1);
   s.reward_target = b.reward.array() + static_cast<float>(config_.gamma) * b.not_terminal.array() *
                                            (s.reward_target_heads[0].next.out.back().cwiseMin(s.reward_target_heads[1].next.out.back()) -
-                                            static_cast<float>(config_.alpha) * s.pi_s2.log_prob).array();
+                                            static_cast<float>(alpha_.value()) * s.pi_s2.log_prob).array();
   const float kappa = config_.reward_conservatism ? static_cast<float>(config_.cql_weight) : 0.0f;
   float bellman[2] = {0, 0}, penalty[2] = {0, 0}, mean_q[2] = {0, 0}, grad_norm[2] = {0, 0};
   auto head_update = [&](int h) {
@@ -433,7 +437,8 @@ void Poce::update_actor(const Batch& b, Branch branch, int cost_index, StepStats
   const Matrix<float>& q1 = critic.head(1).forward(s.x_pi, heads[1].pi);
   s.min_q = q0.cwiseMin(q1);
   const float sign = branch == Branch::kReward ? -1.0f : 1.0f;  // ascend Q^r, descend Q^chi
-  s.d_log_prob.setConstant(static_cast<float>(config_.alpha) / B);
+  const float alpha = static_cast<float>(alpha_.value());
+  s.d_log_prob.setConstant(alpha / B);
   for (int h = 0; h < 2; ++h) {
     Matrix<float>& dq = heads[h].grad_data;
     dq.resize(1, B);
@@ -448,8 +453,12 @@ void Poce::update_actor(const Batch& b, Branch branch, int cost_index, StepStats
   actor_.backward(b.state, s.action_grad, s.d_log_prob, s.pi_actor);
   nn::clip_grad_norm(actor_.net().grads(), static_cast<float>(config_.grad_clip));
   actor_adam_.update(actor_.net().params(), actor_.net().grads());
-  stats["actor_loss"] = (static_cast<float>(config_.alpha) * s.pi_actor.log_prob.array() + sign * s.min_q.array()).mean();
+  stats["actor_loss"] = (alpha * s.pi_actor.log_prob.array() + sign * s.min_q.array()).mean();
   stats["actor_log_prob"] = s.pi_actor.log_prob.mean();
+  if (config_.alpha_lr > 0) {  // alpha rises while log pi is above -target entropy (the entropy below its target)
+    alpha_.update(s.pi_actor.log_prob.mean(), -config_.target_entropy_per_dim * action_dim_);
+    stats["alpha"] = alpha_.value();
+  }
 }
 
 void Poce::update_targets() {
@@ -461,6 +470,7 @@ void Poce::update_targets() {
 // has one: save() and load() walk the same list.
 void Poce::visit_state(const StateVisitor& f) {
   f("actor", actor_.net().params(), &actor_adam_);
+  if (config_.alpha_lr > 0) LearntMultiplier::visit(alpha_, "alpha", f);
   BehaviourModel::visit(behaviour_, f);
   CriticSet::visit(critics_, f);
 }

@@ -8,20 +8,23 @@
 #include <vector>
 
 #include "trainer/algorithm.h"
-#include "trainer/registry.h"
 #include "trainer/behaviour_model.h"
 #include "trainer/critic_set.h"
+#include "trainer/multiplier.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
 #include "trainer/nn/workers.h"
+#include "trainer/registry.h"
 #include "trainer/training_config.h"
 
 namespace poce::trainer {
 
 // POCE's own settings beside the shared ones (its defaults: the public code's).
 struct PoceOptions {
-  double alpha = 0.2;             // fixed entropy weight (SAC-style targets and actor)
+  double alpha = 0.2;             // entropy weight (SAC-style targets and actor): fixed, or its start
+  double alpha_lr = 0.0;          // > 0: alpha learnt (SAC) to hold the entropy at its target
+  double target_entropy_per_dim = -1.0;  // the target: this times the action dimension (SAC: -|A|)
   double cql_weight = 1.0;        // kappa of Eq. 9 (min_q_weight)
   double cost_lambda = 0.995;     // lambda of Eq. 11: weight of the in-distribution term
   std::string check_aggregation = "max";  // max (paper), mean, quantile
@@ -101,6 +104,7 @@ class Poce final : public Algorithm {
   nn::TwinCritic<float>& cost_critic(int j) { return *critics_.critics[CriticSet::cost_index(j)]; }
   BehaviourModel behaviour_;
   nn::Adam<float> actor_adam_;
+  LearntMultiplier alpha_;  // the entropy weight; a constant unless alpha_lr > 0
   nn::Workers workers_;
   std::unique_ptr<Scratch> scratch_;
   int64_t branch_counts_[3] = {0, 0, 0};  // steps per Branch in this process, for the end-of-run warning
