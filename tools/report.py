@@ -159,7 +159,7 @@ def table1(groups, methods, columns, names):
             cells = []
             for c in columns:
                 runs = groups.get((m, c))
-                values = [v for v in (value(r) for r in runs)] if runs else []
+                values = [value(r) for r in runs] if runs else []
                 if not values or any(v is None for v in values):
                     cells.append("")
                     continue
