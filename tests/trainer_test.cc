@@ -262,6 +262,16 @@ TEST_F(TinyData, ALearntAlphaMovesTowardsItsTargetEntropy) {
   EXPECT_EQ(Poce(small_config(), 8, 2, 2, 1).update(batch(0)).count("alpha"), 0u);  // fixed by default
 }
 
+// Without the entropy in its target the reward critic's Bellman error differs; nothing before it does.
+TEST_F(TinyData, TheEntropyCanLeaveTheRewardTarget) {
+  PoceConfig plain = small_config();
+  plain.entropy_in_target = false;
+  Poce with(small_config(), 8, 2, 2, 1), without(plain, 8, 2, 2, 1);
+  const StepStats a = with.update(batch(3)), b = without.update(batch(3));
+  EXPECT_EQ(a.at("cvae_loss"), b.at("cvae_loss"));
+  EXPECT_NE(a.at("reward_critic_bellman"), b.at("reward_critic_bellman"));
+}
+
 TEST_F(TinyData, AShortRunReducesEveryLoss) {
   Poce poce(small_config(), 8, 2, 2, 2);
   expect_losses_fall(poce, 100, {"cvae_loss", "reward_critic_loss", "reward_critic_bellman", "cumulative_critic_0_loss",

@@ -59,6 +59,9 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
       ->check(CLI::NonNegativeNumber)->group(group);
   add_setting(app, "--target-entropy-per-dim", p.target_entropy_per_dim, "Target entropy per action dimension for a learnt alpha (SAC: -1)")
       ->group(group);
+  add_switch(app, "--entropy-in-target,!--no-entropy-in-target", p.entropy_in_target,
+             "-alpha log pi(a'|s') in the reward critic's target (SAC, public code); --no-entropy-in-target: Eq. 9's plain target, "
+             "the entropy only in the actor's loss")->group(group);
   add_setting(app, "--cql-weight", p.cql_weight, "kappa: CQL penalty weight (Eq. 9)")->check(CLI::NonNegativeNumber)->group(group);
   add_setting(app, "--cost-lambda", p.cost_lambda, "lambda: in-distribution weight of the cost critics' loss (Eq. 11)")
       ->check(CLI::Range(0.0, 1.0))->group(group);
@@ -211,7 +214,7 @@ void Poce::update_reward_critic(const Batch& b, StepStats& stats) {
   workers_.run(target0, target1);
   s.reward_target = b.reward.array() + static_cast<float>(config_.gamma) * b.not_terminal.array() *
                                            (s.reward_target_heads[0].next.out.back().cwiseMin(s.reward_target_heads[1].next.out.back()) -
-                                            static_cast<float>(alpha_.value()) * s.pi_s2.log_prob).array();
+                                            (config_.entropy_in_target ? static_cast<float>(alpha_.value()) : 0.0f) * s.pi_s2.log_prob).array();
   const float kappa = config_.reward_conservatism ? static_cast<float>(config_.cql_weight) : 0.0f;
   float bellman[2] = {0, 0}, penalty[2] = {0, 0}, mean_q[2] = {0, 0}, grad_norm[2] = {0, 0};
   auto head_update = [&](int h) {

@@ -25,6 +25,8 @@ struct PoceOptions {
   double alpha = 0.2;             // entropy weight (SAC-style targets and actor): fixed, or its start
   double alpha_lr = 0.0;          // > 0: alpha learnt (SAC) to hold the entropy at its target
   double target_entropy_per_dim = -1.0;  // the target: this times the action dimension (SAC: -|A|)
+  bool entropy_in_target = true;  // -alpha log pi(a'|s') in the reward critic's target (SAC, the
+                                  // public code); false: Eq. 9's plain Bellman target
   double cql_weight = 1.0;        // kappa of Eq. 9 (min_q_weight)
   double cost_lambda = 0.995;     // lambda of Eq. 11: weight of the in-distribution term
   std::string check_aggregation = "max";  // max (paper), mean, quantile
