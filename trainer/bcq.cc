@@ -165,12 +165,6 @@ void BcqLag::visit_state(const StateVisitor& f) {
 
 StepStats BcqLag::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }
 
-AlgorithmEntry bcq_lag_algorithm() {
-  return {"bcq-lag",
-          [](const RunConfig& c, int obs_dim, int action_dim, int num_costs) -> std::unique_ptr<Algorithm> {
-            return std::make_unique<BcqLag>(c.training, c.algorithm_settings.of<BcqConfig>(), obs_dim, action_dim, num_costs, c.seed);
-          },
-          own_settings(add_bcq_flags), {}};
-}
+AlgorithmEntry bcq_lag_algorithm() { return algorithm_entry<BcqLag, BcqConfig>("bcq-lag", add_bcq_flags); }
 
 }  // namespace poce::trainer

@@ -115,12 +115,6 @@ void Ccrr::visit_state(const StateVisitor& visit) {
 
 StepStats Ccrr::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }
 
-AlgorithmEntry ccrr_algorithm() {
-  return {"ccrr",
-          [](const RunConfig& c, int obs_dim, int action_dim, int num_costs) -> std::unique_ptr<Algorithm> {
-            return std::make_unique<Ccrr>(c.training, c.algorithm_settings.of<CcrrConfig>(), obs_dim, action_dim, num_costs, c.seed);
-          },
-          own_settings(add_ccrr_flags), {}};
-}
+AlgorithmEntry ccrr_algorithm() { return algorithm_entry<Ccrr, CcrrConfig>("ccrr", add_ccrr_flags); }
 
 }  // namespace poce::trainer

@@ -156,12 +156,6 @@ void CpqLag::visit_state(const StateVisitor& f) {
 
 StepStats CpqLag::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }
 
-AlgorithmEntry cpq_lag_algorithm() {
-  return {"cpq-lag",
-          [](const RunConfig& c, int obs_dim, int action_dim, int num_costs) -> std::unique_ptr<Algorithm> {
-            return std::make_unique<CpqLag>(c.training, c.algorithm_settings.of<CpqConfig>(), obs_dim, action_dim, num_costs, c.seed);
-          },
-          own_settings(add_cpq_flags), {}};
-}
+AlgorithmEntry cpq_lag_algorithm() { return algorithm_entry<CpqLag, CpqConfig>("cpq-lag", add_cpq_flags); }
 
 }  // namespace poce::trainer

@@ -46,6 +46,16 @@ struct RunConfig {
   bool force = false;
 };
 
+// The registry entry of an algorithm built as Algo(shared settings, its own Config, dimensions, seed).
+template <typename Algo, typename Config>
+AlgorithmEntry algorithm_entry(std::string name, void (*add_flags)(CLI::App&, Config&)) {
+  return {std::move(name),
+          [](const RunConfig& c, int obs_dim, int action_dim, int num_costs) -> std::unique_ptr<Algorithm> {
+            return std::make_unique<Algo>(c.training, c.algorithm_settings.of<Config>(), obs_dim, action_dim, num_costs, c.seed);
+          },
+          own_settings(add_flags), {}};
+}
+
 // Builds the algorithm for a dataset's dimensions.
 std::unique_ptr<Algorithm> make_algorithm(const RunConfig& config, int obs_dim, int action_dim, int num_costs);
 
