@@ -272,6 +272,123 @@ TEST_F(TinyData, TheEntropyCanLeaveTheRewardTarget) {
   EXPECT_NE(a.at("reward_critic_bellman"), b.at("reward_critic_bellman"));
 }
 
+// Eq. 10's max over sampled next actions raises the cost critics' targets above one sample's.
+TEST_F(TinyData, CostTargetsMaxedOverNextActionsRiseAboveOneSamples) {
+  PoceConfig one = small_config();
+  one.cost_conservatism = false;  // the Bellman term alone
+  PoceConfig max = one, max_cumulative = one;
+  max.cost_next_action = "max";
+  max_cumulative.cost_next_action = "max-cumulative";
+  Poce a(one, 8, 2, 2, 1), b(max, 8, 2, 2, 1), c(max_cumulative, 8, 2, 2, 1);  // same seed: same networks and draws
+  StepStats sa, sb, sc;
+  for (int i = 0; i < 30; ++i) sa = a.update(batch(i)), sb = b.update(batch(i)), sc = c.update(batch(i));
+  EXPECT_EQ(sa.at("cvae_loss"), sb.at("cvae_loss"));  // nothing before the cost critics differs
+  for (const char* key : {"q_cumulative_mean_0", "q_increment_mean_0"}) EXPECT_GT(sb.at(key), sa.at(key)) << key;
+  EXPECT_EQ(sc.at("q_cumulative_mean_0"), sb.at("q_cumulative_mean_0"));
+  EXPECT_EQ(sc.at("increment_critic_0_bellman"), sa.at("increment_critic_0_bellman"));  // Q^D from one sample
+  max.cost_next_action = "most";
+  EXPECT_THAT(testing::error_of([&] { Poce(max, 8, 2, 2, 1); }), HasSubstr("--cost-next-action"));
+}
+
+// --target-update-every K: the targets stay put between copies and equal the critics at each.
+TEST_F(TinyData, HardTargetUpdatesCopyTheCriticsEveryKSteps) {
+  PoceConfig c = small_config();
+  c.target_update_every = 3;
+  Poce poce(c, 8, 2, 2, 1);
+  const nn::Vector<float> initial = poce.cumulative_critic(0).head(1).params();
+  auto target = [&] {
+    nn::Checkpoint ckpt;
+    poce.save(ckpt);
+    nn::Vector<float> t(initial.size());
+    nn::get_tensor(ckpt, "critic1.1.target", t);  // cumulative critic of cost 0, second head
+    return t;
+  };
+  nn::Vector<float> copied = initial;
+  for (int step = 1; step <= 7; ++step) {
+    poce.update(batch(step));
+    const nn::Vector<float>& critic = poce.cumulative_critic(0).head(1).params();
+    if (step % 3 == 0) copied = critic;
+    EXPECT_LT((target() - copied).cwiseAbs().maxCoeff(), 1e-6f) << step;
+    if (step % 3) EXPECT_GT((target() - critic).cwiseAbs().maxCoeff(), 1e-5f) << step;
+  }
+}
+
+// --actor crr clones the data's actions (weighted by the advantage): their likelihood rises.
+TEST_F(TinyData, TheAdvantageWeightedActorClonesTheData) {
+  PoceConfig c = small_config();
+  c.actor = "crr";
+  c.actor_lr = 1e-3;
+  Poce poce(c, 8, 2, 2, 1);
+  const Batch b = batch(7);
+  auto likelihood = [&] {
+    auto ws = poce.policy().workspace(b.size);
+    poce.policy().log_prob_of(b.state, b.action, ws, 0.99f);
+    return ws.log_prob.mean();
+  };
+  const float before = likelihood();
+  StepStats stats;
+  for (int i = 0; i < 60; ++i) stats = poce.update(batch(i % 8));
+  EXPECT_GT(likelihood(), before + 0.1f);
+  EXPECT_GT(stats.at("crr_mean_weight"), 0.0);
+  EXPECT_TRUE(std::isfinite(stats.at("actor_loss")));
+  c.actor = "dance";
+  EXPECT_THAT(testing::error_of([&] { Poce(c, 8, 2, 2, 1); }), HasSubstr("--actor"));
+}
+
+// CQL's Lagrange form: the multiplier falls while the penalty is under its gap, rises above it.
+TEST_F(TinyData, TheCqlMultiplierHoldsThePenaltyAtItsGap) {
+  auto multiplier_after = [&](double gap) {
+    PoceConfig c = small_config();
+    c.cql_target_gap = gap;
+    c.cql_multiplier_lr = 1e-2;
+    Poce poce(c, 8, 2, 2, 1);
+    StepStats stats;
+    for (int i = 0; i < 20; ++i) stats = poce.update(batch(i));
+    EXPECT_GT(stats.at("reward_critic_cql_penalty"), 0.5) << gap;
+    EXPECT_LT(stats.at("reward_critic_cql_penalty"), 50) << gap;
+    return stats.at("cql_multiplier");
+  };
+  EXPECT_LT(multiplier_after(100.0), 1.0);
+  EXPECT_GT(multiplier_after(0.01), 1.0);
+  EXPECT_EQ(Poce(small_config(), 8, 2, 2, 1).update(batch(0)).count("cql_multiplier"), 0u);  // a fixed weight by default
+}
+
+// Cal-QL's bound changes nothing while the policy's values are above the data's returns, and
+// lifts the pushed-down values (so the penalty) when they are below.
+TEST_F(TinyData, CalQlBoundsThePushedDownValuesByTheReturns) {
+  PoceConfig plain = small_config(), bounded = small_config();
+  bounded.calql = true;
+  auto penalty = [&](const PoceConfig& c, float mc_return) {
+    Batch b = batch(4);
+    b.returns.row(0).setConstant(mc_return);
+    return Poce(c, 8, 2, 2, 1).update(b).at("reward_critic_cql_penalty");
+  };
+  EXPECT_EQ(penalty(bounded, -1e3f), penalty(plain, -1e3f));
+  EXPECT_GT(penalty(bounded, 50.0f), penalty(plain, 50.0f) + 10.0);
+}
+
+// --mc-pretrain-steps K: K updates fit the critics to the returns and leave the actor alone.
+TEST_F(TinyData, PretrainingFitsTheCriticsToTheReturnsFirst) {
+  PoceConfig c = small_config();
+  c.mc_pretrain_steps = 60;
+  c.critic_lr = 1e-2;
+  c.reward_conservatism = c.cost_conservatism = false;
+  Poce poce(c, 8, 2, 2, 1);
+  const nn::Vector<float> actor = poce.policy().net().params();
+  StepStats stats;
+  for (int i = 0; i < 60; ++i) {
+    Batch b = batch(i);
+    b.returns.row(0).setConstant(2.0f);
+    b.returns.row(1).setConstant(0.5f);
+    stats = poce.update(b);
+  }
+  EXPECT_EQ(poce.policy().net().params(), actor);
+  EXPECT_NEAR(stats.at("q_reward_mean"), 2.0, 0.2);
+  EXPECT_NEAR(stats.at("q_cumulative_mean_0"), 0.5, 0.1);
+  poce.update(batch(60));
+  EXPECT_NE(poce.policy().net().params(), actor);
+}
+
 TEST_F(TinyData, AShortRunReducesEveryLoss) {
   Poce poce(small_config(), 8, 2, 2, 2);
   expect_losses_fall(poce, 100, {"cvae_loss", "reward_critic_loss", "reward_critic_bellman", "cumulative_critic_0_loss",
@@ -712,7 +829,8 @@ TEST(Evaluate, ReproducesTheCollectorsEpisodeOnItsLayout) {
     e.statewise_limit = limit;
     e.layouts = {derive_seed(c.seed, 1, 0)};  // the collector's layout of episode 1
     ReplayActor actor(d, first, static_cast<int>(od + 1));
-    const EvalResult r = evaluate_policy(actor, e);
+    TransitionArrays recorded;  // what the on-policy critic diagnostic reads
+    const EvalResult r = evaluate_policy(actor, e, &recorded);
     ASSERT_EQ(r.rewards.size(), 1u);
     EXPECT_EQ(r.lengths[0], steps);
     EXPECT_EQ(r.rewards[0], reward) << task;
@@ -725,6 +843,19 @@ TEST(Evaluate, ReproducesTheCollectorsEpisodeOnItsLayout) {
       ASSERT_TRUE(std::equal(d.obs.begin() + i * od, d.obs.begin() + (i + 1) * od, actor.seen[t].begin())) << task << " step " << t;
       ASSERT_EQ(actor.seen[t][od], d.max_cost[i]) << task << ": M at step " << t;
     }
+    ASSERT_EQ(recorded.size, steps) << task;
+    auto rows = [&](const std::vector<float>& v, size_t width) { return std::vector<float>(v.begin() + first * width, v.begin() + (first + steps) * width); };
+    EXPECT_EQ(recorded.obs, rows(d.obs, od)) << task;
+    EXPECT_EQ(recorded.next_obs, rows(d.next_obs, od)) << task;
+    EXPECT_EQ(recorded.action, rows(d.action, d.action_dim)) << task;
+    EXPECT_EQ(recorded.reward, rows(d.reward, 1)) << task;
+    EXPECT_EQ(recorded.cost, rows(d.cost, 1)) << task;
+    EXPECT_EQ(recorded.cost_increment, rows(d.cost_increment, 1)) << task;
+    EXPECT_EQ(recorded.max_cost, rows(d.max_cost, 1)) << task;
+    EXPECT_EQ(recorded.next_max_cost, rows(d.next_max_cost, 1)) << task;
+    EXPECT_EQ(std::count(recorded.timeout.begin(), recorded.timeout.end(), 1) + std::count(recorded.terminal.begin(), recorded.terminal.end(), 1), 1)
+        << task << ": one episode end, at its last step";
+    EXPECT_TRUE(recorded.timeout.back() || recorded.terminal.back()) << task;
   }
 }
 

@@ -48,7 +48,28 @@ std::vector<uint64_t> evaluation_layouts(const EvalConfig& c) {
   return layouts;
 }
 
-EvalResult evaluate_policy(Actor& actor, const EvalConfig& c) {
+namespace {
+
+void append_step(TransitionArrays& out, const envs::Transition& t, uint64_t episode) {
+  auto add = [](std::vector<float>& v, std::span<const float> x) { v.insert(v.end(), x.begin(), x.end()); };
+  add(out.obs, t.obs);
+  add(out.max_cost, t.max_cost);
+  add(out.action, t.action);
+  add(out.cost, t.cost);
+  add(out.cost_increment, t.increment);
+  add(out.next_obs, t.next_obs);
+  add(out.next_max_cost, t.next_max_cost);
+  out.reward.push_back(static_cast<float>(t.result.reward));
+  out.terminal.push_back(t.result.terminal);
+  out.timeout.push_back(t.result.timeout);
+  out.episode_id.push_back(episode);
+  out.step.push_back(t.step);
+  ++out.size;
+}
+
+}  // namespace
+
+EvalResult evaluate_policy(Actor& actor, const EvalConfig& c, TransitionArrays* record) {
   auto task = envs::make_task(c.task);
   const envs::TaskSpec& spec = task->spec();
   const int od = static_cast<int>(spec.obs_dim()), k = static_cast<int>(spec.num_costs());
@@ -63,6 +84,10 @@ EvalResult evaluate_policy(Actor& actor, const EvalConfig& c) {
   result.max_costs.resize(k);
   std::vector<double> total(k), worst(k);
   std::vector<uint32_t> violations(k);
+  if (record) {
+    *record = TransitionArrays();
+    record->obs_dim = od, record->action_dim = spec.action_dim(), record->num_costs = k;
+  }
   for (uint64_t layout : evaluation_layouts(c)) {
     double reward = 0;
     std::fill(total.begin(), total.end(), 0.0);
@@ -76,7 +101,9 @@ EvalResult evaluate_policy(Actor& actor, const EvalConfig& c) {
         worst[j] = std::max<double>(worst[j], t.cost[j]);
         violations[j] += t.cost[j] > c.statewise_limit;
       }
+      if (record) append_step(*record, t, result.rewards.size());
     });
+    if (record && record->size && !record->terminal.back()) record->timeout.back() = 1;  // cut at the horizon
     result.rewards.push_back(reward);
     result.lengths.push_back(steps);
     for (int j = 0; j < k; ++j) {

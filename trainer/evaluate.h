@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "envs/rollout.h"
+#include "shared/shard.h"
 #include "trainer/nn/policy.h"
 
 namespace poce::trainer {
@@ -80,6 +81,8 @@ struct EvalResult {
   std::string summary() const;  // "reward 12.3 +- 1.0, cost ..." (every cost)
 };
 
-EvalResult evaluate_policy(Actor& actor, const EvalConfig& config);
+// `record`, when given, receives every step (the episode's last one marked timeout unless
+// terminal), for comparing the critics with the policy's own returns.
+EvalResult evaluate_policy(Actor& actor, const EvalConfig& config, TransitionArrays* record = nullptr);
 
 }  // namespace poce::trainer

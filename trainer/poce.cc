@@ -30,12 +30,14 @@ struct Poce::Scratch {
   MlpWs cvae_decode;
   // Per critic head: workspaces for the batch, the target batch, and the sampled actions.
   struct Head {
-    MlpWs data, next, samples, pi;
-    Matrix<float> grad_data, grad_samples, q_by_state, grad_by_state, grad_cql_data;
+    MlpWs data, next, samples, pi, value;  // value: N policy actions per state (--actor crr)
+    Matrix<float> grad_data, grad_samples, q_by_state, grad_by_state, grad_cql_data, bounded;
   };
   std::vector<Head> reward_heads, cost_heads, reward_target_heads, cost_target_heads;
   std::vector<Matrix<float>> cost_bellman, cost_pseudo;  // per cost critic: (1 x B), (1 x 2B)
   Matrix<float> action_grad, d_log_prob, min_q, uniform;
+  nn::TanhGaussianPolicy<float>::Workspace pi_data;  // the data's actions (--actor crr)
+  Matrix<float> crr_value, crr_weight;
 };
 
 namespace {
@@ -62,7 +64,21 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
   add_switch(app, "--entropy-in-target,!--no-entropy-in-target", p.entropy_in_target,
              "-alpha log pi(a'|s') in the reward critic's target (SAC, public code); --no-entropy-in-target: Eq. 9's plain target, "
              "the entropy only in the actor's loss")->group(group);
+  add_setting(app, "--actor", p.actor, "primal: Eq. 8, ascend Q^r or descend the violated cost critic at pi's actions; crr: the public "
+              "code's advantage-weighted cloning exp(A / beta) (-log pi(a_data)) with the branch's critic")
+      ->check(CLI::IsMember({"primal", "crr"}))->group(group);
+  add_setting(app, "--crr-beta", p.crr_beta, "Temperature beta of --actor crr")->check(CLI::PositiveNumber)->group(group);
   add_setting(app, "--cql-weight", p.cql_weight, "kappa: CQL penalty weight (Eq. 9)")->check(CLI::NonNegativeNumber)->group(group);
+  add_setting(app, "--cql-target-gap", p.cql_target_gap,
+              "CQL's Lagrange form: the penalty's weight kappa times a multiplier learnt to hold the penalty at this gap (0: fixed kappa)")
+      ->check(CLI::NonNegativeNumber)->group(group);
+  add_setting(app, "--cql-multiplier-lr", p.cql_multiplier_lr, "Learning rate of --cql-target-gap's multiplier")
+      ->check(CLI::PositiveNumber)->group(group);
+  add_switch(app, "--calql,!--no-calql", p.calql,
+             "Cal-QL: CQL's pushed-down policy values bounded below by the data state's Monte-Carlo return")->group(group);
+  add_setting(app, "--mc-pretrain-steps", p.mc_pretrain_steps,
+              "Fit every critic to the data's Monte-Carlo returns for this many updates first (no actor updates), then TD")
+      ->check(CLI::NonNegativeNumber)->group(group);
   add_setting(app, "--cost-lambda", p.cost_lambda, "lambda: in-distribution weight of the cost critics' loss (Eq. 11)")
       ->check(CLI::Range(0.0, 1.0))->group(group);
   add_setting(app, "--check-aggregation", p.check_aggregation, "Constraint check over the batch: max (paper), mean, quantile")
@@ -78,6 +94,13 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
       ->default_str(p.pseudo_target_max ? "max" : "mean")->group(group);
   add_setting(app, "--cost-twin", p.cost_twin, "Cost critics' targets from the twin's min (public code), mean, or max (never underestimating)")
       ->check(CLI::IsMember({"min", "mean", "max"}))->group(group);
+  add_setting(app, "--cost-next-action", p.cost_next_action,
+              "Cost critics' Bellman targets at s': sample (one a' ~ pi, public code), max (over --samples policy actions, Eq. 10), "
+              "max-cumulative (the max for Q^c only)")
+      ->check(CLI::IsMember({"sample", "max", "max-cumulative"}))->group(group);
+  add_setting(app, "--target-update-every", p.target_update_every,
+              "Copy the critics into their targets every this many updates (hard updates; 0: Polyak averaging at --tau)")
+      ->check(CLI::NonNegativeNumber)->group(group);
   add_switch(app, "--clip-cost-targets,!--no-clip-cost-targets", p.clip_cost_targets,
              "Clip the cost critics' next values (Bellman and pseudo targets) to their true range: Q^c to [0, 1/(1 - gamma)], "
              "Q^D to [0, 1 - M]")->group(group);
@@ -86,9 +109,13 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
 Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint64_t seed)
     : config_(c), obs_dim_(obs_dim), action_dim_(action_dim), num_costs_(num_costs), state_dim_(obs_dim + num_costs),
       rng_(seed), actor_(state_dim_, action_dim, c.hidden), behaviour_(state_dim_, action_dim, c.cvae_hidden, c.cvae_lr, c.batch),
-      alpha_(c.alpha, c.alpha_lr > 0 ? c.alpha_lr : 1.0), workers_(c.threads), scratch_(std::make_unique<Scratch>()) {
+      alpha_(c.alpha, c.alpha_lr > 0 ? c.alpha_lr : 1.0), cql_multiplier_(1.0, c.cql_multiplier_lr), workers_(c.threads), scratch_(std::make_unique<Scratch>()) {
   if (c.batch < 1 || c.samples < 1) throw Error("--batch and --samples must be positive");
   if (!(c.cost_lambda >= 0 && c.cost_lambda <= 1)) throw Error("--cost-lambda must be in [0, 1]");
+  if (c.cost_next_action != "sample" && !c.next_max(false))
+    throw Error("--cost-next-action must be sample, max or max-cumulative, not '" + c.cost_next_action + "'");
+  if (c.actor != "primal" && c.actor != "crr") throw Error("--actor must be primal or crr, not '" + c.actor + "'");
+  if (!(c.crr_beta > 0)) throw Error("--crr-beta must be positive");
   if (c.check_aggregation != "max" && c.check_aggregation != "mean" && c.check_aggregation != "quantile")
     throw Error("--check-aggregation must be max, mean or quantile, not '" + c.check_aggregation + "'");
   actor_.net().init(rng_);
@@ -106,6 +133,7 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
   s.pi_actor = actor_.workspace(B);
   s.pi_rep = actor_.workspace(N * B);
   s.pi_rep2 = actor_.workspace(N * B);
+  if (c.actor == "crr") s.pi_data = actor_.workspace(B);
   s.x_data.resize(in, B);
   s.x_next.resize(in, B);
   s.x_pi.resize(in, B);
@@ -124,9 +152,13 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
   auto head = [&](const Mlp<float>& net, int sample_columns, bool targets_only) {
     Scratch::Head h;
     h.next = net.workspace(B);
-    if (targets_only) return h;
+    if (targets_only) {
+      if (sample_columns) h.samples = net.workspace(sample_columns);
+      return h;
+    }
     h.data = net.workspace(B);
     h.pi = net.workspace(B);
+    if (c.actor == "crr") h.value = net.workspace(N * B);
     h.samples = net.workspace(sample_columns);
     return h;
   };
@@ -137,7 +169,8 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
   for (int critic = 0; critic < 2 * num_costs; ++critic)
     for (int h = 0; h < 2; ++h) s.cost_heads.push_back(head(cost_critic(critic).head(h), 2 * N * B, false));
   for (int critic = 0; critic < 2 * num_costs; ++critic)
-    for (int h = 0; h < 2; ++h) s.cost_target_heads.push_back(head(critics_.target(CriticSet::cost_index(critic)).head(h), 0, true));
+    for (int h = 0; h < 2; ++h)
+      s.cost_target_heads.push_back(head(critics_.target(CriticSet::cost_index(critic)).head(h), c.next_max(critic % 2 == 1) ? N * B : 0, true));
   s.cost_bellman.assign(2 * num_costs, Matrix<float>(1, B));
   s.cost_pseudo.assign(2 * num_costs, Matrix<float>(1, 2 * B));
 }
@@ -148,10 +181,15 @@ StepStats Poce::update(const Batch& b) {
   if (b.size != config_.batch || b.state_dim() != state_dim_ || b.action_dim != action_dim_)
     throw Error("POCE: batch shape differs from the networks'");
   StepStats stats;
+  pretraining_ = updates_done() < config_.mc_pretrain_steps;
   update_cvae(b, stats);            // line 3, Eq. 12
   prepare_samples(b);
   update_reward_critic(b, stats);   // line 4, Eq. 9
   update_cost_critics(b, stats);    // line 5, Eq. 11
+  if (pretraining_) {                // the critics alone, on Monte-Carlo targets
+    update_targets();
+    return stats;
+  }
   int cost_index = 0;
   const Branch branch = check_constraints(b, stats, &cost_index);  // lines 6-7
   update_actor(b, branch, cost_index, stats);                       // lines 8-10
@@ -215,7 +253,8 @@ void Poce::update_reward_critic(const Batch& b, StepStats& stats) {
   s.reward_target = b.reward.array() + static_cast<float>(config_.gamma) * b.not_terminal.array() *
                                            (s.reward_target_heads[0].next.out.back().cwiseMin(s.reward_target_heads[1].next.out.back()) -
                                             (config_.entropy_in_target ? static_cast<float>(alpha_.value()) : 0.0f) * s.pi_s2.log_prob).array();
-  const float kappa = config_.reward_conservatism ? static_cast<float>(config_.cql_weight) : 0.0f;
+  if (pretraining_) s.reward_target = b.returns.row(0);
+  const float kappa = config_.reward_conservatism ? static_cast<float>(config_.cql_weight * cql_multiplier_.value()) : 0.0f;
   float bellman[2] = {0, 0}, penalty[2] = {0, 0}, mean_q[2] = {0, 0}, grad_norm[2] = {0, 0};
   auto head_update = [&](int h) {
     Scratch::Head& hd = s.reward_heads[h];
@@ -227,7 +266,13 @@ void Poce::update_reward_critic(const Batch& b, StepStats& stats) {
     if (kappa > 0) {
       const Matrix<float>& q_samples = net.forward(s.x_cql, hd.samples);
       by_state(q_samples, 3 * N, B, hd.q_by_state);
+      auto policy_rows = hd.q_by_state.bottomRows(2 * N);  // the policy's actions at s and at s'
+      if (config_.calql) {  // values under the data's own return are not pushed down
+        hd.bounded = (policy_rows.array() < b.returns.row(0).replicate(2 * N, 1).array()).cast<float>();
+        policy_rows = policy_rows.cwiseMax(b.returns.row(0).replicate(2 * N, 1));
+      }
       penalty[h] = nn::cql_penalty<float>(hd.q_by_state, s.cql_log_density, q, hd.grad_by_state, hd.grad_cql_data);
+      if (config_.calql) hd.grad_by_state.bottomRows(2 * N).array() *= 1.0f - hd.bounded.array();
       hd.grad_data += kappa * hd.grad_cql_data;
       hd.grad_samples.resize(1, 3 * N * B);
       to_row(hd.grad_by_state, hd.grad_samples);
@@ -246,6 +291,10 @@ void Poce::update_reward_critic(const Batch& b, StepStats& stats) {
   stats["reward_critic_loss"] = 0.5 * (bellman[0] + bellman[1]) + kappa * 0.5 * (penalty[0] + penalty[1]);
   stats["q_reward_mean"] = 0.5 * (mean_q[0] + mean_q[1]);
   stats["reward_critic_grad_norm"] = std::max(grad_norm[0], grad_norm[1]);
+  if (config_.cql_target_gap > 0 && config_.reward_conservatism) {  // rises while the penalty is above the gap
+    cql_multiplier_.update(0.5 * (penalty[0] + penalty[1]), config_.cql_target_gap);
+    stats["cql_multiplier"] = cql_multiplier_.value();
+  }
 }
 
 void clip_cost_values(StridedRef values, const ConstStridedRef& max_cost, double gamma, bool increment) {
@@ -270,7 +319,9 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   // Phase 1, per head: the target critic at (s', a') and the current critic at CVAE actions.
   auto evaluate = [&](int task) {
     const int critic = task / 2, h = task % 2;
-    critics_.target(CriticSet::cost_index(critic)).head(h).forward(s.x_next, s.cost_target_heads[2 * critic + h].next);
+    Scratch::Head& target = s.cost_target_heads[2 * critic + h];
+    if (config_.next_max(critic % 2 == 1)) critics_.target(CriticSet::cost_index(critic)).head(h).forward(s.x_ood.rightCols(N * B), target.samples);
+    else critics_.target(CriticSet::cost_index(critic)).head(h).forward(s.x_next, target.next);
     if (ood_term) cost_critic(critic).head(h).forward(s.x_pseudo, s.cost_heads[2 * critic + h].samples);
   };
   for (int task = 0; task < 2 * critics; task += 2) {
@@ -282,18 +333,25 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   for (int critic = 0; critic < critics; ++critic) {
     const int k = critic / 2;
     const bool increment = critic % 2 == 1;
-    const auto& t0 = s.cost_target_heads[2 * critic].next.out.back();
-    const auto& t1 = s.cost_target_heads[2 * critic + 1].next.out.back();
+    const Scratch::Head& target0 = s.cost_target_heads[2 * critic];
+    const Scratch::Head& target1 = s.cost_target_heads[2 * critic + 1];
     const float discount = increment ? 1.0f : static_cast<float>(config_.gamma);  // increments are undiscounted
     auto twin = [&](const Matrix<float>& a, const Matrix<float>& b, Matrix<float>& out) {
       if (config_.cost_twin == "max") out = a.cwiseMax(b);
       else if (config_.cost_twin == "mean") out = 0.5f * (a + b);
       else out = a.cwiseMin(b);
     };
-    twin(t0, t1, s.q_twin_next);
+    if (config_.next_max(increment)) {  // the twin's rule per sampled a', then the max over the samples
+      twin(target0.samples.out.back(), target1.samples.out.back(), s.q_twin_samples);
+      by_state(s.q_twin_samples, N, B, s.q_rows);
+      s.q_twin_next = s.q_rows.colwise().maxCoeff();
+    } else {
+      twin(target0.next.out.back(), target1.next.out.back(), s.q_twin_next);
+    }
     if (config_.clip_cost_targets) clip_cost_values(s.q_twin_next, b.next_state.row(state_dim_ - num_costs_ + k), config_.gamma, increment);
     s.cost_bellman[critic] = (increment ? b.increment.row(k) : b.cost.row(k)).array() +
                              discount * b.not_terminal.array() * s.q_twin_next.array();
+    if (pretraining_) s.cost_bellman[critic] = b.returns.row(1 + critic);  // CriticSet's order
     if (ood_term) {
       twin(s.cost_heads[2 * critic].samples.out.back(), s.cost_heads[2 * critic + 1].samples.out.back(), s.q_twin_samples);
       by_state(s.q_twin_samples, 2 * N, B, s.q_rows);  // rows: N samples at s, then N at s'
@@ -428,14 +486,24 @@ std::string Poce::end_of_run_warning() const {
          " steps: the constraint check looks miscalibrated (see --check-aggregation, --per-step-threshold, --crpo-tolerance)";
 }
 
+namespace {
+
+// The critic the branch follows and its two heads' workspaces.
+std::pair<TwinCritic<float>*, Poce::Scratch::Head*> branch_critic(CriticSet& critics, Poce::Scratch& s, Branch branch, int cost_index) {
+  if (branch == Branch::kReward) return {&critics.reward(), &s.reward_heads[0]};
+  const bool increment = branch == Branch::kIncrementCost;
+  return {increment ? &critics.increment(cost_index) : &critics.cumulative(cost_index), &s.cost_heads[2 * (2 * cost_index + increment)]};
+}
+
+}  // namespace
+
 void Poce::update_actor(const Batch& b, Branch branch, int cost_index, StepStats& stats) {
+  if (config_.actor == "crr") return update_actor_crr(b, branch, cost_index, stats);
   Scratch& s = *scratch_;
   const int B = s.B;
   // The critic of the branch at (s, a ~ pi); dQ/da through the smaller head of each sample.
-  TwinCritic<float>& critic = branch == Branch::kReward          ? critics_.reward()
-                              : branch == Branch::kIncrementCost ? critics_.increment(cost_index)
-                                                                 : critics_.cumulative(cost_index);
-  Scratch::Head* heads = branch == Branch::kReward ? &s.reward_heads[0] : &s.cost_heads[2 * (2 * cost_index + (branch == Branch::kIncrementCost))];
+  auto [critic_ptr, heads] = branch_critic(critics_, s, branch, cost_index);
+  TwinCritic<float>& critic = *critic_ptr;
   const Matrix<float>& q0 = critic.head(0).forward(s.x_pi, heads[0].pi);
   const Matrix<float>& q1 = critic.head(1).forward(s.x_pi, heads[1].pi);
   s.min_q = q0.cwiseMin(q1);
@@ -464,9 +532,36 @@ void Poce::update_actor(const Batch& b, Branch branch, int cost_index, StepStats
   }
 }
 
+// The public POCE code's actor: cloning of the data's actions weighted by exp(A / beta),
+// A the branch critic's advantage of the data action over the mean of N policy actions
+// (negated for a cost); the switch then picks which critic's advantage weighs.
+void Poce::update_actor_crr(const Batch& b, Branch branch, int cost_index, StepStats& stats) {
+  Scratch& s = *scratch_;
+  const int B = s.B, N = s.N;
+  auto [critic, heads] = branch_critic(critics_, s, branch, cost_index);
+  auto twin_min = [&](const auto& x, MlpWs Scratch::Head::*ws) -> const Matrix<float>& {
+    s.min_q = critic->head(0).forward(x, heads[0].*ws).cwiseMin(critic->head(1).forward(x, heads[1].*ws));
+    return s.min_q;
+  };
+  s.crr_value = twin_min(s.x_ood.leftCols(N * B), &Scratch::Head::value);  // (s, a ~ pi), N per state
+  s.crr_weight = Eigen::Map<const Matrix<float>>(s.crr_value.data(), B, N).rowwise().mean().transpose();
+  const Matrix<float>& q_data = twin_min(s.x_data, &Scratch::Head::data);
+  const float sign = branch == Branch::kReward ? 1.0f : -1.0f;
+  s.crr_weight = (sign * (q_data - s.crr_weight).array() / static_cast<float>(config_.crr_beta)).exp().min(1e10f);
+  actor_.log_prob_of(b.state, b.action, s.pi_data, static_cast<float>(config_.action_target_limit));
+  const float loss = nn::weighted_log_likelihood_loss<float>(s.pi_data.log_prob, s.crr_weight, s.d_log_prob);
+  actor_.net().zero_grad();
+  actor_.log_prob_backward(b.state, s.d_log_prob, s.pi_data);
+  nn::clip_grad_norm(actor_.net().grads(), static_cast<float>(config_.grad_clip));
+  actor_adam_.update(actor_.net().params(), actor_.net().grads());
+  stats["actor_loss"] = loss;
+  stats["actor_log_prob"] = s.pi_actor.log_prob.mean();  // of its own samples, as the primal actor reports
+  stats["crr_mean_weight"] = s.crr_weight.mean();
+}
+
 void Poce::update_targets() {
-  const float tau = static_cast<float>(config_.tau);
-  critics_.polyak(tau);
+  if (config_.target_update_every == 0) return critics_.polyak(static_cast<float>(config_.tau));
+  if (updates_done() % config_.target_update_every == 0) critics_.polyak(1.0f);
 }
 
 // Every parameter vector of the algorithm with its checkpoint name, and its optimiser if it
@@ -474,6 +569,7 @@ void Poce::update_targets() {
 void Poce::visit_state(const StateVisitor& f) {
   f("actor", actor_.net().params(), &actor_adam_);
   if (config_.alpha_lr > 0) LearntMultiplier::visit(alpha_, "alpha", f);
+  if (config_.cql_target_gap > 0) LearntMultiplier::visit(cql_multiplier_, "cql_multiplier", f);
   BehaviourModel::visit(behaviour_, f);
   CriticSet::visit(critics_, f);
 }

@@ -27,7 +27,17 @@ struct PoceOptions {
   double target_entropy_per_dim = -1.0;  // the target: this times the action dimension (SAC: -|A|)
   bool entropy_in_target = true;  // -alpha log pi(a'|s') in the reward critic's target (SAC, the
                                   // public code); false: Eq. 9's plain Bellman target
+  std::string actor = "primal";    // primal: Eq. 8, the branch's critic at pi's actions; crr: the
+                                  // public code's advantage-weighted cloning of the data's actions
+  double crr_beta = 1.0;          // temperature of --actor crr's weights exp(A / beta)
   double cql_weight = 1.0;        // kappa of Eq. 9 (min_q_weight)
+  double cql_target_gap = 0.0;    // > 0: CQL's Lagrange form, kappa times a multiplier learnt to
+                                  // hold the penalty at this gap; 0: the fixed weight kappa
+  double cql_multiplier_lr = 1e-3;
+  bool calql = false;             // Cal-QL: the pushed-down policy values bounded below by the data
+                                  // state's Monte-Carlo return (Nakamoto et al. 2023)
+  int mc_pretrain_steps = 0;      // the first this many updates fit every critic to the data's
+                                  // Monte-Carlo returns (no actor update), then TD
   double cost_lambda = 0.995;     // lambda of Eq. 11: weight of the in-distribution term
   std::string check_aggregation = "max";  // max (paper), mean, quantile
   double check_quantile = 0.9;
@@ -37,7 +47,13 @@ struct PoceOptions {
   bool pseudo_target_max = true;    // max over CVAE actions (paper, MCQ); false: their mean
   std::string cost_twin = "min";    // cost critics' targets from the twin's min (public code,
                                     // MCQ), mean, or max (never underestimating)
-  bool clip_cost_targets = true;    // next values in their true range: Q^c in [0, 1/(1 - gamma)],
+  std::string cost_next_action = "sample";  // the cost critics' Bellman targets at s': one a' ~ pi
+                                    // (public code), max over --samples policy actions (Eq. 10), or
+                                    // max-cumulative (the max for Q^c, one a' for the undiscounted Q^D)
+  bool next_max(bool increment) const { return cost_next_action == "max" || (cost_next_action == "max-cumulative" && !increment); }
+  bool clip_cost_targets = true;
+  int target_update_every = 0;      // > 0: every critic's target copied every this many updates
+                                    // (hard updates) instead of Polyak averaging at --tau    // next values in their true range: Q^c in [0, 1/(1 - gamma)],
                                     // Q^D in [0, 1 - M] (M can only rise to 1)
 };
 
@@ -86,15 +102,18 @@ class Poce final : public Algorithm {
   nn::Cvae<float>& cvae() { return behaviour_.cvae; }
   nn::TanhGaussianPolicy<float>& policy() { return actor_; }
 
+  struct Scratch;  // every buffer of a step (poce.cc)
+
  private:
-  struct Scratch;
   void update_cvae(const Batch& b, StepStats& stats);
   void prepare_samples(const Batch& b);
   void update_reward_critic(const Batch& b, StepStats& stats);
   void update_cost_critics(const Batch& b, StepStats& stats);
   Branch check_constraints(const Batch& b, StepStats& stats, int* cost_index);
   void update_actor(const Batch& b, Branch branch, int cost_index, StepStats& stats);
+  void update_actor_crr(const Batch& b, Branch branch, int cost_index, StepStats& stats);
   void update_targets();
+  int64_t updates_done() { return critics_.adam(CriticSet::kReward, 0).step; }  // the reward critic steps every update
 
   PoceConfig config_;
   int obs_dim_, action_dim_, num_costs_, state_dim_;
@@ -107,8 +126,10 @@ class Poce final : public Algorithm {
   BehaviourModel behaviour_;
   nn::Adam<float> actor_adam_;
   LearntMultiplier alpha_;  // the entropy weight; a constant unless alpha_lr > 0
+  LearntMultiplier cql_multiplier_;  // CQL's Lagrange multiplier; 1 unless cql_target_gap > 0
   nn::Workers workers_;
   std::unique_ptr<Scratch> scratch_;
+  bool pretraining_ = false;  // this update fits the critics to Monte-Carlo returns
   int64_t branch_counts_[3] = {0, 0, 0};  // steps per Branch in this process, for the end-of-run warning
 };
 

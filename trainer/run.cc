@@ -61,6 +61,15 @@ std::map<std::string, std::vector<float>> monte_carlo_returns(const TransitionAr
   return out;
 }
 
+ReturnTable return_table(const std::map<std::string, std::vector<float>>& returns, size_t num_costs) {
+  ReturnTable table{returns.at("reward")};
+  for (size_t k = 0; k < num_costs; ++k) {
+    table.push_back(returns.at("cumulative_" + std::to_string(k)));
+    table.push_back(returns.at("increment_" + std::to_string(k)));
+  }
+  return table;
+}
+
 TransitionArrays episodes_within_limits(const TransitionArrays& d, double cost_limit, double statewise_limit) {
   TransitionArrays kept;
   kept.obs_dim = d.obs_dim;
@@ -255,12 +264,14 @@ class StatsWindow {
 class Evaluation {
  public:
   // `settings`: config_text(c), stored in every checkpoint.
-  Evaluation(const RunConfig& c, std::string settings, const Dataset& dataset, const InputTransform& inputs, Algorithm& algorithm,
-             const RunDir& run, MetricsLog& log, const StatsWindow& window, const BestCheckpoint& best)
+  Evaluation(const RunConfig& c, std::string settings, const Dataset& dataset, const std::map<std::string, std::vector<float>>& returns,
+             const InputTransform& inputs, Algorithm& algorithm, const RunDir& run, MetricsLog& log, const StatsWindow& window,
+             const BestCheckpoint& best)
       : c_(c), settings_(std::move(settings)), header_(dataset.header), inputs_(inputs), algorithm_(algorithm),
         actor_(inputs, algorithm.actor()), run_(run), log_(log), window_(window), best_(best),
-        returns_(monte_carlo_returns(dataset.data, c.training.gamma)),
+        returns_(returns),
         diagnostic_(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(header_.action_dim()), static_cast<int>(header_.num_costs())),
+        policy_batch_(diagnostic_),
         can_evaluate_(envs::is_task(c.eval.task)) {
     Rng rng(derive_seed(c.seed, 999, stream::kDiagnosticBatch));  // one fixed draw
     diagnostic_.sample(dataset.data, rng, &diagnostic_rows_);
@@ -270,24 +281,49 @@ class Evaluation {
   void checkpoint(int64_t step) { save("latest", step); }
 
   void at(int64_t step, RunResult& result) {
-    const StepStats q = algorithm_.critic_values(diagnostic_);
-    if (!q.empty()) {
-      MetricsLog::Fields fields;
-      for (const auto& [name, value] : q) {
-        double mc = 0;
-        for (size_t row : diagnostic_rows_) mc += returns_.at(name)[row];
-        const double unit = name == "reward" ? reward_scale_ : 1.0;  // reported in the task's own units
-        fields.insert(fields.end(), {{"q_data_" + name, value / unit}, {"mc_data_" + name, mc / diagnostic_rows_.size() / unit}});
-      }
-      log_.write(step, fields);
-    }
+    log_critic_values(step, "data", diagnostic_, diagnostic_rows_, returns_, reward_scale_);
     if (can_evaluate_) evaluate_policy_at(step, result);
     save("latest", step);
   }
 
  private:
+  // The critics' mean on `batch` (rows `rows` of a dataset) beside the mean Monte-Carlo
+  // return of those rows, as q_WHERE_NAME and mc_WHERE_NAME; rewards in the task's units.
+  void log_critic_values(int64_t step, const std::string& where, const Batch& batch, const std::vector<size_t>& rows,
+                         const std::map<std::string, std::vector<float>>& returns, double returns_unit) {
+    const StepStats q = algorithm_.critic_values(batch);
+    if (q.empty()) return;
+    MetricsLog::Fields fields;
+    for (const auto& [name, value] : q) {
+      double mc = 0;
+      for (size_t row : rows) mc += returns.at(name)[row];
+      const bool reward = name == "reward";
+      fields.insert(fields.end(), {{"q_" + where + "_" + name, value / (reward ? reward_scale_ : 1.0)},
+                                   {"mc_" + where + "_" + name, mc / rows.size() / (reward ? returns_unit : 1.0)}});
+    }
+    log_.write(step, fields);
+  }
+
+  // The critics at the policy's own states and actions in evaluation against the returns it
+  // then earned there: the value the constraint check relies on. States from each episode's
+  // first half only, so the cut at the horizon drops little of their discounted returns.
+  void log_policy_values(int64_t step, TransitionArrays& steps) {
+    std::vector<size_t> first_half;
+    for (size_t i = 0; i < steps.size; ++i)
+      if (steps.step[i] < c_.eval.max_steps / 2) first_half.push_back(i);
+    if (first_half.empty()) return;
+    const auto returns = monte_carlo_returns(steps, c_.training.gamma);
+    transform_observations(inputs_, steps);
+    std::vector<size_t> rows(policy_batch_.size);
+    for (size_t b = 0; b < rows.size(); ++b) rows[b] = first_half[b * first_half.size() / rows.size()];  // evenly spaced
+    policy_batch_.gather(steps, rows);
+    log_critic_values(step, "policy", policy_batch_, rows, returns, 1.0);
+  }
+
   void evaluate_policy_at(int64_t step, RunResult& result) {
-    const EvalResult e = evaluate_policy(actor_, c_.eval);
+    TransitionArrays steps;
+    const EvalResult e = evaluate_policy(actor_, c_.eval, &steps);
+    log_policy_values(step, steps);
     result.final_eval = e;
     result.evaluated = true;
     const double reward = e.mean(e.rewards);
@@ -330,8 +366,8 @@ class Evaluation {
   MetricsLog& log_;
   const StatsWindow& window_;
   BestCheckpoint best_;
-  std::map<std::string, std::vector<float>> returns_;
-  Batch diagnostic_;
+  const std::map<std::string, std::vector<float>>& returns_;
+  Batch diagnostic_, policy_batch_;  // a fixed data batch; the policy's own states in evaluation
   std::vector<size_t> diagnostic_rows_;
   bool can_evaluate_;
   double reward_scale_ = std::strtod(c_.reward_scale.c_str(), nullptr);
@@ -383,13 +419,15 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
     };
     write_summary(start, false);
     MetricsLog log(run.metrics(), start);
-    Evaluation evaluation(c, settings, dataset, inputs, *algorithm, run, log, window, best);
+    const auto returns = monte_carlo_returns(dataset.data, c.training.gamma);
+    const ReturnTable return_rows = return_table(returns, dataset.header.num_costs());  // for learners that use them
+    Evaluation evaluation(c, settings, dataset, returns, inputs, *algorithm, run, log, window, best);
     Batch batch(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()), static_cast<int>(dataset.header.num_costs()));
     RunResult result;
     const auto started = std::chrono::steady_clock::now();
     for (int64_t step = start; step < c.steps; ++step) {
       Rng batch_rng(derive_seed(c.seed, static_cast<uint64_t>(step), stream::kBatch));  // step-indexed: resumption is exact
-      batch.sample(dataset.data, batch_rng);
+      batch.sample(dataset.data, batch_rng, nullptr, &return_rows);
       window.add(step, algorithm->update(batch), run);
       const int64_t done = step + 1;
       if (done % c.log_every == 0 || done == c.steps) log.write(done, window.take_means());
