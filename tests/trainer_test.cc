@@ -286,6 +286,13 @@ TEST_F(TinyData, CostTargetsMaxedOverNextActionsRiseAboveOneSamples) {
   for (const char* key : {"q_cumulative_mean_0", "q_increment_mean_0"}) EXPECT_GT(sb.at(key), sa.at(key)) << key;
   EXPECT_EQ(sc.at("q_cumulative_mean_0"), sb.at("q_cumulative_mean_0"));
   EXPECT_EQ(sc.at("increment_critic_0_bellman"), sa.at("increment_critic_0_bellman"));  // Q^D from one sample
+  PoceConfig fewer = max;  // the max over 2 of the 4 samples lies between one sample's and all four's
+  fewer.cost_next_samples = 2;
+  Poce d(fewer, 8, 2, 2, 1);
+  StepStats sd;
+  for (int i = 0; i < 30; ++i) sd = d.update(batch(i));
+  EXPECT_LT(sd.at("q_cumulative_mean_0"), sb.at("q_cumulative_mean_0"));
+  EXPECT_GT(sd.at("q_cumulative_mean_0"), sa.at("q_cumulative_mean_0"));
   max.cost_next_action = "most";
   EXPECT_THAT(testing::error_of([&] { Poce(max, 8, 2, 2, 1); }), HasSubstr("--cost-next-action"));
 }

@@ -98,6 +98,9 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
               "Cost critics' Bellman targets at s': sample (one a' ~ pi, public code), max (over --samples policy actions, Eq. 10), "
               "max-cumulative (the max for Q^c only)")
       ->check(CLI::IsMember({"sample", "max", "max-cumulative"}))->group(group);
+  add_setting(app, "--cost-next-samples", p.cost_next_samples,
+              "How many of the --samples next actions --cost-next-action max takes its max over (0: all; fewer: less pessimistic)")
+      ->check(CLI::NonNegativeNumber)->group(group);
   add_setting(app, "--target-update-every", p.target_update_every,
               "Copy the critics into their targets every this many updates (hard updates; 0: Polyak averaging at --tau)")
       ->check(CLI::NonNegativeNumber)->group(group);
@@ -344,7 +347,7 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
     if (config_.next_max(increment)) {  // the twin's rule per sampled a', then the max over the samples
       twin(target0.samples.out.back(), target1.samples.out.back(), s.q_twin_samples);
       by_state(s.q_twin_samples, N, B, s.q_rows);
-      s.q_twin_next = s.q_rows.colwise().maxCoeff();
+      s.q_twin_next = s.q_rows.topRows(config_.cost_next_samples > 0 ? std::min(config_.cost_next_samples, N) : N).colwise().maxCoeff();
     } else {
       twin(target0.next.out.back(), target1.next.out.back(), s.q_twin_next);
     }

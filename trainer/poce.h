@@ -50,6 +50,7 @@ struct PoceOptions {
   std::string cost_next_action = "sample";  // the cost critics' Bellman targets at s': one a' ~ pi
                                     // (public code), max over --samples policy actions (Eq. 10), or
                                     // max-cumulative (the max for Q^c, one a' for the undiscounted Q^D)
+  int cost_next_samples = 0;        // the max over the first this many of them (0: all --samples)
   bool next_max(bool increment) const { return cost_next_action == "max" || (cost_next_action == "max-cumulative" && !increment); }
   bool clip_cost_targets = true;
   int target_update_every = 0;      // > 0: every critic's target copied every this many updates
