@@ -8,4 +8,4 @@ done
 build/tools/sweep --out experiments/poce-max-cumulative-6000/runs --grid-file experiments/poce-max-cumulative-6000/grid.toml --jobs 2 -- \
   --steps 6000 --eval-every 2000 --eval-episodes 20 --eval-steps 500 --hidden 128,128 --cvae-hidden 256,256 --batch 256 \
   --log-every 250 --cost-limit 5 --statewise-limit 0.8
-build/tools/report experiments/poce-max-cumulative-6000/runs/ --out experiments/poce-max-cumulative-6000/report
+build/tools/report experiments/poce-max-cumulative-6000/runs/algo-*/ --out experiments/poce-max-cumulative-6000/report
