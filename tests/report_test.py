@@ -101,6 +101,19 @@ class ReportTest(unittest.TestCase):
         self.assertIn("| normalised cost | 0.40 +- 0.00 * |", table)    # 2 / c_bar 5
         self.assertTrue(os.path.exists(os.path.join(self.out, "ablation-D1.svg")))
 
+    def test_a_setting_missing_from_an_older_config_reads_as_its_default(self):
+        report._DEFAULTS["poce"] = {"cql_weight": "1"}  # what `train --print-config` would say
+        try:
+            runs = [make_run(self.root, "old", "poce", 0, [(5, 3)], phi=0.8),  # written before --cql-weight existed
+                    make_run(self.root, "new", "poce", 1, [(7, 3)], phi=0.8, extra={"cql_weight": 1}),
+                    make_run(self.root, "strong", "poce", 0, [(2, 3)], phi=0.8, extra={"cql_weight": 5})]
+            table = self.report(runs)
+        finally:
+            del report._DEFAULTS["poce"]
+        self.assertIn("| poce (cql_weight=1) | episode reward | **6.00 +- 1.00 *** |", table)  # one method over both seeds
+        self.assertIn("| poce (cql_weight=5) |", table)
+        self.assertNotIn("None", table)
+
     def test_table_2_and_the_phi_dbar_grid(self):
         runs = []
         for phi in (0.8, 0.6):

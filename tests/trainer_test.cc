@@ -428,8 +428,8 @@ TEST_F(TinyData, ResumingContinuesBitIdentically) {
   EXPECT_THAT(testing::error_of([&] { run_training(c); }), HasSubstr("--resume"));
 }
 
-// --reward-scale multiplies what the critics learn from; config.txt records the number "auto"
-// resolved to, and the diagnostics stay in the task's units.
+// --reward-scale multiplies what the critics learn from; config.txt keeps the setting, run.json
+// the number "auto" resolved to, and the diagnostics stay in the task's units.
 TEST_F(TinyData, RewardScaleIsResolvedRecordedAndUndoneInTheDiagnostics) {
   auto mc_reward = [&](const std::string& scale) {
     RunConfig c;
@@ -444,13 +444,17 @@ TEST_F(TinyData, RewardScaleIsResolvedRecordedAndUndoneInTheDiagnostics) {
     std::string line, mc;
     while (std::getline(in, line))
       if (const size_t at = line.find("\"mc_data_reward\": "); at != std::string::npos) mc = line.substr(at, line.find(',', at) - at);
-    return std::make_pair(saved.reward_scale, mc);
+    EXPECT_EQ(saved.reward_scale, scale);
+    const std::string summary = testing::read_bytes(c.out + "/run.json"), key = "\"reward_scale\": ";
+    const size_t at = summary.find(key);
+    EXPECT_NE(at, std::string::npos) << summary;
+    return std::make_pair(at == std::string::npos ? std::string("0") : summary.substr(at + key.size(), summary.find(',', at) - at - key.size()), mc);
   };
   const auto [one, mc_one] = mc_reward("1");
   const auto [two, mc_two] = mc_reward("2");
   const auto [automatic, mc_auto] = mc_reward("auto");
-  EXPECT_EQ(one, "1");
-  EXPECT_EQ(two, "2");
+  EXPECT_EQ(std::stod(one), 1.0);
+  EXPECT_EQ(std::stod(two), 2.0);
   double sum = 0, sum_sq = 0;
   for (float r : data_.data.reward) {
     sum += r;
@@ -998,6 +1002,16 @@ TEST(Settings, AMisspeltOrImpossibleEntryNamesTheFileAndTheSetting) {
   } catch (const Error& e) {
     EXPECT_THAT(e.what(), HasSubstr("statewise-limit"));
   }
+}
+
+// `train --print-config` prints the settings its flags give, in config.txt's form, and runs nothing.
+TEST(Train, PrintConfigShowsTheSettingsTheFlagsGive) {
+  const auto out = testing::run_command(std::string(POCE_TRAIN_BINARY) + " --algo bc --cql-weight 3 --print-config");
+  ASSERT_EQ(out.exit_code, 0) << out.text;
+  const RunConfig c = config_from_text(out.text, "--print-config");
+  EXPECT_EQ(c.algo, "bc");
+  EXPECT_EQ(c.algorithm_settings.of<PoceOptions>().cql_weight, 3.0);
+  EXPECT_EQ(c.reward_scale, "1");
 }
 
 // `train --out RUN --resume` alone continues with the run's own settings, and `--config`

@@ -51,6 +51,25 @@ def read_config(path):
     return {k.replace("-", "_"): (str(v).lower() if isinstance(v, bool) else str(v)) for k, v in raw.items()}
 
 
+_DEFAULTS = {}
+
+
+def train_defaults(algo):
+    """`train --algo ALGO --print-config` as {setting: text}: what a run whose config.txt was
+    written before a setting existed ran with (a new flag's default keeps the old behaviour).
+    Empty when no train binary answers."""
+    if algo not in _DEFAULTS:
+        here = os.path.dirname(os.path.abspath(__file__))
+        train = next((c for c in (os.path.join(here, "..", "trainer", "train"), os.path.join(here, "..", "build", "trainer", "train"))
+                      if os.access(c, os.X_OK)), "train")
+        try:
+            text = subprocess.run([train, "--algo", algo, "--print-config"], capture_output=True, text=True, timeout=60, check=True).stdout
+            _DEFAULTS[algo] = {k.replace("-", "_"): (str(v).lower() if isinstance(v, bool) else str(v)) for k, v in tomllib.loads(text).items()}
+        except (OSError, subprocess.SubprocessError, tomllib.TOMLDecodeError):
+            _DEFAULTS[algo] = {}
+    return _DEFAULTS[algo]
+
+
 def read_run(path):
     """A run as a dict, or a string saying why it cannot be reported."""
     try:
@@ -77,6 +96,7 @@ def read_run(path):
         match = re.search(r"phi([0-9.]+)", dataset)
         phi = float(match.group(1).rstrip(".")) if match else None
     task = facts.get("task") or config.get("task") or dataset
+    config = {**train_defaults(config.get("algo", "?")), **config}
     return {"path": path, "config": config, "summary": summary, "algo": config.get("algo", "?"), "dataset": dataset, "task": task,
             "phi": phi, "seed": config.get("seed", "?"), "cost_limit": float(config.get("cost_limit", "nan")),
             "dbar": float(config.get("statewise_limit", "nan")), "evals": evals}

@@ -145,7 +145,7 @@ void summarise_dataset(const Dataset& dataset, const EvalConfig& eval, RunSummar
   summary.cost_mean = EvalResult::mean(costs);
 }
 
-// Rewards times --reward-scale, resolved from "auto" to 1 / their per-step std.
+// Rewards times --reward-scale, "auto" resolved to 1 / their per-step std (c.reward_scale_value).
 void scale_rewards(RunConfig& c, TransitionArrays& data) {
   double scale = 1.0;
   if (c.reward_scale == "auto") {
@@ -159,7 +159,7 @@ void scale_rewards(RunConfig& c, TransitionArrays& data) {
   } else {
     scale = std::strtod(c.reward_scale.c_str(), nullptr);
   }
-  c.reward_scale = setting_text(scale);
+  c.reward_scale_value = scale;
   if (scale != 1.0)
     for (float& r : data.reward) r = static_cast<float>(r * scale);
 }
@@ -185,6 +185,7 @@ Dataset load_training_data(RunConfig& c, RunSummary& summary) {
       c.eval.excluded_layouts.insert(derive_seed(dataset.header.dataset_seed(), dataset.data.episode_id[i], stream::kLayout));
   summarise_dataset(dataset, c.eval, summary);
   scale_rewards(c, dataset.data);
+  summary.reward_scale = c.reward_scale_value;
   if (const auto& select = find_algorithm(c.algo).select_data) {
     const size_t all = dataset.data.size;
     dataset.data = select(c, dataset.data);
@@ -370,7 +371,7 @@ class Evaluation {
   Batch diagnostic_, policy_batch_;  // a fixed data batch; the policy's own states in evaluation
   std::vector<size_t> diagnostic_rows_;
   bool can_evaluate_;
-  double reward_scale_ = std::strtod(c_.reward_scale.c_str(), nullptr);
+  double reward_scale_ = c_.reward_scale_value;
 };
 
 }  // namespace

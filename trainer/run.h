@@ -33,9 +33,11 @@ struct RunConfig {
   std::string precision = "auto";
   bool normalize_obs = true;
   // Every algorithm learns from rewards times this ("auto": 1 / the per-step reward's std, so
-  // that CQL's weight and the entropy weight mean the same on every task); resolved to a
-  // number in config.txt; the critics' reported values are in the task's own units.
+  // that CQL's weight and the entropy weight mean the same on every task; config.txt keeps
+  // "auto", so that runs on different data share one label); the critics' reported values
+  // are in the task's own units.
   std::string reward_scale = "1";
+  double reward_scale_value = 1.0;  // the number it resolved to on the run's data (run.json)
   // Observation dimensions the networks never see: "auto" is default_obs_exclude(task),
   // "none" keeps every one; resolved to names in config.txt.
   std::vector<std::string> obs_exclude{"auto"};

@@ -1,5 +1,6 @@
 #include "trainer/run_dir.h"
 
+#include <charconv>
 #include <cstdio>
 
 #include "shared/error.h"
@@ -14,13 +15,20 @@ std::string json_number(double x) {
   return buffer;
 }
 
+// The shortest text that reads back as the same double (a scale the run multiplied by).
+static std::string exact_number(double x) {
+  char buffer[32];
+  *std::to_chars(buffer, buffer + sizeof buffer - 1, x).ptr = '\0';
+  return buffer;
+}
+
 std::string RunSummary::json() const {
   std::string names;
   for (const std::string& n : own_settings) names += (names.empty() ? "\"" : ", \"") + n + "\"";
   auto q = [](const std::string& text) { return "\"" + text + "\""; };  // names and tasks need no escaping
   return "{\"algo\": " + q(algo) + ", \"own_settings\": [" + names + "], \"steps\": " + std::to_string(steps) +
          ", \"steps_goal\": " + std::to_string(steps_goal) + ", \"complete\": " + (complete ? "true" : "false") +
-         ", \"cost_limit\": " + json_number(cost_limit) + ", \"statewise_limit\": " + json_number(statewise_limit) +
+         ", \"cost_limit\": " + json_number(cost_limit) + ", \"statewise_limit\": " + json_number(statewise_limit) + ", \"reward_scale\": " + exact_number(reward_scale) +
          ",\n \"dataset\": {\"task\": " + q(task) + ", \"phi\": " + json_number(phi) + ", \"seed\": " + std::to_string(dataset_seed) +
          ", \"episodes\": " + std::to_string(episodes) + ", \"transitions\": " + std::to_string(transitions) +
          ", \"eval_steps\": " + std::to_string(eval_steps) + ", \"return_min\": " + json_number(return_min) +

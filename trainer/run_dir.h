@@ -38,6 +38,7 @@ struct RunSummary {
   uint64_t dataset_seed = 0, episodes = 0, transitions = 0;
   uint32_t eval_steps = 0;
   double return_min = 0, return_max = 0, return_mean = 0, cost_mean = 0;  // per episode, first eval_steps steps
+  double reward_scale = 1;  // what --reward-scale resolved to
   int64_t steps = 0;      // done
   int64_t steps_goal = 0;  // --steps
   bool complete = false;

@@ -53,7 +53,10 @@ struct TrainApp {
     app.add_option("--out", c.out, "Run directory (default: runs/ALGO-DATASET-seedS)")->configurable(false);
     app.add_flag("--resume", c.resume, "Continue the run in --out from its latest checkpoint, with its config.txt")->configurable(false);
     app.add_flag("--force", c.force, "Replace a run already in --out")->configurable(false);
+    app.add_flag("--print-config", print_config, "Print the settings these flags give, as config.txt holds them, and exit")
+        ->configurable(false);
   }
+  bool print_config = false;
 };
 
 int main(int argc, char** argv) {
@@ -70,6 +73,10 @@ int main(int argc, char** argv) {
     if (const int code = poce::cli::parse(parsed->app, static_cast<int>(pointers.size()), pointers.data()); code >= 0) return code;
   }
   poce::trainer::RunConfig& c = parsed->c;
+  if (parsed->print_config) {
+    std::cout << poce::trainer::config_text(c);
+    return 0;
+  }
   c.statewise_limit_from_data = parsed->app.count("--statewise-limit") == 0;
   bool progress_shown = false;  // a progress line waits for its newline
   try {
