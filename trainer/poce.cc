@@ -547,7 +547,7 @@ void Poce::update_actor_crr(const Batch& b, Branch branch, int cost_index, StepS
     return s.min_q;
   };
   s.crr_value = twin_min(s.x_ood.leftCols(N * B), &Scratch::Head::value);  // (s, a ~ pi), N per state
-  s.crr_weight = Eigen::Map<const Matrix<float>>(s.crr_value.data(), B, N).rowwise().mean().transpose();
+  s.crr_weight = Eigen::Map<const Matrix<float>>(s.crr_value.data(), B, N).rowwise().mean().transpose();  // V(s), then the weights
   const Matrix<float>& q_data = twin_min(s.x_data, &Scratch::Head::data);
   const float sign = branch == Branch::kReward ? 1.0f : -1.0f;
   s.crr_weight = (sign * (q_data - s.crr_weight).array() / static_cast<float>(config_.crr_beta)).exp().min(1e10f);
