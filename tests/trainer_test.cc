@@ -316,7 +316,9 @@ TEST_F(TinyData, HardTargetUpdatesCopyTheCriticsEveryKSteps) {
     const nn::Vector<float>& critic = poce.cumulative_critic(0).head(1).params();
     if (step % 3 == 0) copied = critic;
     EXPECT_LT((target() - copied).cwiseAbs().maxCoeff(), 1e-6f) << step;
-    if (step % 3) EXPECT_GT((target() - critic).cwiseAbs().maxCoeff(), 1e-5f) << step;
+    if (step % 3) {
+      EXPECT_GT((target() - critic).cwiseAbs().maxCoeff(), 1e-5f) << step;
+    }
   }
 }
 
