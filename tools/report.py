@@ -39,16 +39,20 @@ SVG_HEAD = '<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" fon
            '<rect width="100%" height="100%" fill="#ffffff"/>'
 
 
-def read_config(path):
-    """A run's config.txt as {setting: text}: train's settings file (TOML keyed by flag,
+def parse_settings(text):
+    """Settings text as {setting: text}: train's settings file (TOML keyed by flag,
     cost-limit) or the older "key = value" lines; keys with underscores either way."""
-    with open(path) as f:
-        text = f.read()
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError:
         raw = dict(line.split(" = ", 1) for line in text.splitlines() if " = " in line)
     return {k.replace("-", "_"): (str(v).lower() if isinstance(v, bool) else str(v)) for k, v in raw.items()}
+
+
+def read_config(path):
+    """A run's config.txt as parse_settings gives it."""
+    with open(path) as f:
+        return parse_settings(f.read())
 
 
 _DEFAULTS = {}
@@ -64,8 +68,8 @@ def train_defaults(algo):
                       if os.access(c, os.X_OK)), "train")
         try:
             text = subprocess.run([train, "--algo", algo, "--print-config"], capture_output=True, text=True, timeout=60, check=True).stdout
-            _DEFAULTS[algo] = {k.replace("-", "_"): (str(v).lower() if isinstance(v, bool) else str(v)) for k, v in tomllib.loads(text).items()}
-        except (OSError, subprocess.SubprocessError, tomllib.TOMLDecodeError):
+            _DEFAULTS[algo] = parse_settings(text)
+        except (OSError, subprocess.SubprocessError):
             _DEFAULTS[algo] = {}
     return _DEFAULTS[algo]
 

@@ -1,6 +1,7 @@
 #pragma once
 // Minibatches of augmented transitions (s_hat = [obs; M]) drawn from a loaded dataset into
 // preallocated feature-major matrices.
+#include <span>
 #include <vector>
 
 #include "shared/rng.h"
@@ -12,8 +13,8 @@ namespace poce::trainer {
 using nn::Matrix;
 
 // Per critic (reward, then per cost its discounted sum and its increments), per dataset row:
-// the Monte-Carlo return from that row to its episode's end.
-using ReturnTable = std::vector<std::vector<float>>;
+// the Monte-Carlo return from that row to its episode's end (views of arrays held elsewhere).
+using ReturnTable = std::vector<std::span<const float>>;
 
 struct Batch {
   int size = 0, obs_dim = 0, action_dim = 0, num_costs = 0;

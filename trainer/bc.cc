@@ -55,9 +55,7 @@ StepStats BehaviourCloning::update(const Batch& b) {
     loss = nn::mse_loss<float>(ws_.action, b.action, grad_);
     actor_.mean_action_backward(b.state, grad_, ws_);
   } else {
-    actor_.log_prob_of(b.state, b.action, ws_, target_limit_);
-    loss = nn::weighted_log_likelihood_loss<float>(ws_.log_prob, weight_, grad_);
-    actor_.log_prob_backward(b.state, grad_, ws_);
+    loss = actor_.cloning_backward(b.state, b.action, weight_, ws_, grad_, target_limit_);
   }
   adam_.update(actor_.net().params(), actor_.net().grads());
   return {{"bc_loss", loss}};

@@ -95,10 +95,8 @@ StepStats Ccrr::update(const Batch& b) {
   }
   s.weight = (s.weight.array() / static_cast<float>(config_.beta)).exp().min(1e10f);
   // Advantage-weighted behaviour cloning.
-  actor_.log_prob_of(b.state, b.action, s.bc, static_cast<float>(shared_.action_target_limit));
-  const float loss = nn::weighted_log_likelihood_loss<float>(s.bc.log_prob, s.weight, s.bc_grad);
   actor_.net().zero_grad();
-  actor_.log_prob_backward(b.state, s.bc_grad, s.bc);
+  const float loss = actor_.cloning_backward(b.state, b.action, s.weight, s.bc, s.bc_grad, static_cast<float>(shared_.action_target_limit));
   nn::clip_grad_norm(actor_.net().grads(), static_cast<float>(shared_.grad_clip));
   actor_adam_.update(actor_.net().params(), actor_.net().grads());
   stats["actor_loss"] = loss;

@@ -551,10 +551,9 @@ void Poce::update_actor_crr(const Batch& b, Branch branch, int cost_index, StepS
   const Matrix<float>& q_data = twin_min(s.x_data, &Scratch::Head::data);
   const float sign = branch == Branch::kReward ? 1.0f : -1.0f;
   s.crr_weight = (sign * (q_data - s.crr_weight).array() / static_cast<float>(config_.crr_beta)).exp().min(1e10f);
-  actor_.log_prob_of(b.state, b.action, s.pi_data, static_cast<float>(config_.action_target_limit));
-  const float loss = nn::weighted_log_likelihood_loss<float>(s.pi_data.log_prob, s.crr_weight, s.d_log_prob);
   actor_.net().zero_grad();
-  actor_.log_prob_backward(b.state, s.d_log_prob, s.pi_data);
+  const float loss =
+      actor_.cloning_backward(b.state, b.action, s.crr_weight, s.pi_data, s.d_log_prob, static_cast<float>(config_.action_target_limit));
   nn::clip_grad_norm(actor_.net().grads(), static_cast<float>(config_.grad_clip));
   actor_adam_.update(actor_.net().params(), actor_.net().grads());
   stats["actor_loss"] = loss;

@@ -62,10 +62,10 @@ std::map<std::string, std::vector<float>> monte_carlo_returns(const TransitionAr
 }
 
 ReturnTable return_table(const std::map<std::string, std::vector<float>>& returns, size_t num_costs) {
-  ReturnTable table{returns.at("reward")};
+  ReturnTable table{std::span<const float>(returns.at("reward"))};
   for (size_t k = 0; k < num_costs; ++k) {
-    table.push_back(returns.at("cumulative_" + std::to_string(k)));
-    table.push_back(returns.at("increment_" + std::to_string(k)));
+    table.emplace_back(returns.at("cumulative_" + std::to_string(k)));
+    table.emplace_back(returns.at("increment_" + std::to_string(k)));
   }
   return table;
 }

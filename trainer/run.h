@@ -80,7 +80,8 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
 // reward ("reward") and cost ("cumulative_K"), and the undiscounted sum of increments
 // ("increment_K"). Truncated episodes are not bootstrapped, so values near a timeout read low.
 std::map<std::string, std::vector<float>> monte_carlo_returns(const TransitionArrays& data, double gamma);
-// The same returns in the critics' order (reward, then per cost cumulative and increment).
+// The same returns in the critics' order (reward, then per cost cumulative and increment),
+// as views of `returns`, which must outlive the table.
 ReturnTable return_table(const std::map<std::string, std::vector<float>>& returns, size_t num_costs);
 
 // The transitions of the episodes whose cost sums stay within `cost_limit` and whose

@@ -3,6 +3,7 @@
 // a = tanh(mean + std * eps) with eps ~ N(0, 1) drawn by the caller (reparameterisation).
 #include <cmath>
 
+#include "trainer/nn/losses.h"
 #include "trainer/nn/mlp.h"
 
 namespace poce::nn {
@@ -121,6 +122,16 @@ class TanhGaussianPolicy {
       }
     }
     net_.backward(x, ws.dy, ws.net);
+  }
+  // Weighted behaviour cloning of given actions (clipped as log_prob_of does): adds the
+  // gradient of -mean_b weight_b log pi(action_b | x_b) to the network's and returns that
+  // loss; d_log_prob is its scratch row.
+  S cloning_backward(const MatrixRef<S>& x, const MatrixRef<S>& action, const MatrixRef<S>& weight, Workspace& ws,
+                     Matrix<S>& d_log_prob, S target_limit) {
+    log_prob_of(x, action, ws, target_limit);
+    const S loss = weighted_log_likelihood_loss<S>(ws.log_prob, weight, d_log_prob);
+    log_prob_backward(x, d_log_prob, ws);
+    return loss;
   }
 
  private:
