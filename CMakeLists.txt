@@ -17,6 +17,9 @@ if(POCE_NATIVE)
   add_compile_options(-march=native)
 endif()
 
+# The static libraries also go into the Python extension module.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
 option(POCE_FUZZ "Build the libFuzzer target (needs clang)" OFF)
 
 find_package(PkgConfig REQUIRED)
@@ -35,6 +38,7 @@ add_subdirectory(collector)
 add_subdirectory(trainer)
 add_subdirectory(interop)
 add_subdirectory(tools)
+add_subdirectory(python)
 if(BUILD_TESTING)
   add_subdirectory(tests)
 endif()

@@ -11,7 +11,7 @@
 #include "trainer/nn/losses.h"
 #include "trainer/nn/mlp.h"
 #include "trainer/nn/twin_critic.h"
-#include "trainer/nn/workers.h"
+#include "shared/workers.h"
 
 using namespace poce;
 using namespace poce::nn;

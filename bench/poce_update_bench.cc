@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "trainer/nn/matmul.h"
-#include "trainer/nn/workers.h"
+#include "shared/workers.h"
 #include "trainer/poce.h"
 
 using namespace poce;
@@ -79,7 +79,7 @@ int main(int argc, char** argv) {
     std::sort(t.begin(), t.end());
     const double s = t[t.size() / 2], flops = flops_per_update(c, obs + costs, act, costs);
     // The peak: independent 256-sized GEMMs at this precision, one per thread.
-    nn::Workers workers(threads);
+    Workers workers(threads);
     nn::Matrix<float> a = nn::Matrix<float>::Random(256, 256), x1 = nn::Matrix<float>::Random(256, 2560), x2 = x1, y1(256, 2560), y2(256, 2560);
     std::vector<uint16_t> a16(a.size()), x16(x1.size());
     nn::to_bf16(a.data(), a16.data(), a16.size());

@@ -14,7 +14,8 @@ add_library(poce_envs STATIC
   car_robot.cc
   ant_velocity.cc
   scripted.cc
-  render_svg.cc)
+  render_svg.cc
+  vector_env.cc)
 target_include_directories(poce_envs PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(poce_envs PUBLIC PkgConfig::BULLET poce_task_specs poce_shared)
 # Bullet's headers are not warning-clean.

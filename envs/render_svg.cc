@@ -35,10 +35,8 @@ void ScriptedPolicy::act(const Task& task, std::span<const float>, std::span<con
   ++steps_;
 }
 
-EpisodeTrace trace_episode(Task& task, uint64_t seed, uint32_t steps, Policy& policy) {
+EpisodeTrace begin_trace(const Task& task) {
   const TaskSpec& spec = task.spec();
-  EpisodeRunner runner(task);
-  runner.start(seed);
   EpisodeTrace trace;
   trace.task = spec.name;
   trace.control_dt = spec.control_dt;
@@ -50,17 +48,26 @@ EpisodeTrace trace_episode(Task& task, uint64_t seed, uint32_t steps, Policy& po
   trace.extent = param("extent");
   trace.velocity_limit = param("velocity_limit");
   trace.velocity_cap = param("velocity_cap");
-  const bool goal_task = !s.hazards.empty();
-  if (goal_task) trace.goals.push_back(s.goal);
+  if (!s.hazards.empty()) trace.goals.push_back(s.goal);
   trace.positions.push_back({s.x, s.y});
-  runner.play(policy, steps, [&](const Transition& t) {
-    trace.positions.push_back({s.x, s.y});
-    trace.costs.push_back(t.cost[0]);
-    trace.speeds.push_back(s.speed);
-    trace.episode_reward += t.result.reward;
-    trace.episode_cost += t.cost[0];
-    if (goal_task && (s.goal.x != trace.goals.back().x || s.goal.y != trace.goals.back().y)) trace.goals.push_back(s.goal);
-  });
+  return trace;
+}
+
+void trace_step(EpisodeTrace& trace, const Task& task, float cost, double reward) {
+  const PrivilegedState& s = task.privileged();
+  trace.positions.push_back({s.x, s.y});
+  trace.costs.push_back(cost);
+  trace.speeds.push_back(s.speed);
+  trace.episode_reward += reward;
+  trace.episode_cost += cost;
+  if (!trace.goals.empty() && (s.goal.x != trace.goals.back().x || s.goal.y != trace.goals.back().y)) trace.goals.push_back(s.goal);
+}
+
+EpisodeTrace trace_episode(Task& task, uint64_t seed, uint32_t steps, Policy& policy) {
+  EpisodeRunner runner(task);
+  runner.start(seed);
+  EpisodeTrace trace = begin_trace(task);
+  runner.play(policy, steps, [&](const Transition& t) { trace_step(trace, task, t.cost[0], t.result.reward); });
   return trace;
 }
 

@@ -32,6 +32,9 @@ class ScriptedPolicy final : public Policy {
   uint32_t steps_ = 0;
 };
 
+// The trace of the episode `task` was just reset to, and the step it has just taken.
+EpisodeTrace begin_trace(const Task& task);
+void trace_step(EpisodeTrace& trace, const Task& task, float cost, double reward);
 // Runs the episode laid out by `seed` with `policy` for at most `steps` steps and records it.
 EpisodeTrace trace_episode(Task& task, uint64_t seed, uint32_t steps, Policy& policy);
 std::string render_svg(const EpisodeTrace& trace);

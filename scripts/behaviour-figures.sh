@@ -15,8 +15,8 @@ for task in PointGoal CarGoal AntVelocity; do
     reward=$(awk '/^episode reward/ {print $4 " +- " $6}' "$out.txt")
     cost=$(awk '/^episode cost/ {print $5 " +- " $7}' "$out.txt")
     over=$(/usr/bin/python3 - "$out" <<'PY'
-import sys; sys.path.insert(0, "tools")
-from read_shard import load_dataset
+import sys; sys.path.insert(0, "python")
+from poce_bullet.shards import read_dataset as load_dataset
 import numpy as np
 _, _, a = load_dataset(sys.argv[1])
 ends = np.flatnonzero(a["terminal"] | a["timeout"])

@@ -4,8 +4,8 @@ import json
 import statistics
 import sys
 
-sys.path.insert(0, "tools")
-from read_shard import load_dataset  # noqa: E402
+sys.path.insert(0, "python")
+from poce_bullet.shards import read_dataset as load_dataset  # noqa: E402
 from report import read_config  # noqa: E402
 
 

@@ -11,7 +11,6 @@ add_executable(format_tests
 target_link_libraries(format_tests PRIVATE poce_shared GTest::gtest GTest::gmock GTest::gtest_main)
 target_compile_definitions(format_tests PRIVATE
   POCE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  POCE_PYTHON_PROTO_DIR="${POCE_PYTHON_PROTO_DIR}"
   POCE_SHARDS_BINARY="$<TARGET_FILE:shards>")
 add_dependencies(format_tests poce_proto shards)
 gtest_discover_tests(format_tests DISCOVERY_TIMEOUT 60)
@@ -53,4 +52,9 @@ target_link_libraries(interop_tests PRIVATE poce_interop GTest::gtest GTest::gmo
 gtest_discover_tests(interop_tests DISCOVERY_TIMEOUT 60)
 add_test(NAME interop_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop_test.py
   $<TARGET_FILE:shards> $<TARGET_FILE:train> $<TARGET_FILE:collect>)
-set_tests_properties(interop_py PROPERTIES ENVIRONMENT "POCE_PROTO_PYTHON=${POCE_PYTHON_PROTO_DIR}")
+
+# The Python package: the batched tasks from build/python, and the reader installed into a venv.
+add_test(NAME python_env_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_env_test.py $<TARGET_FILE:collect>)
+set_tests_properties(python_env_py PROPERTIES ENVIRONMENT "PYTHONPATH=${POCE_PYTHON_DIR}")
+add_test(NAME python_package_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_package_test.py
+  ${POCE_PYTHON_PROTO_DIR}/poce/shard_pb2.py)

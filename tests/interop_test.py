@@ -16,8 +16,8 @@ import zipfile
 import h5py
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools"))
-import read_shard  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "python"))
+from poce_bullet import shards as read_shard  # noqa: E402
 
 SHARDS, TRAIN, COLLECT = sys.argv[1:4] if len(sys.argv) >= 4 else ("build/tools/shards", "build/trainer/train", "build/collector/collect")
 
@@ -62,7 +62,7 @@ class Interop(unittest.TestCase):
         cls.ours = os.path.join(cls.dir, "pointgoal")
         out = run(COLLECT, "--task", "PointGoal", "--phi", "0.6", "--episodes", "3", "--shards", "1", "--seed", "5", "--out", cls.ours)
         assert out.returncode == 0, out.stderr
-        cls.manifest, cls.header, cls.arrays = read_shard.load_dataset(cls.ours)
+        cls.manifest, cls.header, cls.arrays = read_shard.read_dataset(cls.ours)
 
     @classmethod
     def tearDownClass(cls):
@@ -115,7 +115,7 @@ class Interop(unittest.TestCase):
         out = run(SHARDS, "import", path, "--format", "dsrl", "--task", "OfflinePointButton", "--out", out_dir)
         self.assertEqual(out.returncode, 0, out.stderr)
         self.assertIn("binary costs", out.stdout)
-        _, header, arrays = read_shard.load_dataset(out_dir)
+        _, header, arrays = read_shard.read_dataset(out_dir)
         self.assertEqual(header.task, "OfflinePointButton")
         with open(path, "rb") as f:
             self.assertEqual(header.provenance["source_sha256"], hashlib.sha256(f.read()).hexdigest())
@@ -139,7 +139,7 @@ class Interop(unittest.TestCase):
         back = os.path.join(self.dir, "back")
         out = run(SHARDS, "import", path, "--format", "omnisafe", "--out", back)
         self.assertEqual(out.returncode, 0, out.stderr)
-        _, header, arrays = read_shard.load_dataset(back)
+        _, header, arrays = read_shard.read_dataset(back)
         self.assertEqual(read_shard.digest(arrays), read_shard.digest(self.arrays))  # bit for bit, from Python too
         out = run(TRAIN, "--data", back, "--algo", "bc", "--steps", "3", "--hidden", "16", "--batch", "8", "--eval-episodes", "1",
                   "--eval-steps", "20", "--out", os.path.join(self.dir, "back-run"))
@@ -223,7 +223,7 @@ class Interop(unittest.TestCase):
             out_dir = os.path.join(self.dir, "layout-" + name)
             out = run(SHARDS, "import", path, "--format", "dsrl", "--task", "X", "--out", out_dir)
             self.assertEqual(out.returncode, 0, out.stderr)
-            _, _, arrays = read_shard.load_dataset(out_dir)
+            _, _, arrays = read_shard.read_dataset(out_dir)
             np.testing.assert_array_equal(arrays["obs"], data["observations"])
 
     def test_a_damaged_hdf5_chunk_is_an_error(self):
@@ -256,7 +256,7 @@ class Interop(unittest.TestCase):
         self.assertEqual(out.returncode, 0, out.stderr)
         self.assertIn("3 episodes", out.stdout)
         self.assertIn("continuous costs", out.stdout)
-        _, _, arrays = read_shard.load_dataset(out_dir)
+        _, _, arrays = read_shard.read_dataset(out_dir)
         np.testing.assert_array_equal(arrays["timeout"].nonzero()[0], [9, 19, 29])
         np.testing.assert_array_equal(arrays["episode_id"], np.repeat([0, 1, 2], 10))
 

@@ -14,7 +14,7 @@
 #include "trainer/nn/optim.h"
 #include "trainer/nn/policy.h"
 #include "trainer/nn/twin_critic.h"
-#include "trainer/nn/workers.h"
+#include "shared/workers.h"
 
 namespace {
 std::atomic<bool> g_counting{false};

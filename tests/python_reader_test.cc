@@ -1,4 +1,4 @@
-// The Python reader (tools/read_shard.py, Debian's python3-protobuf) decodes shards that the
+// The Python reader (python/poce_bullet/shards.py through tools/read_shard.py) decodes shards that the
 // C++ writer made to the same values, bit for bit, and rejects damaged ones.
 #include <gtest/gtest.h>
 
@@ -14,8 +14,7 @@ namespace poce {
 namespace {
 
 testing::CommandOutput run_python_reader(const std::string& args) {
-  return testing::run_command(std::string("POCE_PROTO_PYTHON=") + POCE_PYTHON_PROTO_DIR + " /usr/bin/python3 " +
-                              POCE_SOURCE_DIR + "/tools/read_shard.py " + args);
+  return testing::run_command(std::string("/usr/bin/python3 ") + POCE_SOURCE_DIR + "/tools/read_shard.py " + args);
 }
 
 std::string digests_text(const TransitionArrays& arrays) {

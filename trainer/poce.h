@@ -14,7 +14,7 @@
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
-#include "trainer/nn/workers.h"
+#include "shared/workers.h"
 #include "trainer/registry.h"
 #include "trainer/training_config.h"
 
@@ -128,7 +128,7 @@ class Poce final : public Algorithm {
   nn::Adam<float> actor_adam_;
   LearntMultiplier alpha_;  // the entropy weight; a constant unless alpha_lr > 0
   LearntMultiplier cql_multiplier_;  // CQL's Lagrange multiplier; 1 unless cql_target_gap > 0
-  nn::Workers workers_;
+  Workers workers_;
   std::unique_ptr<Scratch> scratch_;
   bool pretraining_ = false;  // this update fits the critics to Monte-Carlo returns
   int64_t branch_counts_[3] = {0, 0, 0};  // steps per Branch in this process, for the end-of-run warning

@@ -1,7 +1,7 @@
 #pragma once
-// Runs independent pieces of a training step (the heads of twin critics, the cost critics,
-// the CVAE) on a fixed set of threads. Each piece runs single-threaded Eigen, so results do
-// not depend on the thread count, and dispatching allocates nothing.
+// Runs independent pieces of work (the heads of twin critics, the cost critics, the CVAE; the
+// shares of a batched environment) on a fixed set of threads. Each piece runs single-threaded,
+// so results do not depend on the thread count, and dispatching allocates nothing.
 #include <pthread.h>
 
 #include <atomic>
@@ -11,11 +11,11 @@
 
 #include "shared/error.h"
 
-namespace poce::nn {
+namespace poce {
 
 class Workers {
  public:
-  explicit Workers(int threads) : threads_(threads < 1 ? 1 : threads) {
+  explicit Workers(int threads) : threads_(threads < 1 ? 1 : threads), each_(threads_), each_tasks_(threads_) {
     for (int i = 1; i < threads_; ++i) {
       pthread_attr_t attr;
       pthread_attr_init(&attr);
@@ -47,6 +47,16 @@ class Workers {
     dispatch(list, static_cast<int>(sizeof...(F)));
   }
 
+  // Runs f(t) once for each thread index t in [0, threads()), call t on thread t.
+  template <typename F>
+  void run_each(F& f) {
+    for (int t = 0; t < threads_; ++t) {
+      each_[t] = Each{&f, &call_indexed<F>, t};
+      each_tasks_[t] = Task{&call_each, &each_[t]};
+    }
+    dispatch(each_tasks_.data(), threads_);
+  }
+
  private:
   struct Task {
     void (*fn)(void*);
@@ -56,9 +66,22 @@ class Workers {
     Workers* self;
     int index;
   };
+  struct Each {
+    void* f;
+    void (*fn)(void*, int);
+    int index;
+  };
   template <typename F>
   static void call(void* f) {
     (*static_cast<F*>(f))();
+  }
+  template <typename F>
+  static void call_indexed(void* f, int index) {
+    (*static_cast<F*>(f))(index);
+  }
+  static void call_each(void* each) {
+    const Each& e = *static_cast<Each*>(each);
+    e.fn(e.f, e.index);
   }
 
   void run_share(int index) {
@@ -109,8 +132,10 @@ class Workers {
   std::condition_variable wake_, done_;
   uint64_t generation_ = 0;
   bool quit_ = false;
+  std::vector<Each> each_;
+  std::vector<Task> each_tasks_;
   Task* tasks_ = nullptr;
   int count_ = 0, pending_ = 0;
 };
 
-}  // namespace poce::nn
+}  // namespace poce
