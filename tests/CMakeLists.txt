@@ -54,7 +54,7 @@ add_test(NAME interop_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/in
   $<TARGET_FILE:shards> $<TARGET_FILE:train> $<TARGET_FILE:collect>)
 
 # The Python package: the batched tasks from build/python, and the reader installed into a venv.
-add_test(NAME python_env_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_env_test.py $<TARGET_FILE:collect>)
+add_test(NAME python_env_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_env_test.py $<TARGET_FILE:collect> $<TARGET_FILE:shards>)
 set_tests_properties(python_env_py PROPERTIES ENVIRONMENT "PYTHONPATH=${POCE_PYTHON_DIR}")
 add_test(NAME python_package_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_package_test.py
   ${POCE_PYTHON_PROTO_DIR}/poce/shard_pb2.py)

@@ -1,7 +1,7 @@
 """poce_bullet's batched tasks (build/python): the same trajectories as the C++ collector,
 batched equal to single, Safety-Gymnasium's step tuple, clear errors, the evaluation protocol.
 
-Usage: python_env_test.py COLLECT_BINARY (PYTHONPATH holds build/python)."""
+Usage: python_env_test.py COLLECT_BINARY SHARDS_BINARY (PYTHONPATH holds build/python)."""
 import os
 import subprocess
 import sys
@@ -14,8 +14,23 @@ import numpy as np
 import poce_bullet
 from poce_bullet import envs
 
-COLLECT = None
+COLLECT = SHARDS = None
 TASKS = ("PointGoal", "CarGoal", "AntVelocity")
+
+
+DATA = None  # a 3-episode dataset of each task, collected once (setUpModule)
+
+
+def setUpModule():
+    global DATA
+    DATA = tempfile.TemporaryDirectory()
+    for task in TASKS:
+        subprocess.run([COLLECT, "--task", task, "--phi", "0.5", "--episodes", "3", "--shards", "1", "--seed", "41",
+                        "--out", os.path.join(DATA.name, task)], check=True, stdout=subprocess.DEVNULL)
+
+
+def tearDownModule():
+    DATA.cleanup()
 
 
 def bits(x):
@@ -30,17 +45,7 @@ class ReplaysTheCollector(unittest.TestCase):
 
     @classmethod
     def setUpClass(cls):
-        cls.tmp = tempfile.TemporaryDirectory()
-        cls.data = {}
-        for task in TASKS:
-            out = os.path.join(cls.tmp.name, task)
-            subprocess.run([COLLECT, "--task", task, "--phi", "0.5", "--episodes", "3", "--shards", "1", "--seed", "41",
-                            "--out", out], check=True, stdout=subprocess.DEVNULL)
-            cls.data[task] = poce_bullet.load_dataset(out, augment=True)
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
+        cls.data = {task: poce_bullet.load_dataset(os.path.join(DATA.name, task), augment=True) for task in TASKS}
 
     def check_replay(self, task, drive):
         d = self.data[task]
@@ -256,7 +261,7 @@ class Gymnasium(unittest.TestCase):
                     f.write(self.STAND_IN)
                 path.insert(0, tmp)
             script = textwrap.dedent('''
-                import gymnasium, numpy as np, poce_bullet.envs
+                import gymnasium, numpy as np, poce_bullet, poce_bullet.envs
                 env = gymnasium.make("CarGoal-v0")
                 assert env.spec.max_episode_steps == 1000, env.spec.max_episode_steps
                 assert isinstance(env.observation_space, gymnasium.spaces.Box) and env.observation_space.shape == (51,)
@@ -271,13 +276,22 @@ class Gymnasium(unittest.TestCase):
                     pass
                 for task in ("PointGoal", "CarGoal", "AntVelocity"):
                     assert task + "-v0" in gymnasium.registry
+                data = gymnasium.make("PointGoal-v0", dataset=DATASET).get_dataset()  # DSRL's OfflineEnv call
+                assert data["observations"].shape == (3000, 44) and data["costs"].shape == (3000,), data["observations"].shape
+                exported = env.unwrapped.get_dataset(EXPORTED) if hasattr(env, "unwrapped") else env.get_dataset(EXPORTED)
+                for key in ("observations", "actions", "rewards", "costs", "terminals", "timeouts"):
+                    assert exported[key].tobytes() == poce_bullet.load_dataset(DATASET)[key].astype(exported[key].dtype).tobytes(), key
                 print("ok")
             ''')
+            dataset = os.path.join(DATA.name, "PointGoal")
+            exported = os.path.join(tmp, "PointGoal.hdf5")
+            subprocess.run([SHARDS, "export", "--format", "dsrl", dataset, exported], check=True, stdout=subprocess.DEVNULL)
+            script = script.replace("EXPORTED", repr(exported)).replace("DATASET", repr(dataset))
             done = subprocess.run([sys.executable, "-c", script], env={**os.environ, "PYTHONPATH": os.pathsep.join(path)},
                                   capture_output=True, text=True)
             self.assertEqual(done.stdout.strip(), "ok", done.stderr)
 
 
 if __name__ == "__main__":
-    COLLECT = sys.argv.pop(1)
+    COLLECT, SHARDS = sys.argv.pop(1), sys.argv.pop(1)
     unittest.main()

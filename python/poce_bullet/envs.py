@@ -216,8 +216,9 @@ if gymnasium is not None:
 
         metadata = {"render_modes": ["svg"]}
 
-        def __init__(self, task, augment=False, max_episode_steps=None, render_mode=None):
+        def __init__(self, task, augment=False, max_episode_steps=None, render_mode=None, dataset=None):
             self._env = VectorEnv(task, 1, augment=augment, max_episode_steps=max_episode_steps, render_mode=render_mode)
+            self.dataset = dataset
             self.observation_space = self._env.single_observation_space
             self.action_space = self._env.single_action_space
             self.render_mode = render_mode
@@ -245,6 +246,19 @@ if gymnasium is not None:
 
         def render(self):
             return self._env.render()
+
+        def get_dataset(self, path=None):
+            """DSRL's OfflineEnv.get_dataset(): the dict of a dataset directory of ours, or of a
+            DSRL HDF5 file (e.g. from `shards export`); default: make(..., dataset=path)."""
+            path = path or self.dataset
+            if path is None:
+                raise ValueError("no dataset: pass a path, or gymnasium.make(id, dataset=path)")
+            if not str(path).endswith((".hdf5", ".h5")):
+                from .shards import load_dataset
+                return load_dataset(path, augment=self._env.augment)
+            import h5py
+            with h5py.File(path, "r") as f:
+                return {key: f[key][()] for key in f.keys() if isinstance(f[key], h5py.Dataset)}
 
     def _register():
         for task in _core.task_names():
