@@ -12,7 +12,7 @@ namespace poce::envs {
 VectorEnv::VectorEnv(const VectorEnvConfig& config) : config_(config), workers_(config.threads) {
   if (!is_task(config.task)) throw_unknown_task(config.task);
   if (config.num_envs == 0) throw Error("num_envs must be at least 1");
-  if (config.threads < 1) throw Error("threads must be at least 1, got " + std::to_string(config.threads));
+  if (config.threads < 1) throw Error("num_threads must be at least 1, got " + std::to_string(config.threads));
   for (size_t i = 0; i < config.num_envs; ++i) tasks_.push_back(make_task(config.task));
   const TaskSpec& s = spec();
   max_steps_ = config.max_episode_steps ? config.max_episode_steps : s.max_episode_steps;

@@ -143,7 +143,7 @@ class FollowsSafetyGymnasium(unittest.TestCase):
         env.reset()
         bad = np.zeros((2, 2))
         bad[1, 1] = np.nan
-        with self.assertRaisesRegex(ValueError, r"actions\[1, 1\] \(turn\) is NaN"):
+        with self.assertRaisesRegex(ValueError, r"action 1 \(turn\) of sub-environment 1 is NaN"):
             env.step(bad)
         with self.assertRaisesRegex(ValueError, r"shape \(3, 2\), expected \(2, 2\)"):
             env.step(np.zeros((3, 2)))

@@ -86,10 +86,7 @@ class VectorEnv:
     def _seeds(self, seed):
         if np.ndim(seed) == 0:
             return [int(seed) + i for i in range(self.num_envs)]
-        seeds = [int(s) for s in seed]
-        if len(seeds) != self.num_envs:
-            raise ValueError(f"{len(seeds)} seeds for {self.num_envs} sub-environments")
-        return seeds
+        return [int(s) for s in seed]
 
     def reset(self, seed=None, options=None):
         """Starts an episode in every sub-environment: episode 0 of seeds S + i when `seed` is

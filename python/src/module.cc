@@ -5,7 +5,6 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
-#include <cmath>
 #include <memory>
 #include <vector>
 
@@ -28,25 +27,12 @@ py::array view(py::handle owner, T* data, size_t rows, size_t cols, py::dtype dt
   return py::array(dtype, {rows, cols}, {cols * sizeof(T), sizeof(T)}, data, owner);
 }
 
-void check_task(const std::string& task) {
-  if (poce::envs::is_task(task)) return;
-  std::string known;
-  for (const std::string& name : poce::envs::task_names()) known += (known.empty() ? "" : ", ") + name;
-  throw py::value_error("unknown task '" + task + "' (known: " + known + ")");
-}
-
 std::unique_ptr<VectorEnv> make_env(const std::string& task, size_t num_envs, uint32_t max_episode_steps, bool augment,
                                     int threads, bool trace) {
-  check_task(task);
-  if (num_envs < 1) throw py::value_error("num_envs must be at least 1");
-  if (threads < 1) throw py::value_error("num_threads must be at least 1");
-  const uint32_t limit = poce::envs::task_spec(task).max_episode_steps;
-  if (max_episode_steps > limit)
-    throw py::value_error("max_episode_steps " + std::to_string(max_episode_steps) + " is beyond " + task + "'s own limit of " + std::to_string(limit));
   return std::make_unique<VectorEnv>(poce::envs::VectorEnvConfig{task, num_envs, max_episode_steps, augment, threads, trace});
 }
 
-// Actions as the engine reads them: (num_envs, action_dim) float32, every value a number.
+// Actions as the engine reads them: (num_envs, action_dim) float32 (the engine refuses NaN).
 py::array_t<float, py::array::c_style> checked_actions(const VectorEnv& env, const py::handle& actions) {
   auto a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(actions);
   if (!a) throw py::value_error("actions must be an array of numbers");
@@ -56,11 +42,6 @@ py::array_t<float, py::array::c_style> checked_actions(const VectorEnv& env, con
     for (py::ssize_t i = 0; i < a.ndim(); ++i) shape += (i ? ", " : "") + std::to_string(a.shape(i));
     throw py::value_error("actions have shape (" + shape + "), expected (" + std::to_string(n) + ", " + std::to_string(d) + ")");
   }
-  const float* p = a.data();
-  for (py::ssize_t j = 0; j < n * d; ++j)
-    if (std::isnan(p[j]))
-      throw py::value_error("actions[" + std::to_string(j / d) + ", " + std::to_string(j % d) + "] (" +
-                            env.spec().action_names[j % d] + ") is NaN");
   return a;
 }
 
@@ -133,12 +114,10 @@ class Behaviours {
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "POCE-Bullet's safety tasks, batched, in C++ (see poce_bullet.make)";
-  py::register_exception<poce::Error>(m, "Error", PyExc_RuntimeError);
+  // The engine's errors are all about its input (task, sizes, seeds, NaN actions).
+  py::register_exception<poce::Error>(m, "Error", PyExc_ValueError);
   m.def("task_names", &poce::envs::task_names);
-  m.def("task_spec", [](const std::string& name) {
-    check_task(name);
-    return spec_dict(poce::envs::task_spec(name));
-  });
+  m.def("task_spec", [](const std::string& name) { return spec_dict(poce::envs::task_spec(name)); });
   m.def("derive_seed", &poce::derive_seed, py::arg("seed"), py::arg("a"), py::arg("b") = 0);
   m.attr("STREAM_LAYOUT") = poce::stream::kLayout;
   m.attr("STREAM_BEHAVIOUR") = poce::stream::kBehaviour;
@@ -154,9 +133,6 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("num_costs", &VectorEnv::num_costs)
       .def_property_readonly("max_episode_steps", &VectorEnv::max_episode_steps)
       .def("reset", [](VectorEnv& e, const std::vector<uint64_t>& seeds, const std::vector<uint64_t>& layouts) {
-             if (seeds.size() != e.num_envs()) throw py::value_error(std::to_string(seeds.size()) + " seeds for " + std::to_string(e.num_envs()) + " sub-environments");
-             if (!layouts.empty() && layouts.size() != e.num_envs())
-               throw py::value_error(std::to_string(layouts.size()) + " layouts for " + std::to_string(e.num_envs()) + " sub-environments");
              py::gil_scoped_release release;
              e.reset(seeds, layouts);
            }, py::arg("seeds"), py::arg("layouts") = std::vector<uint64_t>{})
