@@ -122,6 +122,16 @@ class VectorEnv:
     def close(self):
         pass
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __repr__(self):
+        return (f"VectorEnv({self.task!r}, num_envs={self.num_envs}, obs {self.observation_space.shape}, "
+                f"actions {self.action_space.shape}, augment={self.augment}, max_episode_steps={self.max_episode_steps})")
+
 
 class BehaviourPolicy:
     """The collector's behaviour mix on an env: each episode is cautious with probability phi
