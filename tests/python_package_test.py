@@ -64,6 +64,9 @@ class InstallsIntoAFreshVenv(unittest.TestCase):
             self.assertTrue(lines and lines[0].startswith(site), probe.stdout + probe.stderr)  # the installed copy
             self.assertEqual(lines[1], "poce_bullet._crc32c")
             self.assertIn("No module named 'crc32c'", probe.stderr)
+            no_env = subprocess.run([python, "-c", "import poce_bullet; poce_bullet.make('PointGoal')"], capture_output=True,
+                                    text=True, cwd=tmp)  # the reader alone: the tasks say where they come from
+            self.assertIn("ImportError: poce_bullet.make needs the _core extension", no_env.stderr)
             for command in ([python, "-m", "poce_bullet", "--digest", GOLDEN + ".shard"],
                             [os.path.join(venv, "bin", "poce-read-shard"), "--digest", GOLDEN + ".shard"]):
                 out = subprocess.run(command, capture_output=True, text=True, cwd=tmp)
