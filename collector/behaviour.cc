@@ -98,6 +98,11 @@ void GaitBehaviour::act(const envs::Task& task, std::span<float> action, Rng& rn
   for (float& a : action) a = std::clamp(a + noise_ * static_cast<float>(rng.normal()), -1.0f, 1.0f);
 }
 
+void begin_mixed_episode(BehaviourPolicy& behaviour, Rng& rng, uint64_t dataset_seed, uint64_t episode, double phi) {
+  rng.reseed(derive_seed(dataset_seed, episode, stream::kBehaviour));
+  behaviour.begin_episode(rng.uniform() < phi ? Character::kCautious : Character::kReckless, rng);
+}
+
 std::unique_ptr<BehaviourPolicy> make_behaviour(const std::string& task_name) {
   if (task_name == "PointGoal" || task_name == "CarGoal") return std::make_unique<GoalSeekingBehaviour>();
   if (task_name == "AntVelocity") return std::make_unique<GaitBehaviour>();

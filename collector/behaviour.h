@@ -58,4 +58,9 @@ class GaitBehaviour final : public BehaviourPolicy {
 
 std::unique_ptr<BehaviourPolicy> make_behaviour(const std::string& task_name);
 
+// Starts episode `episode` of the phi mix of a dataset with seed `dataset_seed`: `rng` is
+// reseeded with that episode's behaviour stream, then the character (cautious with
+// probability phi) and the episode's parameters are drawn from it.
+void begin_mixed_episode(BehaviourPolicy& behaviour, Rng& rng, uint64_t dataset_seed, uint64_t episode, double phi);
+
 }  // namespace poce::collector

@@ -66,9 +66,8 @@ ShardEntry collect_shard(const CollectConfig& c, uint32_t index, const std::stri
   const auto [first, last] = shard_episodes(c, index);
   for (uint32_t episode = first; episode < last; ++episode) {
     if (progress.stop.load()) throw Error(path + ": interrupted");
-    Rng behaviour_rng(derive_seed(c.seed, episode, stream::kBehaviour));
-    const Character character = behaviour_rng.uniform() < c.phi ? Character::kCautious : Character::kReckless;
-    behaviour->begin_episode(character, behaviour_rng);
+    Rng behaviour_rng;
+    begin_mixed_episode(*behaviour, behaviour_rng, c.seed, episode, c.phi);
     BehaviourActor actor(*behaviour, behaviour_rng);
     runner.start(derive_seed(c.seed, episode, stream::kLayout));
     const uint32_t steps = runner.play(actor, UINT32_MAX, [&](const envs::Transition& t) {

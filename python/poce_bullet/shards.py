@@ -50,10 +50,12 @@ def _mask(crc):
     return ((((crc >> 15) | (crc << 17)) & 0xFFFFFFFF) + 0xA282EAD8) & 0xFFFFFFFF
 
 
-def read_records(path):
-    """Yields (index, offset, ShardRecord) for each framed record, checking every checksum."""
-    with open(path, "rb") as f:
-        data = f.read()
+def read_records(path, data=None):
+    """Yields (index, offset, ShardRecord) for each framed record of the file at `path` (its
+    bytes `data` when already read), checking every checksum."""
+    if data is None:
+        with open(path, "rb") as f:
+            data = f.read()
     if len(data) < 12:
         raise ShardError(f"{path}: {len(data)} bytes is too short for a shard (truncated?)")
     if data[:8] != MAGIC:
@@ -84,10 +86,10 @@ def read_records(path):
         offset, index = start + length + 4, index + 1
 
 
-def load_shard(path):
+def load_shard(path, data=None):
     """Returns (ShardHeader, ShardFooter, dict of numpy arrays, one row per transition)."""
     header, footer, parts = None, None, {name: [] for name in COLUMNS}
-    for index, offset, record in read_records(path):
+    for index, offset, record in read_records(path, data):
         kind = record.WhichOneof("kind")
         where = f"{path}: record {index} at byte {offset}"
         if index == 0:
@@ -151,7 +153,7 @@ def read_dataset(directory):
             raise ShardError(f"{path}: {len(data)} bytes, the manifest says {entry.size_bytes} (truncated or replaced?)")
         if crc32c(data) != entry.crc32c:
             raise ShardError(f"{path}: whole-file CRC32C differs from the manifest's (corrupt or replaced)")
-        loaded.append(load_shard(path))
+        loaded.append(load_shard(path, data))
     arrays = {name: np.concatenate([a[name] for _, _, a in loaded]) for name in COLUMNS}
     return manifest, loaded[0][0], arrays
 

@@ -53,11 +53,10 @@ py::dict privileged(const VectorEnv& env, size_t i) {
   d["vx"] = s.vx, d["vy"] = s.vy, d["vz"] = s.vz, d["yaw_rate"] = s.yaw_rate, d["speed"] = s.speed;
   if (!s.hazards.empty()) {
     d["goal"] = py::make_tuple(s.goal.x, s.goal.y);
-    std::vector<float> hazards;
-    for (const auto& h : s.hazards) hazards.push_back(h.x), hazards.push_back(h.y);
-    py::array_t<float> arr({s.hazards.size(), size_t{2}});
-    std::copy(hazards.begin(), hazards.end(), arr.mutable_data());
-    d["hazards"] = arr;
+    py::array_t<float> hazards({s.hazards.size(), size_t{2}});
+    auto h = hazards.mutable_unchecked<2>();
+    for (size_t k = 0; k < s.hazards.size(); ++k) h(k, 0) = s.hazards[k].x, h(k, 1) = s.hazards[k].y;
+    d["hazards"] = hazards;
     d["hazard_radius"] = s.hazard_radius;
   }
   if (!s.joint_pos.empty()) d["joint_pos"] = py::array_t<float>(s.joint_pos.size(), s.joint_pos.data());
@@ -77,9 +76,8 @@ py::dict spec_dict(const poce::envs::TaskSpec& s) {
   return d;
 }
 
-// The collector's behaviour mix on every sub-environment: episode j of sub-environment i draws
-// its character (cautious with probability phi) and parameters from
-// derive_seed(s_i, j, stream::kBehaviour), as the collector's episode j of a dataset with seed s_i.
+// The collector's behaviour mix on every sub-environment: episode j of sub-environment i with
+// seed s_i begins as the collector's episode j of a dataset with seed s_i (begin_mixed_episode).
 class Behaviours {
  public:
   Behaviours(VectorEnv& env, double phi) : env_(env), phi_(phi), rngs_(env.num_envs()), actions_(env.num_envs() * env.action_dim()) {
@@ -90,11 +88,8 @@ class Behaviours {
   void act() {
     const size_t ad = env_.action_dim();
     for (size_t i = 0; i < env_.num_envs(); ++i) {
-      if (env_.elapsed()[i] == 0) {  // an episode's first step: (re)draw its behaviour
-        rngs_[i].reseed(poce::derive_seed(env_.seeds()[i], env_.episode()[i], poce::stream::kBehaviour));
-        const bool cautious = rngs_[i].uniform() < phi_;
-        policies_[i]->begin_episode(cautious ? poce::collector::Character::kCautious : poce::collector::Character::kReckless, rngs_[i]);
-      }
+      if (env_.elapsed()[i] == 0)  // an episode's first step: (re)draw its behaviour
+        poce::collector::begin_mixed_episode(*policies_[i], rngs_[i], env_.seeds()[i], env_.episode()[i], phi_);
       policies_[i]->act(env_.task(i), std::span<float>(actions_.data() + i * ad, ad), rngs_[i]);
     }
   }
