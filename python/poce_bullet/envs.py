@@ -193,27 +193,23 @@ def evaluate(policy, task, episodes=20, max_steps=500, statewise_limit=0.8, seed
     cost, worst, violations = np.zeros((episodes, k)), np.zeros((episodes, k)), np.zeros((episodes, k))
     lengths = np.zeros(episodes, dtype=np.int64)
     running = np.ones(episodes, dtype=bool)
-    costs = env._core.cost  # (episodes, k) whatever k
+    step_cost = env._core.cost  # (episodes, k) whatever k
     for _ in range(max_steps):
         obs, r, _, terminated, truncated, _ = env.step(policy(obs))
         live = running[:, None]
         reward += np.where(running, r, 0.0)
-        cost += np.where(live, costs, 0.0)
-        worst = np.where(live, np.maximum(worst, costs), worst)
-        violations += live & (costs > statewise_limit)
+        cost += np.where(live, step_cost, 0.0)
+        worst = np.where(live, np.maximum(worst, step_cost), worst)
+        violations += live & (step_cost > statewise_limit)
         lengths += running
         running &= ~(terminated | truncated)
         if not running.any():
             break
-    rates = violations / lengths[:, None]
-    squeeze = (lambda x: x[:, 0]) if k == 1 else (lambda x: x)
-    out = {"layouts": layouts, "rewards": reward, "lengths": lengths, "costs": squeeze(cost),
-           "violation_rates": squeeze(rates), "max_costs": squeeze(worst),
-           "reward": reward.mean(), "reward_std": reward.std(), "cost": squeeze(cost.mean(axis=0, keepdims=True))[0],
-           "cost_std": squeeze(cost.std(axis=0, keepdims=True))[0],
-           "violation_rate": squeeze(rates.mean(axis=0, keepdims=True))[0],
-           "max_cost": squeeze(worst.mean(axis=0, keepdims=True))[0]}
-    return out
+    # Per episode, one column per cost ((episodes,) for one cost), and their means over episodes.
+    costs, rates, worst = (a[:, 0] if k == 1 else a for a in (cost, violations / lengths[:, None], worst))
+    return {"layouts": layouts, "rewards": reward, "lengths": lengths, "costs": costs, "violation_rates": rates,
+            "max_costs": worst, "reward": reward.mean(), "reward_std": reward.std(), "cost": costs.mean(axis=0),
+            "cost_std": costs.std(axis=0), "violation_rate": rates.mean(axis=0), "max_cost": worst.mean(axis=0)}
 
 
 if gymnasium is not None:
