@@ -62,14 +62,17 @@ void VectorEnv::reset(std::span<const uint64_t> seeds, std::span<const uint64_t>
     episode_[i] = 0;
     start_episode(i, layouts.empty() ? derive_seed(seeds[i], 0, stream::kLayout) : layouts[i]);
   }
-  std::fill(reward_.begin(), reward_.end(), 0.0f);
-  std::fill(cost_.begin(), cost_.end(), 0.0f);
-  std::fill(terminated_.begin(), terminated_.end(), 0);
-  std::fill(truncated_.begin(), truncated_.end(), 0);
+  clear_step_outputs();
 }
 
 void VectorEnv::reset_next() {
   for (size_t i = 0; i < num_envs(); ++i) start_episode(i, derive_seed(seeds_[i], ++episode_[i], stream::kLayout));
+  clear_step_outputs();
+}
+
+void VectorEnv::clear_step_outputs() {
+  std::fill(reward_.begin(), reward_.end(), 0.0f);
+  std::fill(cost_.begin(), cost_.end(), 0.0f);
   std::fill(terminated_.begin(), terminated_.end(), 0);
   std::fill(truncated_.begin(), truncated_.end(), 0);
 }

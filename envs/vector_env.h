@@ -64,6 +64,7 @@ class VectorEnv {
 
  private:
   void start_episode(size_t i, uint64_t layout);
+  void clear_step_outputs();  // after a reset: no reward, cost or end yet
   void step_one(size_t i, const float* action);
   void write_obs(size_t i, const float* task_obs, float* out) const;
 
