@@ -164,6 +164,74 @@ TEST_F(TinyData, TheSwitchFollowsConstructedCostCritics) {
   }
 }
 
+TEST(ConstraintCheck, EachStateFollowsItsOwnLargestViolation) {
+  // Two costs: critics cumulative 0, increment 0, cumulative 1, increment 1; limits 5 and 0.8.
+  std::vector<Matrix<float>> values(4, Matrix<float>::Zero(1, 5));
+  values[0] << 4, 6, 6, 1, 6;
+  values[1] << 0.5, 0.5, 1.2, 0.1, 0.5;
+  values[3] << 0, 0, 0, 1.0, 0;  // state 3: only the second cost's increment
+  Matrix<float> one_hot(5, 5);
+  Poce::choose_state_branches(values, 5.0, 0.8, 0.0, one_hot);
+  const int expected_rows[] = {0, 1, 2, 4, 1};  // reward, cumulative 0, increment 0 (50% > 20%), increment 1, cumulative 0
+  for (int j = 0; j < 5; ++j) {
+    EXPECT_EQ(one_hot.col(j).sum(), 1.0f) << j;
+    EXPECT_EQ(one_hot(expected_rows[j], j), 1.0f) << j;
+  }
+  Poce::choose_state_branches(values, 5.0, 0.8, 2.0, one_hot);  // CRPO tolerance 2: no value above its limit + 2
+  EXPECT_EQ(one_hot.row(0).sum(), 5.0f);
+}
+
+// Under --switch state each state's actor gradient follows its own branch: where every state
+// agrees it is the batch switch's update bit for bit; a critic that splits the batch splits
+// the branch shares by the same count and moves the actor unlike either uniform update.
+TEST_F(TinyData, TheStateSwitchFollowsEachStatesOwnCheck) {
+  const Batch b = batch(7);
+  std::vector<float> s0(b.state.row(0).data(), b.state.row(0).data() + b.size);
+  std::nth_element(s0.begin(), s0.begin() + b.size / 2, s0.end());
+  const float median = s0[b.size / 2];
+  // Cost 1's cumulative critic: Q = offset + 100 relu(s_0 - median), through one ReLU unit per layer.
+  auto construct = [&](Poce& poce, float offset, bool split) {
+    for (int h = 0; h < 2; ++h) {
+      auto& net = poce.cumulative_critic(1).head(h);
+      for (int l = 0; l < net.layers(); ++l) net.weight(l).setZero(), net.bias(l).setZero();
+      if (split) {
+        net.weight(0)(0, 0) = 1, net.bias(0)(0) = -median;
+        net.weight(1)(0, 0) = 1;
+        net.weight(2)(0, 0) = 100;
+      }
+      net.bias(2)(0) = offset;
+    }
+  };
+  auto actor_after = [&](const std::string& primal_switch, float offset, bool split, StepStats* stats) {
+    PoceConfig c = small_config();
+    c.primal_switch = primal_switch;
+    Poce poce(c, 8, 2, 2, 1);
+    construct(poce, offset, split);
+    const StepStats st = poce.update(b);
+    if (stats) *stats = st;
+    return poce.policy().net().params();
+  };
+  StepStats st;
+  for (float offset : {0.0f, 10.0f}) {  // every state within the limits, or every state over cost 1's
+    const auto by_state = actor_after("state", offset, false, &st);
+    EXPECT_EQ(st.at("branch_reward"), offset > 5 ? 0.0 : 1.0) << offset;
+    EXPECT_EQ(by_state, actor_after("batch", offset, false, nullptr)) << offset;
+  }
+  const auto mixed = actor_after("state", 0.0f, true, &st);
+  int over = 0;
+  for (int j = 0; j < b.size; ++j) over += 100 * std::max(0.0f, b.state(0, j) - median) > 5;
+  ASSERT_GT(over, 0);
+  ASSERT_LT(over, b.size);
+  EXPECT_DOUBLE_EQ(st.at("branch_cumulative_cost"), static_cast<double>(over) / b.size);
+  EXPECT_DOUBLE_EQ(st.at("branch_reward"), 1.0 - static_cast<double>(over) / b.size);
+  EXPECT_NE(mixed, actor_after("state", 0.0f, false, nullptr));
+  EXPECT_NE(mixed, actor_after("state", 10.0f, false, nullptr));
+  PoceConfig crr = small_config();
+  crr.primal_switch = "state";
+  crr.actor = "crr";
+  EXPECT_THROW(Poce(crr, 8, 2, 2, 1), Error);
+}
+
 TEST(ConstraintCheck, AggregatesByMaxMeanOrQuantile) {
   Matrix<float> values(1, 10);
   for (int i = 0; i < 10; ++i) values(0, i) = static_cast<float>(10 - i);  // 10 .. 1
@@ -694,6 +762,7 @@ TEST_F(TinyData, TrainRejectsBadFlagsNamingThem) {
   for (const auto& [args, expected] : std::vector<std::pair<std::string, std::string>>{
            {"--steps 0", "--steps"}, {"--no-such-flag", "--no-such-flag"}, {"--algo magic", "--algo"},
            {"--statewise-limit 2", "--statewise-limit"}, {"--check-aggregation median", "--check-aggregation"},
+           {"--switch sometimes", "--switch"},
            {"--hidden 0", "--hidden"}, {"--cvae-hidden 64,0", "--cvae-hidden"}, {"--checkpoint-every -1", "--checkpoint-every"},
            {"--data " + dir_.file("missing"), "not a dataset directory"}}) {
     const testing::CommandOutput out = testing::run_command(train + args);

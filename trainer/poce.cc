@@ -38,6 +38,8 @@ struct Poce::Scratch {
   Matrix<float> action_grad, d_log_prob, min_q, uniform;
   nn::TanhGaussianPolicy<float>::Workspace pi_data;  // the data's actions (--actor crr)
   Matrix<float> crr_value, crr_weight;
+  std::vector<Matrix<float>> check_values;  // per cost critic: its twin's min at (s, pi(s)), (1 x B)
+  Matrix<float> branch_weights;             // (1 + 2 costs) x B: which critic each state's actor gradient follows
 };
 
 namespace {
@@ -84,6 +86,10 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
   add_setting(app, "--check-aggregation", p.check_aggregation, "Constraint check over the batch: max (paper), mean, quantile")
       ->check(CLI::IsMember({"max", "mean", "quantile"}))->group(group);
   add_setting(app, "--check-quantile", p.check_quantile, "Quantile for --check-aggregation quantile")->check(CLI::Range(0.0, 1.0))->group(group);
+  add_setting(app, "--switch", p.primal_switch,
+              "Primal switch: batch (one branch per update from the aggregated check, paper) or state (each state's actor "
+              "gradient follows the branch its own Q^c, Q^D pick)")
+      ->check(CLI::IsMember({"batch", "state"}))->group(group);
   add_setting(app, "--crpo-tolerance", p.crpo_tolerance, "eta: violated only above limit + eta")->check(CLI::NonNegativeNumber)->group(group);
   add_switch(app, "--reward-conservatism,!--no-reward-conservatism", p.reward_conservatism,
              "CQL penalty on the reward critic (--no-reward-conservatism: ablation POCE-Qr)")->group(group);
@@ -121,6 +127,8 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
   if (!(c.crr_beta > 0)) throw Error("--crr-beta must be positive");
   if (c.check_aggregation != "max" && c.check_aggregation != "mean" && c.check_aggregation != "quantile")
     throw Error("--check-aggregation must be max, mean or quantile, not '" + c.check_aggregation + "'");
+  if (c.primal_switch != "batch" && c.primal_switch != "state") throw Error("--switch must be batch or state, not '" + c.primal_switch + "'");
+  if (c.primal_switch == "state" && c.actor != "primal") throw Error("--switch state needs --actor primal (the crr actor weighs by one critic)");
   actor_.net().init(rng_);
   for (int critic = 0; critic < 1 + 2 * num_costs; ++critic) critics_.add(state_dim_, action_dim, c.hidden, c.critic_lr, rng_);
   behaviour_.init(rng_);
@@ -176,6 +184,8 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
       s.cost_target_heads.push_back(head(critics_.target(CriticSet::cost_index(critic)).head(h), c.next_max(critic % 2 == 1) ? N * B : 0, true));
   s.cost_bellman.assign(2 * num_costs, Matrix<float>(1, B));
   s.cost_pseudo.assign(2 * num_costs, Matrix<float>(1, 2 * B));
+  s.check_values.assign(2 * num_costs, Matrix<float>(1, B));
+  s.branch_weights.resize(1 + 2 * num_costs, B);
 }
 
 Poce::~Poce() = default;
@@ -195,7 +205,8 @@ StepStats Poce::update(const Batch& b) {
   }
   int cost_index = 0;
   const Branch branch = check_constraints(b, stats, &cost_index);  // lines 6-7
-  update_actor(b, branch, cost_index, stats);                       // lines 8-10
+  if (config_.actor == "crr") update_actor_crr(b, branch, cost_index, stats);  // lines 8-10
+  else update_actor(b, stats);
   update_targets();                                                 // lines 11-13
   return stats;
 }
@@ -454,6 +465,22 @@ Branch Poce::choose_branch(const std::vector<double>& cumulative, const std::vec
   return branch;
 }
 
+void Poce::choose_state_branches(const std::vector<Matrix<float>>& cost_values, double cumulative_limit, double increment_limit,
+                                 double tolerance, Matrix<float>& one_hot) {
+  one_hot.setZero();
+  for (Eigen::Index j = 0; j < one_hot.cols(); ++j) {
+    Eigen::Index row = 0;
+    double worst = 0;
+    for (size_t critic = 0; critic < cost_values.size(); ++critic) {
+      const double limit = critic % 2 ? increment_limit : cumulative_limit, value = cost_values[critic](0, j);
+      if (value <= limit + tolerance) continue;
+      const double violation = (value - limit) / std::max(limit, 1e-6);
+      if (violation >= worst) worst = violation, row = static_cast<Eigen::Index>(1 + critic);
+    }
+    one_hot(row, j) = 1.0f;
+  }
+}
+
 Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index) {
   Scratch& s = *scratch_;
   nn::fill_normal(rng_, s.pi_actor.eps);
@@ -465,20 +492,30 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
     auto& c = cost_critic(critic);
     const Matrix<float>& q0 = c.head(0).forward(s.x_pi, s.cost_heads[2 * critic].pi);
     const Matrix<float>& q1 = c.head(1).forward(s.x_pi, s.cost_heads[2 * critic + 1].pi);
-    s.min_q = q0.cwiseMin(q1);
-    (critic % 2 ? increment : cumulative)[critic / 2] = aggregate(s.min_q);
+    s.check_values[critic] = q0.cwiseMin(q1);
+    (critic % 2 ? increment : cumulative)[critic / 2] = aggregate(s.check_values[critic]);
   }
-  const Branch branch = choose_branch(cumulative, increment, config_.cumulative_threshold(), config_.statewise_limit,
-                                      config_.crpo_tolerance, cost_index);
+  const double cumulative_limit = config_.cumulative_threshold(), increment_limit = config_.statewise_limit;
+  const Branch branch = choose_branch(cumulative, increment, cumulative_limit, increment_limit, config_.crpo_tolerance, cost_index);
+  if (config_.primal_switch == "state") {
+    choose_state_branches(s.check_values, cumulative_limit, increment_limit, config_.crpo_tolerance, s.branch_weights);
+  } else {
+    s.branch_weights.setZero();
+    s.branch_weights.row(branch == Branch::kReward ? 0 : 1 + 2 * *cost_index + (branch == Branch::kIncrementCost)).setOnes();
+  }
   for (int k = 0; k < num_costs_; ++k) {
     stats["check_cumulative_" + std::to_string(k)] = cumulative[k];
     stats["check_increment_" + std::to_string(k)] = increment[k];
   }
-  // One-hot, so that a metrics line's mean is each branch's frequency over its steps.
-  stats["branch_reward"] = branch == Branch::kReward;
-  stats["branch_cumulative_cost"] = branch == Branch::kCumulativeCost;
-  stats["branch_increment_cost"] = branch == Branch::kIncrementCost;
-  ++branch_counts_[static_cast<int>(branch)];
+  // Each branch's share of the batch's states (one-hot per step under the batch switch), so
+  // that a metrics line's mean is each branch's frequency over its steps.
+  double share[3] = {s.branch_weights.row(0).mean(), 0, 0};
+  for (int critic = 0; critic < 2 * num_costs_; ++critic) share[1 + critic % 2] += s.branch_weights.row(1 + critic).mean();
+  stats["branch_reward"] = share[0];
+  stats["branch_cumulative_cost"] = share[1];
+  stats["branch_increment_cost"] = share[2];
+  const int64_t unit = config_.primal_switch == "state" ? s.B : 1;  // states, or steps
+  for (int i = 0; i < 3; ++i) branch_counts_[i] += std::llround(share[i] * unit);
   return branch;
 }
 
@@ -486,7 +523,7 @@ std::string Poce::end_of_run_warning() const {
   const int64_t total = branch_counts_[0] + branch_counts_[1] + branch_counts_[2];
   if (total == 0 || (branch_counts_[0] != 0 && branch_counts_[0] != total)) return {};
   return std::string("the reward branch ran in ") + (branch_counts_[0] ? "all" : "none") + " of " + std::to_string(total) +
-         " steps: the constraint check looks miscalibrated (see --check-aggregation, --per-step-threshold, --crpo-tolerance)";
+         (config_.primal_switch == "state" ? " state checks" : " steps") + ": the constraint check looks miscalibrated (see --check-aggregation, --per-step-threshold, --crpo-tolerance)";
 }
 
 namespace {
@@ -500,34 +537,41 @@ std::pair<TwinCritic<float>*, Poce::Scratch::Head*> branch_critic(CriticSet& cri
 
 }  // namespace
 
-void Poce::update_actor(const Batch& b, Branch branch, int cost_index, StepStats& stats) {
-  if (config_.actor == "crr") return update_actor_crr(b, branch, cost_index, stats);
+void Poce::update_actor(const Batch& b, StepStats& stats) {
   Scratch& s = *scratch_;
   const int B = s.B;
-  // The critic of the branch at (s, a ~ pi); dQ/da through the smaller head of each sample.
-  auto [critic_ptr, heads] = branch_critic(critics_, s, branch, cost_index);
-  TwinCritic<float>& critic = *critic_ptr;
-  const Matrix<float>& q0 = critic.head(0).forward(s.x_pi, heads[0].pi);
-  const Matrix<float>& q1 = critic.head(1).forward(s.x_pi, heads[1].pi);
-  s.min_q = q0.cwiseMin(q1);
-  const float sign = branch == Branch::kReward ? -1.0f : 1.0f;  // ascend Q^r, descend Q^chi
   const float alpha = static_cast<float>(alpha_.value());
   s.d_log_prob.setConstant(alpha / B);
-  for (int h = 0; h < 2; ++h) {
-    Matrix<float>& dq = heads[h].grad_data;
-    dq.resize(1, B);
-    for (int j = 0; j < B; ++j) {
-      const bool chosen = (h == 0) ? q0(0, j) <= q1(0, j) : q1(0, j) < q0(0, j);
-      dq(0, j) = chosen ? sign / B : 0.0f;
+  s.action_grad.setZero();
+  double critic_loss = 0;
+  // Each critic at (s, a ~ pi) for the states whose branch it is: ascend Q^r, descend Q^chi;
+  // dQ/da through the smaller head of each sample.
+  for (int row = 0; row < 1 + 2 * num_costs_; ++row) {
+    const auto weight = s.branch_weights.row(row);
+    if (!weight.any()) continue;
+    TwinCritic<float>& critic = row == 0 ? critics_.reward() : cost_critic(row - 1);
+    Scratch::Head* heads = row == 0 ? &s.reward_heads[0] : &s.cost_heads[2 * (row - 1)];
+    const Matrix<float>& q0 = critic.head(0).forward(s.x_pi, heads[0].pi);
+    const Matrix<float>& q1 = critic.head(1).forward(s.x_pi, heads[1].pi);
+    s.min_q = q0.cwiseMin(q1);
+    const float sign = row == 0 ? -1.0f : 1.0f;
+    critic_loss += sign * s.min_q.cwiseProduct(weight).sum() / B;
+    for (int h = 0; h < 2; ++h) {
+      Matrix<float>& dq = heads[h].grad_data;
+      dq.resize(1, B);
+      for (int j = 0; j < B; ++j) {
+        const bool chosen = (h == 0) ? q0(0, j) <= q1(0, j) : q1(0, j) < q0(0, j);
+        dq(0, j) = chosen ? sign * weight(j) / B : 0.0f;
+      }
+      critic.head(h).backward(s.x_pi, dq, heads[h].pi, true);
+      s.action_grad += heads[h].pi.input_grad.bottomRows(action_dim_);
     }
-    critic.head(h).backward(s.x_pi, dq, heads[h].pi, true);
   }
-  s.action_grad = heads[0].pi.input_grad.bottomRows(action_dim_) + heads[1].pi.input_grad.bottomRows(action_dim_);
   actor_.net().zero_grad();
   actor_.backward(b.state, s.action_grad, s.d_log_prob, s.pi_actor);
   nn::clip_grad_norm(actor_.net().grads(), static_cast<float>(config_.grad_clip));
   actor_adam_.update(actor_.net().params(), actor_.net().grads());
-  stats["actor_loss"] = (alpha * s.pi_actor.log_prob.array() + sign * s.min_q.array()).mean();
+  stats["actor_loss"] = alpha * s.pi_actor.log_prob.mean() + critic_loss;
   stats["actor_log_prob"] = s.pi_actor.log_prob.mean();
   if (config_.alpha_lr > 0) {  // alpha rises while log pi is above -target entropy (the entropy below its target)
     alpha_.update(s.pi_actor.log_prob.mean(), -config_.target_entropy_per_dim * action_dim_);

@@ -42,6 +42,8 @@ struct PoceOptions {
   std::string check_aggregation = "max";  // max (paper), mean, quantile
   double check_quantile = 0.9;
   double crpo_tolerance = 0.0;    // eta: a constraint counts as violated above limit + eta
+  std::string primal_switch = "batch";  // batch: one branch per update from the aggregated check
+                                  // (paper); state: each state follows the branch its own values pick
   bool reward_conservatism = true;  // false: POCE-Qr (no CQL penalty)
   bool cost_conservatism = true;    // false: POCE-Qx (plain Bellman for the cost critics)
   bool pseudo_target_max = true;    // max over CVAE actions (paper, MCQ); false: their mean
@@ -93,6 +95,10 @@ class Poce final : public Algorithm {
   // The constraint check (line 6-10): the branch for aggregated critic values of each cost.
   static Branch choose_branch(const std::vector<double>& cumulative, const std::vector<double>& increment,
                               double cumulative_limit, double increment_limit, double tolerance, int* cost_index);
+  // The same rule per state: column j of `one_hot` ((1 + 2 costs) x B) marks row 0 (reward) or
+  // 1 + the violated cost critic (2k cumulative, 2k + 1 increment of cost k) of state j.
+  static void choose_state_branches(const std::vector<Matrix<float>>& cost_values, double cumulative_limit,
+                                    double increment_limit, double tolerance, Matrix<float>& one_hot);
   // Aggregates per-state values by the configured rule (max, mean or quantile).
   double aggregate(const Matrix<float>& values) const;
 
@@ -111,7 +117,7 @@ class Poce final : public Algorithm {
   void update_reward_critic(const Batch& b, StepStats& stats);
   void update_cost_critics(const Batch& b, StepStats& stats);
   Branch check_constraints(const Batch& b, StepStats& stats, int* cost_index);
-  void update_actor(const Batch& b, Branch branch, int cost_index, StepStats& stats);
+  void update_actor(const Batch& b, StepStats& stats);
   void update_actor_crr(const Batch& b, Branch branch, int cost_index, StepStats& stats);
   void update_targets();
   int64_t updates_done() { return critics_.adam(CriticSet::kReward, 0).step; }  // the reward critic steps every update
@@ -131,7 +137,8 @@ class Poce final : public Algorithm {
   Workers workers_;
   std::unique_ptr<Scratch> scratch_;
   bool pretraining_ = false;  // this update fits the critics to Monte-Carlo returns
-  int64_t branch_counts_[3] = {0, 0, 0};  // steps per Branch in this process, for the end-of-run warning
+  int64_t branch_counts_[3] = {0, 0, 0};  // steps (states with --switch state) per Branch in this process,
+                                          // for the end-of-run warning
 };
 
 }  // namespace poce::trainer
