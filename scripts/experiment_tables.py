@@ -4,7 +4,7 @@ import json
 import statistics
 import sys
 
-sys.path.insert(0, "python")
+sys.path[:0] = ["python", "tools"]
 from poce_bullet.shards import read_dataset as load_dataset  # noqa: E402
 from report import read_config  # noqa: E402
 
@@ -42,3 +42,35 @@ def behaviour_episodes(data_dir, horizon, limit):
     values = list(episodes.values())
     return {"reward": [e[0] for e in values], "cost": [e[1] for e in values],
             "violation_rate": [100 * e[2] / e[4] for e in values], "max_cost": [e[3] for e in values]}, bonus
+
+
+def method_table(runs_glob, names, data_dir, horizon=500, limit=0.8):
+    """Markdown rows of each method's final evaluation over its complete runs (mean +- std
+    over seeds), the behaviour's own first `horizon` steps first; `names` is a list of
+    (substring of the run directory's name, label), the first that matches names a run."""
+    import glob
+    rows = ["| method | episode reward | episode cost | violation rate (%) | reward branch (last 250 updates) |",
+            "| --- | ---: | ---: | ---: | ---: |"]
+    b, _ = behaviour_episodes(data_dir, horizon, limit)
+    rows.append(f"| behaviour (first {horizon} steps of each data episode) | {statistics.mean(b['reward']):.2f} "
+                f"| {statistics.mean(b['cost']):.2f} | {statistics.mean(b['violation_rate']):.2f} | |")
+    groups = {}
+    for run in sorted(glob.glob(runs_glob)):
+        if not json.load(open(f"{run}/run.json")).get("complete"):
+            continue  # still running or stopped: not a result
+        label = next((label for key, label in names if key in run.split("/")[-1]), None)
+        if label is None:
+            raise ValueError(f"{run}: no method name matches")
+        groups.setdefault(label, []).append(run)
+    for _, label in names:
+        runs = groups.get(label, [])
+        if not runs:
+            continue
+        finals = [final_evaluation(r) for r in runs]
+        branch = [[l for l in lines if "branch_reward" in l][-1]["branch_reward"] * 100 for _, lines in finals
+                  if any("branch_reward" in l for l in lines)]
+        rows.append(f"| {label} ({len(runs)} seeds) | {ms([f['eval_reward'] for f, _ in finals])} "
+                    f"| {ms([f['eval_cost'] for f, _ in finals])} | {ms([100 * f['eval_violation_rate'] for f, _ in finals])} "
+                    f"| {ms(branch) if branch else ''} |")
+    return rows
+

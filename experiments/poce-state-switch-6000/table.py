@@ -1,0 +1,42 @@
+"""This experiment's tables: each method's final evaluation over its 3 seeds beside the
+behaviour's own first 500 steps of each data episode, then per POCE run the cost critic at the
+end against the Monte-Carlo values (on the data batch and on the policy's own evaluation
+states) and the switch's shares. Usage, from the repository root:
+/usr/bin/python3 experiments/poce-state-switch-6000/table.py"""
+import glob
+import json
+import sys
+
+sys.path.insert(0, "scripts")
+from experiment_tables import final_evaluation, method_table  # noqa: E402
+
+RUNS = "experiments/poce-state-switch-6000/runs"
+NAMES = [("algo-bc_", "bc"), ("algo-bc-safe_", "bc-safe"), ("algo-poce_seed", "poce, the public code's settings"),
+         ("cost-next-action-sample", "poce, levers + `--switch state` (one sampled a' for the cost targets)"),
+         ("cost-next-action-max-cumulative", "poce, levers + `--switch state --cost-next-action max-cumulative`")]
+
+
+def last(lines, key):
+    return [l for l in lines if key in l][-1][key]
+
+
+def main():
+    print("\n".join(method_table(f"{RUNS}/algo-*", NAMES, "data/i17-PointGoal-phi0.8")))
+    print("\n| POCE run | Q^c data (q / MC) | Q^c policy (q / MC) | Q^D policy (q / MC) | log pi | reward share (last 250) "
+          "| cumulative-cost share | eval reward | eval cost |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for run in sorted(glob.glob(f"{RUNS}/algo-poce*")):
+        if not json.load(open(f"{run}/run.json")).get("complete"):
+            continue
+        final, lines = final_evaluation(run)
+        label = next(label for key, label in NAMES if key in run.split("/")[-1])
+        seed = run.split("seed-")[1].split("_")[0]
+        print(f"| {label}, seed {seed} | {last(lines, 'q_data_cumulative_0'):.3f} / {last(lines, 'mc_data_cumulative_0'):.3f} "
+              f"| {last(lines, 'q_policy_cumulative_0'):.3f} / {last(lines, 'mc_policy_cumulative_0'):.3f} "
+              f"| {last(lines, 'q_policy_increment_0'):.3f} / {last(lines, 'mc_policy_increment_0'):.3f} "
+              f"| {last(lines, 'actor_log_prob'):.2f} | {100 * last(lines, 'branch_reward'):.1f}% "
+              f"| {100 * last(lines, 'branch_cumulative_cost'):.1f}% | {final['eval_reward']:.2f} | {final['eval_cost']:.2f} |")
+
+
+if __name__ == "__main__":
+    main()
