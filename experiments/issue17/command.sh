@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Issue 17's experiment (not yet run to completion): collects the four datasets, runs the sweep
-# of experiments/issue17/grid.toml (102 runs) at STEPS updates (default 20000) of 128-wide
+# of experiments/issue17/grid.toml (114 runs) at STEPS updates (default 20000) of 128-wide
 # networks, 20 evaluation episodes of 500 steps, and writes the report. Re-run it to continue.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
