@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "shared/error.h"
+#include "tests/test_util.h"
 #include "shared/rng.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/losses.h"
@@ -49,7 +50,22 @@ TEST(Bf16, RoundsToNearestEven) {
   }
 }
 
+// bf16 where oneDNN has it; elsewhere --precision bf16 is refused naming the flag and the
+// ISA, and auto picks fp32.
+TEST(Bf16, ThePrecisionFlagSaysWhatThisCpuLacks) {
+  EXPECT_EQ(parse_precision("auto"), native_bf16() ? Precision::kBf16 : Precision::kFp32);
+  EXPECT_TRUE(!native_bf16() || bf16_available());
+  if (bf16_available()) {
+    EXPECT_EQ(parse_precision("bf16"), Precision::kBf16);
+  } else {
+    const std::string message = poce::testing::error_of([] { parse_precision("bf16"); });
+    EXPECT_NE(message.find("--precision bf16"), std::string::npos) << message;
+    EXPECT_NE(message.find(matmul_isa()), std::string::npos) << message;
+  }
+}
+
 TEST(Bf16, EveryGemmFormMatchesADoubleProductOfTheRoundedInputs) {
+  POCE_SKIP_WITHOUT_BF16();
   Rng rng(2);
   for (auto [m, n, k] : {std::array{37, 19, 53}, std::array{256, 96, 64}, std::array{1, 96, 64}, std::array{64, 15, 96}})
     for (bool trans_a : {false, true})
@@ -88,6 +104,7 @@ TEST(Bf16, EveryGemmFormMatchesADoubleProductOfTheRoundedInputs) {
 }
 
 TEST(Bf16, LayersAndLossesStayWithinBf16OfFp32) {
+  POCE_SKIP_WITHOUT_BF16();
   Rng rng(3);
   TanhGaussianPolicy<float> policy32(12, 3, {64, 64});
   TwinCritic<float> critic32(12, 3, {64, 64});
@@ -143,6 +160,7 @@ TEST(Bf16, LayersAndLossesStayWithinBf16OfFp32) {
 }
 
 TEST(Bf16, CvaeLossStaysWithinBf16OfFp32) {
+  POCE_SKIP_WITHOUT_BF16();
   Rng rng(4);
   Cvae<float> cvae32(12, 3, 6, {64, 64});
   cvae32.encoder().init(rng);

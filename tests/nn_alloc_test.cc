@@ -10,6 +10,7 @@
 #include <cstdlib>
 
 #include "trainer/nn/losses.h"
+#include "tests/test_util.h"
 #include "trainer/nn/matmul.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/policy.h"
@@ -163,6 +164,7 @@ std::array<long, kGemmOutputs> allocations_per_execute() {
 // The bf16 path: nothing of ours allocates. The steps allocate exactly what oneDNN's execute
 // allocates for the GEMMs they ran, no block more.
 TEST(NoAllocation, Bf16StepsAllocateOnlyInsideOneDnnsExecute) {
+  POCE_SKIP_WITHOUT_BF16();
   set_default_precision(Precision::kBf16);
   const std::array<long, kGemmOutputs> per_execute = allocations_per_execute();
   for (int threads : {1, 2}) {

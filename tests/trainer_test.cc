@@ -111,6 +111,7 @@ class TinyData : public ::testing::Test {
 // bf16 runs are reproducible for a fixed seed, and (each network on one core) whatever the
 // thread count; they differ from fp32 runs.
 TEST_F(TinyData, Bf16RunsAreReproducibleWhateverTheThreadCount) {
+  POCE_SKIP_WITHOUT_BF16();
   auto run = [&](const std::string& name, const std::string& precision, int threads) {
     RunConfig c;
     c.data = dir_.file("data");

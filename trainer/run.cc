@@ -464,7 +464,8 @@ LoadedAlgorithm load_algorithm(const std::string& path) {
   for (const char* key : {"obs_dim", "action_dim", "num_costs"})
     if (!scalars.count(key)) throw Error(path + ": checkpoint lacks '" + key + "'");
   const RunConfig c = config_from_text(ckpt.config(), path + " (its settings)");
-  nn::set_default_precision(nn::parse_precision(c.precision));
+  // A bf16-trained policy acts in fp32 where oneDNN has no bf16 (the parameters are fp32).
+  nn::set_default_precision(c.precision == "bf16" && !nn::bf16_available() ? nn::Precision::kFp32 : nn::parse_precision(c.precision));
   InputTransform inputs = InputTransform::load(ckpt, path);
   LoadedAlgorithm loaded;
   loaded.task = c.eval.task;

@@ -42,9 +42,25 @@ bool native_bf16() {
   return isa == dnnl::cpu_isa::avx512_core_bf16 || isa == dnnl::cpu_isa::avx512_core_amx;
 }
 
+bool bf16_available() {
+  static const bool available = [] {
+    try {
+      Bf16Gemm probe(1, 1, 1, false, false, GemmOutput::kStore);
+      return true;
+    } catch (const dnnl::error&) {  // no bf16 matmul implementation for this ISA
+      return false;
+    }
+  }();
+  return available;
+}
+
 Precision parse_precision(const std::string& flag) {
   if (flag == "fp32") return Precision::kFp32;
-  if (flag == "bf16") return Precision::kBf16;
+  if (flag == "bf16") {
+    if (!bf16_available())
+      throw Error("--precision bf16: oneDNN has no bf16 matrix multiply on this CPU (ISA " + matmul_isa() + "); use fp32 or auto");
+    return Precision::kBf16;
+  }
   if (flag == "auto") return native_bf16() ? Precision::kBf16 : Precision::kFp32;
   throw Error("--precision: unknown precision '" + flag + "' (known: fp32, bf16, auto)");
 }

@@ -16,7 +16,10 @@ enum class Precision { kFp32, kBf16 };
 std::string matmul_isa();
 // Whether that ISA multiplies bf16 natively (AVX-512 BF16 or AMX).
 bool native_bf16();
-// "fp32", "bf16" or "auto" (bf16 where native_bf16(), else fp32); throws naming --precision.
+// Whether oneDNN multiplies bf16 on this CPU at all (natively, or emulated on AVX-512; not on AVX2).
+bool bf16_available();
+// "fp32", "bf16" or "auto" (bf16 where native_bf16(), else fp32); throws naming --precision,
+// also for bf16 where !bf16_available().
 Precision parse_precision(const std::string& flag);
 const char* precision_name(Precision precision);
 
