@@ -62,7 +62,7 @@ def method_table(runs_glob, names, data_dir, horizon=500, limit=0.8):
         if label is None:
             raise ValueError(f"{run}: no method name matches")
         groups.setdefault(label, []).append(run)
-    for _, label in names:
+    for label in dict.fromkeys(label for _, label in names):  # in order, once each
         runs = groups.get(label, [])
         if not runs:
             continue
