@@ -451,14 +451,36 @@ double Poce::aggregate(const Matrix<float>& values) const {
 }
 
 
+namespace {
+
+// How far `value` is over `limit`, relative to it; -1 while within limit + tolerance.
+double relative_violation(double value, double limit, double tolerance) {
+  return value > limit + tolerance ? (value - limit) / std::max(limit, 1e-6) : -1;
+}
+
+// The row of Scratch::branch_weights a batch branch sends every state to.
+int branch_row(Branch branch, int cost_index) {
+  return branch == Branch::kReward ? 0 : 1 + 2 * cost_index + (branch == Branch::kIncrementCost);
+}
+
+// The critic of a branch_weights row (0: reward; 1 + j: cost critic j, cumulative j / 2 for
+// even j, its increments for odd j) and its two heads' workspaces.
+std::pair<TwinCritic<float>*, Poce::Scratch::Head*> row_critic(CriticSet& critics, Poce::Scratch& s, int row) {
+  if (row == 0) return {&critics.reward(), &s.reward_heads[0]};
+  const int j = row - 1;
+  return {j % 2 ? &critics.increment(j / 2) : &critics.cumulative(j / 2), &s.cost_heads[2 * j]};
+}
+
+}  // namespace
+
 Branch Poce::choose_branch(const std::vector<double>& cumulative, const std::vector<double>& increment, double cumulative_limit,
                            double increment_limit, double tolerance, int* cost_index) {
   // The largest relative violation wins; none above limit + tolerance: the reward branch.
   Branch branch = Branch::kReward;
   double worst = 0;
   for (size_t k = 0; k < cumulative.size(); ++k) {
-    const double vc = cumulative[k] > cumulative_limit + tolerance ? (cumulative[k] - cumulative_limit) / std::max(cumulative_limit, 1e-6) : -1;
-    const double vd = increment[k] > increment_limit + tolerance ? (increment[k] - increment_limit) / std::max(increment_limit, 1e-6) : -1;
+    const double vc = relative_violation(cumulative[k], cumulative_limit, tolerance);
+    const double vd = relative_violation(increment[k], increment_limit, tolerance);
     if (vc >= 0 && vc >= worst) worst = vc, branch = Branch::kCumulativeCost, *cost_index = static_cast<int>(k);
     if (vd >= 0 && vd >= worst) worst = vd, branch = Branch::kIncrementCost, *cost_index = static_cast<int>(k);
   }
@@ -472,10 +494,8 @@ void Poce::choose_state_branches(const std::vector<Matrix<float>>& cost_values, 
     Eigen::Index row = 0;
     double worst = 0;
     for (size_t critic = 0; critic < cost_values.size(); ++critic) {
-      const double limit = critic % 2 ? increment_limit : cumulative_limit, value = cost_values[critic](0, j);
-      if (value <= limit + tolerance) continue;
-      const double violation = (value - limit) / std::max(limit, 1e-6);
-      if (violation >= worst) worst = violation, row = static_cast<Eigen::Index>(1 + critic);
+      const double violation = relative_violation(cost_values[critic](0, j), critic % 2 ? increment_limit : cumulative_limit, tolerance);
+      if (violation >= 0 && violation >= worst) worst = violation, row = static_cast<Eigen::Index>(1 + critic);
     }
     one_hot(row, j) = 1.0f;
   }
@@ -501,7 +521,7 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
     choose_state_branches(s.check_values, cumulative_limit, increment_limit, config_.crpo_tolerance, s.branch_weights);
   } else {
     s.branch_weights.setZero();
-    s.branch_weights.row(branch == Branch::kReward ? 0 : 1 + 2 * *cost_index + (branch == Branch::kIncrementCost)).setOnes();
+    s.branch_weights.row(branch_row(branch, *cost_index)).setOnes();
   }
   for (int k = 0; k < num_costs_; ++k) {
     stats["check_cumulative_" + std::to_string(k)] = cumulative[k];
@@ -526,17 +546,6 @@ std::string Poce::end_of_run_warning() const {
          (config_.primal_switch == "state" ? " state checks" : " steps") + ": the constraint check looks miscalibrated (see --check-aggregation, --per-step-threshold, --crpo-tolerance)";
 }
 
-namespace {
-
-// The critic the branch follows and its two heads' workspaces.
-std::pair<TwinCritic<float>*, Poce::Scratch::Head*> branch_critic(CriticSet& critics, Poce::Scratch& s, Branch branch, int cost_index) {
-  if (branch == Branch::kReward) return {&critics.reward(), &s.reward_heads[0]};
-  const bool increment = branch == Branch::kIncrementCost;
-  return {increment ? &critics.increment(cost_index) : &critics.cumulative(cost_index), &s.cost_heads[2 * (2 * cost_index + increment)]};
-}
-
-}  // namespace
-
 void Poce::update_actor(const Batch& b, StepStats& stats) {
   Scratch& s = *scratch_;
   const int B = s.B;
@@ -549,8 +558,8 @@ void Poce::update_actor(const Batch& b, StepStats& stats) {
   for (int row = 0; row < 1 + 2 * num_costs_; ++row) {
     const auto weight = s.branch_weights.row(row);
     if (!weight.any()) continue;
-    TwinCritic<float>& critic = row == 0 ? critics_.reward() : cost_critic(row - 1);
-    Scratch::Head* heads = row == 0 ? &s.reward_heads[0] : &s.cost_heads[2 * (row - 1)];
+    auto [critic_ptr, heads] = row_critic(critics_, s, row);
+    TwinCritic<float>& critic = *critic_ptr;
     const Matrix<float>& q0 = critic.head(0).forward(s.x_pi, heads[0].pi);
     const Matrix<float>& q1 = critic.head(1).forward(s.x_pi, heads[1].pi);
     s.min_q = q0.cwiseMin(q1);
@@ -585,7 +594,7 @@ void Poce::update_actor(const Batch& b, StepStats& stats) {
 void Poce::update_actor_crr(const Batch& b, Branch branch, int cost_index, StepStats& stats) {
   Scratch& s = *scratch_;
   const int B = s.B, N = s.N;
-  auto [critic, heads] = branch_critic(critics_, s, branch, cost_index);
+  auto [critic, heads] = row_critic(critics_, s, branch_row(branch, cost_index));
   auto twin_min = [&](const auto& x, MlpWs Scratch::Head::*ws) -> const Matrix<float>& {
     s.min_q = critic->head(0).forward(x, heads[0].*ws).cwiseMin(critic->head(1).forward(x, heads[1].*ws));
     return s.min_q;
