@@ -44,6 +44,19 @@ def behaviour_episodes(data_dir, horizon, limit):
             "violation_rate": [100 * e[2] / e[4] for e in values], "max_cost": [e[3] for e in values]}, bonus
 
 
+def run_label(run_dir, names):
+    """The label of the first (substring of the run directory's name, label) in `names` that matches."""
+    label = next((label for key, label in names if key in run_dir.rstrip("/").split("/")[-1]), None)
+    if label is None:
+        raise ValueError(f"{run_dir}: no method name matches")
+    return label
+
+
+def last_value(lines, key):
+    """`key` in the last metrics line that has it."""
+    return [l for l in lines if key in l][-1][key]
+
+
 def method_table(runs_glob, names, data_dir, horizon=500, limit=0.8):
     """Markdown rows of each method's final evaluation over its complete runs (mean +- std
     over seeds), the behaviour's own first `horizon` steps first; `names` is a list of
@@ -58,16 +71,13 @@ def method_table(runs_glob, names, data_dir, horizon=500, limit=0.8):
     for run in sorted(glob.glob(runs_glob)):
         if not json.load(open(f"{run}/run.json")).get("complete"):
             continue  # still running or stopped: not a result
-        label = next((label for key, label in names if key in run.split("/")[-1]), None)
-        if label is None:
-            raise ValueError(f"{run}: no method name matches")
-        groups.setdefault(label, []).append(run)
+        groups.setdefault(run_label(run, names), []).append(run)
     for label in dict.fromkeys(label for _, label in names):  # in order, once each
         runs = groups.get(label, [])
         if not runs:
             continue
         finals = [final_evaluation(r) for r in runs]
-        branch = [[l for l in lines if "branch_reward" in l][-1]["branch_reward"] * 100 for _, lines in finals
+        branch = [last_value(lines, "branch_reward") * 100 for _, lines in finals
                   if any("branch_reward" in l for l in lines)]
         rows.append(f"| {label} ({len(runs)} seeds) | {ms([f['eval_reward'] for f, _ in finals])} "
                     f"| {ms([f['eval_cost'] for f, _ in finals])} | {ms([100 * f['eval_violation_rate'] for f, _ in finals])} "

@@ -1,5 +1,6 @@
-"""This experiment's tables: per dataset (PointGoal phi 0.8 in runs/, phi 0.4 in runs-phi0.4/), each method's final evaluation over its 3 seeds beside the
-behaviour's own first 500 steps of each data episode, then per POCE run the cost critic at the
+"""This experiment's tables: per dataset (PointGoal phi 0.8 in runs/, phi 0.4 in runs-phi0.4/),
+each method's final evaluation over its 3 seeds beside the behaviour's own first 500 steps of
+each data episode, then per POCE run the cost critic at the
 end against the Monte-Carlo values (on the data batch and on the policy's own evaluation
 states) and the switch's shares. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-switch-6000/table.py"""
@@ -8,7 +9,7 @@ import json
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import final_evaluation, method_table  # noqa: E402
+from experiment_tables import final_evaluation, last_value as last, method_table, run_label  # noqa: E402
 
 RUNS = "experiments/poce-state-switch-6000/runs"
 NAMES = [("algo-bc_", "bc"), ("algo-bc-safe_", "bc-safe"), ("algo-poce_seed", "poce, the public code's settings"),
@@ -16,10 +17,6 @@ NAMES = [("algo-bc_", "bc"), ("algo-bc-safe_", "bc-safe"), ("algo-poce_seed", "p
          ("cost-next-samples-4", "poce, levers + `--switch state --cost-next-action max-cumulative --cost-next-samples 4`"),
          ("cost-next-action-max-cumulative", "poce, levers + `--switch state --cost-next-action max-cumulative` (max over all 10)"),
          ("switch-state_", "poce, levers + `--switch state` (one sampled a' for the cost targets)")]  # phi 0.4's names omit the sample
-
-
-def last(lines, key):
-    return [l for l in lines if key in l][-1][key]
 
 
 def main():
@@ -33,7 +30,7 @@ def main():
         if not json.load(open(f"{run}/run.json")).get("complete"):
             continue
         final, lines = final_evaluation(run)
-        label = next(label for key, label in NAMES if key in run.split("/")[-1])
+        label = run_label(run, NAMES)
         seed = run.split("seed-")[1].split("_")[0]
         phi = "0.4" if "-phi0.4/" in run else "0.8"
         print(f"| phi {phi}: {label}, seed {seed} | {last(lines, 'q_data_cumulative_0'):.3f} / {last(lines, 'mc_data_cumulative_0'):.3f} "
