@@ -1,6 +1,7 @@
 """What the experiment tables share: mean +- std, a run's final evaluation, and the
 behaviour's own first steps of each data episode (the reference a learner is set against)."""
 import json
+import os
 import statistics
 import sys
 
@@ -13,9 +14,28 @@ def ms(values):
     return f"{statistics.mean(values):.2f} +- {statistics.pstdev(values):.2f}"
 
 
+def read_metrics(run_dir):
+    """Every line of RUN/metrics.jsonl."""
+    return [json.loads(l) for l in open(f"{run_dir}/metrics.jsonl")]
+
+
+def metrics_at(lines, step):
+    """Every metric logged at `step` (training, diagnostics, evaluation), merged."""
+    merged = {}
+    for line in lines:
+        if line["step"] == step:
+            merged.update(line)
+    return merged
+
+
+def is_complete(run_dir):
+    """Whether the run finished (run.json says so); a running or stopped one is not a result."""
+    return os.path.exists(f"{run_dir}/run.json") and bool(json.load(open(f"{run_dir}/run.json")).get("complete"))
+
+
 def final_evaluation(run_dir):
     """The last evaluation line of RUN/metrics.jsonl, and every line."""
-    lines = [json.loads(l) for l in open(f"{run_dir}/metrics.jsonl")]
+    lines = read_metrics(run_dir)
     return [l for l in lines if "eval_reward" in l][-1], lines
 
 
@@ -69,8 +89,8 @@ def method_table(runs_glob, names, data_dir, horizon=500, limit=0.8):
                 f"| {statistics.mean(b['cost']):.2f} | {statistics.mean(b['violation_rate']):.2f} | |")
     groups = {}
     for run in sorted(glob.glob(runs_glob)):
-        if not json.load(open(f"{run}/run.json")).get("complete"):
-            continue  # still running or stopped: not a result
+        if not is_complete(run):
+            continue
         groups.setdefault(run_label(run, names), []).append(run)
     for label in dict.fromkeys(label for _, label in names):  # in order, once each
         runs = groups.get(label, [])

@@ -2,17 +2,16 @@
 data batch and on the policy's own evaluation states beside their Monte-Carlo values, the
 actor's log pi, CQL's penalty, the reward branch's share over the last 500 updates, and the
 evaluation. Usage: /usr/bin/python3 table.py RUNS NAME=LABEL ..."""
-import json
 import sys
+
+sys.path.insert(0, "scripts")
+from experiment_tables import metrics_at, read_metrics  # noqa: E402
 
 
 def row(run_dir, label):
-    lines = [json.loads(l) for l in open(f"{run_dir}/metrics.jsonl")]
+    lines = read_metrics(run_dir)
     last = max(l["step"] for l in lines)
-    at = {}
-    for l in lines:
-        if l["step"] == last:
-            at.update(l)
+    at = metrics_at(lines, last)
     train = [l for l in lines if "actor_log_prob" in l and l["step"] == last][0]
     cells = [label]
     for where in ("data", "policy"):

@@ -5,28 +5,16 @@ critic on the policy's own evaluation states against what the policy then earned
 share of the states, the evaluation; then the mean over seeds. Usage, from the repository
 root: /usr/bin/python3 experiments/poce-state-calql-10000/table.py"""
 import glob
-import json
-import os
 import statistics
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import ms  # noqa: E402
+from experiment_tables import is_complete, metrics_at, ms, read_metrics  # noqa: E402
 
 CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
 CALQL = "experiments/poce-state-calql-10000/runs/seed-{}"
 COLUMNS = ["Q^r data (q / MC)", "Bellman error (scaled)", "grad norm", "Q^c policy (q / MC)", "reward share",
            "eval reward", "eval cost", "violation rate (%)"]
-
-
-def at(run_dir, step):
-    """Every metric a run logged at `step`, merged."""
-    merged = {}
-    for line in open(f"{run_dir}/metrics.jsonl"):
-        j = json.loads(line)
-        if j["step"] == step:
-            merged.update(j)
-    return merged
 
 
 def cells(m):
@@ -44,10 +32,10 @@ def main():
         control = glob.glob(CONTROL.format(seed))
         calql = CALQL.format(seed)
         rows = [(f"levers + state, seed {seed}", d, s) for d in control for s in (10000, 20000)]
-        if os.path.exists(f"{calql}/run.json") and json.load(open(f"{calql}/run.json")).get("complete"):
+        if is_complete(calql):
             rows.append((f"levers + state + `--calql`, seed {seed}", calql, 10000))
         for label, run, step in rows:
-            m = at(run, step)
+            m = metrics_at(read_metrics(run), step)
             if "eval_reward" not in m:
                 continue
             finals.setdefault((label.split(",")[0], step), []).append(m)

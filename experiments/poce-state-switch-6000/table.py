@@ -5,11 +5,10 @@ end against the Monte-Carlo values (on the data batch and on the policy's own ev
 states) and the switch's shares. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-switch-6000/table.py"""
 import glob
-import json
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import final_evaluation, last_value as last, method_table, run_label  # noqa: E402
+from experiment_tables import final_evaluation, is_complete, last_value as last, method_table, run_label  # noqa: E402
 
 RUNS = "experiments/poce-state-switch-6000/runs"
 NAMES = [("algo-bc_", "bc"), ("algo-bc-safe_", "bc-safe"), ("algo-poce_seed", "poce, the public code's settings"),
@@ -27,7 +26,7 @@ def main():
           "| cumulative-cost share | eval reward | eval cost |")
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for run in sorted(glob.glob(f"{RUNS}*/algo-poce*")):
-        if not json.load(open(f"{run}/run.json")).get("complete"):
+        if not is_complete(run):
             continue
         final, lines = final_evaluation(run)
         label = run_label(run, NAMES)
