@@ -1,0 +1,51 @@
+"""This experiment's table: per seed, the levers + `--switch state` run of issue 17 at step
+10000 (lambda 0.995) beside the same run with a lower --cost-lambda at step 10000: the cost
+critic on the data batch and on the policy's own evaluation states against their Monte-Carlo
+values, the reward critic on the data batch, the reward share of the states, the evaluation;
+then the mean over seeds. Usage, from the repository root:
+/usr/bin/python3 experiments/poce-state-cost-lambda-10000/table.py"""
+import glob
+import statistics
+import sys
+
+sys.path.insert(0, "scripts")
+from experiment_tables import is_complete, metrics_at, ms, read_metrics  # noqa: E402
+
+CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
+RUN = "experiments/poce-state-cost-lambda-10000/runs/lambda-{}-seed-{}"
+LAMBDAS = ("0.9", "0.7")
+STEP = 10000
+COLUMNS = ["Q^c data (q / MC)", "Q^c policy (q / MC)", "Q^r data (q / MC)", "reward share", "eval reward", "eval cost",
+           "violation rate (%)"]
+
+
+def cells(m):
+    return [f"{m['q_data_cumulative_0']:.3f} / {m['mc_data_cumulative_0']:.3f}",
+            f"{m['q_policy_cumulative_0']:.3f} / {m['mc_policy_cumulative_0']:.3f}",
+            f"{m['q_data_reward']:.2f} / {m['mc_data_reward']:.2f}", f"{100 * m['branch_reward']:.0f}%",
+            f"{m['eval_reward']:.2f}", f"{m['eval_cost']:.2f}", f"{100 * m['eval_violation_rate']:.2f}"]
+
+
+def main():
+    print("| run | seed | " + " | ".join(COLUMNS) + " |")
+    print("| --- | ---: |" + " ---: |" * len(COLUMNS))
+    by_label = {}
+    for seed in (0, 1, 2):
+        rows = [("lambda 0.995 (control)", d) for d in glob.glob(CONTROL.format(seed))]
+        rows += [(f"lambda {l}", RUN.format(l, seed)) for l in LAMBDAS if is_complete(RUN.format(l, seed))]
+        for label, run in rows:
+            m = metrics_at(read_metrics(run), STEP)
+            if "eval_reward" not in m:
+                continue
+            by_label.setdefault(label, []).append(m)
+            print(f"| {label} | {seed} | " + " | ".join(cells(m)) + " |")
+    print(f"\n| run (mean over seeds, step {STEP}) | seeds | Q^c policy | Q^c policy MC | eval reward | eval cost | violation rate (%) |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for label, runs in by_label.items():
+        print(f"| {label} | {len(runs)} | {ms([m['q_policy_cumulative_0'] for m in runs])} | "
+              f"{statistics.mean(m['mc_policy_cumulative_0'] for m in runs):.3f} | {ms([m['eval_reward'] for m in runs])} | "
+              f"{ms([m['eval_cost'] for m in runs])} | {ms([100 * m['eval_violation_rate'] for m in runs])} |")
+
+
+if __name__ == "__main__":
+    main()
