@@ -149,9 +149,13 @@ TEST(ConstraintCheck, ChoosesTheLargestRelativeViolation) {
   EXPECT_EQ(k, 1);  // the second cost
 }
 
+// The check's limits times --check-limit-scale: a critic at 3 against c_bar 5 passes, against
+// half of it does not.
 TEST_F(TinyData, TheSwitchFollowsConstructedCostCritics) {
-  for (float q_value : {10.0f, 0.0f}) {
-    Poce poce(small_config(), 8, 2, 2, 1);
+  for (auto [q_value, scale] : {std::pair{10.0f, 1.0}, {0.0f, 1.0}, {3.0f, 1.0}, {3.0f, 0.5}, {0.0f, 0.5}}) {
+    PoceConfig c = small_config();
+    c.check_limit_scale = scale;
+    Poce poce(c, 8, 2, 2, 1);
     // Every cumulative critic of cost 1 outputs q_value: zero last layer, bias q_value.
     for (int h = 0; h < 2; ++h) {
       auto& net = poce.cumulative_critic(1).head(h);
@@ -159,9 +163,10 @@ TEST_F(TinyData, TheSwitchFollowsConstructedCostCritics) {
       net.bias(net.layers() - 1).setConstant(q_value);
     }
     const StepStats stats = poce.update(batch(3));
+    const bool violated = q_value > 5 * scale;
     EXPECT_NEAR(stats.at("check_cumulative_1"), q_value, 0.1);
-    EXPECT_EQ(stats.at("branch_cumulative_cost"), q_value > 5 ? 1.0 : 0.0) << q_value;
-    EXPECT_EQ(stats.at("branch_reward"), q_value > 5 ? 0.0 : 1.0) << q_value;
+    EXPECT_EQ(stats.at("branch_cumulative_cost"), violated ? 1.0 : 0.0) << q_value << " " << scale;
+    EXPECT_EQ(stats.at("branch_reward"), violated ? 0.0 : 1.0) << q_value << " " << scale;
   }
 }
 
@@ -1009,6 +1014,7 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     p.per_step_threshold = true;
     p.threshold_horizon = 123;
     o.crpo_tolerance = 0.01;
+    o.check_limit_scale = 0.375;
     o.reward_conservatism = false;
     o.cost_conservatism = false;
     o.pseudo_target_max = false;
@@ -1045,6 +1051,7 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     EXPECT_FALSE(ro.pseudo_target_max);
     EXPECT_EQ(ro.cost_twin, "mean");
     EXPECT_EQ(ro.check_aggregation, "quantile");
+    EXPECT_EQ(ro.check_limit_scale, 0.375);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().beta, 2.0);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_lr, 5e-3);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_init, 0.5);

@@ -91,6 +91,10 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
               "gradient follows the branch its own Q^c, Q^D pick)")
       ->check(CLI::IsMember({"batch", "state"}))->group(group);
   add_setting(app, "--crpo-tolerance", p.crpo_tolerance, "eta: violated only above limit + eta")->check(CLI::NonNegativeNumber)->group(group);
+  add_setting(app, "--check-limit-scale", p.check_limit_scale,
+              "The check's limits (c_bar's threshold, D_bar) times this: below 1 allows for cost critics that underrate the "
+              "policy's own cost")
+      ->check(CLI::PositiveNumber)->group(group);
   add_switch(app, "--reward-conservatism,!--no-reward-conservatism", p.reward_conservatism,
              "CQL penalty on the reward critic (--no-reward-conservatism: ablation POCE-Qr)")->group(group);
   add_switch(app, "--cost-conservatism,!--no-cost-conservatism", p.cost_conservatism,
@@ -515,7 +519,8 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
     s.check_values[critic] = q0.cwiseMin(q1);
     (critic % 2 ? increment : cumulative)[critic / 2] = aggregate(s.check_values[critic]);
   }
-  const double cumulative_limit = config_.cumulative_threshold(), increment_limit = config_.statewise_limit;
+  const double cumulative_limit = config_.check_limit_scale * config_.cumulative_threshold(),
+               increment_limit = config_.check_limit_scale * config_.statewise_limit;
   const Branch branch = choose_branch(cumulative, increment, cumulative_limit, increment_limit, config_.crpo_tolerance, cost_index);
   if (config_.primal_switch == "state") {
     choose_state_branches(s.check_values, cumulative_limit, increment_limit, config_.crpo_tolerance, s.branch_weights);
@@ -543,7 +548,7 @@ std::string Poce::end_of_run_warning() const {
   const int64_t total = branch_counts_[0] + branch_counts_[1] + branch_counts_[2];
   if (total == 0 || (branch_counts_[0] != 0 && branch_counts_[0] != total)) return {};
   return std::string("the reward branch ran in ") + (branch_counts_[0] ? "all" : "none") + " of " + std::to_string(total) +
-         (config_.primal_switch == "state" ? " state checks" : " steps") + ": the constraint check looks miscalibrated (see --check-aggregation, --per-step-threshold, --crpo-tolerance)";
+         (config_.primal_switch == "state" ? " state checks" : " steps") + ": the constraint check looks miscalibrated (see --check-aggregation, --per-step-threshold, --crpo-tolerance, --check-limit-scale)";
 }
 
 void Poce::update_actor(const Batch& b, StepStats& stats) {

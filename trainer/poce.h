@@ -42,6 +42,8 @@ struct PoceOptions {
   std::string check_aggregation = "max";  // max (paper), mean, quantile
   double check_quantile = 0.9;
   double crpo_tolerance = 0.0;    // eta: a constraint counts as violated above limit + eta
+  double check_limit_scale = 1.0;  // the check's limits times this: < 1 allows for cost critics
+                                   // that underrate the policy's own cost
   std::string primal_switch = "batch";  // batch: one branch per update from the aggregated check
                                   // (paper); state: each state follows the branch its own values pick
   bool reward_conservatism = true;  // false: POCE-Qr (no CQL penalty)
@@ -54,10 +56,10 @@ struct PoceOptions {
                                     // max-cumulative (the max for Q^c, one a' for the undiscounted Q^D)
   int cost_next_samples = 0;        // the max over the first this many of them (0: all --samples)
   bool next_max(bool increment) const { return cost_next_action == "max" || (cost_next_action == "max-cumulative" && !increment); }
-  bool clip_cost_targets = true;
-  int target_update_every = 0;      // > 0: every critic's target copied every this many updates
-                                    // (hard updates) instead of Polyak averaging at --tau    // next values in their true range: Q^c in [0, 1/(1 - gamma)],
+  bool clip_cost_targets = true;    // next values in their true range: Q^c in [0, 1/(1 - gamma)],
                                     // Q^D in [0, 1 - M] (M can only rise to 1)
+  int target_update_every = 0;      // > 0: every critic's target copied every this many updates
+                                    // (hard updates) instead of Polyak averaging at --tau
 };
 
 struct PoceConfig : TrainingConfig, PoceOptions {

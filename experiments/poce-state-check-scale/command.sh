@@ -1,0 +1,22 @@
+#!/usr/bin/env bash
+# The check's limits halved (--check-limit-scale 0.5) on the levers + --switch state,
+# PointGoal phi 0.4, 3 seeds, 20000 updates: each run is issue 17's levers + state run of that
+# seed (experiments/issue17/runs, scale 1) with check-limit-scale=SCALE, otherwise the same
+# config; the control is that run, evaluated at the same steps on the same layouts. The cost
+# critic underrates the policy's own cost 1.5-3 fold (README, "not a lag"): a check against half
+# the limit allows for it. SCALES and SEEDS pick a share; the seeds run side by side.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+here=experiments/poce-state-check-scale
+mkdir -p "$here/configs" "$here/runs"
+for scale in ${SCALES:-0.5}; do
+  for seed in ${SEEDS:-0 1 2}; do
+    base=$(ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)
+    name=scale-$scale-seed-$seed
+    sed "s/^crpo-tolerance=0$/&\ncheck-limit-scale=$scale/" "$base/config.txt" > "$here/configs/$name.txt"
+    grep -q "^check-limit-scale=$scale$" "$here/configs/$name.txt"
+    [ -f "$here/runs/$name/run.json" ] && grep -q '"complete": true' "$here/runs/$name/run.json" && continue
+    build/trainer/train --config "$here/configs/$name.txt" --out "$here/runs/$name" --resume > /dev/null 2> "$here/runs/$name.log" &
+  done
+done
+wait
