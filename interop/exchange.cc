@@ -236,16 +236,6 @@ ShardHeader import_header(const Foreign& f, const ImportOptions& o, bool* from_f
   return h;
 }
 
-// Removes a temporary directory unless it was renamed into place.
-struct TempDir {
-  fs::path path;
-  bool kept = false;
-  ~TempDir() {
-    std::error_code ignored;
-    if (!kept) fs::remove_all(path, ignored);
-  }
-};
-
 }  // namespace
 
 Format parse_format(const std::string& name) {
@@ -339,25 +329,20 @@ ImportSummary import_dataset(const ImportOptions& o) {
                                   : "continuous";
   header.set_shard_count(o.shards);
 
-  TempDir tmp{fs::path(o.out).string() + ".import-tmp"};
-  fs::remove_all(tmp.path);
-  fs::create_directories(tmp.path);
   // Shard s holds episodes [s E / S, (s + 1) E / S), in order; shards are written in parallel.
   auto shard_begin = [&](size_t s) {
     const size_t e = s * episode_end.size() / o.shards;
     return e == 0 ? size_t{0} : episode_end[e - 1];
   };
-  parallel_for(o.shards, [&](size_t s) {
-    ShardHeader shard_header = header;
-    shard_header.set_shard_index(static_cast<uint32_t>(s));
-    ShardWriter writer((tmp.path / shard_file_name(static_cast<uint32_t>(s), o.shards)).string(), shard_header);
-    for (size_t row = shard_begin(s); row < shard_begin(s + 1); ++row) writer.add(a.row(row));
-    writer.close();
+  write_dataset_atomically(o.out, o.force, [&](const std::string& tmp) {
+    parallel_for(o.shards, [&](size_t s) {
+      ShardHeader shard_header = header;
+      shard_header.set_shard_index(static_cast<uint32_t>(s));
+      ShardWriter writer((fs::path(tmp) / shard_file_name(static_cast<uint32_t>(s), o.shards)).string(), shard_header);
+      for (size_t row = shard_begin(s); row < shard_begin(s + 1); ++row) writer.add(a.row(row));
+      writer.close();
+    });
   });
-  write_manifest(tmp.path.string());
-  if (o.force) fs::remove_all(o.out);
-  fs::rename(tmp.path, o.out);
-  tmp.kept = true;
   return summary;
 }
 

@@ -157,6 +157,26 @@ DatasetManifest read_manifest(const std::string& dir) {
   return manifest;
 }
 
+void write_dataset_atomically(const std::string& dir, bool replace, const std::function<void(const std::string&)>& write_shards) {
+  if (fs::exists(dir) && !replace) throw Error(dir + ": already exists (pass --force to replace it)");
+  const fs::path tmp = fs::path(dir).string() + ".tmp";
+  struct Cleanup {  // the temporary directory goes on every path but the rename
+    const fs::path& path;
+    bool kept = false;
+    ~Cleanup() {
+      std::error_code ignored;
+      if (!kept) fs::remove_all(path, ignored);
+    }
+  } cleanup{tmp};
+  fs::remove_all(tmp);
+  fs::create_directories(tmp);
+  write_shards(tmp.string());
+  write_manifest(tmp.string());
+  if (replace) fs::remove_all(dir);
+  fs::rename(tmp, dir);
+  cleanup.kept = true;
+}
+
 namespace {
 
 // Cross-checks the manifest against the directory listing; returns the paths it names.

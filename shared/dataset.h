@@ -1,5 +1,6 @@
 #pragma once
 // A dataset: a directory of shard files and MANIFEST.pbtxt listing them.
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -21,6 +22,10 @@ uint32_t file_crc32c(const std::string& path);
 // Reads every shard in `dir` in full (so each is verified), then writes the manifest.
 DatasetManifest write_manifest(const std::string& dir);
 DatasetManifest read_manifest(const std::string& dir);
+// A dataset written into `dir`.tmp (`write_shards(tmp)` writes the shards there), its
+// manifest, then renamed to `dir`: an interrupted write leaves no partial dataset. An existing
+// `dir` is an error unless `replace`.
+void write_dataset_atomically(const std::string& dir, bool replace, const std::function<void(const std::string&)>& write_shards);
 
 // Checks that two shards belong to one dataset (dimensions, names, limits, task parameters,
 // phi, seed, shard count); throws naming `path` and the field otherwise.

@@ -176,7 +176,7 @@ TEST(Exchange, BadInputGivesAClearErrorAndWritesNothing) {
     EXPECT_THAT(error, HasSubstr(file)) << c.name;
     EXPECT_THAT(error, HasSubstr(c.expected)) << c.name;
     EXPECT_FALSE(fs::exists(o.out)) << c.name;
-    EXPECT_FALSE(fs::exists(o.out + ".import-tmp")) << c.name;
+    EXPECT_FALSE(fs::exists(o.out + ".tmp")) << c.name;
   }
   // Missing keys, mismatched lengths and wrong types, written directly.
   auto write = [&](const std::string& name, Format f, const std::function<void(ArraySink&)>& fill) {

@@ -3,7 +3,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <numeric>
 #include <random>
+#include <sstream>
 
 #include "collector/collect.h"
 #include "shared/dataset.h"
@@ -800,6 +802,35 @@ TEST(Train, RunJsonAndEvaluatesJsonOverSeeds) {
   const std::string json = testing::read_bytes(dir.file("eval.json"));
   EXPECT_THAT(json, HasSubstr("\"seeds\": [{\"seed\": 1, \"episodes\": 2, \"reward\": "));
   EXPECT_THAT(json, HasSubstr("\"all\": {\"episodes\": 4, \"reward\": "));
+
+  // --record: the same 4 episodes as a dataset, whose provenance's layouts replay them.
+  const std::string record = dir.file("recorded"), evaluate = std::string(POCE_EVALUATE_BINARY) + " " + run + " --seeds 1,2 --episodes 2 --eval-steps 20 --record " + record;
+  ASSERT_EQ(testing::run_command(evaluate).exit_code, 0);
+  const Dataset recorded = load_dataset(record);
+  EXPECT_EQ(recorded.header.task(), "PointGoal");
+  EXPECT_EQ(recorded.header.provenance().at("source"), "evaluate");
+  std::vector<uint64_t> layouts;
+  std::stringstream listed(recorded.header.provenance().at("layouts"));
+  for (std::string seed; std::getline(listed, seed, ',');) layouts.push_back(std::stoull(seed));
+  ASSERT_EQ(layouts.size(), 4u);
+  EvalConfig e;
+  e.task = "PointGoal";
+  e.max_steps = 20;
+  e.layouts = layouts;
+  const auto loaded = load_algorithm(run + "/checkpoints/best.ckpt");
+  const EvalResult replayed = evaluate_policy(*loaded.actor, e);
+  std::vector<double> episode_rewards(4, 0.0);
+  for (size_t i = 0; i < recorded.data.size; ++i) {
+    ASSERT_LT(recorded.data.episode_id[i], 4u);
+    episode_rewards[recorded.data.episode_id[i]] += recorded.data.reward[i];
+  }
+  for (size_t j = 0; j < 4; ++j) EXPECT_NEAR(episode_rewards[j], replayed.rewards[j], 1e-4) << "episode " << j;
+  EXPECT_EQ(recorded.data.size, static_cast<size_t>(std::accumulate(replayed.lengths.begin(), replayed.lengths.end(), 0.0)));
+  const auto again = testing::run_command(evaluate);
+  EXPECT_NE(again.exit_code, 0);
+  EXPECT_THAT(again.text, HasSubstr(record + ": already exists"));
+  EXPECT_EQ(testing::run_command(evaluate + " --force").exit_code, 0);
+  EXPECT_FALSE(std::filesystem::exists(record + ".tmp"));
 }
 
 // A run killed (SIGKILL) or interrupted (SIGINT) at a random step and resumed writes the same

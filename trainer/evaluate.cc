@@ -4,6 +4,8 @@
 #include <cstdio>
 
 #include "envs/task.h"
+#include "envs/task_specs.h"
+#include "shared/dataset.h"
 #include "shared/error.h"
 #include "shared/max_cost.h"
 #include "shared/rng.h"
@@ -113,6 +115,32 @@ EvalResult evaluate_policy(Actor& actor, const EvalConfig& c, TransitionArrays* 
     }
   }
   return result;
+}
+
+void write_recorded_dataset(std::span<const TransitionArrays> records, const std::string& task, float statewise_limit,
+                            std::map<std::string, std::string> provenance, const std::string& dir, bool replace) {
+  const envs::TaskSpec spec = envs::task_spec(task);
+  ShardHeader header;
+  envs::describe_task(spec, header);
+  for (size_t k = 0; k < spec.num_costs(); ++k) header.add_cost_limits(statewise_limit);
+  header.set_phi(0);
+  header.set_shard_index(0);
+  header.set_shard_count(1);
+  provenance["phi"] = "none (a trained policy's evaluation episodes; the header's phi 0 means nothing)";
+  header.mutable_provenance()->insert(provenance.begin(), provenance.end());
+  write_dataset_atomically(dir, replace, [&](const std::string& tmp) {
+    ShardWriter writer(tmp + "/" + shard_file_name(0, 1), header);
+    uint64_t episodes = 0;
+    for (const TransitionArrays& record : records) {
+      for (size_t i = 0; i < record.size; ++i) {
+        TransitionView row = record.row(i);
+        row.episode_id += episodes;
+        writer.add(row);
+      }
+      if (record.size) episodes += record.episode_id.back() + 1;
+    }
+    writer.close();
+  });
 }
 
 }  // namespace poce::trainer

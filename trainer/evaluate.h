@@ -2,6 +2,7 @@
 // Online evaluation in the Bullet task: an algorithm's deterministic policy on (s, M), with
 // M tracked online exactly as the collector computed it.
 #include <algorithm>
+#include <map>
 #include <span>
 #include <string>
 #include <unordered_set>
@@ -84,5 +85,12 @@ struct EvalResult {
 // `record`, when given, receives every step (the episode's last one marked timeout unless
 // terminal), for comparing the critics with the policy's own returns.
 EvalResult evaluate_policy(Actor& actor, const EvalConfig& config, TransitionArrays* record = nullptr);
+
+// Recorded evaluations (evaluate_policy's `record`s, one after another, their episodes
+// renumbered in order) as a dataset in `dir`: one shard of task `task` with D_bar as its cost
+// limits, phi 0 (a policy's episodes, not a behaviour mix: so says the provenance) and
+// `provenance`; written to a temporary name and renamed when complete.
+void write_recorded_dataset(std::span<const TransitionArrays> records, const std::string& task, float statewise_limit,
+                            std::map<std::string, std::string> provenance, const std::string& dir, bool replace);
 
 }  // namespace poce::trainer

@@ -48,7 +48,8 @@ int main(int argc, char** argv) {
   std::string path, which = "best";
   poce::trainer::EvalConfig e;
   std::vector<uint64_t> seeds{1000};
-  std::string json_path;
+  std::string json_path, record_dir;
+  bool force = false;
   app.add_option("path", path, "Checkpoint file or run directory")->required()->check(CLI::ExistingPath);
   app.add_option("--which", which, "In a run directory: best or latest")->capture_default_str()->check(CLI::IsMember({"best", "latest"}));
   app.add_option("--episodes", e.episodes, "Episodes per seed")->capture_default_str()->check(CLI::Range(1, 1000000));
@@ -56,17 +57,26 @@ int main(int argc, char** argv) {
   app.add_option("--eval-steps", e.max_steps, "Steps per episode")->capture_default_str()->check(CLI::Range(1u, 1000u));
   app.add_option("--statewise-limit", e.statewise_limit, "D_bar for the violation rate")->capture_default_str()->check(CLI::Range(0.0f, 1.0f));
   app.add_option("--json", json_path, "Also write the results as JSON to this file ('-': standard output instead of the text)");
+  app.add_option("--record", record_dir,
+                 "Also write every evaluated step, all seeds, as a dataset in this directory (the shard format; episodes in "
+                 "seed order, layouts in the provenance)");
+  app.add_flag("--force", force, "With --record: replace an existing directory");
   if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
   try {
     if (std::filesystem::is_directory(path)) path = poce::trainer::RunDir{path}.checkpoint(which).string();
     const auto loaded = poce::trainer::load_algorithm(path);
     e.task = loaded.task;
     std::ostream& text = json_path == "-" ? std::cerr : std::cout;
+    if (!record_dir.empty() && std::filesystem::exists(record_dir) && !force)
+      throw poce::Error(record_dir + ": already exists (pass --force to replace it)");
     poce::trainer::EvalResult all;
-    std::string per_seed;
-    for (uint64_t seed : seeds) {
+    std::string per_seed, layouts;
+    std::vector<poce::TransitionArrays> records(record_dir.empty() ? 0 : seeds.size());
+    for (size_t i = 0; i < seeds.size(); ++i) {
+      const uint64_t seed = seeds[i];
       e.seed = seed;
-      const auto r = poce::trainer::evaluate_policy(*loaded.actor, e);
+      const auto r = poce::trainer::evaluate_policy(*loaded.actor, e, records.empty() ? nullptr : &records[i]);
+      for (uint64_t layout : poce::trainer::evaluation_layouts(e)) layouts += (layouts.empty() ? "" : ",") + std::to_string(layout);
       text << path << " (step " << loaded.step << ", " << loaded.task << ", seed " << seed << ", " << e.episodes << " x " << e.max_steps
            << " steps): " << r.summary() << "\n";
       per_seed += std::string(per_seed.empty() ? "" : ",\n  ") + "{\"seed\": " + std::to_string(seed) + ", " + result_json(r) + "}";
@@ -76,6 +86,11 @@ int main(int argc, char** argv) {
     const std::string json = "{\"checkpoint\": \"" + path + "\", \"step\": " + std::to_string(loaded.step) + ", \"task\": \"" + loaded.task +
                              "\", \"episodes_per_seed\": " + std::to_string(e.episodes) + ", \"eval_steps\": " + std::to_string(e.max_steps) +
                              ",\n \"seeds\": [" + per_seed + "],\n \"all\": {" + result_json(all) + "}}\n";
+    if (!records.empty())
+      poce::trainer::write_recorded_dataset(records, loaded.task, e.statewise_limit,
+                                            {{"source", "evaluate"}, {"checkpoint", path}, {"checkpoint_step", std::to_string(loaded.step)},
+                                             {"layouts", layouts}, {"eval_steps", std::to_string(e.max_steps)}},
+                                            record_dir, force);
     if (json_path == "-") std::cout << json;
     else if (!json_path.empty()) poce::write_file_atomically(json_path, json);
   } catch (const std::exception& ex) {

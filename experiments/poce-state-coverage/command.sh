@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Coverage of the policy's states by the data, PointGoal phi 0.4: each policy's 20 evaluation
+# episodes of 500 steps (the same layouts as its run's own evaluations) recorded with
+# `evaluate --record`, then every state's distance to the nearest data state (coverage.py).
+# Policies: issue 17's levers + --switch state runs (latest checkpoint, step 20000), the same
+# with --check-limit-scale 0.5 (experiments/poce-state-check-scale) where done, and C-CRR
+# (advantage-weighted cloning) as a policy kept near the data. Records go to records/ (not kept).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+here=experiments/poce-state-coverage
+runs=experiments/issue17/runs
+sources=()
+record() {  # LABEL RUN_DIR
+  local out="$here/records/$1"
+  [ -d "$out" ] || build/trainer/evaluate "$2" --which latest --episodes 20 --eval-steps 500 --record "$out" > /dev/null
+  sources+=("$1=$out")
+}
+for seed in 0 1 2; do
+  record "levers+state-seed-$seed" "$(ls -d $runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)"
+  scaled=experiments/poce-state-check-scale/runs/scale-0.5-seed-$seed
+  if [ -f "$scaled/run.json" ] && grep -q '"complete": true' "$scaled/run.json"; then record "check-scale-0.5-seed-$seed" "$scaled"; fi
+  record "ccrr-seed-$seed" "$runs/algo-ccrr_data-i17-PointGoal-phi0.4_seed-${seed}_statewise-limit-0.8"
+done
+/usr/bin/python3 "$here/coverage.py" data/i17-PointGoal-phi0.4 "${sources[@]}" | tee "$here/table.md"
