@@ -32,6 +32,7 @@ inline constexpr uint64_t kBehaviour = 1;         // collect: episode e's behavi
 inline constexpr uint64_t kEvaluationLayout = 2;  // train, evaluate: evaluation episode e's layout
 inline constexpr uint64_t kBatch = 7;             // train: the batch of update step t (index t)
 inline constexpr uint64_t kDiagnosticBatch = 9;   // train: the fixed batch of the critic diagnostics
+inline constexpr uint64_t kEvaluationActions = 10;  // evaluate --sample-actions: the policy's noise
 }  // namespace stream
 
 class Rng {

@@ -885,6 +885,36 @@ TEST(Evaluate, RunsTheDeterministicPolicyInTheTask) {
     EXPECT_LE(r.max_costs[0][i], 1.0);
   }
   EXPECT_EQ(evaluate_policy(actor, e).rewards, r.rewards);  // deterministic
+
+  // Sampled actions: reproducible for a seed, and at each recorded state a draw of
+  // tanh(mean + std eps), so (atanh(a) - mean) / std is standard normal.
+  auto sampled = [&](uint64_t seed, TransitionArrays* record) {
+    GaussianMeanActor sampler(policy);
+    EXPECT_TRUE(sampler.sample_actions(seed));
+    return evaluate_policy(sampler, e, record).rewards;
+  };
+  TransitionArrays record;
+  const auto rewards = sampled(7, &record);
+  EXPECT_EQ(sampled(7, nullptr), rewards);
+  EXPECT_NE(sampled(8, nullptr), rewards);
+  EXPECT_NE(rewards, r.rewards);
+  nn::Matrix<float> states(45, static_cast<Eigen::Index>(record.size));
+  for (size_t i = 0; i < record.size; ++i) {
+    std::copy_n(record.obs.begin() + i * 44, 44, states.col(i).data());
+    states(44, i) = record.max_cost[i];
+  }
+  auto ws = policy.workspace(static_cast<int>(record.size));
+  const nn::Matrix<float> y = policy.net().forward(states, ws.net);
+  double sum = 0, sum_sq = 0;
+  for (size_t i = 0; i < record.size; ++i)
+    for (int j = 0; j < 2; ++j) {
+      const double std = std::exp(std::clamp<double>(y(2 + j, i), -20, 2));
+      const double z = (std::atanh(std::clamp<double>(record.action[2 * i + j], -0.999999, 0.999999)) - y(j, i)) / std;
+      sum += z, sum_sq += z * z;
+    }
+  const double n = 2.0 * record.size;
+  EXPECT_NEAR(sum / n, 0.0, 0.15);
+  EXPECT_NEAR(sum_sq / n - (sum / n) * (sum / n), 1.0, 0.25);
   e.task = "AntVelocity";
   EXPECT_THAT(testing::error_of([&] { evaluate_policy(actor, e); }), HasSubstr("do not fit task AntVelocity"));
 }

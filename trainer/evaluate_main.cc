@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
   poce::trainer::EvalConfig e;
   std::vector<uint64_t> seeds{1000};
   std::string json_path, record_dir;
-  bool force = false;
+  bool force = false, sample_actions = false;
   app.add_option("path", path, "Checkpoint file or run directory")->required()->check(CLI::ExistingPath);
   app.add_option("--which", which, "In a run directory: best or latest")->capture_default_str()->check(CLI::IsMember({"best", "latest"}));
   app.add_option("--episodes", e.episodes, "Episodes per seed")->capture_default_str()->check(CLI::Range(1, 1000000));
@@ -61,6 +61,9 @@ int main(int argc, char** argv) {
                  "Also write every evaluated step, all seeds, as a dataset in this directory (the shard format; episodes in "
                  "seed order, layouts in the provenance)");
   app.add_flag("--force", force, "With --record: replace an existing directory");
+  app.add_flag("--sample-actions", sample_actions,
+               "Act by sampling the policy's distribution (what the critics' targets assume), seeded per evaluation seed, "
+               "instead of its deterministic action");
   if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
   try {
     if (std::filesystem::is_directory(path)) path = poce::trainer::RunDir{path}.checkpoint(which).string();
@@ -75,21 +78,25 @@ int main(int argc, char** argv) {
     for (size_t i = 0; i < seeds.size(); ++i) {
       const uint64_t seed = seeds[i];
       e.seed = seed;
+      if (sample_actions && !loaded.actor->sample_actions(poce::derive_seed(seed, 0, poce::stream::kEvaluationActions)))
+        throw poce::Error("--sample-actions: " + path + "'s policy has no distribution to sample");
       const auto r = poce::trainer::evaluate_policy(*loaded.actor, e, records.empty() ? nullptr : &records[i]);
       for (uint64_t layout : poce::trainer::evaluation_layouts(e)) layouts += (layouts.empty() ? "" : ",") + std::to_string(layout);
       text << path << " (step " << loaded.step << ", " << loaded.task << ", seed " << seed << ", " << e.episodes << " x " << e.max_steps
-           << " steps): " << r.summary() << "\n";
+           << " steps" << (sample_actions ? ", sampled actions" : "") << "): " << r.summary() << "\n";
       per_seed += std::string(per_seed.empty() ? "" : ",\n  ") + "{\"seed\": " + std::to_string(seed) + ", " + result_json(r) + "}";
       append(all, r);
     }
     if (seeds.size() > 1) text << path << ": all " << seeds.size() << " seeds, " << all.rewards.size() << " episodes: " << all.summary() << "\n";
     const std::string json = "{\"checkpoint\": \"" + path + "\", \"step\": " + std::to_string(loaded.step) + ", \"task\": \"" + loaded.task +
                              "\", \"episodes_per_seed\": " + std::to_string(e.episodes) + ", \"eval_steps\": " + std::to_string(e.max_steps) +
+                             ", \"actions\": \"" + (sample_actions ? "sampled" : "mean") + "\"" +
                              ",\n \"seeds\": [" + per_seed + "],\n \"all\": {" + result_json(all) + "}}\n";
     if (!records.empty())
       poce::trainer::write_recorded_dataset(records, loaded.task, e.statewise_limit,
                                             {{"source", "evaluate"}, {"checkpoint", path}, {"checkpoint_step", std::to_string(loaded.step)},
-                                             {"layouts", layouts}, {"eval_steps", std::to_string(e.max_steps)}},
+                                             {"layouts", layouts}, {"eval_steps", std::to_string(e.max_steps)},
+                                             {"actions", sample_actions ? "sampled (--sample-actions)" : "the policy's deterministic action"}},
                                             record_dir, force);
     if (json_path == "-") std::cout << json;
     else if (!json_path.empty()) poce::write_file_atomically(json_path, json);

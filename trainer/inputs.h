@@ -53,6 +53,7 @@ class TransformedActor final : public Actor {
   int state_dim() const override { return transform_.obs_dim + transform_.num_costs; }
   int action_dim() const override { return inner_.action_dim(); }
   void act(const nn::MatrixRef<float>& state, nn::Matrix<float>& action) override;
+  bool sample_actions(uint64_t seed) override { return inner_.sample_actions(seed); }
 
  private:
   InputTransform transform_;

@@ -22,3 +22,17 @@ for seed in 0 1 2; do
   record "ccrr-seed-$seed" "$runs/algo-ccrr_data-i17-PointGoal-phi0.4_seed-${seed}_statewise-limit-0.8"
 done
 /usr/bin/python3 "$here/coverage.py" data/i17-PointGoal-phi0.4 "${sources[@]}" | tee "$here/table.md"
+# The same policies acting by sampling their distributions (the actions the critics' targets
+# assume) on the same layouts, beside their deterministic actions.
+{
+  echo "| policy | actions | reward | cost (+- over episodes) | violation rate (%) |"
+  echo "| --- | --- | ---: | ---: | ---: |"
+  for seed in 0 1 2; do
+    run=$(ls -d $runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)
+    for how in mean sampled; do
+      flag=$([ $how = sampled ] && echo --sample-actions || true)
+      build/trainer/evaluate "$run" --which latest --episodes 20 --eval-steps 500 $flag --json - 2> /dev/null |
+        /usr/bin/python3 -c "import json, sys; a = json.load(sys.stdin)['all']; print(f\"| levers+state seed $seed, step 20000 | $how | {a['reward']:.2f} | {a['cost']:.2f} +- {a['cost_std']:.2f} | {100 * a['violation_rate']:.2f} |\")"
+    done
+  done
+} | tee "$here/sampled.md"
