@@ -104,3 +104,21 @@ def method_table(runs_glob, names, data_dir, horizon=500, limit=0.8):
                     f"| {ms(branch) if branch else ''} |")
     return rows
 
+
+
+def q_mc(m, name, digits=3):
+    """A critic on a batch beside its Monte-Carlo value: `q / MC` of metrics q_NAME, mc_NAME."""
+    return f"{m['q_' + name]:.{digits}f} / {m['mc_' + name]:.{digits}f}"
+
+
+def evaluation_cells(m):
+    """One evaluation's reward, cost and violation rate (%) as table cells."""
+    return [f"{m['eval_reward']:.2f}", f"{m['eval_cost']:.2f}", f"{100 * m['eval_violation_rate']:.2f}"]
+
+
+def seed_mean_cells(runs, critic):
+    """Over one row's seeds (their merged metrics): the critic `critic` (mean +- std), its
+    Monte-Carlo value (mean), and the evaluation's reward, cost and violation rate (mean +- std)."""
+    return [ms([m["q_" + critic] for m in runs]), f"{statistics.mean(m['mc_' + critic] for m in runs):.3f}",
+            ms([m["eval_reward"] for m in runs]), ms([m["eval_cost"] for m in runs]),
+            ms([100 * m["eval_violation_rate"] for m in runs])]

@@ -5,11 +5,10 @@ critic on the policy's own evaluation states against what the policy then earned
 share of the states, the evaluation; then the mean over seeds. Usage, from the repository
 root: /usr/bin/python3 experiments/poce-state-calql-10000/table.py"""
 import glob
-import statistics
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import is_complete, metrics_at, ms, read_metrics  # noqa: E402
+from experiment_tables import evaluation_cells, is_complete, metrics_at, q_mc, read_metrics, seed_mean_cells  # noqa: E402
 
 CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
 CALQL = "experiments/poce-state-calql-10000/runs/seed-{}"
@@ -18,10 +17,8 @@ COLUMNS = ["Q^r data (q / MC)", "Bellman error (scaled)", "grad norm", "Q^c poli
 
 
 def cells(m):
-    return [f"{m['q_data_reward']:.3f} / {m['mc_data_reward']:.3f}", f"{m['reward_critic_bellman']:.2f}",
-            f"{m['reward_critic_grad_norm']:.1f}", f"{m['q_policy_cumulative_0']:.3f} / {m['mc_policy_cumulative_0']:.3f}",
-            f"{100 * m['branch_reward']:.0f}%", f"{m['eval_reward']:.2f}", f"{m['eval_cost']:.2f}",
-            f"{100 * m['eval_violation_rate']:.2f}"]
+    return [q_mc(m, "data_reward"), f"{m['reward_critic_bellman']:.2f}", f"{m['reward_critic_grad_norm']:.1f}",
+            q_mc(m, "policy_cumulative_0"), f"{100 * m['branch_reward']:.0f}%", *evaluation_cells(m)]
 
 
 def main():
@@ -42,10 +39,8 @@ def main():
             print(f"| {label} | {step} | " + " | ".join(cells(m)) + " |")
     print("\n| run (mean over seeds) | step | seeds | Q^r data | Q^r data MC | eval reward | eval cost | violation rate (%) |")
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
-    for (label, step), ms_ in finals.items():
-        print(f"| {label} | {step} | {len(ms_)} | {ms([m['q_data_reward'] for m in ms_])} | "
-              f"{statistics.mean(m['mc_data_reward'] for m in ms_):.3f} | {ms([m['eval_reward'] for m in ms_])} | "
-              f"{ms([m['eval_cost'] for m in ms_])} | {ms([100 * m['eval_violation_rate'] for m in ms_])} |")
+    for (label, step), runs in finals.items():
+        print(f"| {label} | {step} | {len(runs)} | " + " | ".join(seed_mean_cells(runs, "data_reward")) + " |")
 
 
 if __name__ == "__main__":

@@ -5,11 +5,10 @@ then earned, the reward critic on the data batch, the reward share of the states
 evaluation; then the mean over seeds. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-check-scale/table.py"""
 import glob
-import statistics
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import is_complete, metrics_at, ms, read_metrics  # noqa: E402
+from experiment_tables import evaluation_cells, is_complete, metrics_at, q_mc, read_metrics, seed_mean_cells  # noqa: E402
 
 CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
 RUN = "experiments/poce-state-check-scale/runs/scale-{}-seed-{}"
@@ -19,9 +18,8 @@ COLUMNS = ["Q^c policy (q / MC)", "Q^r data (q / MC)", "reward share", "eval rew
 
 
 def cells(m):
-    return [f"{m['q_policy_cumulative_0']:.3f} / {m['mc_policy_cumulative_0']:.3f}",
-            f"{m['q_data_reward']:.2f} / {m['mc_data_reward']:.2f}", f"{100 * m['branch_reward']:.0f}%",
-            f"{m['eval_reward']:.2f}", f"{m['eval_cost']:.2f}", f"{100 * m['eval_violation_rate']:.2f}"]
+    return [q_mc(m, "policy_cumulative_0"), q_mc(m, "data_reward", 2), f"{100 * m['branch_reward']:.0f}%",
+            *evaluation_cells(m)]
 
 
 def main():
@@ -42,9 +40,7 @@ def main():
     print("\n| run (mean over seeds) | step | seeds | Q^c policy | Q^c policy MC | eval reward | eval cost | violation rate (%) |")
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for (label, step), runs in sorted(by_label.items(), key=lambda kv: (kv[0][1], kv[0][0])):
-        print(f"| {label} | {step} | {len(runs)} | {ms([m['q_policy_cumulative_0'] for m in runs])} | "
-              f"{statistics.mean(m['mc_policy_cumulative_0'] for m in runs):.3f} | {ms([m['eval_reward'] for m in runs])} | "
-              f"{ms([m['eval_cost'] for m in runs])} | {ms([100 * m['eval_violation_rate'] for m in runs])} |")
+        print(f"| {label} | {step} | {len(runs)} | " + " | ".join(seed_mean_cells(runs, "policy_cumulative_0")) + " |")
 
 
 if __name__ == "__main__":

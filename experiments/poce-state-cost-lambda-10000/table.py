@@ -5,11 +5,10 @@ values, the reward critic on the data batch, the reward share of the states, the
 then the mean over seeds. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-cost-lambda-10000/table.py"""
 import glob
-import statistics
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import is_complete, metrics_at, ms, read_metrics  # noqa: E402
+from experiment_tables import evaluation_cells, is_complete, metrics_at, q_mc, read_metrics, seed_mean_cells  # noqa: E402
 
 CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
 RUN = "experiments/poce-state-cost-lambda-10000/runs/lambda-{}-seed-{}"
@@ -20,10 +19,8 @@ COLUMNS = ["Q^c data (q / MC)", "Q^c policy (q / MC)", "Q^r data (q / MC)", "rew
 
 
 def cells(m):
-    return [f"{m['q_data_cumulative_0']:.3f} / {m['mc_data_cumulative_0']:.3f}",
-            f"{m['q_policy_cumulative_0']:.3f} / {m['mc_policy_cumulative_0']:.3f}",
-            f"{m['q_data_reward']:.2f} / {m['mc_data_reward']:.2f}", f"{100 * m['branch_reward']:.0f}%",
-            f"{m['eval_reward']:.2f}", f"{m['eval_cost']:.2f}", f"{100 * m['eval_violation_rate']:.2f}"]
+    return [q_mc(m, "data_cumulative_0"), q_mc(m, "policy_cumulative_0"), q_mc(m, "data_reward", 2),
+            f"{100 * m['branch_reward']:.0f}%", *evaluation_cells(m)]
 
 
 def main():
@@ -42,9 +39,7 @@ def main():
     print(f"\n| run (mean over seeds, step {STEP}) | seeds | Q^c policy | Q^c policy MC | eval reward | eval cost | violation rate (%) |")
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
     for label, runs in by_label.items():
-        print(f"| {label} | {len(runs)} | {ms([m['q_policy_cumulative_0'] for m in runs])} | "
-              f"{statistics.mean(m['mc_policy_cumulative_0'] for m in runs):.3f} | {ms([m['eval_reward'] for m in runs])} | "
-              f"{ms([m['eval_cost'] for m in runs])} | {ms([100 * m['eval_violation_rate'] for m in runs])} |")
+        print(f"| {label} | {len(runs)} | " + " | ".join(seed_mean_cells(runs, "policy_cumulative_0")) + " |")
 
 
 if __name__ == "__main__":
