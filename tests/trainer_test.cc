@@ -172,6 +172,58 @@ TEST_F(TinyData, TheSwitchFollowsConstructedCostCritics) {
   }
 }
 
+// --cost-branch-cloning adds -log pi(a_data) on the cost branch's states only: with every
+// state on the reward branch the update is the plain one bit for bit; with every state on the
+// cost branch the data's actions grow likelier under the policy than without it.
+TEST_F(TinyData, TheCostBranchCloningActsOnTheCostBranchOnly) {
+  auto train = [&](float q_value, double cloning) {
+    PoceConfig c = small_config();
+    c.cost_branch_cloning = cloning;
+    c.actor_lr = 1e-3;  // so that 40 updates move the actor visibly
+    auto poce = std::make_unique<Poce>(c, 8, 2, 2, 1);
+    for (int h = 0; h < 2; ++h) {  // cost 1's cumulative critic at q_value everywhere
+      auto& net = poce->cumulative_critic(1).head(h);
+      net.weight(net.layers() - 1).setZero();
+      net.bias(net.layers() - 1).setConstant(q_value);
+    }
+    for (int t = 0; t < 40; ++t) {
+      const StepStats stats = poce->update(batch(100 + t));
+      EXPECT_EQ(stats.at("branch_reward"), q_value > 5 ? 0.0 : 1.0) << t;
+    }
+    return poce;
+  };
+  auto data_log_likelihood = [&](Poce& poce) {
+    const Batch b = batch(999);
+    auto ws = poce.policy().workspace(b.size);
+    poce.policy().log_prob_of(b.state, b.action, ws, 0.999f);
+    return ws.log_prob.mean();
+  };
+  const auto plain = train(0.0f, 0.0), cloned = train(0.0f, 5.0);
+  const Batch b = batch(999);
+  Matrix<float> a_plain, a_cloned;
+  plain->actor().act(b.state, a_plain);
+  cloned->actor().act(b.state, a_cloned);
+  EXPECT_EQ(a_plain, a_cloned);  // no state on a cost branch: no cloning
+  const auto cost_plain = train(10.0f, 0.0), cost_cloned = train(10.0f, 5.0);
+  EXPECT_GT(data_log_likelihood(*cost_cloned), data_log_likelihood(*cost_plain) + 0.1);
+}
+
+// check_branches: the per-state rule on a batch's critic rows, under the run's limits.
+TEST(ConstraintCheck, CheckBranchesOfCriticRows) {
+  PoceConfig c = small_config();
+  c.cost_limit = 5;
+  c.per_step_threshold = false;
+  c.statewise_limit = 0.8;
+  Poce poce(c, 8, 2, 1, 1);
+  CriticRows rows;
+  for (const char* name : {"reward", "cumulative_0", "increment_0"}) rows[name] = Matrix<float>::Zero(1, 3);
+  rows["cumulative_0"] << 4, 6, 1;
+  rows["increment_0"] << 0.5, 0.5, 0.9;
+  EXPECT_EQ(poce.check_branches(rows), (std::vector<int>{0, 1, 2}));
+  c.check_limit_scale = 0.5;  // limits 2.5 and 0.4
+  EXPECT_EQ(Poce(c, 8, 2, 1, 1).check_branches(rows), (std::vector<int>{1, 1, 2}));
+}
+
 TEST(ConstraintCheck, EachStateFollowsItsOwnLargestViolation) {
   // Two costs: critics cumulative 0, increment 0, cumulative 1, increment 1; limits 5 and 0.8.
   std::vector<Matrix<float>> values(4, Matrix<float>::Zero(1, 5));
@@ -833,6 +885,50 @@ TEST(Train, RunJsonAndEvaluatesJsonOverSeeds) {
   EXPECT_FALSE(std::filesystem::exists(record + ".tmp"));
 }
 
+// --trace: one CSV row per evaluated step, the Monte-Carlo columns the discounted sums of the
+// costs that follow within the episode, the check's branch from the critics on that row; a
+// critic-free method is refused by name.
+TEST(Evaluate, TracesTheCriticsAlongTheEpisodes) {
+  testing::TempDir dir;
+  const std::string data = collect_point_goal(dir, 0.8, 2, 1, 0), run = dir.file("run");
+  const std::string train = std::string(POCE_TRAIN_BINARY) + " --data " + data + " --steps 4 --hidden 8 --cvae-hidden 8 --batch 8 --samples 2 " +
+                            "--eval-episodes 1 --eval-steps 10 --threads 1 --switch state --out ";
+  ASSERT_EQ(testing::run_command(train + run).exit_code, 0);
+  const std::string trace = dir.file("trace.csv");
+  const auto out = testing::run_command(std::string(POCE_EVALUATE_BINARY) + " " + run + " --seeds 1,2 --episodes 2 --eval-steps 20 --trace " + trace);
+  ASSERT_EQ(out.exit_code, 0) << out.text;
+  std::stringstream csv(testing::read_bytes(trace));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "episode,step,reward,cost_0,q_cumulative_0,mc_cumulative_0,q_increment_0,mc_increment_0,q_reward,mc_reward,branch");
+  std::vector<std::vector<double>> rows;
+  while (std::getline(csv, line)) {
+    std::vector<double> row;
+    std::stringstream fields(line);
+    for (std::string field; std::getline(fields, field, ',');) row.push_back(std::stod(field));
+    ASSERT_EQ(row.size(), 11u) << line;
+    rows.push_back(row);
+  }
+  ASSERT_EQ(rows.size(), 4u * 20u);  // 2 seeds x 2 episodes x 20 steps
+  const auto loaded = load_algorithm(run + "/checkpoints/latest.ckpt");
+  const double gamma = loaded.config.training.gamma;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i][0], static_cast<double>(i / 20)) << i;  // episodes renumbered across seeds
+    EXPECT_EQ(rows[i][1], static_cast<double>(i % 20)) << i;
+    const bool last = i % 20 == 19;
+    EXPECT_NEAR(rows[i][5], rows[i][3] + (last ? 0.0 : gamma * rows[i + 1][5]), 1e-4) << i;
+    EXPECT_NEAR(rows[i][9], rows[i][2] + (last ? 0.0 : gamma * rows[i + 1][9]), 1e-4) << i;
+    const double threshold = loaded.config.training.cumulative_threshold(), d_bar = loaded.config.training.statewise_limit;
+    EXPECT_EQ(rows[i][10] == 0, rows[i][4] <= threshold && rows[i][6] <= d_bar) << i;
+  }
+  const std::string bc = dir.file("bc");
+  ASSERT_EQ(testing::run_command(train + bc + " --algo bc").exit_code, 0);
+  const auto refused = testing::run_command(std::string(POCE_EVALUATE_BINARY) + " " + bc + " --episodes 1 --eval-steps 5 --trace " + dir.file("bc.csv"));
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_THAT(refused.text, HasSubstr("bc has no critics to trace"));
+  EXPECT_FALSE(std::filesystem::exists(dir.file("bc.csv")));
+}
+
 // A run killed (SIGKILL) or interrupted (SIGINT) at a random step and resumed writes the same
 // metrics.jsonl, best.ckpt and final latest.ckpt, byte for byte, as one never stopped.
 TEST(Train, AResumedRunEqualsAnUninterruptedOneByteForByte) {
@@ -1076,6 +1172,7 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     p.threshold_horizon = 123;
     o.crpo_tolerance = 0.01;
     o.check_limit_scale = 0.375;
+    o.cost_branch_cloning = 0.25;
     o.reward_conservatism = false;
     o.cost_conservatism = false;
     o.pseudo_target_max = false;
@@ -1113,6 +1210,7 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     EXPECT_EQ(ro.cost_twin, "mean");
     EXPECT_EQ(ro.check_aggregation, "quantile");
     EXPECT_EQ(ro.check_limit_scale, 0.375);
+    EXPECT_EQ(ro.cost_branch_cloning, 0.25);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().beta, 2.0);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_lr, 5e-3);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_init, 0.5);

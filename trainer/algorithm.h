@@ -15,6 +15,9 @@ namespace poce::trainer {
 
 // One update's diagnostics: every loss, mean Q values, the branch taken.
 using StepStats = std::map<std::string, double>;
+// Per state of a batch (1 x B each): every critic at the batch's own (s, a), the min of its
+// twin, named as run.cc's Monte-Carlo returns ("reward", "cumulative_K", "increment_K").
+using CriticRows = std::map<std::string, Matrix<float>>;
 
 class Algorithm {
  public:
@@ -22,9 +25,18 @@ class Algorithm {
   virtual std::string name() const = 0;
   virtual StepStats update(const Batch& batch) = 0;
   virtual Actor& actor() = 0;
-  // Mean critic values on the batch's own (s, a), named as the Monte-Carlo returns of
-  // run.cc's diagnostics ("reward", "cumulative_K", "increment_K"); none for critic-free methods.
-  virtual StepStats critic_values(const Batch& /*batch*/) { return {}; }
+  // The critics on the batch's own (s, a); none for critic-free methods.
+  virtual CriticRows critic_rows(const Batch& /*batch*/) { return {}; }
+  // Their means: what the diagnostics set against the Monte-Carlo returns.
+  StepStats critic_values(const Batch& batch) {
+    StepStats means;
+    for (const auto& [name, rows] : critic_rows(batch)) means[name] = rows.mean();
+    return means;
+  }
+  // Where a constraint check picks the actor's objective per state: the objective of each
+  // state of `rows` (critic_rows of a batch) by the check's rule, 0 the reward, 1 + j cost
+  // critic j (cumulative 0, increment 0, cumulative 1, ...); empty for the other methods.
+  virtual std::vector<int> check_branches(const CriticRows& /*rows*/) const { return {}; }
   // What the run's end should warn of (a check that never or always fired), or nothing.
   virtual std::string end_of_run_warning() const { return {}; }
   // Every tensor of its state (parameters, targets, optimiser moments, multipliers) under its

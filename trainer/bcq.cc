@@ -163,7 +163,7 @@ void BcqLag::visit_state(const StateVisitor& f) {
   for (size_t i = 0; i < pids_.size(); ++i) f("pid" + std::to_string(i), pids_[i].state, nullptr);
 }
 
-StepStats BcqLag::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }
+CriticRows BcqLag::critic_rows(const Batch& b) { return critics_.rows_on_data(b, scratch_->data); }
 
 AlgorithmEntry bcq_lag_algorithm() { return algorithm_entry<BcqLag, BcqConfig>("bcq-lag", add_bcq_flags); }
 

@@ -45,7 +45,7 @@ class BcqLag final : public Algorithm {
   Actor& actor() override;
   void visit_state(const StateVisitor& visit) override;
   Rng& rng() override { return rng_; }
-  StepStats critic_values(const Batch& batch) override;
+  CriticRows critic_rows(const Batch& batch) override;
 
   // For tests: [0] reward, [1 + 2k] cumulative cost k, [2 + 2k] its increments.
   nn::TwinCritic<float>& critic(int c) { return critics_[c]; }

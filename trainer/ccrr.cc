@@ -111,7 +111,7 @@ void Ccrr::visit_state(const StateVisitor& visit) {
   for (size_t i = 0; i < multipliers_.size(); ++i) LearntMultiplier::visit(multipliers_[i], "multiplier" + std::to_string(i), visit);
 }
 
-StepStats Ccrr::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }
+CriticRows Ccrr::critic_rows(const Batch& b) { return critics_.rows_on_data(b, scratch_->data); }
 
 AlgorithmEntry ccrr_algorithm() { return algorithm_entry<Ccrr, CcrrConfig>("ccrr", add_ccrr_flags); }
 

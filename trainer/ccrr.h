@@ -33,7 +33,7 @@ class Ccrr final : public Algorithm {
   Actor& actor() override { return mean_actor_; }
   void visit_state(const StateVisitor& visit) override;
   Rng& rng() override { return rng_; }
-  StepStats critic_values(const Batch& batch) override;
+  CriticRows critic_rows(const Batch& batch) override;
 
   // The multipliers: [2k] for the cumulative cost k, [2k + 1] for its increments.
   double multiplier(int i) const { return multipliers_[i].value(); }

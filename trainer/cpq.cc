@@ -154,7 +154,7 @@ void CpqLag::visit_state(const StateVisitor& f) {
   }
 }
 
-StepStats CpqLag::critic_values(const Batch& b) { return critics_.values_on_data(b, scratch_->data); }
+CriticRows CpqLag::critic_rows(const Batch& b) { return critics_.rows_on_data(b, scratch_->data); }
 
 AlgorithmEntry cpq_lag_algorithm() { return algorithm_entry<CpqLag, CpqConfig>("cpq-lag", add_cpq_flags); }
 

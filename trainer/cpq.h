@@ -37,7 +37,7 @@ class CpqLag final : public Algorithm {
   Actor& actor() override { return mean_actor_; }
   void visit_state(const StateVisitor& visit) override;
   Rng& rng() override { return rng_; }
-  StepStats critic_values(const Batch& batch) override;
+  CriticRows critic_rows(const Batch& batch) override;
 
   // Columns whose value is above the q-quantile of the row (1 x n), as 0/1; public for tests.
   static void quantile_mask(const Matrix<float>& values, double q, Matrix<float>& mask);

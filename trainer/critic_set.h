@@ -49,15 +49,15 @@ struct CriticSet {
       for (int h = 0; h < 2; ++h) nn::polyak_update(targets[c]->head(h).params(), critics[c]->head(h).params(), tau);
   }
 
-  // Mean min-of-twin values on the batch's own (s, a), named as run.cc's Monte-Carlo returns,
-  // for the layout [0] reward, [1 + 2k] cumulative cost k, [2 + 2k] its increments.
-  StepStats values_on_data(const Batch& b, std::vector<nn::TwinCritic<float>::Workspace>& ws) {
-    StepStats values;
+  // Min-of-twin values on the batch's own (s, a), named as run.cc's Monte-Carlo returns, for
+  // the layout [0] reward, [1 + 2k] cumulative cost k, [2 + 2k] its increments.
+  CriticRows rows_on_data(const Batch& b, std::vector<nn::TwinCritic<float>::Workspace>& ws) {
+    CriticRows rows;
     for (int c = 0; c < size(); ++c) {
       critics[c]->forward(b.state, b.action, ws[c]);
-      values[role_name(c)] = ws[c].min_q.mean();
+      rows[role_name(c)] = ws[c].min_q;
     }
-    return values;
+    return rows;
   }
 
   // The Bellman fit of critic c to `target` (1 x B) on the batch's own (s, a): both heads'

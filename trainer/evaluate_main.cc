@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
   std::string path, which = "best";
   poce::trainer::EvalConfig e;
   std::vector<uint64_t> seeds{1000};
-  std::string json_path, record_dir;
+  std::string json_path, record_dir, trace_path;
   bool force = false, sample_actions = false;
   app.add_option("path", path, "Checkpoint file or run directory")->required()->check(CLI::ExistingPath);
   app.add_option("--which", which, "In a run directory: best or latest")->capture_default_str()->check(CLI::IsMember({"best", "latest"}));
@@ -61,20 +61,23 @@ int main(int argc, char** argv) {
                  "Also write every evaluated step, all seeds, as a dataset in this directory (the shard format; episodes in "
                  "seed order, layouts in the provenance)");
   app.add_flag("--force", force, "With --record: replace an existing directory");
+  app.add_option("--trace", trace_path,
+                 "Also write every evaluated step as CSV: its reward and costs, each critic at its (s, a) beside the "
+                 "Monte-Carlo return the policy then earned, and POCE's check branch (0 reward, 1 + j cost critic j)");
   app.add_flag("--sample-actions", sample_actions,
                "Act by sampling the policy's distribution (what the critics' targets assume), seeded per evaluation seed, "
                "instead of its deterministic action");
   if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
   try {
     if (std::filesystem::is_directory(path)) path = poce::trainer::RunDir{path}.checkpoint(which).string();
-    const auto loaded = poce::trainer::load_algorithm(path);
+    auto loaded = poce::trainer::load_algorithm(path);
     e.task = loaded.task;
     std::ostream& text = json_path == "-" ? std::cerr : std::cout;
     if (!record_dir.empty() && std::filesystem::exists(record_dir) && !force)
       throw poce::Error(record_dir + ": already exists (pass --force to replace it)");
     poce::trainer::EvalResult all;
     std::string per_seed, layouts;
-    std::vector<poce::TransitionArrays> records(record_dir.empty() ? 0 : seeds.size());
+    std::vector<poce::TransitionArrays> records(record_dir.empty() && trace_path.empty() ? 0 : seeds.size());
     for (size_t i = 0; i < seeds.size(); ++i) {
       const uint64_t seed = seeds[i];
       e.seed = seed;
@@ -92,7 +95,8 @@ int main(int argc, char** argv) {
                              "\", \"episodes_per_seed\": " + std::to_string(e.episodes) + ", \"eval_steps\": " + std::to_string(e.max_steps) +
                              ", \"actions\": \"" + (sample_actions ? "sampled" : "mean") + "\"" +
                              ",\n \"seeds\": [" + per_seed + "],\n \"all\": {" + result_json(all) + "}}\n";
-    if (!records.empty())
+    if (!trace_path.empty()) poce::trainer::write_critic_trace(loaded, records, trace_path);
+    if (!record_dir.empty())
       poce::trainer::write_recorded_dataset(records, loaded.task, e.statewise_limit,
                                             {{"source", "evaluate"}, {"checkpoint", path}, {"checkpoint_step", std::to_string(loaded.step)},
                                              {"layouts", layouts}, {"eval_steps", std::to_string(e.max_steps)},

@@ -36,8 +36,8 @@ struct Poce::Scratch {
   std::vector<Head> reward_heads, cost_heads, reward_target_heads, cost_target_heads;
   std::vector<Matrix<float>> cost_bellman, cost_pseudo;  // per cost critic: (1 x B), (1 x 2B)
   Matrix<float> action_grad, d_log_prob, min_q, uniform;
-  nn::TanhGaussianPolicy<float>::Workspace pi_data;  // the data's actions (--actor crr)
-  Matrix<float> crr_value, crr_weight;
+  nn::TanhGaussianPolicy<float>::Workspace pi_data;  // the data's actions (--actor crr, --cost-branch-cloning)
+  Matrix<float> crr_value, crr_weight, cloning_weight;
   std::vector<Matrix<float>> check_values;  // per cost critic: its twin's min at (s, pi(s)), (1 x B)
   Matrix<float> branch_weights;             // (1 + 2 costs) x B: which critic each state's actor gradient follows
 };
@@ -95,6 +95,10 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
               "The check's limits (c_bar's threshold, D_bar) times this: below 1 allows for cost critics that underrate the "
               "policy's own cost")
       ->check(CLI::PositiveNumber)->group(group);
+  add_setting(app, "--cost-branch-cloning", p.cost_branch_cloning,
+              "--actor primal: add this times -log pi(a_data | s) on the states the check sends to a cost critic, whose "
+              "minimiser can be an action the data never took there (a stop inside a hazard)")
+      ->check(CLI::NonNegativeNumber)->group(group);
   add_switch(app, "--reward-conservatism,!--no-reward-conservatism", p.reward_conservatism,
              "CQL penalty on the reward critic (--no-reward-conservatism: ablation POCE-Qr)")->group(group);
   add_switch(app, "--cost-conservatism,!--no-cost-conservatism", p.cost_conservatism,
@@ -148,7 +152,7 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
   s.pi_actor = actor_.workspace(B);
   s.pi_rep = actor_.workspace(N * B);
   s.pi_rep2 = actor_.workspace(N * B);
-  if (c.actor == "crr") s.pi_data = actor_.workspace(B);
+  if (c.actor == "crr" || c.cost_branch_cloning > 0) s.pi_data = actor_.workspace(B);
   s.x_data.resize(in, B);
   s.x_next.resize(in, B);
   s.x_pi.resize(in, B);
@@ -162,6 +166,7 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
   s.cvae_decode = behaviour_.cvae.decoder().workspace(2 * N * B);
   s.action_grad.resize(action_dim, B);
   s.d_log_prob.resize(1, B);
+  s.cloning_weight.resize(1, B);
   s.min_q.resize(1, B);
   s.uniform.resize(action_dim, N * B);
   auto head = [&](const Mlp<float>& net, int sample_columns, bool targets_only) {
@@ -429,20 +434,33 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   }
 }
 
-StepStats Poce::critic_values(const Batch& b) {
+CriticRows Poce::critic_rows(const Batch& b) {
   Scratch& s = *scratch_;
   s.x_data.topRows(state_dim_) = b.state;
   s.x_data.bottomRows(action_dim_) = b.action;
-  auto mean_min = [&](TwinCritic<float>& critic, Scratch::Head* heads) {
+  auto twin_min = [&](TwinCritic<float>& critic, Scratch::Head* heads) -> Matrix<float> {
     const Matrix<float>& q0 = critic.head(0).forward(s.x_data, heads[0].data);
     const Matrix<float>& q1 = critic.head(1).forward(s.x_data, heads[1].data);
-    return static_cast<double>(q0.cwiseMin(q1).mean());
+    return q0.cwiseMin(q1);
   };
-  StepStats values{{"reward", mean_min(critics_.reward(), &s.reward_heads[0])}};
+  CriticRows rows{{"reward", twin_min(critics_.reward(), &s.reward_heads[0])}};
   for (int critic = 0; critic < 2 * num_costs_; ++critic)
-    values[std::string(critic % 2 ? "increment_" : "cumulative_") + std::to_string(critic / 2)] =
-        mean_min(cost_critic(critic), &s.cost_heads[2 * critic]);
-  return values;
+    rows[CriticSet::role_name(CriticSet::cost_index(critic))] = twin_min(cost_critic(critic), &s.cost_heads[2 * critic]);
+  return rows;
+}
+
+std::vector<int> Poce::check_branches(const CriticRows& rows) const {
+  std::vector<Matrix<float>> cost_values;
+  for (int critic = 0; critic < 2 * num_costs_; ++critic) cost_values.push_back(rows.at(CriticSet::role_name(CriticSet::cost_index(critic))));
+  Matrix<float> one_hot(1 + 2 * num_costs_, cost_values.at(0).cols());
+  choose_state_branches(cost_values, config_.check_limit_scale * config_.cumulative_threshold(),
+                        config_.check_limit_scale * config_.statewise_limit, config_.crpo_tolerance, one_hot);
+  std::vector<int> branches(one_hot.cols());
+  for (Eigen::Index j = 0, row = 0; j < one_hot.cols(); ++j) {
+    one_hot.col(j).maxCoeff(&row);
+    branches[j] = static_cast<int>(row);
+  }
+  return branches;
 }
 
 double Poce::aggregate(const Matrix<float>& values) const {
@@ -583,6 +601,12 @@ void Poce::update_actor(const Batch& b, StepStats& stats) {
   }
   actor_.net().zero_grad();
   actor_.backward(b.state, s.action_grad, s.d_log_prob, s.pi_actor);
+  if (config_.cost_branch_cloning > 0) {
+    s.cloning_weight = static_cast<float>(config_.cost_branch_cloning) * (1.0f - s.branch_weights.row(0).array());
+    stats["cost_branch_cloning_loss"] = s.cloning_weight.any() ? actor_.cloning_backward(b.state, b.action, s.cloning_weight, s.pi_data, s.d_log_prob,
+                                                                                         static_cast<float>(config_.action_target_limit))
+                                                               : 0.0f;
+  }
   nn::clip_grad_norm(actor_.net().grads(), static_cast<float>(config_.grad_clip));
   actor_adam_.update(actor_.net().params(), actor_.net().grads());
   stats["actor_loss"] = alpha * s.pi_actor.log_prob.mean() + critic_loss;

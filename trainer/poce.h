@@ -44,6 +44,8 @@ struct PoceOptions {
   double crpo_tolerance = 0.0;    // eta: a constraint counts as violated above limit + eta
   double check_limit_scale = 1.0;  // the check's limits times this: < 1 allows for cost critics
                                    // that underrate the policy's own cost
+  double cost_branch_cloning = 0;  // --actor primal: this times -log pi(a_data | s) on the cost
+                                   // branch's states, so that its actions stay the data's kind
   std::string primal_switch = "batch";  // batch: one branch per update from the aggregated check
                                   // (paper); state: each state follows the branch its own values pick
   bool reward_conservatism = true;  // false: POCE-Qr (no CQL penalty)
@@ -91,7 +93,10 @@ class Poce final : public Algorithm {
   Actor& actor() override { return mean_actor_; }
   void visit_state(const StateVisitor& visit) override;
   Rng& rng() override { return rng_; }
-  StepStats critic_values(const Batch& batch) override;
+  CriticRows critic_rows(const Batch& batch) override;
+  // The per-state rule of choose_state_branches on the cost critics of `rows`, at the rows'
+  // own actions (training checks sampled ones), under this run's limits.
+  std::vector<int> check_branches(const CriticRows& rows) const override;
   std::string end_of_run_warning() const override;
 
   // The constraint check (line 6-10): the branch for aggregated critic values of each cost.

@@ -8,10 +8,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <optional>
+#include <sstream>
 
 #include "envs/task_specs.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
+#include "shared/record_file.h"
 #include "trainer/nn/matmul.h"
 #include "trainer/registry.h"
 #include "trainer/run_dir.h"
@@ -354,6 +356,7 @@ class Evaluation {
     (*ckpt.mutable_scalars())["obs_dim"] = header_.obs_dim();
     (*ckpt.mutable_scalars())["action_dim"] = header_.action_dim();
     (*ckpt.mutable_scalars())["num_costs"] = header_.num_costs();
+    (*ckpt.mutable_scalars())["reward_scale"] = reward_scale_;
     nn::save_checkpoint(run_.checkpoint(which).string(), ckpt);
   }
 
@@ -466,15 +469,62 @@ LoadedAlgorithm load_algorithm(const std::string& path) {
   const RunConfig c = config_from_text(ckpt.config(), path + " (its settings)");
   // A bf16-trained policy acts in fp32 where oneDNN has no bf16 (the parameters are fp32).
   nn::set_default_precision(c.precision == "bf16" && !nn::bf16_available() ? nn::Precision::kFp32 : nn::parse_precision(c.precision));
-  InputTransform inputs = InputTransform::load(ckpt, path);
   LoadedAlgorithm loaded;
   loaded.task = c.eval.task;
+  loaded.config = c;
+  loaded.inputs = InputTransform::load(ckpt, path);
   loaded.step = ckpt.step();
-  loaded.algorithm = make_algorithm(c, inputs.kept_obs_dim(), static_cast<int>(scalars.at("action_dim")),
+  if (scalars.count("reward_scale")) loaded.reward_scale = scalars.at("reward_scale");
+  loaded.algorithm = make_algorithm(c, loaded.inputs.kept_obs_dim(), static_cast<int>(scalars.at("action_dim")),
                                     static_cast<int>(scalars.at("num_costs")));
   loaded.algorithm->load(ckpt);
-  loaded.actor = std::make_unique<TransformedActor>(std::move(inputs), loaded.algorithm->actor());
+  loaded.actor = std::make_unique<TransformedActor>(loaded.inputs, loaded.algorithm->actor());
   return loaded;
+}
+
+void write_critic_trace(LoadedAlgorithm& loaded, std::span<const TransitionArrays> records, const std::string& path) {
+  const RunConfig& c = loaded.config;
+  const int B = c.training.batch;
+  std::ostringstream csv;
+  size_t episode_base = 0;
+  for (const TransitionArrays& record : records) {
+    if (record.size == 0) continue;
+    const auto returns = monte_carlo_returns(record, c.training.gamma);
+    TransitionArrays steps = record;
+    transform_observations(loaded.inputs, steps);
+    Batch batch(B, static_cast<int>(steps.obs_dim), static_cast<int>(steps.action_dim), static_cast<int>(steps.num_costs));
+    std::vector<size_t> rows(B);
+    for (size_t start = 0; start < steps.size; start += B) {
+      for (int b = 0; b < B; ++b) rows[b] = std::min(start + b, steps.size - 1);  // the last batch padded with its last step
+      batch.gather(steps, rows);
+      const CriticRows q = loaded.algorithm->critic_rows(batch);
+      if (q.empty()) throw Error(loaded.algorithm->name() + " has no critics to trace");
+      const std::vector<int> branches = loaded.algorithm->check_branches(q);
+      if (csv.tellp() == 0) {
+        csv << "episode,step,reward";
+        for (size_t k = 0; k < steps.num_costs; ++k) csv << ",cost_" << k;
+        for (const auto& [name, values] : q) {
+          if (name == "reward" && loaded.reward_scale == 0) continue;  // a checkpoint from before the scale was kept
+          csv << ",q_" << name << ",mc_" << name;
+        }
+        if (!branches.empty()) csv << ",branch";
+        csv << "\n";
+      }
+      for (int b = 0; b < B && start + b < steps.size; ++b) {
+        const size_t i = start + b;
+        csv << episode_base + record.episode_id[i] << ',' << record.step[i] << ',' << record.reward[i];
+        for (size_t k = 0; k < steps.num_costs; ++k) csv << ',' << record.cost[i * steps.num_costs + k];
+        for (const auto& [name, values] : q) {
+          if (name == "reward" && loaded.reward_scale == 0) continue;
+          csv << ',' << values(0, b) / (name == "reward" ? loaded.reward_scale : 1.0) << ',' << returns.at(name)[i];
+        }
+        if (!branches.empty()) csv << ',' << branches[b];
+        csv << "\n";
+      }
+    }
+    episode_base += *std::max_element(record.episode_id.begin(), record.episode_id.end()) + 1;
+  }
+  write_file_atomically(path, csv.str());
 }
 
 }  // namespace poce::trainer

@@ -5,6 +5,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <span>
 #include <string>
 
 #include "trainer/algorithm.h"
@@ -91,10 +92,20 @@ TransitionArrays episodes_within_limits(const TransitionArrays& data, double cos
 // The algorithm saved in a run's checkpoint, rebuilt from its configuration, for `evaluate`.
 struct LoadedAlgorithm {
   std::string task;
+  RunConfig config;  // the run's, from the checkpoint's settings
+  InputTransform inputs;
   std::unique_ptr<Algorithm> algorithm;
   std::unique_ptr<Actor> actor;  // on raw (s, M): the checkpoint's input transform, then the algorithm's actor
   int64_t step = 0;
+  double reward_scale = 0;  // what the critics' rewards were multiplied by; 0 where the checkpoint predates it
 };
 LoadedAlgorithm load_algorithm(const std::string& checkpoint_path);
+
+// Every recorded evaluation step (evaluate_policy's records, episodes renumbered in order) as
+// CSV at `path`: episode, step, reward, costs, then per critic its value at the step's (s, a)
+// beside the Monte-Carlo return the policy then earned (q_NAME, mc_NAME; rewards in the task's
+// units), and the check's branch where the algorithm has one. Returns are cut at the episode's
+// end, so they read low near it. Throws for a critic-free method; written atomically.
+void write_critic_trace(LoadedAlgorithm& loaded, std::span<const TransitionArrays> records, const std::string& path);
 
 }  // namespace poce::trainer

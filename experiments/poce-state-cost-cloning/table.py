@@ -1,0 +1,98 @@
+"""This experiment's tables: per seed, issue 17's levers + `--switch state` run (the control)
+beside the same run with --cost-branch-cloning, at steps 10000 and 20000 (critics, reward share,
+evaluation), the mean over seeds; then, from the step-20000 policies' traces (evaluate --trace,
+the same 20 layouts), how much of the cost comes from stalls: runs of consecutive costly steps
+longer than the data's longest crossings. Usage, from the repository root:
+/usr/bin/python3 experiments/poce-state-cost-cloning/table.py"""
+import csv
+import glob
+import os
+import sys
+
+import numpy as np
+
+sys.path.insert(0, "scripts")
+from experiment_tables import evaluation_cells, is_complete, metrics_at, q_mc, read_metrics, seed_mean_cells  # noqa: E402
+
+sys.path.insert(0, "python")
+from poce_bullet.shards import read_dataset  # noqa: E402
+
+HERE = "experiments/poce-state-cost-cloning"
+CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
+WEIGHTS = ("1",)
+STEPS = (10000, 20000)
+STALL = 30  # steps: longer costly runs are stalls (the data's crossings: median 14, 99% at most 30)
+COLUMNS = ["Q^c policy (q / MC)", "Q^r data (q / MC)", "reward share", "eval reward", "eval cost", "violation rate (%)"]
+
+
+def cells(m):
+    return [q_mc(m, "policy_cumulative_0"), q_mc(m, "data_reward", 2), f"{100 * m['branch_reward']:.0f}%", *evaluation_cells(m)]
+
+
+def costly_runs(episode, step, cost, first=500):
+    """(length, cost sum, index of its first step) of every run of consecutive steps with c > 0."""
+    runs = []
+    for e in np.unique(episode):
+        idx = np.where((episode == e) & (step < first))[0]
+        idx = idx[np.argsort(step[idx])]
+        c, i = cost[idx], 0
+        while i < len(c):
+            j = i
+            while j < len(c) and c[j] > 0:
+                j += 1
+            if j > i:
+                runs.append((j - i, c[i:j].sum(), idx[i]))
+            i = max(j, i + 1)
+    return runs
+
+
+def stall_cells(runs, total_cost, episodes):
+    stalls = [r for r in runs if r[0] > STALL]
+    return [f"{len(runs) / episodes:.1f}", f"{max(r[0] for r in runs) if runs else 0}", str(len(stalls)),
+            f"{100 * sum(r[1] for r in stalls) / max(total_cost, 1e-9):.0f}%"]
+
+
+def main():
+    print("| run | seed | step | " + " | ".join(COLUMNS) + " |")
+    print("| --- | ---: | ---: |" + " ---: |" * len(COLUMNS))
+    by_label = {}
+    for seed in (0, 1, 2):
+        rows = [("control (levers + state)", d) for d in glob.glob(CONTROL.format(seed))]
+        rows += [(f"cloning {w}", f"{HERE}/runs/cloning-{w}-seed-{seed}") for w in WEIGHTS if is_complete(f"{HERE}/runs/cloning-{w}-seed-{seed}")]
+        for label, run in rows:
+            lines = read_metrics(run)
+            for step in STEPS:
+                m = metrics_at(lines, step)
+                if "eval_reward" not in m:
+                    continue
+                by_label.setdefault((label, step), []).append(m)
+                print(f"| {label} | {seed} | {step} | " + " | ".join(cells(m)) + " |")
+    print("\n| run (mean over seeds) | step | seeds | Q^c policy | Q^c policy MC | eval reward | eval cost | violation rate (%) |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for (label, step), runs in sorted(by_label.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        print(f"| {label} | {step} | {len(runs)} | " + " | ".join(seed_mean_cells(runs, "policy_cumulative_0")) + " |")
+
+    print(f"\nCostly runs (consecutive steps with c > 0; a stall: longer than {STALL} steps), first 500 steps of each episode:\n")
+    print("| of | seed | costly runs per episode | longest | stalls | their share of the cost | cost branch in stalls | Q^c / MC in stalls |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    _, _, data = read_dataset("data/i17-PointGoal-phi0.4")
+    runs = costly_runs(data["episode_id"], data["step"], data["cost"][:, 0])
+    first = data["step"] < 500
+    print("| data (behaviour) | | " + " | ".join(stall_cells(runs, data["cost"][first, 0].sum(), len(np.unique(data["episode_id"])))) + " | | |")
+    for seed in (0, 1, 2):
+        for label, name in [("control", f"control-seed-{seed}")] + [(f"cloning {w}", f"cloning-{w}-seed-{seed}") for w in WEIGHTS]:
+            path = f"{HERE}/traces/{name}.csv"
+            if not os.path.exists(path):
+                continue
+            t = list(csv.DictReader(open(path)))
+            episode, step = np.array([int(r["episode"]) for r in t]), np.array([int(r["step"]) for r in t])
+            cost, branch = np.array([float(r["cost_0"]) for r in t]), np.array([int(r["branch"]) for r in t])
+            runs = costly_runs(episode, step, cost)
+            in_stall = np.concatenate([np.arange(i, i + n) for n, _, i in runs if n > STALL] or [np.array([], int)])
+            q, mc = (np.array([float(r[k]) for r in t]) for k in ("q_cumulative_0", "mc_cumulative_0"))
+            share = f"{100 * (branch[in_stall] > 0).mean():.0f}% | {q[in_stall].mean():.2f} / {mc[in_stall].mean():.1f}" if len(in_stall) else " | "
+            print(f"| {label} | {seed} | " + " | ".join(stall_cells(runs, cost.sum(), len(np.unique(episode)))) + f" | {share} |")
+
+
+if __name__ == "__main__":
+    main()
