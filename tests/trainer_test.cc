@@ -206,6 +206,15 @@ TEST_F(TinyData, TheCostBranchCloningActsOnTheCostBranchOnly) {
   EXPECT_EQ(a_plain, a_cloned);  // no state on a cost branch: no cloning
   const auto cost_plain = train(10.0f, 0.0), cost_cloned = train(10.0f, 5.0);
   EXPECT_GT(data_log_likelihood(*cost_cloned), data_log_likelihood(*cost_plain) + 0.1);
+  PoceConfig crr = small_config();
+  crr.actor = "crr";
+  crr.cost_branch_cloning = 1;
+  EXPECT_THROW(
+      try { Poce(crr, 8, 2, 2, 1); } catch (const Error& e) {
+        EXPECT_THAT(e.what(), HasSubstr("--cost-branch-cloning needs --actor primal"));
+        throw;
+      },
+      Error);
 }
 
 // check_branches: the per-state rule on a batch's critic rows, under the run's limits.

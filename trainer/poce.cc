@@ -137,6 +137,7 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
     throw Error("--check-aggregation must be max, mean or quantile, not '" + c.check_aggregation + "'");
   if (c.primal_switch != "batch" && c.primal_switch != "state") throw Error("--switch must be batch or state, not '" + c.primal_switch + "'");
   if (c.primal_switch == "state" && c.actor != "primal") throw Error("--switch state needs --actor primal (the crr actor weighs by one critic)");
+  if (c.cost_branch_cloning > 0 && c.actor != "primal") throw Error("--cost-branch-cloning needs --actor primal (the crr actor clones already)");
   actor_.net().init(rng_);
   for (int critic = 0; critic < 1 + 2 * num_costs; ++critic) critics_.add(state_dim_, action_dim, c.hidden, c.critic_lr, rng_);
   behaviour_.init(rng_);
