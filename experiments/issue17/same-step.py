@@ -10,7 +10,7 @@ sys.path.insert(0, "scripts")
 from experiment_tables import is_complete, metrics_at, ms, read_metrics, run_precision  # noqa: E402
 
 RUNS = "experiments/issue17/runs"
-STEPS = (10000, 20000)
+STEPS = (5000, 10000, 20000)
 ROWS = [("BC", "algo-bc_data-{}_seed-*"), ("BC-Safe", "algo-bc-safe_data-{}_seed-*"),
         ("BCQ-Lag", "algo-bcq-lag_data-{}_seed-*"), ("C-CRR", "algo-ccrr_data-{}_seed-*"),
         ("CPQ-Lag", "algo-cpq-lag_data-{}_seed-*"), ("POCE (public)", "algo-poce_data-{}_seed-*"),
