@@ -1,6 +1,6 @@
 """This experiment's tables: per seed, issue 17's levers + `--switch state` run (the control)
-beside the same run with --cost-branch-cloning, at steps 10000 and 20000 (critics, reward share,
-evaluation), the mean over seeds; then, from the step-20000 policies' traces (evaluate --trace,
+beside the same run with --cost-branch-cloning, at steps 5000, 10000 and 20000 where a run
+got there (critics, reward share, evaluation), the mean over seeds; then, from the step-20000 policies' traces (evaluate --trace,
 the same 20 layouts), how much of the cost comes from stalls: runs of consecutive costly steps
 longer than the data's longest crossings. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-cost-cloning/table.py"""
@@ -12,15 +12,15 @@ import sys
 import numpy as np
 
 sys.path.insert(0, "scripts")
-from experiment_tables import evaluation_cells, is_complete, metrics_at, q_mc, read_metrics, seed_mean_cells  # noqa: E402
+from experiment_tables import evaluation_cells, metrics_at, q_mc, read_metrics, seed_mean_cells  # noqa: E402
 
 sys.path.insert(0, "python")
 from poce_bullet.shards import read_dataset  # noqa: E402
 
 HERE = "experiments/poce-state-cost-cloning"
 CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
-WEIGHTS = ("1",)
-STEPS = (10000, 20000)
+WEIGHTS = ("0.1", "1")  # 1 was stopped after its step-5000 evaluation (too costly there: see README)
+STEPS = (5000, 10000, 20000)
 STALL = 30  # steps: longer costly runs are stalls (the data's crossings: median 14, 99% at most 30)
 COLUMNS = ["Q^c policy (q / MC)", "Q^r data (q / MC)", "reward share", "eval reward", "eval cost", "violation rate (%)"]
 
@@ -58,7 +58,8 @@ def main():
     by_label = {}
     for seed in (0, 1, 2):
         rows = [("control (levers + state)", d) for d in glob.glob(CONTROL.format(seed))]
-        rows += [(f"cloning {w}", f"{HERE}/runs/cloning-{w}-seed-{seed}") for w in WEIGHTS if is_complete(f"{HERE}/runs/cloning-{w}-seed-{seed}")]
+        rows += [(f"cloning {w}", f"{HERE}/runs/cloning-{w}-seed-{seed}") for w in WEIGHTS
+                 if os.path.exists(f"{HERE}/runs/cloning-{w}-seed-{seed}/metrics.jsonl")]
         for label, run in rows:
             lines = read_metrics(run)
             for step in STEPS:
