@@ -7,13 +7,14 @@
 # the cost branch, whose critic rates the stop at about 2 against the 26-35 it then costs; the
 # data never stops there, so the cost critic's minimiser is an action the data never took.
 # Then the step-20000 policies of both are traced on the same layouts (traces/, not kept) for
-# table.py. WEIGHTS and SEEDS pick a share; the seeds run side by side.
+# table.py. WEIGHTS and SEEDS pick a share; the seeds run side by side. Run with WEIGHTS=1 first and
+# stopped after its step-5000 evaluation (cost 9.22: cloning of the behaviour mix), then the default.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 here=experiments/poce-state-cost-cloning
 mkdir -p "$here/configs" "$here/runs" "$here/traces"
 control() { ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$1"_*switch-state*; }
-for weight in ${WEIGHTS:-1}; do
+for weight in ${WEIGHTS:-0.1}; do
   for seed in ${SEEDS:-0 1 2}; do
     name=cloning-$weight-seed-$seed
     sed "s/^crpo-tolerance=0$/&\ncost-branch-cloning=$weight/" "$(control "$seed")/config.txt" > "$here/configs/$name.txt"
@@ -25,7 +26,7 @@ done
 wait
 for seed in ${SEEDS:-0 1 2}; do
   build/trainer/evaluate "$(control "$seed")" --which latest --episodes 20 --eval-steps 500 --trace "$here/traces/control-seed-$seed.csv" > /dev/null
-  for weight in ${WEIGHTS:-1}; do
+  for weight in ${WEIGHTS:-0.1}; do
     build/trainer/evaluate "$here/runs/cloning-$weight-seed-$seed" --which latest --episodes 20 --eval-steps 500 \
       --trace "$here/traces/cloning-$weight-seed-$seed.csv" > /dev/null
   done
