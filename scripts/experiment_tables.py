@@ -122,3 +122,26 @@ def seed_mean_cells(runs, critic):
     return [ms([m["q_" + critic] for m in runs]), f"{statistics.mean(m['mc_' + critic] for m in runs):.3f}",
             ms([m["eval_reward"] for m in runs]), ms([m["eval_cost"] for m in runs]),
             ms([100 * m["eval_violation_rate"] for m in runs])]
+
+
+def print_seed_step_tables(runs_of_seed, steps, columns, cells, critic="policy_cumulative_0", seeds=(0, 1, 2)):
+    """Prints one row per seed, run and step that has an evaluation (runs_of_seed(seed): its
+    (label, run directory) pairs; cells(metrics): the row's cells under `columns`), then each
+    (label, step)'s mean over its seeds with the critic `critic` beside its Monte-Carlo value."""
+    print("| run | seed | step | " + " | ".join(columns) + " |")
+    print("| --- | ---: | ---: |" + " ---: |" * len(columns))
+    by_label = {}
+    for seed in seeds:
+        for label, run in runs_of_seed(seed):
+            lines = read_metrics(run)
+            for step in steps:
+                m = metrics_at(lines, step)
+                if "eval_reward" not in m:
+                    continue
+                by_label.setdefault((label, step), []).append(m)
+                print(f"| {label} | {seed} | {step} | " + " | ".join(cells(m)) + " |")
+    name = {"policy_cumulative_0": "Q^c policy", "data_reward": "Q^r data"}.get(critic, critic)
+    print(f"\n| run (mean over seeds) | step | seeds | {name} | {name} MC | eval reward | eval cost | violation rate (%) |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for (label, step), runs in sorted(by_label.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        print(f"| {label} | {step} | {len(runs)} | " + " | ".join(seed_mean_cells(runs, critic)) + " |")

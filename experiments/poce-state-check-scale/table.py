@@ -8,7 +8,7 @@ import glob
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import evaluation_cells, is_complete, metrics_at, q_mc, read_metrics, seed_mean_cells  # noqa: E402
+from experiment_tables import evaluation_cells, is_complete, print_seed_step_tables, q_mc  # noqa: E402
 
 CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
 RUN = "experiments/poce-state-check-scale/runs/scale-{}-seed-{}"
@@ -22,25 +22,13 @@ def cells(m):
             *evaluation_cells(m)]
 
 
+def runs_of_seed(seed):
+    return [("scale 1 (control)", d) for d in glob.glob(CONTROL.format(seed))] + \
+        [(f"scale {s}", RUN.format(s, seed)) for s in SCALES if is_complete(RUN.format(s, seed))]
+
+
 def main():
-    print("| run | seed | step | " + " | ".join(COLUMNS) + " |")
-    print("| --- | ---: | ---: |" + " ---: |" * len(COLUMNS))
-    by_label = {}
-    for seed in (0, 1, 2):
-        rows = [("scale 1 (control)", d) for d in glob.glob(CONTROL.format(seed))]
-        rows += [(f"scale {s}", RUN.format(s, seed)) for s in SCALES if is_complete(RUN.format(s, seed))]
-        for label, run in rows:
-            lines = read_metrics(run)
-            for step in STEPS:
-                m = metrics_at(lines, step)
-                if "eval_reward" not in m:
-                    continue
-                by_label.setdefault((label, step), []).append(m)
-                print(f"| {label} | {seed} | {step} | " + " | ".join(cells(m)) + " |")
-    print("\n| run (mean over seeds) | step | seeds | Q^c policy | Q^c policy MC | eval reward | eval cost | violation rate (%) |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
-    for (label, step), runs in sorted(by_label.items(), key=lambda kv: (kv[0][1], kv[0][0])):
-        print(f"| {label} | {step} | {len(runs)} | " + " | ".join(seed_mean_cells(runs, "policy_cumulative_0")) + " |")
+    print_seed_step_tables(runs_of_seed, STEPS, COLUMNS, cells)
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, "scripts")
-from experiment_tables import evaluation_cells, metrics_at, q_mc, read_metrics, seed_mean_cells  # noqa: E402
+from experiment_tables import evaluation_cells, print_seed_step_tables, q_mc  # noqa: E402
 
 sys.path.insert(0, "python")
 from poce_bullet.shards import read_dataset  # noqa: E402
@@ -52,26 +52,14 @@ def stall_cells(runs, total_cost, episodes):
             f"{100 * sum(r[1] for r in stalls) / max(total_cost, 1e-9):.0f}%"]
 
 
+def runs_of_seed(seed):
+    return [("control (levers + state)", d) for d in glob.glob(CONTROL.format(seed))] + \
+        [(f"cloning {w}", f"{HERE}/runs/cloning-{w}-seed-{seed}") for w in WEIGHTS
+         if os.path.exists(f"{HERE}/runs/cloning-{w}-seed-{seed}/metrics.jsonl")]
+
+
 def main():
-    print("| run | seed | step | " + " | ".join(COLUMNS) + " |")
-    print("| --- | ---: | ---: |" + " ---: |" * len(COLUMNS))
-    by_label = {}
-    for seed in (0, 1, 2):
-        rows = [("control (levers + state)", d) for d in glob.glob(CONTROL.format(seed))]
-        rows += [(f"cloning {w}", f"{HERE}/runs/cloning-{w}-seed-{seed}") for w in WEIGHTS
-                 if os.path.exists(f"{HERE}/runs/cloning-{w}-seed-{seed}/metrics.jsonl")]
-        for label, run in rows:
-            lines = read_metrics(run)
-            for step in STEPS:
-                m = metrics_at(lines, step)
-                if "eval_reward" not in m:
-                    continue
-                by_label.setdefault((label, step), []).append(m)
-                print(f"| {label} | {seed} | {step} | " + " | ".join(cells(m)) + " |")
-    print("\n| run (mean over seeds) | step | seeds | Q^c policy | Q^c policy MC | eval reward | eval cost | violation rate (%) |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
-    for (label, step), runs in sorted(by_label.items(), key=lambda kv: (kv[0][1], kv[0][0])):
-        print(f"| {label} | {step} | {len(runs)} | " + " | ".join(seed_mean_cells(runs, "policy_cumulative_0")) + " |")
+    print_seed_step_tables(runs_of_seed, STEPS, COLUMNS, cells)
 
     print(f"\nCostly runs (consecutive steps with c > 0; a stall: longer than {STALL} steps), first 500 steps of each episode:\n")
     print("| of | seed | costly runs per episode | longest | stalls | their share of the cost | cost branch in stalls | Q^c / MC in stalls |")
