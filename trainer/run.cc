@@ -486,6 +486,7 @@ void write_critic_trace(LoadedAlgorithm& loaded, std::span<const TransitionArray
   const RunConfig& c = loaded.config;
   const int B = c.training.batch;
   std::ostringstream csv;
+  std::vector<std::string> traced;  // the critics with columns, named at the first batch
   size_t episode_base = 0;
   for (const TransitionArrays& record : records) {
     if (record.size == 0) continue;
@@ -500,13 +501,12 @@ void write_critic_trace(LoadedAlgorithm& loaded, std::span<const TransitionArray
       const CriticRows q = loaded.algorithm->critic_rows(batch);
       if (q.empty()) throw Error(loaded.algorithm->name() + " has no critics to trace");
       const std::vector<int> branches = loaded.algorithm->check_branches(q);
-      if (csv.tellp() == 0) {
+      if (traced.empty()) {
         csv << "episode,step,reward";
         for (size_t k = 0; k < steps.num_costs; ++k) csv << ",cost_" << k;
-        for (const auto& [name, values] : q) {
-          if (name == "reward" && loaded.reward_scale == 0) continue;  // a checkpoint from before the scale was kept
-          csv << ",q_" << name << ",mc_" << name;
-        }
+        for (const auto& [name, values] : q)
+          if (name != "reward" || loaded.reward_scale != 0) traced.push_back(name);  // a checkpoint from before the scale was kept: none
+        for (const std::string& name : traced) csv << ",q_" << name << ",mc_" << name;
         if (!branches.empty()) csv << ",branch";
         csv << "\n";
       }
@@ -514,10 +514,8 @@ void write_critic_trace(LoadedAlgorithm& loaded, std::span<const TransitionArray
         const size_t i = start + b;
         csv << episode_base + record.episode_id[i] << ',' << record.step[i] << ',' << record.reward[i];
         for (size_t k = 0; k < steps.num_costs; ++k) csv << ',' << record.cost[i * steps.num_costs + k];
-        for (const auto& [name, values] : q) {
-          if (name == "reward" && loaded.reward_scale == 0) continue;
-          csv << ',' << values(0, b) / (name == "reward" ? loaded.reward_scale : 1.0) << ',' << returns.at(name)[i];
-        }
+        for (const std::string& name : traced)
+          csv << ',' << q.at(name)(0, b) / (name == "reward" ? loaded.reward_scale : 1.0) << ',' << returns.at(name)[i];
         if (!branches.empty()) csv << ',' << branches[b];
         csv << "\n";
       }
