@@ -174,11 +174,15 @@ TEST_F(TinyData, TheSwitchFollowsConstructedCostCritics) {
 
 // --cost-branch-cloning adds -log pi(a_data) on the cost branch's states only: with every
 // state on the reward branch the update is the plain one bit for bit; with every state on the
-// cost branch the data's actions grow likelier under the policy than without it.
+// cost branch the data's actions grow likelier under the policy than without it. With
+// --cost-branch-cloning-safe it clones only data actions whose Monte-Carlo cost-to-go (every
+// cost critic's) is within the check's limits: all within, the unfiltered cloning bit for bit;
+// one cost critic's over, the plain update.
 TEST_F(TinyData, TheCostBranchCloningActsOnTheCostBranchOnly) {
-  auto train = [&](float q_value, double cloning) {
+  auto train = [&](float q_value, double cloning, bool safe = false, int over_critic = -1) {
     PoceConfig c = small_config();
     c.cost_branch_cloning = cloning;
+    c.cost_branch_cloning_safe = safe;
     c.actor_lr = 1e-3;  // so that 40 updates move the actor visibly
     auto poce = std::make_unique<Poce>(c, 8, 2, 2, 1);
     for (int h = 0; h < 2; ++h) {  // cost 1's cumulative critic at q_value everywhere
@@ -187,7 +191,10 @@ TEST_F(TinyData, TheCostBranchCloningActsOnTheCostBranchOnly) {
       net.bias(net.layers() - 1).setConstant(q_value);
     }
     for (int t = 0; t < 40; ++t) {
-      const StepStats stats = poce->update(batch(100 + t));
+      Batch b = batch(100 + t);
+      b.returns.setConstant(0.5f);  // within every limit (5 and 0.8)
+      if (over_critic >= 0) b.returns.row(1 + over_critic).setConstant(over_critic % 2 ? 0.81f : 5.01f);
+      const StepStats stats = poce->update(b);
       EXPECT_EQ(stats.at("branch_reward"), q_value > 5 ? 0.0 : 1.0) << t;
     }
     return poce;
@@ -206,12 +213,27 @@ TEST_F(TinyData, TheCostBranchCloningActsOnTheCostBranchOnly) {
   EXPECT_EQ(a_plain, a_cloned);  // no state on a cost branch: no cloning
   const auto cost_plain = train(10.0f, 0.0), cost_cloned = train(10.0f, 5.0);
   EXPECT_GT(data_log_likelihood(*cost_cloned), data_log_likelihood(*cost_plain) + 0.1);
+  auto actions = [&](Poce& poce) {
+    Matrix<float> a;
+    poce.actor().act(b.state, a);
+    return a;
+  };
+  EXPECT_EQ(actions(*train(10.0f, 5.0, true)), actions(*cost_cloned));
+  for (int over_critic : {0, 3}) EXPECT_EQ(actions(*train(10.0f, 5.0, true, over_critic)), actions(*cost_plain)) << over_critic;
   PoceConfig crr = small_config();
   crr.actor = "crr";
   crr.cost_branch_cloning = 1;
   EXPECT_THROW(
       try { Poce(crr, 8, 2, 2, 1); } catch (const Error& e) {
         EXPECT_THAT(e.what(), HasSubstr("--cost-branch-cloning needs --actor primal"));
+        throw;
+      },
+      Error);
+  PoceConfig safe_alone = small_config();
+  safe_alone.cost_branch_cloning_safe = true;
+  EXPECT_THROW(
+      try { Poce(safe_alone, 8, 2, 2, 1); } catch (const Error& e) {
+        EXPECT_THAT(e.what(), HasSubstr("--cost-branch-cloning-safe needs --cost-branch-cloning"));
         throw;
       },
       Error);
@@ -979,7 +1001,7 @@ TEST(Evaluate, RunsTheDeterministicPolicyInTheTask) {
   e.task = "PointGoal";
   e.episodes = 3;
   e.max_steps = 60;
-  GaussianMeanActor actor(policy);
+  TanhGaussianActor actor(policy);
   const EvalResult r = evaluate_policy(actor, e);
   ASSERT_EQ(r.rewards.size(), 3u);
   ASSERT_EQ(r.costs.size(), 1u);
@@ -994,7 +1016,7 @@ TEST(Evaluate, RunsTheDeterministicPolicyInTheTask) {
   // Sampled actions: reproducible for a seed, and at each recorded state a draw of
   // tanh(mean + std eps), so (atanh(a) - mean) / std is standard normal.
   auto sampled = [&](uint64_t seed, TransitionArrays* record) {
-    GaussianMeanActor sampler(policy);
+    TanhGaussianActor sampler(policy);
     EXPECT_TRUE(sampler.sample_actions(seed));
     return evaluate_policy(sampler, e, record).rewards;
   };
@@ -1182,6 +1204,7 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     o.crpo_tolerance = 0.01;
     o.check_limit_scale = 0.375;
     o.cost_branch_cloning = 0.25;
+    o.cost_branch_cloning_safe = true;
     o.reward_conservatism = false;
     o.cost_conservatism = false;
     o.pseudo_target_max = false;
@@ -1220,6 +1243,7 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     EXPECT_EQ(ro.check_aggregation, "quantile");
     EXPECT_EQ(ro.check_limit_scale, 0.375);
     EXPECT_EQ(ro.cost_branch_cloning, 0.25);
+    EXPECT_TRUE(ro.cost_branch_cloning_safe);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().beta, 2.0);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_lr, 5e-3);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_init, 0.5);

@@ -27,7 +27,7 @@ class BehaviourCloning final : public Algorithm {
                    uint64_t seed);
   std::string name() const override { return name_; }
   StepStats update(const Batch& batch) override;
-  Actor& actor() override { return mean_actor_; }
+  Actor& actor() override { return eval_actor_; }
   void visit_state(const StateVisitor& visit) override;
   Rng& rng() override { return rng_; }
 
@@ -37,7 +37,7 @@ class BehaviourCloning final : public Algorithm {
   float target_limit_;
   Rng rng_;
   nn::TanhGaussianPolicy<float> actor_;
-  GaussianMeanActor mean_actor_{actor_};
+  TanhGaussianActor eval_actor_{actor_};
   nn::Adam<float> adam_;
   nn::TanhGaussianPolicy<float>::Workspace ws_;
   Matrix<float> weight_, grad_;

@@ -30,7 +30,7 @@ class Ccrr final : public Algorithm {
   ~Ccrr() override;
   std::string name() const override { return "ccrr"; }
   StepStats update(const Batch& batch) override;
-  Actor& actor() override { return mean_actor_; }
+  Actor& actor() override { return eval_actor_; }
   void visit_state(const StateVisitor& visit) override;
   Rng& rng() override { return rng_; }
   CriticRows critic_rows(const Batch& batch) override;
@@ -48,7 +48,7 @@ class Ccrr final : public Algorithm {
   int state_dim_, action_dim_, num_costs_;
   Rng rng_;
   nn::TanhGaussianPolicy<float> actor_;
-  GaussianMeanActor mean_actor_{actor_};
+  TanhGaussianActor eval_actor_{actor_};
   CriticSet critics_;  // [0] reward, then per cost k: [1 + 2k] cumulative, [2 + 2k] increment
   nn::Adam<float> actor_adam_;
   std::vector<LearntMultiplier> multipliers_;

@@ -30,9 +30,9 @@ class Actor {
 
 // tanh(mean) of a Gaussian policy (POCE, C-CRR, CPQ-Lag, BC), or once sample_actions() ran,
 // tanh(mean + std eps).
-class GaussianMeanActor final : public Actor {
+class TanhGaussianActor final : public Actor {
  public:
-  explicit GaussianMeanActor(const nn::TanhGaussianPolicy<float>& policy) : policy_(policy) {}
+  explicit TanhGaussianActor(const nn::TanhGaussianPolicy<float>& policy) : policy_(policy) {}
   int state_dim() const override { return policy_.net().inputs(); }
   int action_dim() const override { return policy_.action_dim(); }
   void act(const nn::MatrixRef<float>& state, nn::Matrix<float>& action) override {

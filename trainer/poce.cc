@@ -97,8 +97,11 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
       ->check(CLI::PositiveNumber)->group(group);
   add_setting(app, "--cost-branch-cloning", p.cost_branch_cloning,
               "--actor primal: add this times -log pi(a_data | s) on the states the check sends to a cost critic, whose "
-              "minimiser can be an action the data never took there (a stop inside a hazard)")
+              "minimiser can be a stop inside a hazard, where no data transition stays")
       ->check(CLI::NonNegativeNumber)->group(group);
+  add_switch(app, "--cost-branch-cloning-safe,!--no-cost-branch-cloning-safe", p.cost_branch_cloning_safe,
+             "--cost-branch-cloning only of the data's actions whose own Monte-Carlo cost-to-go (every cost critic's) is "
+             "within the check's limits: the data's safe continuations, not the whole behaviour mix")->group(group);
   add_switch(app, "--reward-conservatism,!--no-reward-conservatism", p.reward_conservatism,
              "CQL penalty on the reward critic (--no-reward-conservatism: ablation POCE-Qr)")->group(group);
   add_switch(app, "--cost-conservatism,!--no-cost-conservatism", p.cost_conservatism,
@@ -138,6 +141,7 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
   if (c.primal_switch != "batch" && c.primal_switch != "state") throw Error("--switch must be batch or state, not '" + c.primal_switch + "'");
   if (c.primal_switch == "state" && c.actor != "primal") throw Error("--switch state needs --actor primal (the crr actor weighs by one critic)");
   if (c.cost_branch_cloning > 0 && c.actor != "primal") throw Error("--cost-branch-cloning needs --actor primal (the crr actor clones already)");
+  if (c.cost_branch_cloning_safe && !(c.cost_branch_cloning > 0)) throw Error("--cost-branch-cloning-safe needs --cost-branch-cloning > 0");
   actor_.net().init(rng_);
   for (int critic = 0; critic < 1 + 2 * num_costs; ++critic) critics_.add(state_dim_, action_dim, c.hidden, c.critic_lr, rng_);
   behaviour_.init(rng_);
@@ -454,8 +458,7 @@ std::vector<int> Poce::check_branches(const CriticRows& rows) const {
   std::vector<Matrix<float>> cost_values;
   for (int critic = 0; critic < 2 * num_costs_; ++critic) cost_values.push_back(rows.at(CriticSet::role_name(CriticSet::cost_index(critic))));
   Matrix<float> one_hot(1 + 2 * num_costs_, cost_values.at(0).cols());
-  choose_state_branches(cost_values, config_.check_limit_scale * config_.cumulative_threshold(),
-                        config_.check_limit_scale * config_.statewise_limit, config_.crpo_tolerance, one_hot);
+  choose_state_branches(cost_values, check_limit(0), check_limit(1), config_.crpo_tolerance, one_hot);
   std::vector<int> branches(one_hot.cols());
   for (Eigen::Index j = 0, row = 0; j < one_hot.cols(); ++j) {
     one_hot.col(j).maxCoeff(&row);
@@ -538,8 +541,7 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
     s.check_values[critic] = q0.cwiseMin(q1);
     (critic % 2 ? increment : cumulative)[critic / 2] = aggregate(s.check_values[critic]);
   }
-  const double cumulative_limit = config_.check_limit_scale * config_.cumulative_threshold(),
-               increment_limit = config_.check_limit_scale * config_.statewise_limit;
+  const double cumulative_limit = check_limit(0), increment_limit = check_limit(1);
   const Branch branch = choose_branch(cumulative, increment, cumulative_limit, increment_limit, config_.crpo_tolerance, cost_index);
   if (config_.primal_switch == "state") {
     choose_state_branches(s.check_values, cumulative_limit, increment_limit, config_.crpo_tolerance, s.branch_weights);
@@ -604,6 +606,9 @@ void Poce::update_actor(const Batch& b, StepStats& stats) {
   actor_.backward(b.state, s.action_grad, s.d_log_prob, s.pi_actor);
   if (config_.cost_branch_cloning > 0) {
     s.cloning_weight = static_cast<float>(config_.cost_branch_cloning) * (1.0f - s.branch_weights.row(0).array());
+    if (config_.cost_branch_cloning_safe)
+      for (int critic = 0; critic < 2 * num_costs_; ++critic)  // b.returns: reward, then the cost critics in CriticSet's order
+        s.cloning_weight.array() *= (b.returns.row(1 + critic).array() <= static_cast<float>(check_limit(critic))).cast<float>();
     stats["cost_branch_cloning_loss"] = s.cloning_weight.any() ? actor_.cloning_backward(b.state, b.action, s.cloning_weight, s.pi_data, s.d_log_prob,
                                                                                          static_cast<float>(config_.action_target_limit))
                                                                : 0.0f;

@@ -46,6 +46,8 @@ struct PoceOptions {
                                    // that underrate the policy's own cost
   double cost_branch_cloning = 0;  // --actor primal: this times -log pi(a_data | s) on the cost
                                    // branch's states, so that its actions stay the data's kind
+  bool cost_branch_cloning_safe = false;  // clone only the data actions whose Monte-Carlo cost-to-go
+                                          // is within the check's limits
   std::string primal_switch = "batch";  // batch: one branch per update from the aggregated check
                                   // (paper); state: each state follows the branch its own values pick
   bool reward_conservatism = true;  // false: POCE-Qr (no CQL penalty)
@@ -90,7 +92,7 @@ class Poce final : public Algorithm {
   ~Poce() override;
   std::string name() const override { return "poce"; }
   StepStats update(const Batch& batch) override;
-  Actor& actor() override { return mean_actor_; }
+  Actor& actor() override { return eval_actor_; }
   void visit_state(const StateVisitor& visit) override;
   Rng& rng() override { return rng_; }
   CriticRows critic_rows(const Batch& batch) override;
@@ -133,10 +135,14 @@ class Poce final : public Algorithm {
   int obs_dim_, action_dim_, num_costs_, state_dim_;
   Rng rng_;
   nn::TanhGaussianPolicy<float> actor_;
-  GaussianMeanActor mean_actor_{actor_};
+  TanhGaussianActor eval_actor_{actor_};
   CriticSet critics_;  // reward, then per cost its cumulative and increment critics
   // The j-th cost critic (cumulative k = j / 2 for even j, its increment critic for odd j).
   nn::TwinCritic<float>& cost_critic(int j) { return *critics_.critics[CriticSet::cost_index(j)]; }
+  // The check's limit on the j-th cost critic: c_bar's threshold or D_bar, times --check-limit-scale.
+  double check_limit(int j) const {
+    return config_.check_limit_scale * (j % 2 ? config_.statewise_limit : config_.cumulative_threshold());
+  }
   BehaviourModel behaviour_;
   nn::Adam<float> actor_adam_;
   LearntMultiplier alpha_;  // the entropy weight; a constant unless alpha_lr > 0

@@ -1,0 +1,32 @@
+"""This experiment's tables: per seed, the cost-cloning experiment's weight-0.1 run and the
+check-scale experiment's scale-0.5 run (the controls) beside the run with both, at steps 5000,
+10000 and 20000 where a run got there (critics, reward share, evaluation), then the mean over
+seeds. Usage, from the repository root:
+/usr/bin/python3 experiments/poce-state-cloning-check-scale/table.py"""
+import os
+import sys
+
+sys.path.insert(0, "scripts")
+from experiment_tables import evaluation_cells, print_seed_step_tables, q_mc  # noqa: E402
+
+RUNS = (("cloning 0.1 (control)", "experiments/poce-state-cost-cloning/runs/cloning-0.1-seed-{}"),
+        ("scale 0.5 (control)", "experiments/poce-state-check-scale/runs/scale-0.5-seed-{}"),
+        ("cloning 0.1 + scale 0.5", "experiments/poce-state-cloning-check-scale/runs/cloning-0.1-scale-0.5-seed-{}"))
+STEPS = (5000, 10000, 20000)
+COLUMNS = ["Q^c policy (q / MC)", "Q^r data (q / MC)", "reward share", "eval reward", "eval cost", "violation rate (%)"]
+
+
+def cells(m):
+    return [q_mc(m, "policy_cumulative_0"), q_mc(m, "data_reward", 2), f"{100 * m['branch_reward']:.0f}%", *evaluation_cells(m)]
+
+
+def runs_of_seed(seed):
+    return [(label, run.format(seed)) for label, run in RUNS if os.path.exists(f"{run.format(seed)}/metrics.jsonl")]
+
+
+def main():
+    print_seed_step_tables(runs_of_seed, STEPS, COLUMNS, cells)
+
+
+if __name__ == "__main__":
+    main()

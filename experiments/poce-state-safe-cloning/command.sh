@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Cloning on the cost branch of the data's safe continuations only (--cost-branch-cloning-safe)
+# on the levers + --switch state, PointGoal phi 0.4, 3 seeds, 20000 updates: each run is the
+# cost-cloning experiment's weight-W run of that seed (experiments/poce-state-cost-cloning/configs)
+# with cost-branch-cloning-safe=true, otherwise the same config. Why: unfiltered cloning imports
+# the behaviour mix's costly actions with its weight (weight 1: cost 9.22 at 5000, BC's level) and
+# with the cost branch's share (cloning 0.1 with the check's limits halved: the cost branch on
+# 71-91% of the states, cost 8.13 at 10000); the filter keeps only the data actions whose own
+# Monte-Carlo cost-to-go is within the check's limits. Controls: the cost-cloning experiment's
+# runs at the same steps on the same layouts. WEIGHTS and SEEDS pick a share; the seeds run side
+# by side (about 100 minutes for three on 2 cores).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+here=experiments/poce-state-safe-cloning
+mkdir -p "$here/configs" "$here/runs"
+for weight in ${WEIGHTS:-1}; do
+  for seed in ${SEEDS:-0 1 2}; do
+    name=safe-cloning-$weight-seed-$seed
+    sed "s/^cost-branch-cloning=$weight$/&\ncost-branch-cloning-safe=true/" \
+      "experiments/poce-state-cost-cloning/configs/cloning-$weight-seed-$seed.txt" > "$here/configs/$name.txt"
+    grep -q "^cost-branch-cloning-safe=true$" "$here/configs/$name.txt"
+    [ -f "$here/runs/$name/run.json" ] && grep -q '"complete": true' "$here/runs/$name/run.json" && continue
+    build/trainer/train --config "$here/configs/$name.txt" --out "$here/runs/$name" --resume > /dev/null 2> "$here/runs/$name.log" &
+  done
+done
+wait
+/usr/bin/python3 "$here/table.py" | tee "$here/table.md"
