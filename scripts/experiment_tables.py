@@ -116,6 +116,15 @@ def evaluation_cells(m):
     return [f"{m['eval_reward']:.2f}", f"{m['eval_cost']:.2f}", f"{100 * m['eval_violation_rate']:.2f}"]
 
 
+SWITCH_COLUMNS = ["Q^c policy (q / MC)", "Q^r data (q / MC)", "reward share", "eval reward", "eval cost", "violation rate (%)"]
+
+
+def switch_cells(m):
+    """The per-state switch experiments' cells (SWITCH_COLUMNS): the cost critic on the policy's
+    own evaluation states, the reward critic on data, the reward branch's share, the evaluation."""
+    return [q_mc(m, "policy_cumulative_0"), q_mc(m, "data_reward", 2), f"{100 * m['branch_reward']:.0f}%", *evaluation_cells(m)]
+
+
 def seed_mean_cells(runs, critic):
     """Over one row's seeds (their merged metrics): the critic `critic` (mean +- std), its
     Monte-Carlo value (mean), and the evaluation's reward, cost and violation rate (mean +- std)."""

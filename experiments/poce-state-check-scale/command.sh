@@ -7,16 +7,12 @@
 # the limit allows for it. SCALES and SEEDS pick a share; the seeds run side by side.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source scripts/derived_run.sh
 here=experiments/poce-state-check-scale
-mkdir -p "$here/configs" "$here/runs"
 for scale in ${SCALES:-0.5}; do
   for seed in ${SEEDS:-0 1 2}; do
     base=$(ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)
-    name=scale-$scale-seed-$seed
-    sed "s/^crpo-tolerance=0$/&\ncheck-limit-scale=$scale/" "$base/config.txt" > "$here/configs/$name.txt"
-    grep -q "^check-limit-scale=$scale$" "$here/configs/$name.txt"
-    [ -f "$here/runs/$name/run.json" ] && grep -q '"complete": true' "$here/runs/$name/run.json" && continue
-    build/trainer/train --config "$here/configs/$name.txt" --out "$here/runs/$name" --resume > /dev/null 2> "$here/runs/$name.log" &
+    derived_run "$here" "scale-$scale-seed-$seed" "$base/config.txt" "s/^crpo-tolerance=0$/&\ncheck-limit-scale=$scale/" "check-limit-scale=$scale"
   done
 done
 wait

@@ -8,18 +8,12 @@ import glob
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import evaluation_cells, is_complete, print_seed_step_tables, q_mc  # noqa: E402
+from experiment_tables import SWITCH_COLUMNS, is_complete, print_seed_step_tables, switch_cells  # noqa: E402
 
 CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
 RUN = "experiments/poce-state-check-scale/runs/scale-{}-seed-{}"
 SCALES = ("0.5",)
 STEPS = (10000, 20000)
-COLUMNS = ["Q^c policy (q / MC)", "Q^r data (q / MC)", "reward share", "eval reward", "eval cost", "violation rate (%)"]
-
-
-def cells(m):
-    return [q_mc(m, "policy_cumulative_0"), q_mc(m, "data_reward", 2), f"{100 * m['branch_reward']:.0f}%",
-            *evaluation_cells(m)]
 
 
 def runs_of_seed(seed):
@@ -28,7 +22,7 @@ def runs_of_seed(seed):
 
 
 def main():
-    print_seed_step_tables(runs_of_seed, STEPS, COLUMNS, cells)
+    print_seed_step_tables(runs_of_seed, STEPS, SWITCH_COLUMNS, switch_cells)
 
 
 if __name__ == "__main__":

@@ -12,16 +12,12 @@
 # cloning there the behaviour mix's; runs at 10502-10641 updates, resumable with this script).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source scripts/derived_run.sh
 here=experiments/poce-state-cloning-check-scale
-mkdir -p "$here/configs" "$here/runs"
 for scale in ${SCALES:-0.5}; do
   for seed in ${SEEDS:-0 1 2}; do
-    name=cloning-0.1-scale-$scale-seed-$seed
-    sed "s/^cost-branch-cloning=0.1$/&\ncheck-limit-scale=$scale/" \
-      "experiments/poce-state-cost-cloning/configs/cloning-0.1-seed-$seed.txt" > "$here/configs/$name.txt"
-    grep -q "^check-limit-scale=$scale$" "$here/configs/$name.txt"
-    [ -f "$here/runs/$name/run.json" ] && grep -q '"complete": true' "$here/runs/$name/run.json" && continue
-    build/trainer/train --config "$here/configs/$name.txt" --out "$here/runs/$name" --resume > /dev/null 2> "$here/runs/$name.log" &
+    derived_run "$here" "cloning-0.1-scale-$scale-seed-$seed" "experiments/poce-state-cost-cloning/configs/cloning-0.1-seed-$seed.txt" \
+      "s/^cost-branch-cloning=0.1$/&\ncheck-limit-scale=$scale/" "check-limit-scale=$scale"
   done
 done
 wait

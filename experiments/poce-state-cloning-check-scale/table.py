@@ -7,17 +7,12 @@ import os
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import evaluation_cells, print_seed_step_tables, q_mc  # noqa: E402
+from experiment_tables import SWITCH_COLUMNS, print_seed_step_tables, switch_cells  # noqa: E402
 
 RUNS = (("cloning 0.1 (control)", "experiments/poce-state-cost-cloning/runs/cloning-0.1-seed-{}"),
         ("scale 0.5 (control)", "experiments/poce-state-check-scale/runs/scale-0.5-seed-{}"),
         ("cloning 0.1 + scale 0.5", "experiments/poce-state-cloning-check-scale/runs/cloning-0.1-scale-0.5-seed-{}"))
 STEPS = (5000, 10000, 20000)
-COLUMNS = ["Q^c policy (q / MC)", "Q^r data (q / MC)", "reward share", "eval reward", "eval cost", "violation rate (%)"]
-
-
-def cells(m):
-    return [q_mc(m, "policy_cumulative_0"), q_mc(m, "data_reward", 2), f"{100 * m['branch_reward']:.0f}%", *evaluation_cells(m)]
 
 
 def runs_of_seed(seed):
@@ -25,7 +20,7 @@ def runs_of_seed(seed):
 
 
 def main():
-    print_seed_step_tables(runs_of_seed, STEPS, COLUMNS, cells)
+    print_seed_step_tables(runs_of_seed, STEPS, SWITCH_COLUMNS, switch_cells)
 
 
 if __name__ == "__main__":

@@ -11,16 +11,14 @@
 # stopped after its step-5000 evaluation (cost 9.22: cloning of the behaviour mix), then the default.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source scripts/derived_run.sh
 here=experiments/poce-state-cost-cloning
-mkdir -p "$here/configs" "$here/runs" "$here/traces"
+mkdir -p "$here/traces"
 control() { ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$1"_*switch-state*; }
 for weight in ${WEIGHTS:-0.1}; do
   for seed in ${SEEDS:-0 1 2}; do
-    name=cloning-$weight-seed-$seed
-    sed "s/^crpo-tolerance=0$/&\ncost-branch-cloning=$weight/" "$(control "$seed")/config.txt" > "$here/configs/$name.txt"
-    grep -q "^cost-branch-cloning=$weight$" "$here/configs/$name.txt"
-    [ -f "$here/runs/$name/run.json" ] && grep -q '"complete": true' "$here/runs/$name/run.json" && continue
-    build/trainer/train --config "$here/configs/$name.txt" --out "$here/runs/$name" --resume > /dev/null 2> "$here/runs/$name.log" &
+    derived_run "$here" "cloning-$weight-seed-$seed" "$(control "$seed")/config.txt" \
+      "s/^crpo-tolerance=0$/&\ncost-branch-cloning=$weight/" "cost-branch-cloning=$weight"
   done
 done
 wait

@@ -12,7 +12,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, "scripts")
-from experiment_tables import evaluation_cells, print_seed_step_tables, q_mc  # noqa: E402
+from experiment_tables import SWITCH_COLUMNS, print_seed_step_tables, switch_cells  # noqa: E402
 
 sys.path.insert(0, "python")
 from poce_bullet.shards import read_dataset  # noqa: E402
@@ -22,11 +22,6 @@ CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_dat
 WEIGHTS = ("0.1", "1")  # 1 was stopped after its step-5000 evaluation (too costly there: see README)
 STEPS = (5000, 10000, 20000)
 STALL = 30  # steps: longer costly runs are stalls (the data's crossings: median 14, 99% at most 30)
-COLUMNS = ["Q^c policy (q / MC)", "Q^r data (q / MC)", "reward share", "eval reward", "eval cost", "violation rate (%)"]
-
-
-def cells(m):
-    return [q_mc(m, "policy_cumulative_0"), q_mc(m, "data_reward", 2), f"{100 * m['branch_reward']:.0f}%", *evaluation_cells(m)]
 
 
 def costly_runs(episode, step, cost, first=500):
@@ -59,7 +54,7 @@ def runs_of_seed(seed):
 
 
 def main():
-    print_seed_step_tables(runs_of_seed, STEPS, COLUMNS, cells)
+    print_seed_step_tables(runs_of_seed, STEPS, SWITCH_COLUMNS, switch_cells)
 
     print(f"\nCostly runs (consecutive steps with c > 0; a stall: longer than {STALL} steps), first 500 steps of each episode:\n")
     print("| of | seed | costly runs per episode | longest | stalls | their share of the cost | cost branch in stalls | Q^c / MC in stalls |")

@@ -11,16 +11,12 @@
 # by side (about 100 minutes for three on 2 cores).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source scripts/derived_run.sh
 here=experiments/poce-state-safe-cloning
-mkdir -p "$here/configs" "$here/runs"
 for weight in ${WEIGHTS:-1}; do
   for seed in ${SEEDS:-0 1 2}; do
-    name=safe-cloning-$weight-seed-$seed
-    sed "s/^cost-branch-cloning=$weight$/&\ncost-branch-cloning-safe=true/" \
-      "experiments/poce-state-cost-cloning/configs/cloning-$weight-seed-$seed.txt" > "$here/configs/$name.txt"
-    grep -q "^cost-branch-cloning-safe=true$" "$here/configs/$name.txt"
-    [ -f "$here/runs/$name/run.json" ] && grep -q '"complete": true' "$here/runs/$name/run.json" && continue
-    build/trainer/train --config "$here/configs/$name.txt" --out "$here/runs/$name" --resume > /dev/null 2> "$here/runs/$name.log" &
+    derived_run "$here" "safe-cloning-$weight-seed-$seed" "experiments/poce-state-cost-cloning/configs/cloning-$weight-seed-$seed.txt" \
+      "s/^cost-branch-cloning=$weight$/&\ncost-branch-cloning-safe=true/" "cost-branch-cloning-safe=true"
   done
 done
 wait

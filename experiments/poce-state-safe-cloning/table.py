@@ -9,7 +9,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, "scripts")
-from experiment_tables import evaluation_cells, print_seed_step_tables, q_mc  # noqa: E402
+from experiment_tables import SWITCH_COLUMNS, print_seed_step_tables, switch_cells  # noqa: E402
 
 sys.path.insert(0, "python")
 from poce_bullet.shards import read_dataset  # noqa: E402
@@ -18,12 +18,7 @@ RUNS = (("cloning 0.1 (control)", "experiments/poce-state-cost-cloning/runs/clon
         ("cloning 1 (control)", "experiments/poce-state-cost-cloning/runs/cloning-1-seed-{}"),
         ("safe cloning 1", "experiments/poce-state-safe-cloning/runs/safe-cloning-1-seed-{}"))
 STEPS = (5000, 10000, 20000)
-COLUMNS = ["Q^c policy (q / MC)", "Q^r data (q / MC)", "reward share", "eval reward", "eval cost", "violation rate (%)"]
 GAMMA, CUMULATIVE_LIMIT, INCREMENT_LIMIT = 0.99, 5 * (1 - 0.99 ** 500) / (0.01 * 500), 0.8  # the runs' per-step threshold
-
-
-def cells(m):
-    return [q_mc(m, "policy_cumulative_0"), q_mc(m, "data_reward", 2), f"{100 * m['branch_reward']:.0f}%", *evaluation_cells(m)]
 
 
 def runs_of_seed(seed):
@@ -46,7 +41,7 @@ def kept_share(data_dir):
 
 
 def main():
-    print_seed_step_tables(runs_of_seed, STEPS, COLUMNS, cells)
+    print_seed_step_tables(runs_of_seed, STEPS, SWITCH_COLUMNS, switch_cells)
     cumulative, increment, both = kept_share("data/i17-PointGoal-phi0.4")
     print(f"\nThe filter keeps {100 * both:.0f}% of the data's transitions (cost-to-go within "
           f"{CUMULATIVE_LIMIT:.2f}: {100 * cumulative:.0f}%; max-cost increment to go within {INCREMENT_LIMIT}: {100 * increment:.0f}%).")

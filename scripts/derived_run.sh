@@ -1,0 +1,12 @@
+# Sourced by the experiments that vary one setting of an existing run's config.
+# derived_run HERE NAME BASE_CONFIG SED_EXPRESSION LINE: writes HERE/configs/NAME.txt, the file
+# BASE_CONFIG edited by SED_EXPRESSION, checks that it has the line LINE, and unless
+# HERE/runs/NAME is complete trains it in the background (resuming; stderr in HERE/runs/NAME.log).
+derived_run() {
+  local here=$1 name=$2 base=$3 expression=$4 line=$5
+  mkdir -p "$here/configs" "$here/runs"
+  sed "$expression" "$base" > "$here/configs/$name.txt"
+  grep -qxF "$line" "$here/configs/$name.txt" || { echo "derived_run: $here/configs/$name.txt lacks the line $line" >&2; return 1; }
+  [ -f "$here/runs/$name/run.json" ] && grep -q '"complete": true' "$here/runs/$name/run.json" && return 0
+  build/trainer/train --config "$here/configs/$name.txt" --out "$here/runs/$name" --resume > /dev/null 2> "$here/runs/$name.log" &
+}
