@@ -1,9 +1,12 @@
 """What the experiment tables share: mean +- std, a run's final evaluation, and the
 behaviour's own first steps of each data episode (the reference a learner is set against)."""
+import csv
 import json
 import os
 import statistics
 import sys
+
+import numpy as np
 
 sys.path[:0] = ["python", "tools"]
 from poce_bullet.shards import read_dataset as load_dataset  # noqa: E402
@@ -154,3 +157,27 @@ def print_seed_step_tables(runs_of_seed, steps, columns, cells, critic="policy_c
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for (label, step), runs in sorted(by_label.items(), key=lambda kv: (kv[0][1], kv[0][0])):
         print(f"| {label} | {step} | {len(runs)} | " + " | ".join(seed_mean_cells(runs, critic)) + " |")
+
+
+def costly_runs(episode, step, cost, first=500):
+    """(length, cost sum, index of its first step) of every run of consecutive steps with c > 0."""
+    runs = []
+    for e in np.unique(episode):
+        idx = np.where((episode == e) & (step < first))[0]
+        idx = idx[np.argsort(step[idx])]
+        c, i = cost[idx], 0
+        while i < len(c):
+            j = i
+            while j < len(c) and c[j] > 0:
+                j += 1
+            if j > i:
+                runs.append((j - i, c[i:j].sum(), idx[i]))
+            i = max(j, i + 1)
+    return runs
+
+
+def read_trace(path):
+    """An `evaluate --trace` CSV as one numpy array per column (episode, step and branch as ints)."""
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([(int if k in ("episode", "step", "branch") else float)(r[k]) for r in rows]) for k in rows[0]}

@@ -4,7 +4,6 @@ got there (critics, reward share, evaluation), the mean over seeds; then, from t
 the same 20 layouts), how much of the cost comes from stalls: runs of consecutive costly steps
 longer than the data's longest crossings. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-cost-cloning/table.py"""
-import csv
 import glob
 import os
 import sys
@@ -12,7 +11,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, "scripts")
-from experiment_tables import SWITCH_COLUMNS, print_seed_step_tables, switch_cells  # noqa: E402
+from experiment_tables import SWITCH_COLUMNS, costly_runs, print_seed_step_tables, read_trace, switch_cells  # noqa: E402
 
 sys.path.insert(0, "python")
 from poce_bullet.shards import read_dataset  # noqa: E402
@@ -22,23 +21,6 @@ CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_dat
 WEIGHTS = ("0.1", "1")  # 1 was stopped after its step-5000 evaluation (too costly there: see README)
 STEPS = (5000, 10000, 20000)
 STALL = 30  # steps: longer costly runs are stalls (the data's crossings: median 14, 99% at most 30)
-
-
-def costly_runs(episode, step, cost, first=500):
-    """(length, cost sum, index of its first step) of every run of consecutive steps with c > 0."""
-    runs = []
-    for e in np.unique(episode):
-        idx = np.where((episode == e) & (step < first))[0]
-        idx = idx[np.argsort(step[idx])]
-        c, i = cost[idx], 0
-        while i < len(c):
-            j = i
-            while j < len(c) and c[j] > 0:
-                j += 1
-            if j > i:
-                runs.append((j - i, c[i:j].sum(), idx[i]))
-            i = max(j, i + 1)
-    return runs
 
 
 def stall_cells(runs, total_cost, episodes):
@@ -68,12 +50,10 @@ def main():
             path = f"{HERE}/traces/{name}.csv"
             if not os.path.exists(path):
                 continue
-            t = list(csv.DictReader(open(path)))
-            episode, step = np.array([int(r["episode"]) for r in t]), np.array([int(r["step"]) for r in t])
-            cost, branch = np.array([float(r["cost_0"]) for r in t]), np.array([int(r["branch"]) for r in t])
+            t = read_trace(path)
+            episode, step, cost, branch, q, mc = (t[k] for k in ("episode", "step", "cost_0", "branch", "q_cumulative_0", "mc_cumulative_0"))
             runs = costly_runs(episode, step, cost)
             in_stall = np.concatenate([np.arange(i, i + n) for n, _, i in runs if n > STALL] or [np.array([], int)])
-            q, mc = (np.array([float(r[k]) for r in t]) for k in ("q_cumulative_0", "mc_cumulative_0"))
             share = f"{100 * (branch[in_stall] > 0).mean():.0f}% | {q[in_stall].mean():.2f} / {mc[in_stall].mean():.1f}" if len(in_stall) else " | "
             print(f"| {label} | {seed} | " + " | ".join(stall_cells(runs, cost.sum(), len(np.unique(episode)))) + f" | {share} |")
 

@@ -8,7 +8,8 @@
 # 71-91% of the states, cost 8.13 at 10000); the filter keeps only the data actions whose own
 # Monte-Carlo cost-to-go is within the check's limits. Controls: the cost-cloning experiment's
 # runs at the same steps on the same layouts. WEIGHTS and SEEDS pick a share; the seeds run side
-# by side (about 100 minutes for three on 2 cores).
+# by side (about 100 minutes for three on 2 cores). Then the step-20000 policies are traced on the
+# same 20 layouts (traces/, not kept; the controls' traces: the cost-cloning experiment's command).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 source scripts/derived_run.sh
@@ -20,4 +21,11 @@ for weight in ${WEIGHTS:-1}; do
   done
 done
 wait
+mkdir -p "$here/traces"
+for weight in ${WEIGHTS:-1}; do
+  for seed in ${SEEDS:-0 1 2}; do
+    build/trainer/evaluate "$here/runs/safe-cloning-$weight-seed-$seed" --which latest --episodes 20 --eval-steps 500 \
+      --trace "$here/traces/safe-cloning-$weight-seed-$seed.csv" > /dev/null
+  done
+done
 /usr/bin/python3 "$here/table.py" | tee "$here/table.md"
