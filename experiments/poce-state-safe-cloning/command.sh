@@ -8,7 +8,7 @@
 # 71-91% of the states, cost 8.13 at 10000); the filter keeps only the data actions whose own
 # Monte-Carlo cost-to-go is within the check's limits. Controls: the cost-cloning experiment's
 # runs at the same steps on the same layouts. WEIGHTS and SEEDS pick a share; the seeds run side
-# by side (about 100 minutes for three on 2 cores). Then the step-20000 policies are traced on the
+# by side (about 85 minutes for three on 2 cores). Then the step-20000 policies are traced on the
 # same 20 layouts (traces/, not kept; the controls' traces: the cost-cloning experiment's command).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
