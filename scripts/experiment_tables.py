@@ -159,6 +159,12 @@ def print_seed_step_tables(runs_of_seed, steps, columns, cells, critic="policy_c
         print(f"| {label} | {step} | {len(runs)} | " + " | ".join(seed_mean_cells(runs, critic)) + " |")
 
 
+def runs_with_metrics(runs, seed):
+    """(label, run directory) of each (label, directory pattern with {} for the seed) in `runs`
+    whose run has logged metrics at that seed (complete or not)."""
+    return [(label, run.format(seed)) for label, run in runs if os.path.exists(f"{run.format(seed)}/metrics.jsonl")]
+
+
 def costly_runs(episode, step, cost, first=500):
     """(length, cost sum, index of its first step) of every run of consecutive steps with c > 0."""
     runs = []

@@ -3,11 +3,10 @@ check-scale experiment's scale-0.5 run (the controls) beside the run with both, 
 10000 and 20000 where a run got there (critics, reward share, evaluation), then the mean over
 seeds. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-cloning-check-scale/table.py"""
-import os
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import SWITCH_COLUMNS, print_seed_step_tables, switch_cells  # noqa: E402
+from experiment_tables import SWITCH_COLUMNS, print_seed_step_tables, runs_with_metrics, switch_cells  # noqa: E402
 
 RUNS = (("cloning 0.1 (control)", "experiments/poce-state-cost-cloning/runs/cloning-0.1-seed-{}"),
         ("scale 0.5 (control)", "experiments/poce-state-check-scale/runs/scale-0.5-seed-{}"),
@@ -16,7 +15,7 @@ STEPS = (5000, 10000, 20000)
 
 
 def runs_of_seed(seed):
-    return [(label, run.format(seed)) for label, run in RUNS if os.path.exists(f"{run.format(seed)}/metrics.jsonl")]
+    return runs_with_metrics(RUNS, seed)
 
 
 def main():

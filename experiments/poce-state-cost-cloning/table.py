@@ -11,7 +11,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, "scripts")
-from experiment_tables import SWITCH_COLUMNS, costly_runs, print_seed_step_tables, read_trace, switch_cells  # noqa: E402
+from experiment_tables import SWITCH_COLUMNS, costly_runs, print_seed_step_tables, read_trace, runs_with_metrics, switch_cells  # noqa: E402
 
 sys.path.insert(0, "python")
 from poce_bullet.shards import read_dataset  # noqa: E402
@@ -31,8 +31,7 @@ def stall_cells(runs, total_cost, episodes):
 
 def runs_of_seed(seed):
     return [("control (levers + state)", d) for d in glob.glob(CONTROL.format(seed))] + \
-        [(f"cloning {w}", f"{HERE}/runs/cloning-{w}-seed-{seed}") for w in WEIGHTS
-         if os.path.exists(f"{HERE}/runs/cloning-{w}-seed-{seed}/metrics.jsonl")]
+        runs_with_metrics([(f"cloning {w}", f"{HERE}/runs/cloning-{w}-seed-{{}}") for w in WEIGHTS], seed)
 
 
 def main():

@@ -11,7 +11,8 @@ import sys
 import numpy as np
 
 sys.path.insert(0, "scripts")
-from experiment_tables import SWITCH_COLUMNS, costly_runs, print_seed_step_tables, read_trace, switch_cells  # noqa: E402
+from experiment_tables import SWITCH_COLUMNS, costly_runs, print_seed_step_tables, read_trace, runs_with_metrics, switch_cells  # noqa: E402
+from report import read_config  # noqa: E402
 
 sys.path.insert(0, "python")
 from poce_bullet.shards import read_dataset  # noqa: E402
@@ -23,14 +24,23 @@ STEPS = (5000, 10000, 20000)
 TRACES = (("control (levers + state)", "experiments/poce-state-cost-cloning/traces/control-seed-{}.csv"),
           ("cloning 0.1", "experiments/poce-state-cost-cloning/traces/cloning-0.1-seed-{}.csv"),
           ("safe cloning 1", "experiments/poce-state-safe-cloning/traces/safe-cloning-1-seed-{}.csv"))
-GAMMA, CUMULATIVE_LIMIT, INCREMENT_LIMIT = 0.99, 5 * (1 - 0.99 ** 500) / (0.01 * 500), 0.8  # the runs' per-step threshold
+CONFIG = "experiments/poce-state-safe-cloning/configs/safe-cloning-1-seed-0.txt"  # the seeds differ only in their seed
+
+
+def check_limits(config):
+    """gamma and the check's limits on Q^c and Q^D of a run's settings (train's cumulative_threshold,
+    statewise limit, both times --check-limit-scale)."""
+    gamma, horizon, cost_limit = float(config["gamma"]), int(config["threshold_horizon"]), float(config["cost_limit"])
+    cumulative = cost_limit * (1 - gamma ** horizon) / ((1 - gamma) * horizon) if config["per_step_threshold"] == "true" else cost_limit
+    scale = float(config.get("check_limit_scale", "1"))
+    return gamma, scale * cumulative, scale * float(config["statewise_limit"])
 
 
 def runs_of_seed(seed):
-    return [(label, run.format(seed)) for label, run in RUNS if os.path.exists(f"{run.format(seed)}/metrics.jsonl")]
+    return runs_with_metrics(RUNS, seed)
 
 
-def kept_share(data_dir):
+def kept_share(data_dir, gamma, cumulative_limit, increment_limit):
     """The share of transitions whose Monte-Carlo cost-to-go is within both limits (train's returns)."""
     _, _, d = read_dataset(data_dir)
     cumulative, increment = np.zeros(len(d["cost"])), np.zeros(len(d["cost"]))
@@ -39,10 +49,10 @@ def kept_share(data_dir):
     for i in range(len(c) - 1, -1, -1):  # the shards keep each episode's steps in order
         if end[i]:
             running_c = running_i = 0.0
-        running_c, running_i = c[i] + GAMMA * running_c, inc[i] + running_i
+        running_c, running_i = c[i] + gamma * running_c, inc[i] + running_i
         cumulative[i], increment[i] = running_c, running_i
-    return (cumulative <= CUMULATIVE_LIMIT).mean(), (increment <= INCREMENT_LIMIT).mean(), \
-        ((cumulative <= CUMULATIVE_LIMIT) & (increment <= INCREMENT_LIMIT)).mean()
+    return (cumulative <= cumulative_limit).mean(), (increment <= increment_limit).mean(), \
+        ((cumulative <= cumulative_limit) & (increment <= increment_limit)).mean()
 
 
 def branch_cells(t, first=250):
@@ -58,10 +68,12 @@ def branch_cells(t, first=250):
 
 def main():
     print_seed_step_tables(runs_of_seed, STEPS, SWITCH_COLUMNS, switch_cells)
-    cumulative, increment, both = kept_share("data/i17-PointGoal-phi0.4")
+    config = read_config(CONFIG)
+    gamma, cumulative_limit, increment_limit = check_limits(config)
+    cumulative, increment, both = kept_share(config["data"], gamma, cumulative_limit, increment_limit)
     print(f"\nThe filter keeps {100 * both:.0f}% of the data's transitions (cost-to-go within "
-          f"{CUMULATIVE_LIMIT:.2f}: {100 * cumulative:.0f}%; max-cost increment to go within {INCREMENT_LIMIT}: {100 * increment:.0f}%).")
-    print(f"\nWhere the cost is paid (step-20000 policies, the same 20 layouts; the check's limit on Q^c: {CUMULATIVE_LIMIT:.2f}):\n")
+          f"{cumulative_limit:.2f}: {100 * cumulative:.0f}%; max-cost increment to go within {increment_limit}: {100 * increment:.0f}%).")
+    print(f"\nWhere the cost is paid (step-20000 policies, the same 20 layouts; the check's limit on Q^c: {cumulative_limit:.2f}):\n")
     print("| run | seed | states on the cost branch | cost paid there | Q^c / MC, reward branch | Q^c / MC, cost branch | longest costly run |")
     print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
     for label, path in TRACES:
