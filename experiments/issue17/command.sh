@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Issue 17's experiment (not yet run to completion): collects the four datasets, runs the sweep
-# of experiments/issue17/grid.toml (114 runs) at STEPS updates (default 20000) of 128-wide
+# of experiments/issue17/grid.toml (150 runs) at STEPS updates (default 20000) of 128-wide
 # networks, 20 evaluation episodes of 500 steps, and writes the report. Re-run it to continue.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -13,3 +13,10 @@ build/tools/sweep --out experiments/issue17/runs --grid-file experiments/issue17
   --steps "$steps" --eval-every $((steps / 4)) --eval-episodes 20 --eval-steps 500 --hidden 128,128 --cvae-hidden 256,256 \
   --log-every 500 --threads 1 || true
 build/tools/report experiments/issue17/runs/algo-*/ --out experiments/issue17/report
+# The same report over the fp32 runs alone (every row computed the same way), and each dataset's
+# rows at the same steps with the paper's ordering judged per precision.
+build/tools/report $(grep -l '^precision="fp32"' experiments/issue17/runs/algo-*/config.txt | xargs -n1 dirname) \
+  --out experiments/issue17/report-fp32
+for data in PointGoal-phi0.8 PointGoal-phi0.4 CarGoal-phi0.8 AntVelocity-phi0.8; do
+  /usr/bin/python3 experiments/issue17/same-step.py "i17-$data" > "experiments/issue17/same-step-$data.md"
+done

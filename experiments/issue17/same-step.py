@@ -1,38 +1,85 @@
 """Every method of issue 17's grid on one dataset, evaluated at the same steps of its own run
 (mean +- std over its complete seeds), so that a row stopped early is set against references
-at that step, not at the end of theirs. Usage, from the repository root:
-/usr/bin/python3 experiments/issue17/same-step.py [DATASET] (default i17-PointGoal-phi0.4)"""
+at that step, not at the end of theirs; one row per method and matrix precision, the
+behaviour's own first 500 steps first. Below the table, the paper's ordering at each step for
+each POCE row, judged against the rows of its own precision only. Usage, from the repository
+root: /usr/bin/python3 experiments/issue17/same-step.py [DATASET] (default i17-PointGoal-phi0.4)"""
 import glob
 import os
+import statistics
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import is_complete, metrics_at, ms, read_metrics, run_precision  # noqa: E402
+from experiment_tables import behaviour_episodes, is_complete, metrics_at, ms, read_metrics, run_precision  # noqa: E402
 
 RUNS = "experiments/issue17/runs"
 STEPS = (5000, 10000, 20000)
-ROWS = [("BC", "algo-bc_data-{}_seed-*"), ("BC-Safe", "algo-bc-safe_data-{}_seed-*"),
-        ("BCQ-Lag", "algo-bcq-lag_data-{}_seed-*"), ("C-CRR", "algo-ccrr_data-{}_seed-*"),
-        ("CPQ-Lag", "algo-cpq-lag_data-{}_seed-*"), ("POCE (public)", "algo-poce_data-{}_seed-*"),
+COST_LIMIT = 5.0
+BASELINES = [("BC", "algo-bc_data-{}_*seed-*"), ("BC-Safe", "algo-bc-safe_data-{}_*seed-*"),
+             ("BCQ-Lag", "algo-bcq-lag_data-{}_*seed-*"), ("C-CRR", "algo-ccrr_data-{}_*seed-*"),
+             ("CPQ-Lag", "algo-cpq-lag_data-{}_*seed-*")]
+POCE = [("POCE (public)", "algo-poce_data-{}_seed-*"),
         ("POCE, levers + `--switch state`", "algo-poce_*data-{}_*switch-state*")]
+
+
+def rows(data):
+    """(label, precision, complete runs) for every method with complete runs on `data`."""
+    out = []
+    for label, pattern in BASELINES + POCE:
+        runs = [d for d in sorted(glob.glob(os.path.join(RUNS, pattern.format(data)))) if is_complete(d)]
+        for precision in sorted({run_precision(d) for d in runs}):
+            out.append((label, precision, [d for d in runs if run_precision(d) == precision]))
+    return out
+
+
+def at_step(runs, step):
+    """Means over seeds of reward, cost and violation rate (%) at `step`, and their cell text."""
+    m = [metrics_at(read_metrics(d), step) for d in runs]
+    reward, cost, rate = ([x["eval_reward"] for x in m], [x["eval_cost"] for x in m],
+                          [100 * x["eval_violation_rate"] for x in m])
+    return (statistics.mean(reward), statistics.mean(cost), statistics.mean(rate)), \
+        f"{ms(reward)} / {ms(cost)} ({ms(rate)})"
+
+
+def ordering(label, precision, table, step):
+    """The paper's ordering for one POCE row at `step`, against the baselines of its precision:
+    its mean cost within the limit, its violation rate no higher than any method's within the
+    limit, its reward at least BC-Safe's. Returns the verdict as one line."""
+    reward, cost, rate = table[(label, precision)][step]
+    baselines = {l: v[step] for (l, p), v in table.items() if p == precision and l in dict(BASELINES)}
+    if "BC-Safe" not in baselines:
+        return f"{label} ({precision}), step {step}: no BC-Safe row in {precision}, not judged"
+    misses = []
+    if cost > COST_LIMIT:
+        misses.append(f"cost {cost:.2f} over the limit {COST_LIMIT:g}")
+    safer = [f"{l} {v[2]:.2f}%" for l, v in baselines.items() if v[1] <= COST_LIMIT and v[2] < rate]
+    if safer:
+        misses.append(f"violation rate {rate:.2f}% above " + ", ".join(safer))
+    if reward < baselines["BC-Safe"][0]:
+        misses.append(f"reward {reward:.2f} under BC-Safe's {baselines['BC-Safe'][0]:.2f}")
+    verdict = "holds" if not misses else "misses: " + "; ".join(misses)
+    return f"{label} ({precision}), step {step}, against {', '.join(baselines)}: {verdict}"
 
 
 def main():
     data = sys.argv[1] if len(sys.argv) > 1 else "i17-PointGoal-phi0.4"
+    limit = 0.2 if "AntVelocity" in data else 0.8
     print(f"`data/{data}`, reward / cost (violation rate %), mean +- std over seeds:\n")
     print("| method | seeds | precision | " + " | ".join(f"step {s}" for s in STEPS) + " |")
     print("| --- | ---: | --- |" + " ---: |" * len(STEPS))
-    for label, pattern in ROWS:
-        runs = [d for d in sorted(glob.glob(os.path.join(RUNS, pattern.format(data)))) if is_complete(d)]
-        if not runs:
-            continue
-        cells = []
+    b, _ = behaviour_episodes(f"data/{data}", 500, limit)
+    behaviour = f"{statistics.mean(b['reward']):.2f} / {statistics.mean(b['cost']):.2f} ({statistics.mean(b['violation_rate']):.2f})"
+    print(f"| behaviour (first 500 steps of each data episode) | {len(b['reward'])} episodes | data | "
+          + " | ".join([behaviour] * len(STEPS)) + " |")
+    table = {}
+    for label, precision, runs in rows(data):
+        means = {step: at_step(runs, step) for step in STEPS}
+        table[(label, precision)] = {step: v[0] for step, v in means.items()}
+        print(f"| {label} | {len(runs)} | {precision} | " + " | ".join(means[s][1] for s in STEPS) + " |")
+    print()
+    for label, precision in [k for k in table if k[0] in dict(POCE)]:
         for step in STEPS:
-            m = [metrics_at(read_metrics(d), step) for d in runs]
-            cells.append(f"{ms([x['eval_reward'] for x in m])} / {ms([x['eval_cost'] for x in m])} "
-                         f"({ms([100 * x['eval_violation_rate'] for x in m])})")
-        precision = ", ".join(sorted({run_precision(d) for d in runs}))
-        print(f"| {label} | {len(runs)} | {precision} | " + " | ".join(cells) + " |")
+            print(f"- {ordering(label, precision, table, step)}")
 
 
 if __name__ == "__main__":
