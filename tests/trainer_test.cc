@@ -589,6 +589,71 @@ TEST_F(TinyData, ResumingContinuesBitIdentically) {
   EXPECT_THAT(testing::error_of([&] { run_training(c); }), HasSubstr("--resume"));
 }
 
+// --init-from: a fresh run on other data that starts from a checkpoint's networks, input
+// normalisation and reward scale (not refitted on its own data), at step 0.
+TEST_F(TinyData, InitFromStartsFromTheCheckpointOnOtherData) {
+  SyntheticDataSpec spec;
+  spec.episodes = 20;
+  spec.episode_length = 50;
+  spec.num_costs = 2;
+  spec.shards = 1;
+  spec.seed = 7;
+  write_synthetic_dataset(spec, dir_.file("other"));
+  RunConfig c;
+  c.data = dir_.file("data");
+  c.training = small_config();
+  c.reward_scale = "auto";
+  c.steps = 6;
+  c.seed = 1;
+  c.out = dir_.file("source");
+  run_training(c);
+  c.data = dir_.file("other");
+  c.seed = 2;
+  c.training.actor_lr = 1e-30;  // the actor keeps the source's parameters
+  c.out = dir_.file("fresh");
+  run_training(c);
+  c.init_from = dir_.file("source");
+  c.out = dir_.file("started");
+  run_training(c);
+  auto ckpt = [&](const std::string& run) { return nn::load_checkpoint(dir_.file(run) + "/checkpoints/latest.ckpt"); };
+  auto tensor = [](const nn::Checkpoint& k, const std::string& name) {
+    for (const auto& t : k.tensors())
+      if (t.name() == name) return std::vector<float>(t.values().begin(), t.values().end());
+    ADD_FAILURE() << "no tensor " << name;
+    return std::vector<float>{};
+  };
+  const auto source = ckpt("source"), fresh = ckpt("fresh"), started = ckpt("started");
+  EXPECT_EQ(started.step(), 6);
+  for (const char* name : {"input_mean", "input_scale"}) {
+    EXPECT_EQ(tensor(started, name), tensor(source, name)) << name;
+    EXPECT_NE(tensor(fresh, name), tensor(source, name)) << name << ": the other data must have other statistics";
+  }
+  EXPECT_EQ(started.scalars().at("reward_scale"), source.scalars().at("reward_scale"));
+  EXPECT_NE(fresh.scalars().at("reward_scale"), source.scalars().at("reward_scale"));
+  auto max_distance = [&](const nn::Checkpoint& a, const nn::Checkpoint& b) {
+    const auto x = tensor(a, "actor"), y = tensor(b, "actor");
+    float d = 0;
+    for (size_t i = 0; i < x.size(); ++i) d = std::max(d, std::abs(x[i] - y[i]));
+    return d;
+  };
+  EXPECT_LT(max_distance(started, source), 1e-6f);
+  EXPECT_GT(max_distance(fresh, source), 1e-2f);
+  // Resuming such a run keeps the source's normalisation too.
+  c.steps = 8;
+  c.resume = true;
+  run_training(c);
+  EXPECT_EQ(tensor(ckpt("started"), "input_mean"), tensor(source, "input_mean"));
+  EXPECT_EQ(ckpt("started").step(), 8);
+  // What does not fit is refused, naming it.
+  c.resume = false;
+  c.force = true;
+  c.init_from = dir_.file("nowhere");
+  EXPECT_THAT(testing::error_of([&] { run_training(c); }), HasSubstr("--init-from " + dir_.file("nowhere")));
+  c.init_from = dir_.file("source");
+  c.algo = "bc";
+  EXPECT_THAT(testing::error_of([&] { run_training(c); }), HasSubstr("differs from --algo bc"));
+}
+
 // --reward-scale multiplies what the critics learn from; config.txt keeps the setting, run.json
 // the number "auto" resolved to, and the diagnostics stay in the task's units.
 TEST_F(TinyData, RewardScaleIsResolvedRecordedAndUndoneInTheDiagnostics) {

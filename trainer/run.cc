@@ -24,8 +24,9 @@ namespace fs = std::filesystem;
 namespace {
 
 // Resolves --obs-exclude against the dataset's names, fits the normalisation on the training
-// data, and rewrites its observations in place to what the networks see.
-InputTransform prepare_inputs(RunConfig& c, Dataset& dataset) {
+// data (or takes `trained`, the one of the checkpoint the run starts from), and rewrites its
+// observations in place to what the networks see.
+InputTransform prepare_inputs(RunConfig& c, Dataset& dataset, const InputTransform* trained) {
   if (c.obs_exclude == std::vector<std::string>{"auto"}) c.obs_exclude = default_obs_exclude(dataset.header.task());
   if (c.obs_exclude == std::vector<std::string>{"none"}) c.obs_exclude.clear();
   const std::vector<std::string> names(dataset.header.obs_names().begin(), dataset.header.obs_names().end());
@@ -36,7 +37,9 @@ InputTransform prepare_inputs(RunConfig& c, Dataset& dataset) {
     for (int j = 0; j < static_cast<int>(dataset.header.obs_dim()); ++j) kept.push_back(j);
   else
     kept = kept_dimensions(names, c.obs_exclude);
-  InputTransform inputs = fit_input_transform(dataset.data, std::move(kept), c.normalize_obs);
+  if (trained && (trained->kept != kept || trained->obs_dim != static_cast<int>(dataset.header.obs_dim())))
+    throw Error("--obs-exclude keeps other observation dimensions of " + c.data + " than the checkpoint the run starts from sees");
+  InputTransform inputs = trained ? *trained : fit_input_transform(dataset.data, std::move(kept), c.normalize_obs);
   transform_observations(inputs, dataset.data);
   return inputs;
 }
@@ -147,10 +150,13 @@ void summarise_dataset(const Dataset& dataset, const EvalConfig& eval, RunSummar
   summary.cost_mean = EvalResult::mean(costs);
 }
 
-// Rewards times --reward-scale, "auto" resolved to 1 / their per-step std (c.reward_scale_value).
-void scale_rewards(RunConfig& c, TransitionArrays& data) {
+// Rewards times --reward-scale, "auto" resolved to 1 / their per-step std (c.reward_scale_value),
+// or times `trained`, the scale of the checkpoint the run starts from.
+void scale_rewards(RunConfig& c, TransitionArrays& data, std::optional<double> trained) {
   double scale = 1.0;
-  if (c.reward_scale == "auto") {
+  if (trained) {
+    scale = *trained;
+  } else if (c.reward_scale == "auto") {
     double sum = 0, sum_sq = 0;
     for (float r : data.reward) {
       sum += r;
@@ -166,7 +172,7 @@ void scale_rewards(RunConfig& c, TransitionArrays& data) {
     for (float& r : data.reward) r = static_cast<float>(r * scale);
 }
 
-Dataset load_training_data(RunConfig& c, RunSummary& summary) {
+Dataset load_training_data(RunConfig& c, RunSummary& summary, std::optional<double> trained_reward_scale) {
   const nn::Precision precision = nn::parse_precision(c.precision);
   c.precision = nn::precision_name(precision);
   nn::set_default_precision(precision);  // before any network is built
@@ -186,7 +192,7 @@ Dataset load_training_data(RunConfig& c, RunSummary& summary) {
     if (dataset.data.step[i] == 0)
       c.eval.excluded_layouts.insert(derive_seed(dataset.header.dataset_seed(), dataset.data.episode_id[i], stream::kLayout));
   summarise_dataset(dataset, c.eval, summary);
-  scale_rewards(c, dataset.data);
+  scale_rewards(c, dataset.data, trained_reward_scale);
   summary.reward_scale = c.reward_scale_value;
   if (const auto& select = find_algorithm(c.algo).select_data) {
     const size_t all = dataset.data.size;
@@ -196,16 +202,34 @@ Dataset load_training_data(RunConfig& c, RunSummary& summary) {
   return dataset;
 }
 
-// The checkpoint --resume continues from (none for a fresh run), checked against the dataset
-// and the algorithm, whose state it restores.
-std::optional<nn::Checkpoint> resume(const RunConfig& c, const RunDir& run, const ShardHeader& header, Algorithm& algorithm) {
+// The checkpoint a run starts from: with --resume its own latest, else --init-from's (a file,
+// or a run directory's latest); none for a fresh run.
+struct StartingPoint {
+  nn::Checkpoint ckpt;
+  std::string path;
+  bool resumed;  // the run's own: its step, statistics and best carry on
+};
+
+std::optional<StartingPoint> starting_point(const RunConfig& c, const RunDir& run) {
   const std::string latest = run.checkpoint("latest").string();
-  if (!c.resume) return std::nullopt;
-  if (!fs::exists(latest)) {
-    std::fprintf(stderr, "train: %s has no checkpoint yet: starting from step 0\n", c.out.c_str());
-    return std::nullopt;
-  }
-  const nn::Checkpoint ckpt = nn::load_checkpoint(latest);
+  if (c.resume && fs::exists(latest)) return StartingPoint{nn::load_checkpoint(latest), latest, true};
+  if (c.resume) std::fprintf(stderr, "train: %s has no checkpoint yet: starting from step 0\n", c.out.c_str());
+  if (c.init_from.empty()) return std::nullopt;
+  const std::string path = fs::is_directory(c.init_from) ? RunDir{c.init_from}.checkpoint("latest").string() : c.init_from;
+  if (!fs::is_regular_file(path)) throw Error("--init-from " + c.init_from + ": no checkpoint at " + path);
+  return StartingPoint{nn::load_checkpoint(path), path, false};
+}
+
+// The reward scale a checkpoint's networks learnt with (none in checkpoints from before it was kept).
+std::optional<double> trained_reward_scale(const std::optional<StartingPoint>& from) {
+  if (!from || !from->ckpt.scalars().count("reward_scale")) return std::nullopt;
+  return from->ckpt.scalars().at("reward_scale");
+}
+
+// The starting checkpoint checked against the dataset and the algorithm, whose state it restores.
+void restore(const RunConfig& c, const StartingPoint& from, const ShardHeader& header, Algorithm& algorithm) {
+  const nn::Checkpoint& ckpt = from.ckpt;
+  const std::string& latest = from.path;
   const auto& scalars = ckpt.scalars();
   for (const auto& [key, value] : {std::pair<const char*, int64_t>{"obs_dim", header.obs_dim()}, {"action_dim", header.action_dim()},
                                    {"num_costs", header.num_costs()}})
@@ -217,7 +241,6 @@ std::optional<nn::Checkpoint> resume(const RunConfig& c, const RunDir& run, cons
     throw Error(latest + ": checkpoint task '" + saved.eval.task + "' differs from dataset task '" + c.eval.task + "'");
   if (saved.algo != c.algo) throw Error(latest + ": checkpoint algorithm '" + saved.algo + "' differs from --algo " + c.algo);
   algorithm.load(ckpt);
-  return ckpt;
 }
 
 // The mean of every statistic over the steps since the last metrics line; a loss that is not
@@ -381,24 +404,28 @@ class Evaluation {
 
 RunResult run_training(const RunConfig& config, const std::function<void(int64_t, double)>& progress, const std::atomic<bool>* interrupt) {
   RunConfig c = config;
+  const RunDir run{c.out};
+  if (fs::exists(run.checkpoint("latest")) && !c.resume && !c.force)
+    throw Error(c.out + ": a run is already there (pass --resume to continue it or --force to start over)");
+  const std::optional<StartingPoint> from = starting_point(c, run);
   RunSummary summary;
-  Dataset dataset = load_training_data(c, summary);
+  Dataset dataset = load_training_data(c, summary, trained_reward_scale(from));
   summary.algo = c.algo;
   summary.own_settings = own_setting_names(c.algo);
   summary.cost_limit = c.training.cost_limit;
   summary.statewise_limit = c.training.statewise_limit;
   summary.steps_goal = c.steps;
-  const InputTransform inputs = prepare_inputs(c, dataset);
-  const RunDir run{c.out};
-  if (fs::exists(run.checkpoint("latest")) && !c.resume && !c.force)
-    throw Error(c.out + ": a run is already there (pass --resume to continue it or --force to start over)");
+  const std::optional<InputTransform> trained_inputs =
+      from ? std::optional(InputTransform::load(from->ckpt, from->path)) : std::nullopt;
+  const InputTransform inputs = prepare_inputs(c, dataset, trained_inputs ? &*trained_inputs : nullptr);
   auto algorithm = make_algorithm(c, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()),
                                   static_cast<int>(dataset.header.num_costs()));
   StatsWindow window;
   BestCheckpoint best;
   int64_t start = 0;
-  if (const auto checkpoint = resume(c, run, dataset.header, *algorithm)) {
-    start = checkpoint->step();
+  if (from) restore(c, *from, dataset.header, *algorithm);
+  if (from && from->resumed) {
+    start = from->ckpt.step();
     if (start > c.steps)
       throw Error("--steps " + std::to_string(c.steps) + " is below step " + std::to_string(start) + " of " + run.checkpoint("latest").string());
     if (start == c.steps) {
@@ -407,8 +434,8 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
       result.already_complete = true;
       return result;
     }
-    window.load(*checkpoint);
-    best.load(*checkpoint);
+    window.load(from->ckpt);
+    best.load(from->ckpt);
   }
   if (c.force && !c.resume) fs::remove_all(run.root);
   const bool created = !fs::exists(run.root);

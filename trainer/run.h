@@ -45,6 +45,9 @@ struct RunConfig {
   // D_bar from the dataset header's cost limit instead of training.statewise_limit (`train`
   // sets it when --statewise-limit is not given).
   bool statewise_limit_from_data = false;
+  // A checkpoint (or run directory: its latest) whose networks, optimiser state, input
+  // normalisation and reward scale a fresh run starts from, at step 0 on --data.
+  std::string init_from;
   bool resume = false;
   bool force = false;
 };

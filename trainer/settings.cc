@@ -84,6 +84,9 @@ void add_run_flags(CLI::App& app, RunConfig& c) {
               "auto: the motion sensors the task's scripted behaviour never reads (PointGoal, CarGoal: accelerometer, "
               "velocimeter, gyro; AntVelocity: torso); none: keep all")
       ->delimiter(',');
+  add_setting(app, "--init-from", c.init_from,
+              "Start from this checkpoint (or run directory: its latest) at step 0 on --data: its networks, optimiser state, "
+              "input normalisation and reward scale (same algorithm and sizes: pass its run's config.txt as --config)");
   c.algorithm_settings.add_flags(app);
 }
 
