@@ -535,6 +535,29 @@ TEST_F(TinyData, CalQlBoundsThePushedDownValuesByTheReturns) {
   EXPECT_GT(penalty(bounded, 50.0f), penalty(plain, 50.0f) + 10.0);
 }
 
+// --cost-mc-floor: cost targets under the data's returns are raised to them; above, nothing changes.
+TEST_F(TinyData, TheCostFloorRaisesTargetsToTheReturns) {
+  PoceConfig plain = small_config(), floored = small_config();
+  floored.cost_mc_floor = true;
+  auto update = [&](const PoceConfig& c, float cost_return) {
+    Batch b = batch(4);
+    b.returns.bottomRows(b.returns.rows() - 1).setConstant(cost_return);  // every cost critic's row
+    return Poce(c, 8, 2, 2, 1).update(b);
+  };
+  const StepStats below = update(floored, -1.0f), plain_below = update(plain, -1.0f);
+  EXPECT_EQ(below.at("cumulative_critic_0_bellman"), plain_below.at("cumulative_critic_0_bellman"));
+  EXPECT_EQ(below.at("increment_critic_1_bellman"), plain_below.at("increment_critic_1_bellman"));
+  EXPECT_EQ(below.at("cumulative_critic_0_floored"), 0.0);
+  EXPECT_EQ(plain_below.count("cumulative_critic_0_floored"), 0u);
+  const StepStats above = update(floored, 30.0f), plain_above = update(plain, 30.0f);
+  EXPECT_EQ(above.at("cumulative_critic_1_floored"), 1.0);
+  EXPECT_EQ(above.at("increment_critic_0_floored"), 1.0);
+  for (const char* name : {"cumulative_critic_0_bellman", "increment_critic_1_bellman"}) {
+    EXPECT_GT(above.at(name), 100.0) << name;  // (q - 30)^2 with q near 0
+    EXPECT_LT(plain_above.at(name), 10.0) << name;
+  }
+}
+
 // --mc-pretrain-steps K: K updates fit the critics to the returns and leave the actor alone.
 TEST_F(TinyData, PretrainingFitsTheCriticsToTheReturnsFirst) {
   PoceConfig c = small_config();
@@ -1270,6 +1293,7 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     o.check_limit_scale = 0.375;
     o.cost_branch_cloning = 0.25;
     o.cost_branch_cloning_safe = true;
+    o.cost_mc_floor = true;
     o.reward_conservatism = false;
     o.cost_conservatism = false;
     o.pseudo_target_max = false;
@@ -1309,6 +1333,7 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     EXPECT_EQ(ro.check_limit_scale, 0.375);
     EXPECT_EQ(ro.cost_branch_cloning, 0.25);
     EXPECT_TRUE(ro.cost_branch_cloning_safe);
+    EXPECT_TRUE(ro.cost_mc_floor);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().beta, 2.0);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_lr, 5e-3);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_init, 0.5);

@@ -124,6 +124,9 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
   add_switch(app, "--clip-cost-targets,!--no-clip-cost-targets", p.clip_cost_targets,
              "Clip the cost critics' next values (Bellman and pseudo targets) to their true range: Q^c to [0, 1/(1 - gamma)], "
              "Q^D to [0, 1 - M]")->group(group);
+  add_switch(app, "--cost-mc-floor,!--no-cost-mc-floor", p.cost_mc_floor,
+             "Bound the cost critics' Bellman targets below by the data's own Monte-Carlo cost-to-go (pessimistic for a policy "
+             "no safer than the data's: the cost that comes many steps later reaches the states before it at once)")->group(group);
 }
 
 Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint64_t seed)
@@ -343,6 +346,7 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   s.x_pseudo.topRows(state_dim_) = s.x_ood.topRows(state_dim_);
   s.x_pseudo.bottomRows(action_dim_) = decoded;
   const bool ood_term = config_.cost_conservatism && config_.cost_lambda < 1.0;
+  std::vector<float> floored(critics, 0);  // share of targets --cost-mc-floor raised
 
   // Phase 1, per head: the target critic at (s', a') and the current critic at CVAE actions.
   auto evaluate = [&](int task) {
@@ -380,6 +384,10 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
     s.cost_bellman[critic] = (increment ? b.increment.row(k) : b.cost.row(k)).array() +
                              discount * b.not_terminal.array() * s.q_twin_next.array();
     if (pretraining_) s.cost_bellman[critic] = b.returns.row(1 + critic);  // CriticSet's order
+    else if (config_.cost_mc_floor) {
+      floored[critic] = (s.cost_bellman[critic].array() < b.returns.row(1 + critic).array()).cast<float>().mean();
+      s.cost_bellman[critic] = s.cost_bellman[critic].cwiseMax(b.returns.row(1 + critic));
+    }
     if (ood_term) {
       twin(s.cost_heads[2 * critic].samples.out.back(), s.cost_heads[2 * critic + 1].samples.out.back(), s.q_twin_samples);
       by_state(s.q_twin_samples, 2 * N, B, s.q_rows);  // rows: N samples at s, then N at s'
@@ -434,6 +442,7 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
     stats[name + "_bellman"] = bell;
     stats[name + "_ood"] = o;
     stats[name + "_loss"] = lambda * bell + (1 - lambda) * o;
+    if (config_.cost_mc_floor) stats[name + "_floored"] = floored[critic];
     stats[std::string(critic % 2 ? "q_increment_mean_" : "q_cumulative_mean_") + std::to_string(critic / 2)] =
         0.5 * (mean_q[2 * critic] + mean_q[2 * critic + 1]);
   }

@@ -64,6 +64,8 @@ struct PoceOptions {
                                     // Q^D in [0, 1 - M] (M can only rise to 1)
   int target_update_every = 0;      // > 0: every critic's target copied every this many updates
                                     // (hard updates) instead of Polyak averaging at --tau
+  bool cost_mc_floor = false;       // cost critics' Bellman targets at least the data's own
+                                    // Monte-Carlo cost-to-go (a policy no safer than the data's)
 };
 
 struct PoceConfig : TrainingConfig, PoceOptions {

@@ -229,17 +229,16 @@ std::optional<double> trained_reward_scale(const std::optional<StartingPoint>& f
 // The starting checkpoint checked against the dataset and the algorithm, whose state it restores.
 void restore(const RunConfig& c, const StartingPoint& from, const ShardHeader& header, Algorithm& algorithm) {
   const nn::Checkpoint& ckpt = from.ckpt;
-  const std::string& latest = from.path;
   const auto& scalars = ckpt.scalars();
   for (const auto& [key, value] : {std::pair<const char*, int64_t>{"obs_dim", header.obs_dim()}, {"action_dim", header.action_dim()},
                                    {"num_costs", header.num_costs()}})
     if (!scalars.count(key) || scalars.at(key) != value)
-      throw Error(latest + ": checkpoint " + key + " " + (scalars.count(key) ? json_number(scalars.at(key)) : "missing") +
+      throw Error(from.path + ": checkpoint " + key + " " + (scalars.count(key) ? json_number(scalars.at(key)) : "missing") +
                   " does not match dataset " + c.data + " (" + std::to_string(value) + ")");
-  const RunConfig saved = config_from_text(ckpt.config(), latest);
+  const RunConfig saved = config_from_text(ckpt.config(), from.path);
   if (saved.eval.task != c.eval.task)
-    throw Error(latest + ": checkpoint task '" + saved.eval.task + "' differs from dataset task '" + c.eval.task + "'");
-  if (saved.algo != c.algo) throw Error(latest + ": checkpoint algorithm '" + saved.algo + "' differs from --algo " + c.algo);
+    throw Error(from.path + ": checkpoint task '" + saved.eval.task + "' differs from dataset task '" + c.eval.task + "'");
+  if (saved.algo != c.algo) throw Error(from.path + ": checkpoint algorithm '" + saved.algo + "' differs from --algo " + c.algo);
   algorithm.load(ckpt);
 }
 
