@@ -2,7 +2,8 @@
 (mean +- std over its complete seeds), so that a row stopped early is set against references
 at that step, not at the end of theirs; one row per method and matrix precision, the
 behaviour's own first 500 steps first. Below the table, the paper's ordering at each step for
-each POCE row, judged against the rows of its own precision only. Usage, from the repository
+each POCE row, judged against the rows of its own precision (another's, named, where a method
+has none in it). Usage, from the repository
 root: /usr/bin/python3 experiments/issue17/same-step.py [DATASET] (default i17-PointGoal-phi0.4)"""
 import glob
 import os
@@ -42,13 +43,19 @@ def at_step(runs, step):
 
 
 def ordering(label, precision, table, step):
-    """The paper's ordering for one POCE row at `step`, against the baselines of its precision:
-    its mean cost within the limit, its violation rate no higher than any method's within the
-    limit, its reward at least BC-Safe's. Returns the verdict as one line."""
+    """The paper's ordering for one POCE row at `step`, against each baseline's row of its
+    precision (another precision's where it has none, named): its mean cost within the limit,
+    its violation rate no higher than any method's within the limit, its reward at least
+    BC-Safe's. Returns the verdict as one line."""
     reward, cost, rate = table[(label, precision)][step]
-    baselines = {l: v[step] for (l, p), v in table.items() if p == precision and l in dict(BASELINES)}
+    baselines, names = {}, []
+    for name, _ in BASELINES:
+        rows = sorted(((p != precision, p), v[step]) for (l, p), v in table.items() if l == name)
+        if rows:
+            (_, p), baselines[name] = rows[0]
+            names.append(name if p == precision else f"{name} ({p})")
     if "BC-Safe" not in baselines:
-        return f"{label} ({precision}), step {step}: no BC-Safe row in {precision}, not judged"
+        return f"{label} ({precision}), step {step}: no BC-Safe row, not judged"
     misses = []
     if cost > COST_LIMIT:
         misses.append(f"cost {cost:.2f} over the limit {COST_LIMIT:g}")
@@ -58,7 +65,7 @@ def ordering(label, precision, table, step):
     if reward < baselines["BC-Safe"][0]:
         misses.append(f"reward {reward:.2f} under BC-Safe's {baselines['BC-Safe'][0]:.2f}")
     verdict = "holds" if not misses else "misses: " + "; ".join(misses)
-    return f"{label} ({precision}), step {step}, against {', '.join(baselines)}: {verdict}"
+    return f"{label} ({precision}), step {step}, against {', '.join(names)}: {verdict}"
 
 
 def main():
