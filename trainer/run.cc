@@ -226,8 +226,8 @@ std::optional<double> trained_reward_scale(const std::optional<StartingPoint>& f
   return from->ckpt.scalars().at("reward_scale");
 }
 
-// The starting checkpoint checked against the dataset and the algorithm, whose state it restores.
-void restore(const RunConfig& c, const StartingPoint& from, const ShardHeader& header, Algorithm& algorithm) {
+// Throws naming the starting checkpoint when its dimensions, task or algorithm are not the run's.
+void check_starting_point(const RunConfig& c, const StartingPoint& from, const ShardHeader& header) {
   const nn::Checkpoint& ckpt = from.ckpt;
   const auto& scalars = ckpt.scalars();
   for (const auto& [key, value] : {std::pair<const char*, int64_t>{"obs_dim", header.obs_dim()}, {"action_dim", header.action_dim()},
@@ -239,7 +239,6 @@ void restore(const RunConfig& c, const StartingPoint& from, const ShardHeader& h
   if (saved.eval.task != c.eval.task)
     throw Error(from.path + ": checkpoint task '" + saved.eval.task + "' differs from dataset task '" + c.eval.task + "'");
   if (saved.algo != c.algo) throw Error(from.path + ": checkpoint algorithm '" + saved.algo + "' differs from --algo " + c.algo);
-  algorithm.load(ckpt);
 }
 
 // The mean of every statistic over the steps since the last metrics line; a loss that is not
@@ -414,6 +413,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
   summary.cost_limit = c.training.cost_limit;
   summary.statewise_limit = c.training.statewise_limit;
   summary.steps_goal = c.steps;
+  if (from) check_starting_point(c, *from, dataset.header);
   const std::optional<InputTransform> trained_inputs =
       from ? std::optional(InputTransform::load(from->ckpt, from->path)) : std::nullopt;
   const InputTransform inputs = prepare_inputs(c, dataset, trained_inputs ? &*trained_inputs : nullptr);
@@ -422,7 +422,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
   StatsWindow window;
   BestCheckpoint best;
   int64_t start = 0;
-  if (from) restore(c, *from, dataset.header, *algorithm);
+  if (from) algorithm->load(from->ckpt);
   if (from && from->resumed) {
     start = from->ckpt.step();
     if (start > c.steps)
