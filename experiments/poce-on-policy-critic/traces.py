@@ -1,4 +1,4 @@
-"""The two critics of one fixed policy on the same 200 episodes (trace.sh): over the first 500
+"""The critics of one fixed policy on the same 200 episodes (trace.sh): over the first 500
 steps of each 1000-step episode (so that the Monte-Carlo cost-to-go is cut by at most
 gamma^500), the mean of Q^c and Q^D against the Monte-Carlo values the policy then earned; how
 well Q^c tells the states apart (its correlation with the Monte-Carlo value, and the states
@@ -14,7 +14,8 @@ sys.path.insert(0, "scripts")
 from experiment_tables import read_trace  # noqa: E402
 
 TRACE = "experiments/poce-on-policy-critic/traces/{}-{}-seed-{}.csv"
-CRITICS = (("behaviour-data", "behaviour data (issue 17's step 20000)"), ("own-rollouts", "own rollouts (+5000, actor frozen)"))
+CRITICS = (("behaviour-data", "behaviour data (issue 17's step 20000)"), ("own-rollouts", "own rollouts (+5000, actor frozen)"),
+           ("mc-fit", "own rollouts' returns, regressed (+5000)"))
 ACTING = (("mean", "mean action, evaluation layouts"), ("sampled", "sampled, the recorded rollouts' layouts"))
 
 
