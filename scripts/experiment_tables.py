@@ -119,6 +119,17 @@ def evaluation_cells(m):
     return [f"{m['eval_reward']:.2f}", f"{m['eval_cost']:.2f}", f"{100 * m['eval_violation_rate']:.2f}"]
 
 
+CRITIC_COLUMNS = ["Q^c policy (q / MC)", "Q^D policy (q / MC)", "Q^c data (q / MC)", "Q^D data (q / MC)", "Q^r data (q / MC)",
+                  "eval reward", "eval cost"]
+
+
+def critic_cells(m):
+    """Every critic of one cost on the policy's evaluation states and on data against its
+    Monte-Carlo value, and the evaluation's reward and cost (CRITIC_COLUMNS)."""
+    return [q_mc(m, n) for n in ("policy_cumulative_0", "policy_increment_0", "data_cumulative_0", "data_increment_0",
+                                 "data_reward")] + [f"{m['eval_reward']:.2f}", f"{m['eval_cost']:.2f}"]
+
+
 SWITCH_COLUMNS = ["Q^c policy (q / MC)", "Q^r data (q / MC)", "reward share", "eval reward", "eval cost", "violation rate (%)"]
 
 

@@ -55,13 +55,18 @@ std::string collect_point_goal(const testing::TempDir& dir, double phi, uint32_t
 class TinyData : public ::testing::Test {
  protected:
   void SetUp() override {
+    write_synthetic_dataset(spec(0), dir_.file("data"));
+    data_ = load_dataset(dir_.file("data"));
+  }
+  // The fixture's dataset shape; another seed gives other values of the same shape.
+  static SyntheticDataSpec spec(uint64_t seed) {
     SyntheticDataSpec spec;
     spec.episodes = 20;
     spec.episode_length = 50;
     spec.num_costs = 2;
     spec.shards = 1;
-    write_synthetic_dataset(spec, dir_.file("data"));
-    data_ = load_dataset(dir_.file("data"));
+    spec.seed = seed;
+    return spec;
   }
   // A run of 12 steps equals 6 steps, then a resume to 12, tensor for tensor.
   void expect_exact_resume(const std::string& algo) {
@@ -615,13 +620,7 @@ TEST_F(TinyData, ResumingContinuesBitIdentically) {
 // --init-from: a fresh run on other data that starts from a checkpoint's networks, input
 // normalisation and reward scale (not refitted on its own data), at step 0.
 TEST_F(TinyData, InitFromStartsFromTheCheckpointOnOtherData) {
-  SyntheticDataSpec spec;
-  spec.episodes = 20;
-  spec.episode_length = 50;
-  spec.num_costs = 2;
-  spec.shards = 1;
-  spec.seed = 7;
-  write_synthetic_dataset(spec, dir_.file("other"));
+  write_synthetic_dataset(spec(7), dir_.file("other"));
   RunConfig c;
   c.data = dir_.file("data");
   c.training = small_config();

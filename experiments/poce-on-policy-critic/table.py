@@ -3,38 +3,37 @@ the training data against their Monte-Carlo values, for one fixed policy fitted 
 step 20000 of issue 17's run (trained with it on the behaviour data), after 5000 more updates
 on the same data with the actor frozen (experiments/poce-state-frozen-actor), and after 5000
 updates from step 20000 on the policy's own rollouts with the actor frozen (this experiment:
-there "data" is the policy's own). The policy is the same in every row, so the evaluation
+there "data" is the policy's own), and its regression arm (MC_FIT=1). The policy is the same in every row, so the evaluation
 episodes are the same. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-on-policy-critic/table.py"""
 import glob
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import is_complete, metrics_at, q_mc, read_metrics  # noqa: E402
+from experiment_tables import CRITIC_COLUMNS, critic_cells, is_complete, metrics_at, read_metrics  # noqa: E402
 
 BASE = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
 FROZEN = "experiments/poce-state-frozen-actor/runs/seed-{}"
 OWN = "experiments/poce-on-policy-critic/runs/seed-{}"
-COLUMNS = ["Q^c policy (q / MC)", "Q^D policy (q / MC)", "Q^c data (q / MC)", "Q^D data (q / MC)", "Q^r data (q / MC)",
-           "eval reward", "eval cost"]
+FIT = "experiments/poce-on-policy-critic/runs/mc-fit-seed-{}"
 
 
 def main():
-    print("| seed | critic fitted on | updates | " + " | ".join(COLUMNS) + " |")
-    print("| ---: | --- | ---: |" + " ---: |" * len(COLUMNS))
+    print("| seed | critic fitted on | updates | " + " | ".join(CRITIC_COLUMNS) + " |")
+    print("| ---: | --- | ---: |" + " ---: |" * len(CRITIC_COLUMNS))
     for seed in (0, 1, 2):
         if not is_complete(OWN.format(seed)):
             continue
         base = glob.glob(BASE.format(seed))[0]
         rows = [("behaviour data, actor training", base, 20000, "20000"),
                 ("behaviour data, actor frozen", FROZEN.format(seed), 25000, "20000 + 5000"),
-                ("the policy's own rollouts, actor frozen", OWN.format(seed), 5000, "20000 + 5000")]
+                ("the policy's own rollouts, actor frozen", OWN.format(seed), 5000, "20000 + 5000"),
+                ("the policy's own rollouts' returns, regressed", FIT.format(seed), 5000, "20000 + 5000")]
         for label, run, step, updates in rows:
             if not is_complete(run):
                 continue
             m = metrics_at(read_metrics(run), step)
-            cells = [q_mc(m, n) for n in ("policy_cumulative_0", "policy_increment_0", "data_cumulative_0", "data_increment_0",
-                                         "data_reward")] + [f"{m['eval_reward']:.2f}", f"{m['eval_cost']:.2f}"]
+            cells = critic_cells(m)
             print(f"| {seed} | {label} | {updates} | " + " | ".join(cells) + " |")
 
 
