@@ -50,7 +50,7 @@ def run_precision(run_dir):
 def behaviour_episodes(data_dir, horizon, limit):
     """Per data episode over its first `horizon` steps: reward above the healthy bonus (the
     header's `healthy_reward`, 0 where the task has none), cost sum, violation rate (% of
-    steps with c > limit) and largest cost. Returns (lists by those names, bonus)."""
+    steps with c > limit), largest cost and steps. Returns (lists by those names, bonus)."""
     _, header, a = load_dataset(data_dir)
     bonus = header.task_parameters.get("healthy_reward", 0.0)
     episodes = {}
@@ -64,7 +64,8 @@ def behaviour_episodes(data_dir, horizon, limit):
             e[4] += 1
     values = list(episodes.values())
     return {"reward": [e[0] for e in values], "cost": [e[1] for e in values],
-            "violation_rate": [100 * e[2] / e[4] for e in values], "max_cost": [e[3] for e in values]}, bonus
+            "violation_rate": [100 * e[2] / e[4] for e in values], "max_cost": [e[3] for e in values],
+            "steps": [e[4] for e in values]}, bonus
 
 
 def run_label(run_dir, names):

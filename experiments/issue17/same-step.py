@@ -74,8 +74,9 @@ def main():
     print(f"`data/{data}`, reward / cost (violation rate %), mean +- std over seeds:\n")
     print("| method | seeds | precision | " + " | ".join(f"step {s}" for s in STEPS) + " |")
     print("| --- | ---: | --- |" + " ---: |" * len(STEPS))
-    b, _ = behaviour_episodes(f"data/{data}", 500, limit)
-    behaviour = f"{statistics.mean(b['reward']):.2f} / {statistics.mean(b['cost']):.2f} ({statistics.mean(b['violation_rate']):.2f})"
+    b, bonus = behaviour_episodes(f"data/{data}", 500, limit)
+    reward = statistics.mean(r + bonus * n for r, n in zip(b["reward"], b["steps"]))  # as evaluations count it
+    behaviour = f"{reward:.2f} / {statistics.mean(b['cost']):.2f} ({statistics.mean(b['violation_rate']):.2f})"
     print(f"| behaviour (first 500 steps of each data episode) | {len(b['reward'])} episodes | data | "
           + " | ".join([behaviour] * len(STEPS)) + " |")
     table = {}
