@@ -50,9 +50,9 @@ def ordering(label, precision, table, step):
     reward, cost, rate = table[(label, precision)][step]
     baselines, names = {}, []
     for name, _ in BASELINES:
-        rows = sorted(((p != precision, p), v[step]) for (l, p), v in table.items() if l == name)
-        if rows:
-            (_, p), baselines[name] = rows[0]
+        candidates = sorted(((p != precision, p), v[step]) for (l, p), v in table.items() if l == name)
+        if candidates:  # its own precision's row first
+            (_, p), baselines[name] = candidates[0]
             names.append(name if p == precision else f"{name} ({p})")
     if "BC-Safe" not in baselines:
         return f"{label} ({precision}), step {step}: no BC-Safe row, not judged"

@@ -33,8 +33,7 @@ def main():
             if not is_complete(run):
                 continue
             m = metrics_at(read_metrics(run), step)
-            cells = critic_cells(m)
-            print(f"| {seed} | {label} | {updates} | " + " | ".join(cells) + " |")
+            print(f"| {seed} | {label} | {updates} | " + " | ".join(critic_cells(m)) + " |")
 
 
 if __name__ == "__main__":

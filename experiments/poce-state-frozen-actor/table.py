@@ -19,8 +19,7 @@ def main():
         lines = read_metrics(RUN.format(seed))
         for step, actor in ((20000, "trained"), (25000, "frozen since 20000")):
             m = metrics_at(lines, step)
-            cells = critic_cells(m)
-            print(f"| {seed} | {step} | {actor} | " + " | ".join(cells) + " |")
+            print(f"| {seed} | {step} | {actor} | " + " | ".join(critic_cells(m)) + " |")
 
 
 if __name__ == "__main__":
