@@ -1,6 +1,7 @@
 """What the experiment tables share: mean +- std, a run's final evaluation, and the
 behaviour's own first steps of each data episode (the reference a learner is set against)."""
 import csv
+import glob
 import json
 import os
 import statistics
@@ -11,6 +12,16 @@ import numpy as np
 sys.path[:0] = ["python", "tools"]
 from poce_bullet.shards import read_dataset as load_dataset  # noqa: E402
 from report import read_config  # noqa: E402
+
+
+# Issue 17's levers + `--switch state` runs on PointGoal phi 0.4: the control the poce-state-*
+# and poce-on-policy-critic experiments start from and compare against.
+STATE_SWITCH_RUN = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
+
+
+def state_switch_runs(seed):
+    """That control's run directory for SEED, as a list (empty until the run exists)."""
+    return glob.glob(STATE_SWITCH_RUN.format(seed))
 
 
 def ms(values):

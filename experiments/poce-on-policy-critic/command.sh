@@ -13,9 +13,10 @@
 # */checkpoints, not committed: `build/tools/sweep --index I` remakes them); SEEDS picks a share.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source scripts/derived_run.sh
 here=experiments/poce-on-policy-critic
 for seed in ${SEEDS:-0 1}; do
-  base=$(ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)
+  base=$(state_switch_run "$seed")
   data=data/on-policy-PointGoal-phi0.4-seed-$seed
   [ -f "$data/MANIFEST.pbtxt" ] || build/trainer/evaluate "$base" --which latest --episodes 200 --seeds 7000 --eval-steps 1000 --sample-actions \
       --record "$data" --force > /dev/null

@@ -6,13 +6,11 @@ updates from step 20000 on the policy's own rollouts with the actor frozen (this
 there "data" is the policy's own), and its regression arm (MC_FIT=1). The policy is the same in every row, so the evaluation
 episodes are the same. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-on-policy-critic/table.py"""
-import glob
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import CRITIC_COLUMNS, critic_cells, is_complete, metrics_at, read_metrics  # noqa: E402
+from experiment_tables import critic_cells, CRITIC_COLUMNS, is_complete, metrics_at, read_metrics, state_switch_runs  # noqa: E402
 
-BASE = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
 FROZEN = "experiments/poce-state-frozen-actor/runs/seed-{}"
 OWN = "experiments/poce-on-policy-critic/runs/seed-{}"
 FIT = "experiments/poce-on-policy-critic/runs/mc-fit-seed-{}"
@@ -24,7 +22,7 @@ def main():
     for seed in (0, 1, 2):
         if not is_complete(OWN.format(seed)):
             continue
-        base = glob.glob(BASE.format(seed))[0]
+        base = state_switch_runs(seed)[0]
         rows = [("behaviour data, actor training", base, 20000, "20000"),
                 ("behaviour data, actor frozen", FROZEN.format(seed), 25000, "20000 + 5000"),
                 ("the policy's own rollouts, actor frozen", OWN.format(seed), 5000, "20000 + 5000"),

@@ -8,10 +8,11 @@
 # traces.py summarises them.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source scripts/derived_run.sh
 here=experiments/poce-on-policy-critic
 mkdir -p "$here/traces"
 for seed in ${SEEDS:-0 1}; do
-  base=$(ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)
+  base=$(state_switch_run "$seed")
   for critic in behaviour-data own-rollouts mc-fit; do
     run=$base
     [ "$critic" = own-rollouts ] && run=$here/runs/seed-$seed

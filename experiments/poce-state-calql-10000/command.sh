@@ -5,10 +5,11 @@
 # evaluation and diagnostics at step 10000 (same seed, same thread count: the same updates).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source scripts/derived_run.sh
 here=experiments/poce-state-calql-10000
 mkdir -p "$here/configs"
 for seed in ${SEEDS:-0 1 2}; do
-  base=$(ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)
+  base=$(state_switch_run "$seed")
   sed 's/^calql=false$/calql=true/' "$base/config.txt" > "$here/configs/seed-$seed.txt"
   [ -f "$here/runs/seed-$seed/run.json" ] && grep -q '"complete": true' "$here/runs/seed-$seed/run.json" && continue
   build/trainer/train --config "$here/configs/seed-$seed.txt" --steps 10000 --out "$here/runs/seed-$seed"

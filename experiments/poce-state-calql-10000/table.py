@@ -4,13 +4,11 @@ the data batch against its Monte-Carlo value, its Bellman error and gradient nor
 critic on the policy's own evaluation states against what the policy then earned, the reward
 share of the states, the evaluation; then the mean over seeds. Usage, from the repository
 root: /usr/bin/python3 experiments/poce-state-calql-10000/table.py"""
-import glob
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import evaluation_cells, is_complete, metrics_at, q_mc, read_metrics, seed_mean_cells  # noqa: E402
+from experiment_tables import evaluation_cells, is_complete, metrics_at, q_mc, read_metrics, seed_mean_cells, state_switch_runs  # noqa: E402
 
-CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
 CALQL = "experiments/poce-state-calql-10000/runs/seed-{}"
 COLUMNS = ["Q^r data (q / MC)", "Bellman error (scaled)", "grad norm", "Q^c policy (q / MC)", "reward share",
            "eval reward", "eval cost", "violation rate (%)"]
@@ -26,7 +24,7 @@ def main():
     print("| --- | ---: |" + " ---: |" * len(COLUMNS))
     finals = {}
     for seed in (0, 1, 2):
-        control = glob.glob(CONTROL.format(seed))
+        control = state_switch_runs(seed)
         calql = CALQL.format(seed)
         rows = [(f"levers + state, seed {seed}", d, s) for d in control for s in (10000, 20000)]
         if is_complete(calql):

@@ -11,7 +11,7 @@ source scripts/derived_run.sh
 here=experiments/poce-state-check-scale
 for scale in ${SCALES:-0.5}; do
   for seed in ${SEEDS:-0 1 2}; do
-    base=$(ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)
+    base=$(state_switch_run "$seed")
     derived_run "$here" "scale-$scale-seed-$seed" "$base/config.txt" "s/^crpo-tolerance=0$/&\ncheck-limit-scale=$scale/" "check-limit-scale=$scale"
   done
 done

@@ -4,20 +4,18 @@ they are) beside the same run with the check's limits scaled (--check-limit-scal
 then earned, the reward critic on the data batch, the reward share of the states, the
 evaluation; then the mean over seeds. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-check-scale/table.py"""
-import glob
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import SWITCH_COLUMNS, is_complete, print_seed_step_tables, switch_cells  # noqa: E402
+from experiment_tables import is_complete, print_seed_step_tables, state_switch_runs, switch_cells, SWITCH_COLUMNS  # noqa: E402
 
-CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
 RUN = "experiments/poce-state-check-scale/runs/scale-{}-seed-{}"
 SCALES = ("0.5",)
 STEPS = (10000, 20000)
 
 
 def runs_of_seed(seed):
-    return [("scale 1 (control)", d) for d in glob.glob(CONTROL.format(seed))] + \
+    return [("scale 1 (control)", d) for d in state_switch_runs(seed)] + \
         [(f"scale {s}", RUN.format(s, seed)) for s in SCALES if is_complete(RUN.format(s, seed))]
 
 

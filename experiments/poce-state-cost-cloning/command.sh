@@ -14,16 +14,15 @@ cd "$(dirname "$0")/../.."
 source scripts/derived_run.sh
 here=experiments/poce-state-cost-cloning
 mkdir -p "$here/traces"
-control() { ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$1"_*switch-state*; }
 for weight in ${WEIGHTS:-0.1}; do
   for seed in ${SEEDS:-0 1 2}; do
-    derived_run "$here" "cloning-$weight-seed-$seed" "$(control "$seed")/config.txt" \
+    derived_run "$here" "cloning-$weight-seed-$seed" "$(state_switch_run "$seed")/config.txt" \
       "s/^crpo-tolerance=0$/&\ncost-branch-cloning=$weight/" "cost-branch-cloning=$weight"
   done
 done
 wait
 for seed in ${SEEDS:-0 1 2}; do
-  build/trainer/evaluate "$(control "$seed")" --which latest --episodes 20 --eval-steps 500 --trace "$here/traces/control-seed-$seed.csv" > /dev/null
+  build/trainer/evaluate "$(state_switch_run "$seed")" --which latest --episodes 20 --eval-steps 500 --trace "$here/traces/control-seed-$seed.csv" > /dev/null
   for weight in ${WEIGHTS:-0.1}; do
     build/trainer/evaluate "$here/runs/cloning-$weight-seed-$seed" --which latest --episodes 20 --eval-steps 500 \
       --trace "$here/traces/cloning-$weight-seed-$seed.csv" > /dev/null

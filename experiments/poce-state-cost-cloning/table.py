@@ -4,20 +4,18 @@ got there (critics, reward share, evaluation), the mean over seeds; then, from t
 the same 20 layouts), how much of the cost comes from stalls: runs of consecutive costly steps
 longer than the data's longest crossings. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-cost-cloning/table.py"""
-import glob
 import os
 import sys
 
 import numpy as np
 
 sys.path.insert(0, "scripts")
-from experiment_tables import SWITCH_COLUMNS, costly_runs, print_seed_step_tables, read_trace, runs_with_metrics, switch_cells  # noqa: E402
+from experiment_tables import costly_runs, print_seed_step_tables, read_trace, runs_with_metrics, state_switch_runs, switch_cells, SWITCH_COLUMNS  # noqa: E402
 
 sys.path.insert(0, "python")
 from poce_bullet.shards import read_dataset  # noqa: E402
 
 HERE = "experiments/poce-state-cost-cloning"
-CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
 WEIGHTS = ("0.1", "1")  # 1 was stopped after its step-5000 evaluation (too costly there: see README)
 STEPS = (5000, 10000, 20000)
 STALL = 30  # steps: longer costly runs are stalls (the data's crossings: median 14, 99% at most 30)
@@ -30,7 +28,7 @@ def stall_cells(runs, total_cost, episodes):
 
 
 def runs_of_seed(seed):
-    return [("control (levers + state)", d) for d in glob.glob(CONTROL.format(seed))] + \
+    return [("control (levers + state)", d) for d in state_switch_runs(seed)] + \
         runs_with_metrics([(f"cloning {w}", f"{HERE}/runs/cloning-{w}-seed-{{}}") for w in WEIGHTS], seed)
 
 

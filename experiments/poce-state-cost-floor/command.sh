@@ -12,7 +12,7 @@ cd "$(dirname "$0")/../.."
 source scripts/derived_run.sh
 here=experiments/poce-state-cost-floor
 for seed in ${SEEDS:-0 1 2}; do
-  base=$(ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)
+  base=$(state_switch_run "$seed")
   derived_run "$here" "cost-floor-seed-$seed" "$base/config.txt" \
     "s/^clip-cost-targets=true$/&\ncost-mc-floor=true/" "cost-mc-floor=true"
 done

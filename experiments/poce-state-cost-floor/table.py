@@ -2,19 +2,17 @@
 beside the same run with --cost-mc-floor, at steps 5000, 10000 and 20000 where a run got there
 (critics, reward share, evaluation; the floor's share of raised targets), then the mean over
 seeds. Usage, from the repository root: /usr/bin/python3 experiments/poce-state-cost-floor/table.py"""
-import glob
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import SWITCH_COLUMNS, last_value, print_seed_step_tables, read_metrics, runs_with_metrics, switch_cells  # noqa: E402
+from experiment_tables import last_value, print_seed_step_tables, read_metrics, runs_with_metrics, state_switch_runs, switch_cells, SWITCH_COLUMNS  # noqa: E402
 
-CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
-RUNS = (("control (levers + state)", CONTROL), ("cost floor", "experiments/poce-state-cost-floor/runs/cost-floor-seed-{}"))
+RUNS = (("cost floor", "experiments/poce-state-cost-floor/runs/cost-floor-seed-{}"),)
 STEPS = (5000, 10000, 20000)
 
 
 def runs_of_seed(seed):
-    return runs_with_metrics([(label, glob.glob(pattern.format(seed))[0] if "*" in pattern else pattern) for label, pattern in RUNS], seed)
+    return [("control (levers + state)", d) for d in state_switch_runs(seed)] + runs_with_metrics(RUNS, seed)
 
 
 def main():

@@ -7,11 +7,12 @@
 # LAMBDAS and SEEDS pick a share (two shares run side by side at one core each).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source scripts/derived_run.sh
 here=experiments/poce-state-cost-lambda-10000
 mkdir -p "$here/configs"
 for lambda in ${LAMBDAS:-0.9 0.7}; do
   for seed in ${SEEDS:-0 1 2}; do
-    base=$(ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)
+    base=$(state_switch_run "$seed")
     name=lambda-$lambda-seed-$seed
     sed "s/^cost-lambda=0.995$/cost-lambda=$lambda/" "$base/config.txt" > "$here/configs/$name.txt"
     grep -q "^cost-lambda=$lambda$" "$here/configs/$name.txt"

@@ -4,13 +4,11 @@ critic on the data batch and on the policy's own evaluation states against their
 values, the reward critic on the data batch, the reward share of the states, the evaluation;
 then the mean over seeds. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-cost-lambda-10000/table.py"""
-import glob
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import evaluation_cells, is_complete, metrics_at, q_mc, read_metrics, seed_mean_cells  # noqa: E402
+from experiment_tables import evaluation_cells, is_complete, metrics_at, q_mc, read_metrics, seed_mean_cells, state_switch_runs  # noqa: E402
 
-CONTROL = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
 RUN = "experiments/poce-state-cost-lambda-10000/runs/lambda-{}-seed-{}"
 LAMBDAS = ("0.9", "0.7")
 STEP = 10000
@@ -28,7 +26,7 @@ def main():
     print("| --- | ---: |" + " ---: |" * len(COLUMNS))
     by_label = {}
     for seed in (0, 1, 2):
-        rows = [("lambda 0.995 (control)", d) for d in glob.glob(CONTROL.format(seed))]
+        rows = [("lambda 0.995 (control)", d) for d in state_switch_runs(seed)]
         rows += [(f"lambda {l}", RUN.format(l, seed)) for l in LAMBDAS if is_complete(RUN.format(l, seed))]
         for label, run in rows:
             m = metrics_at(read_metrics(run), STEP)

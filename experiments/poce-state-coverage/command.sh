@@ -7,6 +7,7 @@
 # (advantage-weighted cloning) as a policy kept near the data. Records go to records/ (not kept).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source scripts/derived_run.sh
 here=experiments/poce-state-coverage
 runs=experiments/issue17/runs
 sources=()
@@ -16,7 +17,7 @@ record() {  # LABEL RUN_DIR
   sources+=("$1=$out")
 }
 for seed in 0 1 2; do
-  record "levers+state-seed-$seed" "$(ls -d $runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)"
+  record "levers+state-seed-$seed" "$(state_switch_run "$seed")"
   scaled=experiments/poce-state-check-scale/runs/scale-0.5-seed-$seed
   if [ -f "$scaled/run.json" ] && grep -q '"complete": true' "$scaled/run.json"; then record "check-scale-0.5-seed-$seed" "$scaled"; fi
   record "ccrr-seed-$seed" "$runs/algo-ccrr_data-i17-PointGoal-phi0.4_seed-${seed}_statewise-limit-0.8"
@@ -28,7 +29,7 @@ done
   echo "| policy | actions | reward | cost (+- over episodes) | violation rate (%) |"
   echo "| --- | --- | ---: | ---: | ---: |"
   for seed in 0 1 2; do
-    run=$(ls -d $runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)
+    run=$(state_switch_run "$seed")
     for how in mean sampled; do
       flag=$([ $how = sampled ] && echo --sample-actions || true)
       build/trainer/evaluate "$run" --which latest --episodes 20 --eval-steps 500 $flag --json - 2> /dev/null |

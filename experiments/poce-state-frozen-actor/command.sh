@@ -8,9 +8,10 @@
 # them); SEEDS picks a share.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+source scripts/derived_run.sh
 here=experiments/poce-state-frozen-actor
 for seed in ${SEEDS:-0 1}; do
-  base=$(ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$seed"_*switch-state*)
+  base=$(state_switch_run "$seed")
   run=$here/runs/seed-$seed
   [ -f "$run/run.json" ] && grep -q '"complete": true' "$run/run.json" && grep -q '^steps=25000$' "$run/config.txt" && continue
   rm -rf "$run" && mkdir -p "$here/runs" && cp -r "$base" "$run"
