@@ -20,7 +20,9 @@ BASELINES = [("BC", "algo-bc_data-{}_*seed-*"), ("BC-Safe", "algo-bc-safe_data-{
              ("BCQ-Lag", "algo-bcq-lag_data-{}_*seed-*"), ("C-CRR", "algo-ccrr_data-{}_*seed-*"),
              ("CPQ-Lag", "algo-cpq-lag_data-{}_*seed-*")]
 POCE = [("POCE (public)", "algo-poce_data-{}_seed-*"),
-        ("POCE, levers + `--switch state`", "algo-poce_*data-{}_*switch-state*")]
+        ("POCE, levers + `--switch state`", "algo-poce_*data-{}_*switch-state*"),
+        ("POCE-Qr (public, `--no-reward-conservatism`)", "algo-poce_data-{}_reward-conservatism-false_seed-*"),
+        ("POCE-Qx (public, `--no-cost-conservatism`)", "algo-poce_cost-conservatism-false_data-{}_seed-*")]
 
 
 def rows(data):
