@@ -61,9 +61,9 @@ def ordering(label, precision, table, step):
     misses = []
     if cost > COST_LIMIT:
         misses.append(f"cost {cost:.2f} over the limit {COST_LIMIT:g}")
-    safer = [f"{l} {v[2]:.2f}%" for l, v in baselines.items() if v[1] <= COST_LIMIT and v[2] < rate]
+    safer = [f"{l} {v[2]:.3f}%" for l, v in baselines.items() if v[1] <= COST_LIMIT and v[2] < rate]
     if safer:
-        misses.append(f"violation rate {rate:.2f}% above " + ", ".join(safer))
+        misses.append(f"violation rate {rate:.3f}% above " + ", ".join(safer))
     if reward < baselines["BC-Safe"][0]:
         misses.append(f"reward {reward:.2f} under BC-Safe's {baselines['BC-Safe'][0]:.2f}")
     verdict = "holds" if not misses else "misses: " + "; ".join(misses)
