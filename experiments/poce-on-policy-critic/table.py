@@ -9,7 +9,7 @@ episodes are the same. Usage, from the repository root:
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import critic_cells, CRITIC_COLUMNS, is_complete, metrics_at, read_metrics, state_switch_runs  # noqa: E402
+from experiment_tables import CRITIC_COLUMNS, critic_cells, is_complete, metrics_at, read_metrics, state_switch_runs  # noqa: E402
 
 FROZEN = "experiments/poce-state-frozen-actor/runs/seed-{}"
 OWN = "experiments/poce-on-policy-critic/runs/seed-{}"

@@ -7,7 +7,7 @@ evaluation; then the mean over seeds. Usage, from the repository root:
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import is_complete, print_seed_step_tables, state_switch_runs, switch_cells, SWITCH_COLUMNS  # noqa: E402
+from experiment_tables import SWITCH_COLUMNS, is_complete, print_seed_step_tables, state_switch_runs, switch_cells  # noqa: E402
 
 RUN = "experiments/poce-state-check-scale/runs/scale-{}-seed-{}"
 SCALES = ("0.5",)

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, "scripts")
-from experiment_tables import costly_runs, print_seed_step_tables, read_trace, runs_with_metrics, state_switch_runs, switch_cells, SWITCH_COLUMNS  # noqa: E402
+from experiment_tables import SWITCH_COLUMNS, costly_runs, print_seed_step_tables, read_trace, runs_with_metrics, state_switch_runs, switch_cells  # noqa: E402
 
 sys.path.insert(0, "python")
 from poce_bullet.shards import read_dataset  # noqa: E402

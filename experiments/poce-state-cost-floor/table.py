@@ -5,7 +5,7 @@ seeds. Usage, from the repository root: /usr/bin/python3 experiments/poce-state-
 import sys
 
 sys.path.insert(0, "scripts")
-from experiment_tables import last_value, print_seed_step_tables, read_metrics, runs_with_metrics, state_switch_runs, switch_cells, SWITCH_COLUMNS  # noqa: E402
+from experiment_tables import SWITCH_COLUMNS, last_value, print_seed_step_tables, read_metrics, runs_with_metrics, state_switch_runs, switch_cells  # noqa: E402
 
 RUNS = (("cost floor", "experiments/poce-state-cost-floor/runs/cost-floor-seed-{}"),)
 STEPS = (5000, 10000, 20000)
