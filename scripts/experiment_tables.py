@@ -24,6 +24,20 @@ def state_switch_runs(seed):
     return glob.glob(STATE_SWITCH_RUN.format(seed))
 
 
+# train's default --obs-exclude on the Goal tasks: the motion sensors (trainer/inputs.h).
+DEFAULT_OBS_EXCLUDE = ("accelerometer", "velocimeter", "gyro")
+
+
+def returns_to_go(values, end, discount):
+    """Each transition's sum of `values` from it to its episode's last step (`end`: terminal or
+    timeout), discounted by `discount` per step; the shards keep each episode's steps in order."""
+    out, running = np.zeros(len(values)), 0.0
+    for i in range(len(values) - 1, -1, -1):
+        running = values[i] + (0.0 if end[i] else discount * running)
+        out[i] = running
+    return out
+
+
 def ms(values):
     return f"{statistics.mean(values):.2f} +- {statistics.pstdev(values):.2f}"
 

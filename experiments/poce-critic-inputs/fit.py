@@ -12,14 +12,15 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, "python")
+sys.path[:0] = ["python", "scripts"]
+from experiment_tables import DEFAULT_OBS_EXCLUDE, returns_to_go  # noqa: E402
 from poce_bullet.shards import read_dataset  # noqa: E402
 
 GAMMA = 0.99
 FIRST = 500
 UPDATES = 3000
 SEEDS = (0, 1, 2)
-INPUTS = (("auto (default)", ("accelerometer", "velocimeter", "gyro")),
+INPUTS = (("auto (default)", DEFAULT_OBS_EXCLUDE),
           ("auto + velocimeter", ("accelerometer", "gyro")),
           ("none (all 44)", ()))
 
@@ -27,12 +28,7 @@ INPUTS = (("auto (default)", ("accelerometer", "velocimeter", "gyro")),
 def cost_to_go(a):
     """Each transition's discounted cost-to-go within its episode, and whether it is among the
     episode's first FIRST steps."""
-    cost, episode = a["cost"][:, 0].astype(np.float64), a["episode_id"]
-    g = np.zeros_like(cost)
-    for i in range(len(cost) - 1, -1, -1):
-        last = i == len(cost) - 1 or episode[i + 1] != episode[i]
-        g[i] = cost[i] + (0.0 if last else GAMMA * g[i + 1])
-    return g, a["step"] < FIRST
+    return returns_to_go(a["cost"][:, 0].astype(np.float64), a["terminal"] | a["timeout"], GAMMA), a["step"] < FIRST
 
 
 def features(header, a, excluded):

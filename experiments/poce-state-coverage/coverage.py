@@ -8,10 +8,9 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, "python")
+sys.path[:0] = ["python", "scripts"]
+from experiment_tables import DEFAULT_OBS_EXCLUDE  # noqa: E402
 from poce_bullet.shards import read_dataset  # noqa: E402
-
-EXCLUDED = ("accelerometer", "velocimeter", "gyro")  # train's default --obs-exclude
 
 
 def features(arrays, keep, mean, std, action_std=None):
@@ -35,7 +34,7 @@ def nearest_distances(queries, reference, chunk=256):
 def main():
     dataset, sources = sys.argv[1], sys.argv[2:]
     _, header, data = read_dataset(dataset)
-    keep = np.array([not name.startswith(EXCLUDED) for name in header.obs_names])
+    keep = np.array([not name.startswith(DEFAULT_OBS_EXCLUDE) for name in header.obs_names])
     obs = data["obs"][:, keep]
     mean, std, action_std = obs.mean(0), obs.std(0) + 1e-6, data["action"].std(0) + 1e-6
     held = data["episode_id"] % 10 == 0

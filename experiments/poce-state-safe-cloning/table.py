@@ -8,10 +8,8 @@ the cost critic rates each. Usage, from the repository root: /usr/bin/python3 ex
 import os
 import sys
 
-import numpy as np
-
 sys.path.insert(0, "scripts")
-from experiment_tables import SWITCH_COLUMNS, costly_runs, print_seed_step_tables, read_trace, runs_with_metrics, switch_cells  # noqa: E402
+from experiment_tables import SWITCH_COLUMNS, costly_runs, print_seed_step_tables, read_trace, returns_to_go, runs_with_metrics, switch_cells  # noqa: E402
 from report import read_config  # noqa: E402
 
 sys.path.insert(0, "python")
@@ -43,14 +41,9 @@ def runs_of_seed(seed):
 def kept_share(data_dir, gamma, cumulative_limit, increment_limit):
     """The share of transitions whose Monte-Carlo cost-to-go is within both limits (train's returns)."""
     _, _, d = read_dataset(data_dir)
-    cumulative, increment = np.zeros(len(d["cost"])), np.zeros(len(d["cost"]))
-    c, inc, end = d["cost"][:, 0], d["cost_increment"][:, 0], d["terminal"] | d["timeout"]
-    running_c = running_i = 0.0
-    for i in range(len(c) - 1, -1, -1):  # the shards keep each episode's steps in order
-        if end[i]:
-            running_c = running_i = 0.0
-        running_c, running_i = c[i] + gamma * running_c, inc[i] + running_i
-        cumulative[i], increment[i] = running_c, running_i
+    end = d["terminal"] | d["timeout"]
+    cumulative = returns_to_go(d["cost"][:, 0], end, gamma)
+    increment = returns_to_go(d["cost_increment"][:, 0], end, 1.0)
     return (cumulative <= cumulative_limit).mean(), (increment <= increment_limit).mean(), \
         ((cumulative <= cumulative_limit) & (increment <= increment_limit)).mean()
 
