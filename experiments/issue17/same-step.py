@@ -4,7 +4,9 @@ at that step, not at the end of theirs; one row per method and matrix precision,
 behaviour's own first 500 steps first. Below the table, the paper's ordering at each step for
 each POCE row, judged against the rows of its own precision (another's, named, where a method
 has none in it). Usage, from the repository
-root: /usr/bin/python3 experiments/issue17/same-step.py [DATASET] (default i17-PointGoal-phi0.4)"""
+root: /usr/bin/python3 experiments/issue17/same-step.py [DATASET] (default i17-PointGoal-phi0.4).
+With --summary STEP: every dataset's rows at STEP in one table (each method's fp32 row, another
+precision's, named, where it has none), and the ordering of each POCE row there."""
 import glob
 import os
 import statistics
@@ -19,7 +21,10 @@ COST_LIMIT = 5.0
 BASELINES = [("BC", "algo-bc_data-{}_*seed-*"), ("BC-Safe", "algo-bc-safe_data-{}_*seed-*"),
              ("BCQ-Lag", "algo-bcq-lag_data-{}_*seed-*"), ("C-CRR", "algo-ccrr_data-{}_*seed-*"),
              ("CPQ-Lag", "algo-cpq-lag_data-{}_*seed-*")]
+DATASETS = ("i17-PointGoal-phi0.8", "i17-PointGoal-phi0.4", "i17-CarGoal-phi0.8", "i17-AntVelocity-phi0.8")
 POCE = [("POCE (public)", "algo-poce_data-{}_seed-*"),
+        ("POCE, levers (one sampled a')", "algo-poce_*cost-next-action-sample_*data-{}_*"),
+        ("POCE, levers + `--cost-next-action max-cumulative`", "algo-poce_*cost-next-action-max-cumulative_*data-{}_*"),
         ("POCE, levers + `--switch state`", "algo-poce_*data-{}_*switch-state*"),
         ("POCE-Qr (public, `--no-reward-conservatism`)", "algo-poce_data-{}_reward-conservatism-false_seed-*"),
         ("POCE-Qx (public, `--no-cost-conservatism`)", "algo-poce_cost-conservatism-false_data-{}_seed-*")]
@@ -70,16 +75,50 @@ def ordering(label, precision, table, step):
     return f"{label} ({precision}), step {step}, against {', '.join(names)}: {verdict}"
 
 
+def behaviour_cell(data):
+    """The behaviour's own first 500 steps of each data episode, as the table's cells read,
+    and how many episodes."""
+    b, bonus = behaviour_episodes(f"data/{data}", 500, 0.2 if "AntVelocity" in data else 0.8)
+    reward = statistics.mean(r + bonus * n for r, n in zip(b["reward"], b["steps"]))  # as evaluations count it
+    return f"{reward:.2f} / {statistics.mean(b['cost']):.2f} ({statistics.mean(b['violation_rate']):.2f})", len(b["reward"])
+
+
+def summary(step):
+    """Every dataset at `step`: one row per method (its fp32 runs, else another precision's,
+    named), then each POCE row's ordering against the others."""
+    cells, verdicts = {}, []
+    for data in DATASETS:
+        cells[("behaviour (first 500 steps of each data episode)", data)] = behaviour_cell(data)[0]
+        table = {}
+        for label, precision, runs in rows(data):
+            mean, text = at_step(runs, step)
+            table[(label, precision)] = {step: mean}
+            if precision == "fp32" or (label, data) not in cells:
+                cells[(label, data)] = text + ("" if precision == "fp32" else f" [{precision}]") + \
+                    ("" if len(runs) == 3 else f" [{len(runs)} seed{'s' * (len(runs) > 1)}]")
+        verdicts += [f"{data}: {ordering(label, precision, table, step)}" for label, precision in table
+                     if label in dict(POCE)]
+    labels = ["behaviour (first 500 steps of each data episode)"] + [l for l, _ in BASELINES + POCE]
+    print(f"Reward / cost (violation rate %) at step {step}, mean +- std over 3 seeds (fp32 unless marked):\n")
+    print("| method | " + " | ".join(f"`{d}`" for d in DATASETS) + " |")
+    print("| --- |" + " ---: |" * len(DATASETS))
+    for label in labels:
+        if any((label, d) in cells for d in DATASETS):
+            print(f"| {label} | " + " | ".join(cells.get((label, d), "") for d in DATASETS) + " |")
+    print()
+    for line in verdicts:
+        print(f"- {line}")
+
+
 def main():
+    if len(sys.argv) == 3 and sys.argv[1] == "--summary":
+        return summary(int(sys.argv[2]))
     data = sys.argv[1] if len(sys.argv) > 1 else "i17-PointGoal-phi0.4"
-    limit = 0.2 if "AntVelocity" in data else 0.8
     print(f"`data/{data}`, reward / cost (violation rate %), mean +- std over seeds:\n")
     print("| method | seeds | precision | " + " | ".join(f"step {s}" for s in STEPS) + " |")
     print("| --- | ---: | --- |" + " ---: |" * len(STEPS))
-    b, bonus = behaviour_episodes(f"data/{data}", 500, limit)
-    reward = statistics.mean(r + bonus * n for r, n in zip(b["reward"], b["steps"]))  # as evaluations count it
-    behaviour = f"{reward:.2f} / {statistics.mean(b['cost']):.2f} ({statistics.mean(b['violation_rate']):.2f})"
-    print(f"| behaviour (first 500 steps of each data episode) | {len(b['reward'])} episodes | data | "
+    behaviour, episodes = behaviour_cell(data)
+    print(f"| behaviour (first 500 steps of each data episode) | {episodes} episodes | data | "
           + " | ".join([behaviour] * len(STEPS)) + " |")
     table = {}
     for label, precision, runs in rows(data):
