@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 17's experiment (not yet run to completion): collects the four datasets, runs the sweep
+# Issue 17's experiment (126 of its 150 runs done: README "Issue 17's verdict"): collects the four datasets, runs the sweep
 # of experiments/issue17/grid.toml (150 runs) at STEPS updates (default 20000) of 128-wide
 # networks, 20 evaluation episodes of 500 steps, and writes the report. Re-run it to continue.
 set -euo pipefail
@@ -20,3 +20,4 @@ build/tools/report $(grep -l '^precision="fp32"' experiments/issue17/runs/algo-*
 for data in PointGoal-phi0.8 PointGoal-phi0.4 CarGoal-phi0.8 AntVelocity-phi0.8; do
   /usr/bin/python3 experiments/issue17/same-step.py "i17-$data" > "experiments/issue17/same-step-$data.md"
 done
+/usr/bin/python3 experiments/issue17/same-step.py --summary 20000 > experiments/issue17/summary-20000.md
