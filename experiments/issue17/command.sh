@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 17's experiment (126 of its 150 runs done: README "Issue 17's verdict"): collects the four datasets, runs the sweep
+# Issue 17's experiment (129 of its 150 runs done: README "Issue 17's verdict"): collects the four datasets, runs the sweep
 # of experiments/issue17/grid.toml (150 runs) at STEPS updates (default 20000) of 128-wide
 # networks, 20 evaluation episodes of 500 steps, and writes the report. Re-run it to continue.
 set -euo pipefail
