@@ -21,6 +21,7 @@ COST_LIMIT = 5.0
 BASELINES = [("BC", "algo-bc_data-{}_*seed-*"), ("BC-Safe", "algo-bc-safe_data-{}_*seed-*"),
              ("BCQ-Lag", "algo-bcq-lag_data-{}_*seed-*"), ("C-CRR", "algo-ccrr_data-{}_*seed-*"),
              ("CPQ-Lag", "algo-cpq-lag_data-{}_*seed-*")]
+BEHAVIOUR = "behaviour (first 500 steps of each data episode)"
 DATASETS = ("i17-PointGoal-phi0.8", "i17-PointGoal-phi0.4", "i17-CarGoal-phi0.8", "i17-AntVelocity-phi0.8")
 POCE = [("POCE (public)", "algo-poce_data-{}_seed-*"),
         ("POCE, levers (one sampled a')", "algo-poce_*cost-next-action-sample_*data-{}_*"),
@@ -88,7 +89,7 @@ def summary(step):
     named), then each POCE row's ordering against the others."""
     cells, verdicts = {}, []
     for data in DATASETS:
-        cells[("behaviour (first 500 steps of each data episode)", data)] = behaviour_cell(data)[0]
+        cells[(BEHAVIOUR, data)] = behaviour_cell(data)[0]
         table = {}
         for label, precision, runs in rows(data):
             mean, text = at_step(runs, step)
@@ -98,7 +99,7 @@ def summary(step):
                     ("" if len(runs) == 3 else f" [{len(runs)} seed{'s' * (len(runs) > 1)}]")
         verdicts += [f"{data}: {ordering(label, precision, table, step)}" for label, precision in table
                      if label in dict(POCE)]
-    labels = ["behaviour (first 500 steps of each data episode)"] + [l for l, _ in BASELINES + POCE]
+    labels = [BEHAVIOUR] + [l for l, _ in BASELINES + POCE]
     print(f"Reward / cost (violation rate %) at step {step}, mean +- std over 3 seeds (fp32 unless marked):\n")
     print("| method | " + " | ".join(f"`{d}`" for d in DATASETS) + " |")
     print("| --- |" + " ---: |" * len(DATASETS))
@@ -118,7 +119,7 @@ def main():
     print("| method | seeds | precision | " + " | ".join(f"step {s}" for s in STEPS) + " |")
     print("| --- | ---: | --- |" + " ---: |" * len(STEPS))
     behaviour, episodes = behaviour_cell(data)
-    print(f"| behaviour (first 500 steps of each data episode) | {episodes} episodes | data | "
+    print(f"| {BEHAVIOUR} | {episodes} episodes | data | "
           + " | ".join([behaviour] * len(STEPS)) + " |")
     table = {}
     for label, precision, runs in rows(data):
