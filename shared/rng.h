@@ -33,6 +33,7 @@ inline constexpr uint64_t kEvaluationLayout = 2;  // train, evaluate: evaluation
 inline constexpr uint64_t kBatch = 7;             // train: the batch of update step t (index t)
 inline constexpr uint64_t kDiagnosticBatch = 9;   // train: the fixed batch of the critic diagnostics
 inline constexpr uint64_t kEvaluationActions = 10;  // evaluate --sample-actions: the policy's noise
+inline constexpr uint64_t kOnlineCheckLayout = 11;  // train --check online: check episode e's layout
 }  // namespace stream
 
 class Rng {

@@ -37,7 +37,7 @@ add_executable(nn_alloc_tests nn_alloc_test.cc)
 target_link_libraries(nn_alloc_tests PRIVATE poce_nn GTest::gtest GTest::gtest_main)
 gtest_discover_tests(nn_alloc_tests DISCOVERY_TIMEOUT 60)
 
-add_executable(trainer_tests trainer_test.cc inputs_test.cc)
+add_executable(trainer_tests trainer_test.cc inputs_test.cc online_check_test.cc)
 target_link_libraries(trainer_tests PRIVATE poce_trainer poce_collector GTest::gtest GTest::gmock GTest::gtest_main)
 target_compile_definitions(trainer_tests PRIVATE POCE_TRAIN_BINARY="$<TARGET_FILE:train>" POCE_RENDER_BINARY="$<TARGET_FILE:render_episode>"
                            POCE_EVALUATE_BINARY="$<TARGET_FILE:evaluate>")

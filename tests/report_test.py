@@ -15,7 +15,8 @@ import report  # noqa: E402
 OWN = {"poce": ["alpha", "cql-weight", "reward-conservatism", "cost-conservatism"], "bc": ["bc-lr", "bc-loss"]}
 
 
-def make_run(root, name, algo, seed, finals, cost_limit=5.0, dbar=0.8, data="data/D1", phi=None, extra=None, returns=None):
+def make_run(root, name, algo, seed, finals, cost_limit=5.0, dbar=0.8, data="data/D1", phi=None, extra=None, returns=None,
+             simulator_steps=None):
     """A run directory: config.txt (the older key = value lines), metrics.jsonl with an
     evaluation per (reward, cost) in `finals`, and run.json when `phi` or `returns` is given."""
     path = os.path.join(root, name)
@@ -28,11 +29,14 @@ def make_run(root, name, algo, seed, finals, cost_limit=5.0, dbar=0.8, data="dat
         f.write(json.dumps({"step": 10, "bc_loss": 1.0}) + "\n")
         for step, (reward, cost) in zip((100, 200, 300), finals):
             f.write(json.dumps({"step": step, "eval_reward": reward, "eval_cost": cost, "eval_violation_rate": 0.01}) + "\n")
-    if phi is not None or returns is not None:
+    if phi is not None or returns is not None or simulator_steps is not None:
         lo, hi = returns or (0.0, 10.0)
+        summary = {"algo": algo, "own_settings": OWN.get(algo, []), "complete": True,
+                   "dataset": {"task": "PointGoal", "phi": phi, "return_min": lo, "return_max": hi}}
+        if simulator_steps is not None:
+            summary["simulator_steps_in_training"] = simulator_steps
         with open(os.path.join(path, "run.json"), "w") as f:
-            json.dump({"algo": algo, "own_settings": OWN.get(algo, []), "complete": True,
-                       "dataset": {"task": "PointGoal", "phi": phi, "return_min": lo, "return_max": hi}}, f)
+            json.dump(summary, f)
     return path
 
 
@@ -100,6 +104,13 @@ class ReportTest(unittest.TestCase):
         self.assertIn("| normalised reward | 0.20 +- 0.00 * |", table)  # BC's 2 over returns 0 to 10
         self.assertIn("| normalised cost | 0.40 +- 0.00 * |", table)    # 2 / c_bar 5
         self.assertTrue(os.path.exists(os.path.join(self.out, "ablation-D1.svg")))
+
+    def test_rows_of_runs_that_used_the_simulator_in_training_say_so(self):
+        table = self.report([make_run(self.root, "on0", "poce", 0, [(1, 9), (3.0, 4.0)], phi=0.8, simulator_steps=199500),
+                             make_run(self.root, "on1", "poce", 1, [(1, 9), (5.0, 4.0)], phi=0.8, simulator_steps=200000),
+                             make_run(self.root, "bc0", "bc", 0, [(1, 9), (2.0, 4.0)], phi=0.8)])
+        self.assertIn("| poce [online check, 0.2M simulator steps in training] | episode reward | **4.00 +- 1.00 *** |", table)
+        self.assertIn("| bc | episode reward | 2.00 (1 seed) * |", table)  # an offline row is not marked
 
     def test_a_setting_missing_from_an_older_config_reads_as_its_default(self):
         report._DEFAULTS["poce"] = {"cql_weight": "1"}  # what `train --print-config` would say

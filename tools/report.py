@@ -138,6 +138,14 @@ def label_methods(runs):
         for r in same:
             if keys:
                 r["method"] = method + " (" + ", ".join(f"{k}={r['config'].get(k)}" for k in sorted(keys)) + ")"
+    # Training that played episodes in the simulator (POCE's --check online) is not offline RL:
+    # its rows say so, with the most simulator steps any of its runs used.
+    for method in {r["method"] for r in runs}:
+        same = [r for r in runs if r["method"] == method]
+        used = max(r["summary"].get("simulator_steps_in_training", 0) for r in same)
+        if used > 0:
+            for r in same:
+                r["method"] = f"{method} [online check, {used / 1e6:.2g}M simulator steps in training]"
 
 
 def mean_std(values):

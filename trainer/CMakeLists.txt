@@ -14,7 +14,7 @@ target_link_libraries(poce_nn PUBLIC poce_shared Eigen3::Eigen Threads::Threads 
 target_include_directories(poce_nn SYSTEM PUBLIC ${DNNL_INCLUDE_DIR})
 target_compile_definitions(poce_nn PUBLIC EIGEN_DONT_PARALLELIZE EIGEN_STACK_ALLOCATION_LIMIT=4194304)
 
-add_library(poce_trainer STATIC poce.cc bc.cc bcq.cc ccrr.cc cpq.cc evaluate.cc inputs.cc run.cc run_dir.cc registry.cc settings.cc)
+add_library(poce_trainer STATIC poce.cc bc.cc bcq.cc ccrr.cc cpq.cc evaluate.cc inputs.cc online_check.cc run.cc run_dir.cc registry.cc settings.cc)
 target_link_libraries(poce_trainer PUBLIC poce_nn poce_envs CLI11::CLI11)
 
 add_executable(train train_main.cc)

@@ -3,7 +3,9 @@
 // to evaluate, and its state for checkpoints.
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "shared/rng.h"
 #include "trainer/batch.h"
@@ -18,6 +20,23 @@ using StepStats = std::map<std::string, double>;
 // Per state of a batch (1 x B each): every critic at the batch's own (s, a), the min of its
 // twin, named as run.cc's Monte-Carlo returns ("reward", "cumulative_K", "increment_K").
 using CriticRows = std::map<std::string, Matrix<float>>;
+
+// What the run gives an algorithm whose training plays episodes in the simulator (POCE's
+// --check online), once, before the first update. Such training is not offline RL.
+struct SimulatorAccess {
+  Actor& policy;                 // the algorithm's own actor, on raw (s, M)
+  const EvalConfig& eval;        // the task, D_bar and the data's layouts
+  const TransitionArrays& data;  // the training data, rewards times reward_scale
+  double reward_scale;
+  uint64_t seed;
+};
+// How much of the simulator such training used so far, and what its check window reads.
+struct SimulatorUse {
+  int64_t episodes = 0, steps = 0;
+  double window_reward = 0;
+  std::vector<double> window_cost;  // per cost
+  bool window_holds = false;  // a full window within every limit: best.ckpt's rule for such runs
+};
 
 class Algorithm {
  public:
@@ -39,6 +58,9 @@ class Algorithm {
   virtual std::vector<int> check_branches(const CriticRows& /*rows*/) const { return {}; }
   // What the run's end should warn of (a check that never or always fired), or nothing.
   virtual std::string end_of_run_warning() const { return {}; }
+  // Where training uses the simulator: the run connects it once, and reads its use.
+  virtual void connect_simulator(const SimulatorAccess& /*access*/) {}
+  virtual std::optional<SimulatorUse> simulator_use() const { return std::nullopt; }
   // Every tensor of its state (parameters, targets, optimiser moments, multipliers) under its
   // checkpoint name, and its random generator: what save and load write and read.
   using StateVisitor = std::function<void(const std::string& name, nn::Vector<float>& values, nn::Adam<float>* adam)>;

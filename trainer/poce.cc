@@ -127,6 +127,30 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
   add_switch(app, "--cost-mc-floor,!--no-cost-mc-floor", p.cost_mc_floor,
              "Bound the cost critics' Bellman targets below by the data's own Monte-Carlo cost-to-go (pessimistic for a policy "
              "no safer than the data's: the cost that comes many steps later reaches the states before it at once)")->group(group);
+  add_setting(app, "--check", p.check,
+              "Constraint check: offline (the cost critics on the data's states, the paper's) or online (the public code's: "
+              "episodes of the policy in the simulator during training; not offline RL, and the run records it)")
+      ->check(CLI::IsMember({"offline", "online"}))->group(group);
+  add_setting(app, "--online-check-every", p.online.every, "--check online: one episode every this many updates")
+      ->check(CLI::Range(1, 1 << 30))->group(group);
+  add_setting(app, "--online-check-steps", p.online.steps, "--check online: steps per episode")->check(CLI::Range(1u, 100000u))->group(group);
+  add_setting(app, "--online-check-window", p.online.window, "--check online: episodes in the moving window the switch reads")
+      ->check(CLI::Range(1, 100000))->group(group);
+  add_setting(app, "--online-check-tolerance", p.online.tolerance, "--check online: the window's cost must exceed c_bar + this")
+      ->check(CLI::NonNegativeNumber)->group(group);
+  add_setting(app, "--reward-gate", p.online.reward_gate,
+              "--check online: a cost branch only while the window's mean return exceeds this: a number, auto (the data's mean "
+              "episode return over --online-check-steps steps) or none")
+      ->check([](const std::string& v) -> std::string {
+        if (v == "auto" || v == "none") return {};
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        return !v.empty() && *end == '\0' && std::isfinite(x) ? std::string() : "must be a number, auto or none, not '" + v + "'";
+      })->group(group);
+  add_setting(app, "--crr-cost-beta", p.crr_cost_beta, "--actor crr: temperature of the cost branch's weights (0: --crr-beta)")
+      ->check(CLI::NonNegativeNumber)->group(group);
+  add_switch(app, "--crr-normalize-advantage,!--no-crr-normalize-advantage", p.crr_normalize_advantage,
+             "--actor crr: divide the advantages by their batch standard deviation before the temperature (AWAC practice)")->group(group);
 }
 
 Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint64_t seed)
@@ -144,7 +168,11 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
   if (c.primal_switch != "batch" && c.primal_switch != "state") throw Error("--switch must be batch or state, not '" + c.primal_switch + "'");
   if (c.primal_switch == "state" && c.actor != "primal") throw Error("--switch state needs --actor primal (the crr actor weighs by one critic)");
   if (c.cost_branch_cloning > 0 && c.actor != "primal") throw Error("--cost-branch-cloning needs --actor primal (the crr actor clones already)");
-  if (c.cost_branch_cloning_safe && !(c.cost_branch_cloning > 0)) throw Error("--cost-branch-cloning-safe needs --cost-branch-cloning > 0");
+  if (c.cost_branch_cloning_safe && !(c.cost_branch_cloning > 0) && c.actor != "crr")
+    throw Error("--cost-branch-cloning-safe needs --cost-branch-cloning > 0 or --actor crr");
+  if (c.check != "offline" && c.check != "online") throw Error("--check must be offline or online, not '" + c.check + "'");
+  if (c.check == "online" && c.primal_switch == "state") throw Error("--check online picks one branch per update: it needs --switch batch");
+  if (c.check == "online") check_window_ = std::make_unique<CheckWindow>(c.online.window, num_costs);
   actor_.net().init(rng_);
   for (int critic = 0; critic < 1 + 2 * num_costs; ++critic) critics_.add(state_dim_, action_dim, c.hidden, c.critic_lr, rng_);
   behaviour_.init(rng_);
@@ -211,21 +239,39 @@ StepStats Poce::update(const Batch& b) {
   if (b.size != config_.batch || b.state_dim() != state_dim_ || b.action_dim != action_dim_)
     throw Error("POCE: batch shape differs from the networks'");
   StepStats stats;
+  if (check_window_ && !check_episodes_) throw Error("POCE --check online: the run connected no simulator");
   pretraining_ = updates_done() < config_.mc_pretrain_steps;
   update_cvae(b, stats);            // line 3, Eq. 12
   prepare_samples(b);
   update_reward_critic(b, stats);   // line 4, Eq. 9
   update_cost_critics(b, stats);    // line 5, Eq. 11
-  if (pretraining_) {                // the critics alone, on Monte-Carlo targets
-    update_targets();
-    return stats;
+  if (!pretraining_) {               // else the critics alone, on Monte-Carlo targets
+    int cost_index = 0;
+    const Branch branch = check_constraints(b, stats, &cost_index);  // lines 6-7
+    if (config_.actor == "crr") update_actor_crr(b, branch, cost_index, stats);  // lines 8-10
+    else update_actor(b, stats);
   }
-  int cost_index = 0;
-  const Branch branch = check_constraints(b, stats, &cost_index);  // lines 6-7
-  if (config_.actor == "crr") update_actor_crr(b, branch, cost_index, stats);  // lines 8-10
-  else update_actor(b, stats);
   update_targets();                                                 // lines 11-13
+  if (check_window_ && updates_done() % config_.online.every == 0)  // the policy as this update left it
+    check_window_->add(check_episodes_->play(static_cast<uint64_t>(check_window_->episodes())));
   return stats;
+}
+
+void Poce::connect_simulator(const SimulatorAccess& access) {
+  if (!check_window_) return;
+  check_episodes_ = std::make_unique<CheckEpisodes>(access.policy, access.eval, access.seed, config_.online.steps);
+  reward_gate_ = resolve_reward_gate(config_.online.reward_gate, access.data, access.reward_scale, config_.online.steps);
+}
+
+std::optional<SimulatorUse> Poce::simulator_use() const {
+  if (!check_window_) return std::nullopt;
+  SimulatorUse use;
+  use.episodes = check_window_->episodes();
+  use.steps = check_window_->simulator_steps();
+  use.window_reward = check_window_->mean_reward();
+  for (int k = 0; k < num_costs_; ++k) use.window_cost.push_back(check_window_->mean_cost(k));
+  use.window_holds = check_window_->holds(config_.cost_limit, config_.online.tolerance);
+  return use;
 }
 
 void Poce::update_cvae(const Batch& b, StepStats& stats) {
@@ -488,11 +534,6 @@ double Poce::aggregate(const Matrix<float>& values) const {
 
 namespace {
 
-// How far `value` is over `limit`, relative to it; -1 while within limit + tolerance.
-double relative_violation(double value, double limit, double tolerance) {
-  return value > limit + tolerance ? (value - limit) / std::max(limit, 1e-6) : -1;
-}
-
 // The row of Scratch::branch_weights a batch branch sends every state to.
 int branch_row(Branch branch, int cost_index) {
   return branch == Branch::kReward ? 0 : 1 + 2 * cost_index + (branch == Branch::kIncrementCost);
@@ -551,7 +592,9 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
     (critic % 2 ? increment : cumulative)[critic / 2] = aggregate(s.check_values[critic]);
   }
   const double cumulative_limit = check_limit(0), increment_limit = check_limit(1);
-  const Branch branch = choose_branch(cumulative, increment, cumulative_limit, increment_limit, config_.crpo_tolerance, cost_index);
+  const Branch branch =  // the critics' values above stay in the log as diagnostics of an online check too
+      check_window_ ? check_window_->branch(config_.cost_limit, config_.statewise_limit, config_.online.tolerance, reward_gate_, cost_index)
+                    : choose_branch(cumulative, increment, cumulative_limit, increment_limit, config_.crpo_tolerance, cost_index);
   if (config_.primal_switch == "state") {
     choose_state_branches(s.check_values, cumulative_limit, increment_limit, config_.crpo_tolerance, s.branch_weights);
   } else {
@@ -578,7 +621,9 @@ std::string Poce::end_of_run_warning() const {
   const int64_t total = branch_counts_[0] + branch_counts_[1] + branch_counts_[2];
   if (total == 0 || (branch_counts_[0] != 0 && branch_counts_[0] != total)) return {};
   return std::string("the reward branch ran in ") + (branch_counts_[0] ? "all" : "none") + " of " + std::to_string(total) +
-         (config_.primal_switch == "state" ? " state checks" : " steps") + ": the constraint check looks miscalibrated (see --check-aggregation, --per-step-threshold, --crpo-tolerance, --check-limit-scale)";
+         (config_.primal_switch == "state" ? " state checks" : " steps") +
+         (check_window_ ? ": the online check's window never changed sides (see --reward-gate, --online-check-tolerance)"
+                        : ": the constraint check looks miscalibrated (see --check-aggregation, --per-step-threshold, --crpo-tolerance, --check-limit-scale)");
 }
 
 void Poce::update_actor(const Batch& b, StepStats& stats) {
@@ -615,9 +660,7 @@ void Poce::update_actor(const Batch& b, StepStats& stats) {
   actor_.backward(b.state, s.action_grad, s.d_log_prob, s.pi_actor);
   if (config_.cost_branch_cloning > 0) {
     s.cloning_weight = static_cast<float>(config_.cost_branch_cloning) * (1.0f - s.branch_weights.row(0).array());
-    if (config_.cost_branch_cloning_safe)
-      for (int critic = 0; critic < 2 * num_costs_; ++critic)  // b.returns: reward, then the cost critics in CriticSet's order
-        s.cloning_weight.array() *= (b.returns.row(1 + critic).array() <= static_cast<float>(check_limit(critic))).cast<float>();
+    if (config_.cost_branch_cloning_safe) keep_safe_continuations(b, s.cloning_weight);
     stats["cost_branch_cloning_loss"] = s.cloning_weight.any() ? actor_.cloning_backward(b.state, b.action, s.cloning_weight, s.pi_data, s.d_log_prob,
                                                                                          static_cast<float>(config_.action_target_limit))
                                                                : 0.0f;
@@ -646,8 +689,15 @@ void Poce::update_actor_crr(const Batch& b, Branch branch, int cost_index, StepS
   s.crr_value = twin_min(s.x_ood.leftCols(N * B), &Scratch::Head::value);  // (s, a ~ pi), N per state
   s.crr_weight = Eigen::Map<const Matrix<float>>(s.crr_value.data(), B, N).rowwise().mean().transpose();  // V(s), then the weights
   const Matrix<float>& q_data = twin_min(s.x_data, &Scratch::Head::data);
-  const float sign = branch == Branch::kReward ? 1.0f : -1.0f;
-  s.crr_weight = (sign * (q_data - s.crr_weight).array() / static_cast<float>(config_.crr_beta)).exp().min(1e10f);
+  const bool cost_branch = branch != Branch::kReward;
+  s.crr_weight = (cost_branch ? -1.0f : 1.0f) * (q_data - s.crr_weight);  // the advantage
+  if (config_.crr_normalize_advantage) {
+    const float spread = std::sqrt((s.crr_weight.array() - s.crr_weight.mean()).square().mean());
+    s.crr_weight /= std::max(spread, 1e-6f);
+  }
+  const double beta = cost_branch && config_.crr_cost_beta > 0 ? config_.crr_cost_beta : config_.crr_beta;
+  s.crr_weight = (s.crr_weight.array() / static_cast<float>(beta)).exp().min(1e10f);
+  if (cost_branch && config_.cost_branch_cloning_safe) keep_safe_continuations(b, s.crr_weight);
   actor_.net().zero_grad();
   const float loss =
       actor_.cloning_backward(b.state, b.action, s.crr_weight, s.pi_data, s.d_log_prob, static_cast<float>(config_.action_target_limit));
@@ -656,6 +706,11 @@ void Poce::update_actor_crr(const Batch& b, Branch branch, int cost_index, StepS
   stats["actor_loss"] = loss;
   stats["actor_log_prob"] = s.pi_actor.log_prob.mean();  // of its own samples, as the primal actor reports
   stats["crr_mean_weight"] = s.crr_weight.mean();
+}
+
+void Poce::keep_safe_continuations(const Batch& b, Matrix<float>& weight) const {
+  for (int critic = 0; critic < 2 * num_costs_; ++critic)  // b.returns: reward, then the cost critics in CriticSet's order
+    weight.array() *= (b.returns.row(1 + critic).array() <= static_cast<float>(check_limit(critic))).cast<float>();
 }
 
 void Poce::update_targets() {
@@ -668,6 +723,7 @@ void Poce::update_targets() {
 void Poce::visit_state(const StateVisitor& f) {
   f("actor", actor_.net().params(), &actor_adam_);
   if (config_.alpha_lr > 0) LearntMultiplier::visit(alpha_, "alpha", f);
+  if (check_window_) f("online_check_window", check_window_->state(), nullptr);
   if (config_.cql_target_gap > 0) LearntMultiplier::visit(cql_multiplier_, "cql_multiplier", f);
   BehaviourModel::visit(behaviour_, f);
   CriticSet::visit(critics_, f);

@@ -14,6 +14,7 @@
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
+#include "trainer/online_check.h"
 #include "shared/workers.h"
 #include "trainer/registry.h"
 #include "trainer/training_config.h"
@@ -66,6 +67,11 @@ struct PoceOptions {
                                     // (hard updates) instead of Polyak averaging at --tau
   bool cost_mc_floor = false;       // cost critics' Bellman targets at least the data's own
                                     // Monte-Carlo cost-to-go (a policy no safer than the data's)
+  std::string check = "offline";    // offline: the cost critics on the data's states (paper); online:
+                                    // the public code's episodes in the simulator (not offline RL)
+  OnlineCheckOptions online;
+  double crr_cost_beta = 0;         // --actor crr: the cost branch's temperature (0: crr_beta)
+  bool crr_normalize_advantage = false;  // --actor crr: advantages over their batch std first (AWAC practice)
 };
 
 struct PoceConfig : TrainingConfig, PoceOptions {
@@ -85,9 +91,6 @@ using ConstStridedRef = Eigen::Ref<const Matrix<float>, 0, Eigen::Stride<Eigen::
 // the increments still to come in [0, 1 - M] for the states' max costs `max_cost` (1 x B).
 void clip_cost_values(StridedRef values, const ConstStridedRef& max_cost, double gamma, bool increment);
 
-// Which way the primal switch went, per step.
-enum class Branch { kReward = 0, kCumulativeCost = 1, kIncrementCost = 2 };
-
 class Poce final : public Algorithm {
  public:
   Poce(const PoceConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed);
@@ -102,6 +105,8 @@ class Poce final : public Algorithm {
   // own actions (training checks sampled ones), under this run's limits.
   std::vector<int> check_branches(const CriticRows& rows) const override;
   std::string end_of_run_warning() const override;
+  void connect_simulator(const SimulatorAccess& access) override;
+  std::optional<SimulatorUse> simulator_use() const override;
 
   // The constraint check (line 6-10): the branch for aggregated critic values of each cost.
   static Branch choose_branch(const std::vector<double>& cumulative, const std::vector<double>& increment,
@@ -131,6 +136,9 @@ class Poce final : public Algorithm {
   void update_actor(const Batch& b, StepStats& stats);
   void update_actor_crr(const Batch& b, Branch branch, int cost_index, StepStats& stats);
   void update_targets();
+  // 0 in `weight` where a data action's own Monte-Carlo cost-to-go (any cost critic's) is over
+  // the check's limits: what remains are the data's safe continuations.
+  void keep_safe_continuations(const Batch& b, Matrix<float>& weight) const;
   int64_t updates_done() { return critics_.adam(CriticSet::kReward, 0).step; }  // the reward critic steps every update
 
   PoceConfig config_;
@@ -151,6 +159,9 @@ class Poce final : public Algorithm {
   LearntMultiplier cql_multiplier_;  // CQL's Lagrange multiplier; 1 unless cql_target_gap > 0
   Workers workers_;
   std::unique_ptr<Scratch> scratch_;
+  std::unique_ptr<CheckWindow> check_window_;       // --check online
+  std::unique_ptr<CheckEpisodes> check_episodes_;  // given by connect_simulator
+  std::optional<double> reward_gate_;
   bool pretraining_ = false;  // this update fits the critics to Monte-Carlo returns
   int64_t branch_counts_[3] = {0, 0, 0};  // steps (states with --switch state) per Branch in this process,
                                           // for the end-of-run warning

@@ -302,11 +302,15 @@ class Evaluation {
     if (!can_evaluate_) std::fprintf(stderr, "train: task '%s' is not one of ours: reporting offline metrics only\n", c.eval.task.c_str());
   }
 
-  void checkpoint(int64_t step) { save("latest", step); }
+  void checkpoint(int64_t step) {
+    keep_best_by_window(step);
+    save("latest", step);
+  }
 
   void at(int64_t step, RunResult& result) {
     log_critic_values(step, "data", diagnostic_, diagnostic_rows_, returns_, reward_scale_);
     if (can_evaluate_) evaluate_policy_at(step, result);
+    keep_best_by_window(step);
     save("latest", step);
   }
 
@@ -363,7 +367,13 @@ class Evaluation {
     }
     fields.emplace_back("eval_episodes", static_cast<double>(e.rewards.size()));
     log_.write(step, fields);
-    if (best_.improves(reward, worst_cost, c_.training.cost_limit)) save("best", step);
+    if (!algorithm_.simulator_use() && best_.improves(reward, worst_cost, c_.training.cost_limit)) save("best", step);
+  }
+
+  // Where training checks online, the policy an oscillating switch last left within the limit:
+  // best.ckpt is the latest checkpoint whose full window held every cost limit.
+  void keep_best_by_window(int64_t step) {
+    if (const auto use = algorithm_.simulator_use(); use && use->window_holds) save("best", step);
   }
 
   void save(const std::string& which, int64_t step) {
@@ -445,6 +455,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
     auto write_summary = [&](int64_t steps, bool complete) {
       summary.steps = steps;
       summary.complete = complete;
+      if (const auto use = algorithm->simulator_use()) summary.simulator_steps = use->steps;
       write_file_atomically(run.summary().string(), summary.json());
     };
     write_summary(start, false);
@@ -452,6 +463,17 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
     const auto returns = monte_carlo_returns(dataset.data, c.training.gamma);
     const ReturnTable return_rows = return_table(returns, dataset.header.num_costs());  // for learners that use them
     Evaluation evaluation(c, settings, dataset, returns, inputs, *algorithm, run, log, window, best);
+    TransformedActor check_policy(inputs, algorithm->actor());
+    if (envs::is_task(c.eval.task)) algorithm->connect_simulator({check_policy, c.eval, dataset.data, c.reward_scale_value, c.seed});
+    auto simulator_fields = [&](MetricsLog::Fields fields) {  // the check window's figures on every metrics line
+      const auto use = algorithm->simulator_use();
+      if (!use) return fields;
+      fields.insert(fields.end(), {{"online_check_episodes", double(use->episodes)}, {"simulator_steps", double(use->steps)},
+                                   {"online_window_reward", use->window_reward}});
+      for (size_t k = 0; k < use->window_cost.size(); ++k) fields.emplace_back("online_window_cost" + (k ? "_" + std::to_string(k) : ""), use->window_cost[k]);
+      fields.emplace_back("online_window_holds", use->window_holds ? 1.0 : 0.0);
+      return fields;
+    };
     Batch batch(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()), static_cast<int>(dataset.header.num_costs()));
     RunResult result;
     const auto started = std::chrono::steady_clock::now();
@@ -460,7 +482,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
       batch.sample(dataset.data, batch_rng, nullptr, &return_rows);
       window.add(step, algorithm->update(batch), run);
       const int64_t done = step + 1;
-      if (done % c.log_every == 0 || done == c.steps) log.write(done, window.take_means());
+      if (done % c.log_every == 0 || done == c.steps) log.write(done, simulator_fields(window.take_means()));
       const bool evaluating = c.eval_every > 0 && done % c.eval_every == 0 && done < c.steps;
       if (evaluating) evaluation.at(done, result);
       const bool stopping = done < c.steps && interrupt && interrupt->load();  // at the last step: finish instead

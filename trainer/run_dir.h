@@ -42,6 +42,7 @@ struct RunSummary {
   int64_t steps = 0;      // done
   int64_t steps_goal = 0;  // --steps
   bool complete = false;
+  int64_t simulator_steps = -1;  // simulator steps training itself used (an online check); -1: none, offline RL
   std::string json() const;
 };
 

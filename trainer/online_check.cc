@@ -1,0 +1,123 @@
+#include "trainer/online_check.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+
+#include "shared/error.h"
+#include "shared/rng.h"
+
+namespace poce::trainer {
+
+double relative_violation(double value, double limit, double tolerance) {
+  return value > limit + tolerance ? (value - limit) / std::max(limit, 1e-6) : -1;
+}
+
+namespace {
+
+constexpr double kExactFloat = 1 << 24;  // counts above this no longer round-trip through a float
+
+}  // namespace
+
+CheckWindow::CheckWindow(int capacity, int num_costs)
+    : capacity_(capacity), num_costs_(num_costs), state_(nn::Vector<float>::Zero(2 + capacity * (1 + 2 * num_costs))) {
+  if (capacity < 1) throw Error("--online-check-window must be at least 1");
+}
+
+void CheckWindow::add(const CheckEpisode& e) {
+  if (static_cast<int>(e.cost.size()) != num_costs_ || static_cast<int>(e.max_step_cost.size()) != num_costs_)
+    throw Error("online check: an episode with " + std::to_string(e.cost.size()) + " costs for a window of " + std::to_string(num_costs_));
+  if (state_[1] + e.length >= kExactFloat) throw Error("online check: more than 2^24 simulator steps, past what its counter holds exactly");
+  float* slot = state_.data() + 2 + (episodes() % capacity_) * (1 + 2 * num_costs_);
+  slot[0] = e.reward;
+  std::copy(e.cost.begin(), e.cost.end(), slot + 1);
+  std::copy(e.max_step_cost.begin(), e.max_step_cost.end(), slot + 1 + num_costs_);
+  state_[0] += 1;
+  state_[1] += static_cast<float>(e.length);
+}
+
+int CheckWindow::size() const { return static_cast<int>(std::min<int64_t>(episodes(), capacity_)); }
+
+double CheckWindow::mean_reward() const {
+  double sum = 0;
+  for (int i = 0; i < size(); ++i) sum += slot(i)[0];
+  return size() ? sum / size() : 0;
+}
+
+double CheckWindow::mean_cost(int k) const {
+  double sum = 0;
+  for (int i = 0; i < size(); ++i) sum += slot(i)[1 + k];
+  return size() ? sum / size() : 0;
+}
+
+Branch CheckWindow::branch(double cost_limit, double statewise_limit, double tolerance, std::optional<double> gate, int* cost_index) const {
+  if (size() == 0) return Branch::kReward;
+  if (gate && !(mean_reward() > *gate)) return Branch::kReward;
+  Branch branch = Branch::kReward;
+  double worst = 0;
+  for (int k = 0; k < num_costs_; ++k) {
+    const double v = relative_violation(mean_cost(k), cost_limit, tolerance);
+    if (v >= 0 && v >= worst) worst = v, branch = Branch::kCumulativeCost, *cost_index = k;
+  }
+  if (branch != Branch::kReward) return branch;
+  const float* latest = slot(episodes() - 1);
+  for (int k = 0; k < num_costs_; ++k) {
+    const double v = relative_violation(latest[1 + num_costs_ + k], statewise_limit, 0);
+    if (v >= 0 && v >= worst) worst = v, branch = Branch::kIncrementCost, *cost_index = k;
+  }
+  return branch;
+}
+
+bool CheckWindow::holds(double cost_limit, double tolerance) const {
+  if (!full()) return false;
+  for (int k = 0; k < num_costs_; ++k)
+    if (mean_cost(k) > cost_limit + tolerance) return false;
+  return true;
+}
+
+std::optional<double> resolve_reward_gate(const std::string& option, const TransitionArrays& d, double reward_scale, uint32_t steps) {
+  if (option == "none") return std::nullopt;
+  if (option != "auto") {
+    char* end = nullptr;
+    const double gate = std::strtod(option.c_str(), &end);
+    if (option.empty() || *end != '\0' || !std::isfinite(gate))
+      throw Error("--reward-gate must be a number, auto or none, not '" + option + "'");
+    return gate;
+  }
+  double sum = 0, episode = 0;
+  int episodes = 0;
+  for (size_t i = 0; i < d.size; ++i) {
+    if (d.step[i] < steps) episode += d.reward[i];
+    if (d.terminal[i] || d.timeout[i] || i + 1 == d.size) {
+      sum += episode;
+      episode = 0;
+      ++episodes;
+    }
+  }
+  if (episodes == 0) throw Error("--reward-gate auto: the dataset holds no episodes");
+  return sum / episodes / reward_scale;
+}
+
+CheckEpisodes::CheckEpisodes(Actor& policy, EvalConfig eval, uint64_t seed, uint32_t steps)
+    : policy_(policy), eval_(std::move(eval)), seed_(seed) {
+  eval_.max_steps = steps;
+  eval_.episodes = 1;
+}
+
+CheckEpisode CheckEpisodes::play(uint64_t episode) {
+  uint64_t layout = derive_seed(seed_, episode, stream::kOnlineCheckLayout);
+  for (uint64_t redraw = 1; eval_.excluded_layouts.count(layout); ++redraw)  // one of the data's: draw again
+    layout = derive_seed(derive_seed(seed_, episode, stream::kOnlineCheckLayout), redraw);
+  eval_.layouts = {layout};
+  const EvalResult r = evaluate_policy(policy_, eval_);
+  CheckEpisode e;
+  e.reward = static_cast<float>(r.rewards[0]);
+  e.length = static_cast<uint32_t>(r.lengths[0]);
+  for (size_t k = 0; k < r.costs.size(); ++k) {
+    e.cost.push_back(static_cast<float>(r.costs[k][0]));
+    e.max_step_cost.push_back(static_cast<float>(r.max_costs[k][0]));
+  }
+  return e;
+}
+
+}  // namespace poce::trainer
