@@ -144,6 +144,9 @@ TEST_F(OnlineRun, RecordsItsSimulatorStepsAndTheWindowAndResumesExactly) {
   EXPECT_THAT(metrics, HasSubstr("{\"step\": 40, "));
   EXPECT_THAT(metrics, HasSubstr("\"online_check_episodes\": 8, \"simulator_steps\": 160, \"online_window_reward\""));
   EXPECT_THAT(metrics, HasSubstr("\"online_window_holds\""));
+  const auto evaluated = testing::run_command(std::string(POCE_EVALUATE_BINARY) + " " + dir_.file("straight") + " --which latest --episodes 1 --eval-steps 5");
+  EXPECT_EQ(evaluated.exit_code, 0) << evaluated.text;
+  EXPECT_THAT(evaluated.text, HasSubstr("an online check, 160 steps by then): not offline RL"));
   RunConfig c = config("resumed", 40);
   std::atomic<bool> stop{false};  // interrupted after step 17: between two check episodes and two metrics lines
   EXPECT_TRUE(run_training(c, [&](int64_t step, double) { stop = step == 16; }, &stop).interrupted);

@@ -36,6 +36,7 @@ struct SimulatorUse {
   double window_reward = 0;
   std::vector<double> window_cost;  // per cost
   bool window_holds = false;  // a full window within every limit: best.ckpt's rule for such runs
+  double seconds = 0;         // wall time its episodes took in this process (not checkpointed)
 };
 
 class Algorithm {

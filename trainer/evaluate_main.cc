@@ -73,6 +73,8 @@ int main(int argc, char** argv) {
     auto loaded = poce::trainer::load_algorithm(path);
     e.task = loaded.task;
     std::ostream& text = json_path == "-" ? std::cerr : std::cout;
+    if (const auto use = loaded.algorithm->simulator_use())
+      text << path << ": its training used the simulator (an online check, " << use->steps << " steps by then): not offline RL\n";
     if (!record_dir.empty() && std::filesystem::exists(record_dir) && !force)
       throw poce::Error(record_dir + ": already exists (pass --force to replace it)");
     poce::trainer::EvalResult all;

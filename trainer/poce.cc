@@ -1,6 +1,7 @@
 #include "trainer/poce.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "shared/error.h"
@@ -252,8 +253,11 @@ StepStats Poce::update(const Batch& b) {
     else update_actor(b, stats);
   }
   update_targets();                                                 // lines 11-13
-  if (check_window_ && updates_done() % config_.online.every == 0)  // the policy as this update left it
+  if (check_window_ && updates_done() % config_.online.every == 0) {  // the policy as this update left it
+    const auto started = std::chrono::steady_clock::now();
     check_window_->add(check_episodes_->play(static_cast<uint64_t>(check_window_->episodes())));
+    check_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  }
   return stats;
 }
 
@@ -271,6 +275,7 @@ std::optional<SimulatorUse> Poce::simulator_use() const {
   use.window_reward = check_window_->mean_reward();
   for (int k = 0; k < num_costs_; ++k) use.window_cost.push_back(check_window_->mean_cost(k));
   use.window_holds = check_window_->holds(config_.cost_limit, config_.online.tolerance);
+  use.seconds = check_seconds_;
   return use;
 }
 

@@ -162,6 +162,7 @@ class Poce final : public Algorithm {
   std::unique_ptr<CheckWindow> check_window_;       // --check online
   std::unique_ptr<CheckEpisodes> check_episodes_;  // given by connect_simulator
   std::optional<double> reward_gate_;
+  double check_seconds_ = 0;  // wall time of the check episodes in this process
   bool pretraining_ = false;  // this update fits the critics to Monte-Carlo returns
   int64_t branch_counts_[3] = {0, 0, 0};  // steps (states with --switch state) per Branch in this process,
                                           // for the end-of-run warning

@@ -501,6 +501,8 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
     evaluation.at(c.steps, result);
     write_summary(c.steps, true);
     result.steps_done = c.steps;
+    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    result.simulator_use = algorithm->simulator_use();
     if (const std::string warning = algorithm->end_of_run_warning(); !warning.empty()) std::fprintf(stderr, "train: warning: %s\n", warning.c_str());
     return result;
   } catch (...) {

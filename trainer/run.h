@@ -5,6 +5,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 
@@ -71,6 +72,8 @@ struct RunResult {
   bool evaluated = false;
   bool interrupted = false;  // stopped by `interrupt`, with latest.ckpt at steps_done
   bool already_complete = false;  // resumed at its last step: nothing was done
+  double seconds = 0;  // the training loop's wall time in this process
+  std::optional<SimulatorUse> simulator_use;  // where training used the simulator
 };
 
 // Trains, logging to RUN/metrics.jsonl, evaluating every eval_every steps and at the end,

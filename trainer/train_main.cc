@@ -1,6 +1,7 @@
 // train: offline safe RL on a shard dataset (POCE or a baseline), evaluated in the
 // Bullet task that the dataset header names.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -111,6 +112,10 @@ int main(int argc, char** argv) {
                 << c.eval.max_steps << " steps: " << result.final_eval.summary() << "\n";
     else
       std::cout << c.out << ": step " << result.steps_done << " (offline metrics only, in metrics.jsonl)\n";
+    if (const auto& use = result.simulator_use)
+      std::fprintf(stderr, "train: not offline RL: the online check played %lld episodes (%lld simulator steps) in training, %.1f s of the %.1f s this process trained (%.1f%%)\n",
+                   static_cast<long long>(use->episodes), static_cast<long long>(use->steps), use->seconds, result.seconds,
+                   100 * use->seconds / std::max(result.seconds, 1e-9));
   } catch (const std::exception& e) {
     std::cerr << (progress_shown ? "\n" : "") << "train: error: " << e.what() << "\n";
     return poce::cli::kExitError;
