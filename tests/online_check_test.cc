@@ -8,10 +8,10 @@
 #include <filesystem>
 #include <fstream>
 
-#include "collector/collect.h"
 #include "shared/dataset.h"
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
+#include "tests/trainer_fixtures.h"
 #include "trainer/online_check.h"
 #include "trainer/poce.h"
 #include "trainer/run.h"
@@ -90,31 +90,11 @@ TEST(CheckWindow, TheRewardGateIsANumberTheDatasMeanReturnOrNone) {
   EXPECT_THAT(testing::error_of([&] { resolve_reward_gate("high", d, 1.0, 500); }), HasSubstr("--reward-gate"));
 }
 
-PoceConfig small_config() {
-  PoceConfig c;
-  c.hidden = {32, 32};
-  c.cvae_hidden = {32, 32};
-  c.batch = 32;
-  c.samples = 4;
-  c.threads = 2;
-  return c;
-}
-
 // A short online-checked POCE run on a two-episode PointGoal dataset: an episode of 20 steps
 // every 5 updates, a window of 3.
 class OnlineRun : public ::testing::Test {
  protected:
-  void SetUp() override {
-    collector::CollectConfig c;
-    c.task = "PointGoal";
-    c.phi = 0.8;
-    c.episodes = 2;
-    c.seed = 3;
-    c.shards = 1;
-    c.out = dir_.file("data");
-    collector::CollectProgress progress;
-    collector::run_collection(c, progress);
-  }
+  void SetUp() override { collect_point_goal(dir_, 0.8, 2, 1, 3); }
   RunConfig config(const std::string& out, int64_t steps) {
     RunConfig c;
     c.data = dir_.file("data");
@@ -197,14 +177,19 @@ TEST_F(OnlineRun, ClearErrorsWithoutASimulatorOrWithThePerStateSwitch) {
   EXPECT_THAT(out.text, HasSubstr("--reward-gate"));
 }
 
-// An offline run is the same bit for bit whatever the online check's settings say.
-TEST(OfflineCheck, RunsAreUntouchedByTheOnlineSettings) {
-  testing::TempDir dir;
+// A two-cost synthetic dataset (obs 8, action 2) in DIR/data.
+void write_two_cost_data(const testing::TempDir& dir) {
   SyntheticDataSpec spec;
   spec.episodes = 10;
   spec.episode_length = 40;
   spec.num_costs = 2;
   write_synthetic_dataset(spec, dir.file("data"));
+}
+
+// An offline run is the same bit for bit whatever the online check's settings say.
+TEST(OfflineCheck, RunsAreUntouchedByTheOnlineSettings) {
+  testing::TempDir dir;
+  write_two_cost_data(dir);
   auto run = [&](const std::string& out, bool online_settings) {
     RunConfig c;
     c.data = dir.file("data");
@@ -234,11 +219,7 @@ TEST(OfflineCheck, RunsAreUntouchedByTheOnlineSettings) {
 // temperature, advantages normalised by their batch spread, and the data's safe continuations.
 TEST(CrrCostBranch, TemperatureNormalisationAndSafeContinuations) {
   testing::TempDir dir;
-  SyntheticDataSpec spec;
-  spec.episodes = 10;
-  spec.episode_length = 40;
-  spec.num_costs = 2;
-  write_synthetic_dataset(spec, dir.file("data"));
+  write_two_cost_data(dir);
   const Dataset data = load_dataset(dir.file("data"));
   auto mean_weight = [&](PoceConfig c, float critic_scale, float over_limit_return = 0.5f) {
     c.actor = "crr";

@@ -11,6 +11,7 @@
 #include "shared/dataset.h"
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
+#include "tests/trainer_fixtures.h"
 #include "trainer/bc.h"
 #include "trainer/bcq.h"
 #include "trainer/ccrr.h"
@@ -26,30 +27,6 @@ namespace poce::trainer {
 namespace {
 
 using ::testing::HasSubstr;
-
-PoceConfig small_config() {
-  PoceConfig c;
-  c.hidden = {32, 32};
-  c.cvae_hidden = {32, 32};
-  c.batch = 32;
-  c.samples = 4;
-  c.threads = 2;
-  return c;
-}
-
-// A PointGoal dataset collected into DIR/data; its path.
-std::string collect_point_goal(const testing::TempDir& dir, double phi, uint32_t episodes, uint32_t shards, uint64_t seed) {
-  collector::CollectConfig c;
-  c.task = "PointGoal";
-  c.phi = phi;
-  c.episodes = episodes;
-  c.shards = shards;
-  c.seed = seed;
-  c.out = dir.file("data");
-  collector::CollectProgress progress;
-  collector::run_collection(c, progress);
-  return c.out;
-}
 
 // A two-cost synthetic dataset (obs 8, action 2).
 class TinyData : public ::testing::Test {

@@ -302,8 +302,10 @@ class Evaluation {
     if (!can_evaluate_) std::fprintf(stderr, "train: task '%s' is not one of ours: reporting offline metrics only\n", c.eval.task.c_str());
   }
 
-  void checkpoint(int64_t step) {
-    keep_best_by_window(step);
+  // `scheduled`: a --checkpoint-every step, where best.ckpt may follow too (an interruption's
+  // step is not one, so that a resumed run keeps the same best.ckpt as one never stopped).
+  void checkpoint(int64_t step, bool scheduled) {
+    if (scheduled) keep_best_by_window(step);
     save("latest", step);
   }
 
@@ -486,7 +488,8 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
       const bool evaluating = c.eval_every > 0 && done % c.eval_every == 0 && done < c.steps;
       if (evaluating) evaluation.at(done, result);
       const bool stopping = done < c.steps && interrupt && interrupt->load();  // at the last step: finish instead
-      if (!evaluating && done < c.steps && (stopping || (c.checkpoint_every > 0 && done % c.checkpoint_every == 0))) evaluation.checkpoint(done);
+      const bool scheduled = c.checkpoint_every > 0 && done % c.checkpoint_every == 0;
+      if (!evaluating && done < c.steps && (stopping || scheduled)) evaluation.checkpoint(done, scheduled);
       if (stopping) {
         write_summary(done, false);
         result.steps_done = done;
