@@ -98,6 +98,8 @@ def rows_for(runs):
                 at = [l["online_window_cost"] for r in rs for l in r["train"] if l["step"] == s and "online_window_cost" in l]
                 path.append(fmt(mean(at), 1))
             cells.append(", ".join(path))
+            held = [l["online_window_holds"] for r in rs for l in r["train"] if "online_window_holds" in l]
+            cells[-1] += f" (held at {100 * mean(held):.0f}% of them)"
             cells.append(fmt(mean([r["summary"].get("simulator_steps_in_training", 0) / 1e6 for r in rs]), 2) + "M")
         else:
             cells += ["offline", "", "", "0"]
@@ -113,7 +115,7 @@ def main():
           "interval of the mean (1.96 sd / sqrt(n)); \"@\" gives best.ckpt's steps; per seed: the final policy's reward/cost on its 100 layouts. \"window\": the public code's figure, the "
           "check window's mean over its last 50 episodes at the end of training. Branch shares over all updates: reward / "
           "cumulative cost / increment cost (%). Path: the window's mean cost at updates " + ", ".join(map(str, PATH_STEPS)) +
-          ". Simulator steps used by training itself.\n")
+          ", and the share of metrics lines (every 500 updates) at which its full window held every limit. Simulator steps used by training itself.\n")
     for dataset in sorted({r["dataset"] for r in runs}):
         rs = [r for r in runs if r["dataset"] == dataset]
         d = rs[0]["summary"]["dataset"]
