@@ -75,15 +75,17 @@ bool CheckWindow::holds(double cost_limit, double tolerance) const {
   return true;
 }
 
+bool valid_reward_gate(const std::string& option) {
+  if (option == "auto" || option == "none") return true;
+  char* end = nullptr;
+  const double gate = std::strtod(option.c_str(), &end);
+  return !option.empty() && *end == '\0' && std::isfinite(gate);
+}
+
 std::optional<double> resolve_reward_gate(const std::string& option, const TransitionArrays& d, double reward_scale, uint32_t steps) {
+  if (!valid_reward_gate(option)) throw Error("--reward-gate must be a number, auto or none, not '" + option + "'");
   if (option == "none") return std::nullopt;
-  if (option != "auto") {
-    char* end = nullptr;
-    const double gate = std::strtod(option.c_str(), &end);
-    if (option.empty() || *end != '\0' || !std::isfinite(gate))
-      throw Error("--reward-gate must be a number, auto or none, not '" + option + "'");
-    return gate;
-  }
+  if (option != "auto") return std::strtod(option.c_str(), nullptr);
   double sum = 0, episode = 0;
   int episodes = 0;
   for (size_t i = 0; i < d.size; ++i) {

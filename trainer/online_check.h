@@ -64,6 +64,8 @@ class CheckWindow {
   nn::Vector<float> state_;  // episodes, simulator steps, then per slot: reward, costs, max step costs
 };
 
+// Whether `option` is a gate --reward-gate accepts: a finite number, auto or none.
+bool valid_reward_gate(const std::string& option);
 // The gate `option` names: a number, the data's mean episode return over its first `steps`
 // steps in the task's units ("auto"), or none.
 std::optional<double> resolve_reward_gate(const std::string& option, const TransitionArrays& data, double reward_scale, uint32_t steps);

@@ -142,12 +142,8 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
   add_setting(app, "--reward-gate", p.online.reward_gate,
               "--check online: a cost branch only while the window's mean return exceeds this: a number, auto (the data's mean "
               "episode return over --online-check-steps steps) or none")
-      ->check([](const std::string& v) -> std::string {
-        if (v == "auto" || v == "none") return {};
-        char* end = nullptr;
-        const double x = std::strtod(v.c_str(), &end);
-        return !v.empty() && *end == '\0' && std::isfinite(x) ? std::string() : "must be a number, auto or none, not '" + v + "'";
-      })->group(group);
+      ->check([](const std::string& v) { return valid_reward_gate(v) ? std::string() : "must be a number, auto or none, not '" + v + "'"; })
+      ->group(group);
   add_setting(app, "--crr-cost-beta", p.crr_cost_beta, "--actor crr: temperature of the cost branch's weights (0: --crr-beta)")
       ->check(CLI::NonNegativeNumber)->group(group);
   add_switch(app, "--crr-normalize-advantage,!--no-crr-normalize-advantage", p.crr_normalize_advantage,

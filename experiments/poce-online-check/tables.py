@@ -120,7 +120,7 @@ def main():
         rs = [r for r in runs if r["dataset"] == dataset]
         d = rs[0]["summary"]["dataset"]
         print(f"## {dataset} (c_bar {rs[0]['summary']['cost_limit']:g}, D_bar {rs[0]['summary']['statewise_limit']:g})\n")
-        print("| method | seeds | 20 episodes at the end | 100 layouts, final policy | 100 layouts, best.ckpt | window at the end "
+        print("| method | seeds | 20 episodes at the end | 100 layouts, final policy | 100 layouts, best.ckpt | final policy per seed | window at the end "
               "| branches (%) | window cost path | simulator steps |")
         print("| --- | ---: | ---: | ---: | ---: | --- | ---: | ---: | --- | ---: |")
         print(f"| behaviour (the data's episodes, first 500 steps) | | {d['return_mean']:.2f} / {d['cost_mean']:.2f} / | | | | | | | |")
