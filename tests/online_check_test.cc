@@ -80,6 +80,8 @@ TEST(CheckWindow, TheRewardGateIsANumberTheDatasMeanReturnOrNone) {
   d.size = 6;
   d.reward = {1, 1, 1, 2, 2, 2};  // episodes of 3 steps: returns 3 and 6, or 2 and 4 over their first 2 steps
   d.step = {0, 1, 2, 0, 1, 2};
+  d.num_costs = 1;
+  d.cost = {0, 0, 0, 0, 0, 0};
   d.terminal = {0, 0, 0, 0, 0, 0};
   d.timeout = {0, 0, 1, 0, 0, 1};
   EXPECT_DOUBLE_EQ(*resolve_reward_gate("auto", d, 1.0, 500), 4.5);

@@ -40,6 +40,23 @@ std::string EvalResult::summary() const {
   return out;
 }
 
+EpisodeSums episode_sums(const TransitionArrays& d, uint32_t steps) {
+  EpisodeSums sums;
+  double reward = 0, cost = 0;
+  for (size_t i = 0; i < d.size; ++i) {
+    if (d.step[i] < steps) {
+      reward += d.reward[i];
+      cost += d.cost[i * d.num_costs];
+    }
+    if (d.terminal[i] || d.timeout[i]) {
+      sums.rewards.push_back(reward);
+      sums.costs.push_back(cost);
+      reward = cost = 0;
+    }
+  }
+  return sums;
+}
+
 std::vector<uint64_t> evaluation_layouts(const EvalConfig& c) {
   if (!c.layouts.empty()) return c.layouts;
   std::vector<uint64_t> layouts;

@@ -103,6 +103,13 @@ struct EvalResult {
   std::string summary() const;  // "reward 12.3 +- 1.0, cost ..." (every cost)
 };
 
+// A dataset's episodes, each summed over its first `steps` steps: its reward and its first
+// cost (an episode ends at a terminal or timeout transition).
+struct EpisodeSums {
+  std::vector<double> rewards, costs;
+};
+EpisodeSums episode_sums(const TransitionArrays& data, uint32_t steps);
+
 // `record`, when given, receives every step (the episode's last one marked timeout unless
 // terminal), for comparing the critics with the policy's own returns.
 EvalResult evaluate_policy(Actor& actor, const EvalConfig& config, TransitionArrays* record = nullptr);

@@ -86,18 +86,9 @@ std::optional<double> resolve_reward_gate(const std::string& option, const Trans
   if (!valid_reward_gate(option)) throw Error("--reward-gate must be a number, auto or none, not '" + option + "'");
   if (option == "none") return std::nullopt;
   if (option != "auto") return std::strtod(option.c_str(), nullptr);
-  double sum = 0, episode = 0;
-  int episodes = 0;
-  for (size_t i = 0; i < d.size; ++i) {
-    if (d.step[i] < steps) episode += d.reward[i];
-    if (d.terminal[i] || d.timeout[i] || i + 1 == d.size) {
-      sum += episode;
-      episode = 0;
-      ++episodes;
-    }
-  }
-  if (episodes == 0) throw Error("--reward-gate auto: the dataset holds no episodes");
-  return sum / episodes / reward_scale;
+  const EpisodeSums sums = episode_sums(d, steps);
+  if (sums.rewards.empty()) throw Error("--reward-gate auto: the dataset holds no episodes");
+  return EvalResult::mean(sums.rewards) / reward_scale;
 }
 
 CheckEpisodes::CheckEpisodes(Actor& policy, EvalConfig eval, uint64_t seed, uint32_t steps)
@@ -107,9 +98,9 @@ CheckEpisodes::CheckEpisodes(Actor& policy, EvalConfig eval, uint64_t seed, uint
 }
 
 CheckEpisode CheckEpisodes::play(uint64_t episode) {
-  uint64_t layout = derive_seed(seed_, episode, stream::kOnlineCheckLayout);
-  for (uint64_t redraw = 1; eval_.excluded_layouts.count(layout); ++redraw)  // one of the data's: draw again
-    layout = derive_seed(derive_seed(seed_, episode, stream::kOnlineCheckLayout), redraw);
+  const uint64_t first = derive_seed(seed_, episode, stream::kOnlineCheckLayout);
+  uint64_t layout = first;
+  for (uint64_t redraw = 1; eval_.excluded_layouts.count(layout); ++redraw) layout = derive_seed(first, redraw);  // one of the data's: draw again
   eval_.layouts = {layout};
   const EvalResult r = evaluate_policy(policy_, eval_);
   CheckEpisode e;

@@ -131,23 +131,11 @@ void summarise_dataset(const Dataset& dataset, const EvalConfig& eval, RunSummar
   summary.episodes = dataset.manifest.episodes();
   summary.transitions = d.size;
   summary.eval_steps = eval.max_steps;
-  std::vector<double> returns, costs;
-  double reward = 0, cost = 0;
-  for (size_t i = 0; i < d.size; ++i) {
-    if (d.step[i] < eval.max_steps) {
-      reward += d.reward[i];
-      cost += d.cost[i * d.num_costs];
-    }
-    if (d.terminal[i] || d.timeout[i]) {
-      returns.push_back(reward);
-      costs.push_back(cost);
-      reward = cost = 0;
-    }
-  }
-  summary.return_min = *std::min_element(returns.begin(), returns.end());
-  summary.return_max = *std::max_element(returns.begin(), returns.end());
-  summary.return_mean = EvalResult::mean(returns);
-  summary.cost_mean = EvalResult::mean(costs);
+  const EpisodeSums sums = episode_sums(d, eval.max_steps);
+  summary.return_min = *std::min_element(sums.rewards.begin(), sums.rewards.end());
+  summary.return_max = *std::max_element(sums.rewards.begin(), sums.rewards.end());
+  summary.return_mean = EvalResult::mean(sums.rewards);
+  summary.cost_mean = EvalResult::mean(sums.costs);
 }
 
 // Rewards times --reward-scale, "auto" resolved to 1 / their per-step std (c.reward_scale_value),
