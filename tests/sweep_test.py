@@ -4,10 +4,12 @@ resuming unfinished ones, the array-job index."""
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
 import textwrap
+import time
 import unittest
 
 TOOLS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tools")
@@ -27,6 +29,12 @@ FAKE_TRAIN = textwrap.dedent("""\
     open(os.path.join(out, "checkpoints", "latest.ckpt"), "w").close()
     if args.get("seed") in os.environ.get("FAIL_SEEDS", "").split(","):
         sys.exit(1)
+    if os.environ.get("SLEEP"):
+        import time
+        try:
+            time.sleep(float(os.environ["SLEEP"]))
+        except KeyboardInterrupt:
+            sys.exit(130)
     with open(os.path.join(out, "run.json"), "w") as f:
         json.dump({"complete": True, "steps": int(args.get("steps", 1000))}, f)
     """)
@@ -98,6 +106,23 @@ class SweepTest(unittest.TestCase):
         grid[grid.index("50")] = "80"  # more steps asked: every run continues
         self.assertEqual(self.sweep(*grid).returncode, 0)
         self.assertEqual(len(self.calls_made()), 6)
+
+    def test_ctrl_c_starts_no_new_run_and_says_how_to_resume(self):
+        environment = {**os.environ, "CALLS": self.calls, "SLEEP": "60"}
+        sweep_run = subprocess.Popen([sys.executable, os.path.join(TOOLS, "sweep.py"), "--out", self.out, "--train", self.train,
+                                      "--grid", "seed=0,1,2"], stderr=subprocess.PIPE, text=True, env=environment,
+                                     start_new_session=True)
+        for _ in range(200):  # until the first run has started
+            if os.path.exists(self.calls):
+                break
+            time.sleep(0.05)
+        time.sleep(0.2)
+        os.killpg(sweep_run.pid, signal.SIGINT)  # what Ctrl-C sends to the terminal's process group
+        _, err = sweep_run.communicate(timeout=30)
+        self.assertEqual(sweep_run.returncode, 130, err)
+        self.assertIn("run the same command again to resume", err)
+        self.assertNotIn("Traceback", err)
+        self.assertEqual(len(self.calls_made()), 1)
 
     def test_an_array_job_makes_only_its_own_run(self):
         grid = ["--grid", "seed=0,1,2", "--", "--steps", "5"]

@@ -213,11 +213,19 @@ def main(argv=None):
         return i, name, state, code, log
 
     failed = 0
-    with concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs) as pool:
+    pool = concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs)
+    try:
         for n, (i, name, state, code, log) in enumerate(pool.map(execute, todo), 1):
             verdict = "ok" if code == 0 else f"failed (exit {code}, see {log})"
             failed += code != 0
             print(f"sweep: [{n}/{len(todo)}] {name} ({'resumed' if state == 'resume' else 'new'}): {verdict}", file=sys.stderr)
+    except KeyboardInterrupt:
+        # Ctrl-C reaches the runs too (one process group): they checkpoint; start no new one.
+        pool.shutdown(wait=True, cancel_futures=True)
+        print("sweep: interrupted: the runs under way saved their checkpoints (see their logs); "
+              "run the same command again to resume them", file=sys.stderr)
+        return 130
+    pool.shutdown()
     return 1 if failed else 0
 
 
