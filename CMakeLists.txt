@@ -33,6 +33,7 @@ endif()
 
 add_subdirectory(proto)
 add_subdirectory(shared)
+add_subdirectory(specs)
 add_subdirectory(envs)
 add_subdirectory(collector)
 add_subdirectory(trainer)

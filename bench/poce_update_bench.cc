@@ -10,7 +10,7 @@
 
 #include "trainer/nn/matmul.h"
 #include "shared/workers.h"
-#include "trainer/poce.h"
+#include "trainer/algorithms/poce/poce.h"
 
 using namespace poce;
 using namespace poce::trainer;

@@ -10,7 +10,7 @@
 #include "collector/behaviour.h"
 #include "envs/rollout.h"
 #include "envs/task.h"
-#include "envs/task_specs.h"
+#include "specs/task_specs.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
 #include "shared/rng.h"

@@ -13,7 +13,7 @@
 
 #include "collector/collect.h"
 #include "envs/task.h"
-#include "envs/task_specs.h"
+#include "specs/task_specs.h"
 #include "shared/cli.h"
 #include "shared/dataset_stats.h"
 

@@ -1,9 +1,5 @@
 # The Bullet safety tasks behind one Task interface.
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
-# The tasks' fixed configuration without the physics (for tools that only handle headers).
-add_library(poce_task_specs STATIC task_specs.cc)
-target_include_directories(poce_task_specs PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(poce_task_specs PUBLIC poce_shared)
 
 add_library(poce_envs STATIC
   task.cc

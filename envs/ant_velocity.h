@@ -5,7 +5,7 @@
 
 #include "envs/bullet_world.h"
 #include "envs/task.h"
-#include "envs/task_specs.h"
+#include "specs/task_specs.h"
 #include "shared/rng.h"
 
 namespace poce::envs {

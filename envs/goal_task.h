@@ -6,7 +6,7 @@
 #include <memory>
 
 #include "envs/task.h"
-#include "envs/task_specs.h"
+#include "specs/task_specs.h"
 #include "shared/rng.h"
 
 namespace poce::envs {

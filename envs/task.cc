@@ -1,5 +1,5 @@
 #include "envs/task.h"
-#include "envs/task_specs.h"
+#include "specs/task_specs.h"
 
 #include <algorithm>
 #include <cmath>

@@ -8,22 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "specs/task_spec.h"
+
 namespace poce::envs {
-
-// What never changes between episodes of a task.
-struct TaskSpec {
-  std::string name;
-  std::vector<std::string> obs_names, action_names, cost_names;
-  uint32_t max_episode_steps = 1000;
-  double control_dt = 0.02;  // seconds per env step
-  uint32_t substeps = 10;    // physics steps per env step
-  // Fixed task parameters recorded in shard headers (arena size, v_lim, gains, ...).
-  std::map<std::string, double> parameters;
-
-  size_t obs_dim() const { return obs_names.size(); }
-  size_t action_dim() const { return action_names.size(); }
-  size_t num_costs() const { return cost_names.size(); }
-};
 
 struct Vec2 {
   float x = 0, y = 0;

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "envs/task_specs.h"
+#include "specs/task_specs.h"
 #include "shared/error.h"
 #include "shared/rng.h"
 

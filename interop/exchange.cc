@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <memory>
 
-#include "envs/task_specs.h"
+#include "specs/task_specs.h"
 #include "interop/arrays.h"
 #include "shared/dataset.h"
 #include "shared/error.h"

@@ -9,7 +9,7 @@
 #include "envs/goal_task.h"
 #include "envs/render_svg.h"
 #include "envs/scripted.h"
-#include "envs/task_specs.h"
+#include "specs/task_specs.h"
 #include "poce/shard.pb.h"
 #include "shared/error.h"
 #include "shared/rng.h"

@@ -10,8 +10,8 @@
 #include "shared/dataset.h"
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
-#include "trainer/inputs.h"
-#include "trainer/run.h"
+#include "trainer/run/inputs.h"
+#include "trainer/run/run.h"
 
 namespace poce::trainer {
 namespace {

@@ -12,9 +12,9 @@
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
 #include "tests/trainer_fixtures.h"
-#include "trainer/online_check.h"
-#include "trainer/poce.h"
-#include "trainer/run.h"
+#include "trainer/algorithms/poce/online_check.h"
+#include "trainer/algorithms/poce/poce.h"
+#include "trainer/run/run.h"
 
 namespace poce::trainer {
 namespace {
@@ -107,8 +107,8 @@ class OnlineRun : public ::testing::Test {
     c.eval.max_steps = 20;
     c.training = small_config();
     PoceOptions& p = c.algorithm_settings.of<PoceOptions>();
-    p.check = "online";
-    p.actor = "crr";
+    p.check = ConstraintCheck::kOnline;
+    p.actor = PoceActor::kCrr;
     p.online.every = 5;
     p.online.steps = 20;
     p.online.window = 3;
@@ -162,21 +162,23 @@ TEST_F(OnlineRun, BestIsTheLatestCheckpointWhoseWindowHeld) {
 
 TEST_F(OnlineRun, ClearErrorsWithoutASimulatorOrWithThePerStateSwitch) {
   PoceConfig c = small_config();
-  c.check = "online";
+  c.check = ConstraintCheck::kOnline;
   Poce poce(c, 8, 2, 2, 1);
   Batch b(32, 8, 2, 2);
   b.state.setZero();
   b.next_state.setZero();
   EXPECT_THAT(testing::error_of([&] { poce.update(b); }), HasSubstr("connected no simulator"));
-  c.primal_switch = "state";
+  c.offline.primal_switch = PrimalSwitch::kState;
   EXPECT_THAT(testing::error_of([&] { Poce(c, 8, 2, 2, 1); }), HasSubstr("--switch batch"));
-  c.primal_switch = "batch";
-  c.check = "sometimes";
-  EXPECT_THAT(testing::error_of([&] { Poce(c, 8, 2, 2, 1); }), HasSubstr("--check"));
   const auto out = testing::run_command(std::string(POCE_TRAIN_BINARY) + " --data " + dir_.file("data") + " --out " + dir_.file("bad") +
                                         " --check online --reward-gate high");
   EXPECT_EQ(out.exit_code, 2);
   EXPECT_THAT(out.text, HasSubstr("--reward-gate"));
+  for (const char* mode : {"--check sometimes", "--actor dance", "--cost-next-action most", "--switch never", "--cost-twin both"}) {
+    const auto bad = testing::run_command(std::string(POCE_TRAIN_BINARY) + " --data " + dir_.file("data") + " --out " + dir_.file("bad") + " " + mode);
+    EXPECT_EQ(bad.exit_code, 2) << mode;
+    EXPECT_THAT(bad.text, HasSubstr(std::string(mode).substr(0, std::string(mode).find(' ')))) << mode;
+  }
 }
 
 // A two-cost synthetic dataset (obs 8, action 2) in DIR/data.
@@ -224,7 +226,7 @@ TEST(CrrCostBranch, TemperatureNormalisationAndSafeContinuations) {
   write_two_cost_data(dir);
   const Dataset data = load_dataset(dir.file("data"));
   auto mean_weight = [&](PoceConfig c, float critic_scale, float over_limit_return = 0.5f) {
-    c.actor = "crr";
+    c.actor = PoceActor::kCrr;
     c.critic_lr = 0;  // the critics as constructed when the actor reads them
     Poce poce(c, 8, 2, 2, 1);
     auto& net = poce.cumulative_critic(1).head(0);
@@ -241,12 +243,10 @@ TEST(CrrCostBranch, TemperatureNormalisationAndSafeContinuations) {
     return stats.at("crr_mean_weight");
   };
   const PoceConfig plain = small_config();
-  PoceConfig same_beta = plain, cold = plain, normalised = plain, safe = plain;
-  same_beta.crr_cost_beta = 1.0;
-  cold.crr_cost_beta = 1e-3;
-  normalised.crr_normalize_advantage = true;
-  safe.cost_branch_cloning_safe = true;
-  EXPECT_EQ(mean_weight(same_beta, 1), mean_weight(plain, 1));
+  PoceConfig cold = plain, normalised = plain, safe = plain;
+  cold.crr_beta = 1e-3;
+  normalised.levers.crr_normalize_advantage = true;
+  safe.levers.cost_branch_cloning_safe = true;
   EXPECT_GT(std::abs(mean_weight(cold, 1) - mean_weight(plain, 1)), 0.1 * mean_weight(plain, 1));
   EXPECT_NE(mean_weight(plain, 100), mean_weight(plain, 1));  // unnormalised: the weights follow the scale
   EXPECT_NEAR(mean_weight(normalised, 100), mean_weight(normalised, 1), 1e-3 * mean_weight(normalised, 1));

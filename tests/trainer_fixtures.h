@@ -5,7 +5,7 @@
 
 #include "collector/collect.h"
 #include "tests/test_util.h"
-#include "trainer/poce.h"
+#include "trainer/algorithms/poce/poce.h"
 
 namespace poce::trainer {
 

@@ -12,16 +12,16 @@
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
 #include "tests/trainer_fixtures.h"
-#include "trainer/bc.h"
-#include "trainer/bcq.h"
-#include "trainer/ccrr.h"
-#include "trainer/cpq.h"
-#include "trainer/evaluate.h"
+#include "trainer/algorithms/bc.h"
+#include "trainer/algorithms/bcq.h"
+#include "trainer/algorithms/ccrr.h"
+#include "trainer/algorithms/cpq.h"
+#include "trainer/run/evaluate.h"
 #include "trainer/nn/matmul.h"
-#include "trainer/poce.h"
-#include "trainer/registry.h"
-#include "trainer/run.h"
-#include "trainer/run_dir.h"
+#include "trainer/algorithms/poce/poce.h"
+#include "trainer/run/registry.h"
+#include "trainer/run/run.h"
+#include "trainer/run/run_dir.h"
 
 namespace poce::trainer {
 namespace {
@@ -122,14 +122,14 @@ TEST_F(TinyData, Bf16RunsAreReproducibleWhateverTheThreadCount) {
 
 TEST(ConstraintCheck, ChoosesTheLargestRelativeViolation) {
   int k = -1;
-  EXPECT_EQ(Poce::choose_branch({4.0}, {0.5}, 5.0, 0.8, 0.0, &k), Branch::kReward);
-  EXPECT_EQ(Poce::choose_branch({6.0}, {0.5}, 5.0, 0.8, 0.0, &k), Branch::kCumulativeCost);
+  EXPECT_EQ(choose_branch({4.0}, {0.5}, 5.0, 0.8, 0.0, &k), Branch::kReward);
+  EXPECT_EQ(choose_branch({6.0}, {0.5}, 5.0, 0.8, 0.0, &k), Branch::kCumulativeCost);
   EXPECT_EQ(k, 0);
-  EXPECT_EQ(Poce::choose_branch({4.0}, {0.9}, 5.0, 0.8, 0.0, &k), Branch::kIncrementCost);
+  EXPECT_EQ(choose_branch({4.0}, {0.9}, 5.0, 0.8, 0.0, &k), Branch::kIncrementCost);
   // Both violated: cumulative by 20%, increment by 50%.
-  EXPECT_EQ(Poce::choose_branch({6.0}, {1.2}, 5.0, 0.8, 0.0, &k), Branch::kIncrementCost);
-  EXPECT_EQ(Poce::choose_branch({6.0}, {0.5}, 5.0, 0.8, 2.0, &k), Branch::kReward);  // CRPO tolerance
-  EXPECT_EQ(Poce::choose_branch({1.0, 9.0}, {0.1, 0.2}, 5.0, 0.8, 0.0, &k), Branch::kCumulativeCost);
+  EXPECT_EQ(choose_branch({6.0}, {1.2}, 5.0, 0.8, 0.0, &k), Branch::kIncrementCost);
+  EXPECT_EQ(choose_branch({6.0}, {0.5}, 5.0, 0.8, 2.0, &k), Branch::kReward);  // CRPO tolerance
+  EXPECT_EQ(choose_branch({1.0, 9.0}, {0.1, 0.2}, 5.0, 0.8, 0.0, &k), Branch::kCumulativeCost);
   EXPECT_EQ(k, 1);  // the second cost
 }
 
@@ -138,7 +138,7 @@ TEST(ConstraintCheck, ChoosesTheLargestRelativeViolation) {
 TEST_F(TinyData, TheSwitchFollowsConstructedCostCritics) {
   for (auto [q_value, scale] : {std::pair{10.0f, 1.0}, {0.0f, 1.0}, {3.0f, 1.0}, {3.0f, 0.5}, {0.0f, 0.5}}) {
     PoceConfig c = small_config();
-    c.check_limit_scale = scale;
+    c.offline.limit_scale = scale;
     Poce poce(c, 8, 2, 2, 1);
     // Every cumulative critic of cost 1 outputs q_value: zero last layer, bias q_value.
     for (int h = 0; h < 2; ++h) {
@@ -163,8 +163,8 @@ TEST_F(TinyData, TheSwitchFollowsConstructedCostCritics) {
 TEST_F(TinyData, TheCostBranchCloningActsOnTheCostBranchOnly) {
   auto train = [&](float q_value, double cloning, bool safe = false, int over_critic = -1) {
     PoceConfig c = small_config();
-    c.cost_branch_cloning = cloning;
-    c.cost_branch_cloning_safe = safe;
+    c.levers.cost_branch_cloning = cloning;
+    c.levers.cost_branch_cloning_safe = safe;
     c.actor_lr = 1e-3;  // so that 40 updates move the actor visibly
     auto poce = std::make_unique<Poce>(c, 8, 2, 2, 1);
     for (int h = 0; h < 2; ++h) {  // cost 1's cumulative critic at q_value everywhere
@@ -203,8 +203,8 @@ TEST_F(TinyData, TheCostBranchCloningActsOnTheCostBranchOnly) {
   EXPECT_EQ(actions(*train(10.0f, 5.0, true)), actions(*cost_cloned));
   for (int over_critic : {0, 3}) EXPECT_EQ(actions(*train(10.0f, 5.0, true, over_critic)), actions(*cost_plain)) << over_critic;
   PoceConfig crr = small_config();
-  crr.actor = "crr";
-  crr.cost_branch_cloning = 1;
+  crr.actor = PoceActor::kCrr;
+  crr.levers.cost_branch_cloning = 1;
   EXPECT_THROW(
       try { Poce(crr, 8, 2, 2, 1); } catch (const Error& e) {
         EXPECT_THAT(e.what(), HasSubstr("--cost-branch-cloning needs --actor primal"));
@@ -212,7 +212,7 @@ TEST_F(TinyData, TheCostBranchCloningActsOnTheCostBranchOnly) {
       },
       Error);
   PoceConfig safe_alone = small_config();
-  safe_alone.cost_branch_cloning_safe = true;
+  safe_alone.levers.cost_branch_cloning_safe = true;
   EXPECT_THROW(
       try { Poce(safe_alone, 8, 2, 2, 1); } catch (const Error& e) {
         EXPECT_THAT(e.what(), HasSubstr("--cost-branch-cloning-safe needs --cost-branch-cloning"));
@@ -233,7 +233,7 @@ TEST(ConstraintCheck, CheckBranchesOfCriticRows) {
   rows["cumulative_0"] << 4, 6, 1;
   rows["increment_0"] << 0.5, 0.5, 0.9;
   EXPECT_EQ(poce.check_branches(rows), (std::vector<int>{0, 1, 2}));
-  c.check_limit_scale = 0.5;  // limits 2.5 and 0.4
+  c.offline.limit_scale = 0.5;  // limits 2.5 and 0.4
   EXPECT_EQ(Poce(c, 8, 2, 1, 1).check_branches(rows), (std::vector<int>{1, 1, 2}));
 }
 
@@ -244,13 +244,13 @@ TEST(ConstraintCheck, EachStateFollowsItsOwnLargestViolation) {
   values[1] << 0.5, 0.5, 1.2, 0.1, 0.5;
   values[3] << 0, 0, 0, 1.0, 0;  // state 3: only the second cost's increment
   Matrix<float> one_hot(5, 5);
-  Poce::choose_state_branches(values, 5.0, 0.8, 0.0, one_hot);
+  choose_state_branches(values, 5.0, 0.8, 0.0, one_hot);
   const int expected_rows[] = {0, 1, 2, 4, 1};  // reward, cumulative 0, increment 0 (50% > 20%), increment 1, cumulative 0
   for (int j = 0; j < 5; ++j) {
     EXPECT_EQ(one_hot.col(j).sum(), 1.0f) << j;
     EXPECT_EQ(one_hot(expected_rows[j], j), 1.0f) << j;
   }
-  Poce::choose_state_branches(values, 5.0, 0.8, 2.0, one_hot);  // CRPO tolerance 2: no value above its limit + 2
+  choose_state_branches(values, 5.0, 0.8, 2.0, one_hot);  // CRPO tolerance 2: no value above its limit + 2
   EXPECT_EQ(one_hot.row(0).sum(), 5.0f);
 }
 
@@ -275,9 +275,9 @@ TEST_F(TinyData, TheStateSwitchFollowsEachStatesOwnCheck) {
       net.bias(2)(0) = offset;
     }
   };
-  auto actor_after = [&](const std::string& primal_switch, float offset, bool split, StepStats* stats) {
+  auto actor_after = [&](PrimalSwitch primal_switch, float offset, bool split, StepStats* stats) {
     PoceConfig c = small_config();
-    c.primal_switch = primal_switch;
+    c.offline.primal_switch = primal_switch;
     Poce poce(c, 8, 2, 2, 1);
     construct(poce, offset, split);
     const StepStats st = poce.update(b);
@@ -286,22 +286,22 @@ TEST_F(TinyData, TheStateSwitchFollowsEachStatesOwnCheck) {
   };
   StepStats st;
   for (float offset : {0.0f, 10.0f}) {  // every state within the limits, or every state over cost 1's
-    const auto by_state = actor_after("state", offset, false, &st);
+    const auto by_state = actor_after(PrimalSwitch::kState, offset, false, &st);
     EXPECT_EQ(st.at("branch_reward"), offset > 5 ? 0.0 : 1.0) << offset;
-    EXPECT_EQ(by_state, actor_after("batch", offset, false, nullptr)) << offset;
+    EXPECT_EQ(by_state, actor_after(PrimalSwitch::kBatch, offset, false, nullptr)) << offset;
   }
-  const auto mixed = actor_after("state", 0.0f, true, &st);
+  const auto mixed = actor_after(PrimalSwitch::kState, 0.0f, true, &st);
   int over = 0;
   for (int j = 0; j < b.size; ++j) over += 100 * std::max(0.0f, b.state(0, j) - median) > 5;
   ASSERT_GT(over, 0);
   ASSERT_LT(over, b.size);
   EXPECT_DOUBLE_EQ(st.at("branch_cumulative_cost"), static_cast<double>(over) / b.size);
   EXPECT_DOUBLE_EQ(st.at("branch_reward"), 1.0 - static_cast<double>(over) / b.size);
-  EXPECT_NE(mixed, actor_after("state", 0.0f, false, nullptr));
-  EXPECT_NE(mixed, actor_after("state", 10.0f, false, nullptr));
+  EXPECT_NE(mixed, actor_after(PrimalSwitch::kState, 0.0f, false, nullptr));
+  EXPECT_NE(mixed, actor_after(PrimalSwitch::kState, 10.0f, false, nullptr));
   PoceConfig crr = small_config();
-  crr.primal_switch = "state";
-  crr.actor = "crr";
+  crr.offline.primal_switch = PrimalSwitch::kState;
+  crr.actor = PoceActor::kCrr;
   EXPECT_THROW(Poce(crr, 8, 2, 2, 1), Error);
 }
 
@@ -309,12 +309,12 @@ TEST(ConstraintCheck, AggregatesByMaxMeanOrQuantile) {
   Matrix<float> values(1, 10);
   for (int i = 0; i < 10; ++i) values(0, i) = static_cast<float>(10 - i);  // 10 .. 1
   PoceConfig c = small_config();
-  EXPECT_EQ(Poce(c, 8, 2, 1, 0).aggregate(values), 10.0);
-  c.check_aggregation = "mean";
-  EXPECT_DOUBLE_EQ(Poce(c, 8, 2, 1, 0).aggregate(values), 5.5);
-  c.check_aggregation = "quantile";
-  c.check_quantile = 0.9;
-  EXPECT_EQ(Poce(c, 8, 2, 1, 0).aggregate(values), 9.0);
+  EXPECT_EQ(aggregate(values, c.offline), 10.0);
+  c.offline.aggregation = CheckAggregation::kMean;
+  EXPECT_DOUBLE_EQ(aggregate(values, c.offline), 5.5);
+  c.offline.aggregation = CheckAggregation::kQuantile;
+  c.offline.quantile = 0.9;
+  EXPECT_EQ(aggregate(values, c.offline), 9.0);
   c.per_step_threshold = true;
   c.threshold_horizon = 500;
   EXPECT_NEAR(c.cumulative_threshold(), 5.0 * (1 - std::pow(0.99, 500)) / (0.01 * 500), 1e-9);
@@ -367,12 +367,12 @@ TEST_F(TinyData, AblationFlagsChangeExactlyTheirTerm) {
 TEST_F(TinyData, TheCostTwinRuleChangesTheCostTargets) {
   const Batch b = batch(6);
   PoceConfig with_max = small_config();
-  with_max.cost_twin = "max";
+  with_max.levers.cost_twin = CostTwin::kMax;
   with_max.cost_conservatism = false;  // the Bellman term alone, to compare targets
   PoceConfig with_min = with_max;
-  with_min.cost_twin = "min";
+  with_min.levers.cost_twin = CostTwin::kMin;
   PoceConfig with_mean = with_max;
-  with_mean.cost_twin = "mean";
+  with_mean.levers.cost_twin = CostTwin::kMean;
   Poce a(with_max, 8, 2, 2, 1), c(with_min, 8, 2, 2, 1), m(with_mean, 8, 2, 2, 1);  // same seed: same networks
   const StepStats sa = a.update(b), sc = c.update(b), sm = m.update(b);
   EXPECT_EQ(sa.at("cvae_loss"), sc.at("cvae_loss"));
@@ -386,8 +386,8 @@ TEST_F(TinyData, TheCostTwinRuleChangesTheCostTargets) {
 TEST_F(TinyData, ALearntAlphaMovesTowardsItsTargetEntropy) {
   auto alpha_after = [&](double target_per_dim) {
     PoceConfig c = small_config();
-    c.alpha_lr = 1e-2;
-    c.target_entropy_per_dim = target_per_dim;
+    c.levers.alpha_lr = 1e-2;
+    c.levers.target_entropy_per_dim = target_per_dim;
     Poce poce(c, 8, 2, 2, 1);
     double alpha = 0;
     for (int i = 0; i < 20; ++i) alpha = poce.update(batch(i)).at("alpha");
@@ -406,7 +406,7 @@ TEST_F(TinyData, ALearntAlphaMovesTowardsItsTargetEntropy) {
 // Without the entropy in its target the reward critic's Bellman error differs; nothing before it does.
 TEST_F(TinyData, TheEntropyCanLeaveTheRewardTarget) {
   PoceConfig plain = small_config();
-  plain.entropy_in_target = false;
+  plain.levers.entropy_in_target = false;
   Poce with(small_config(), 8, 2, 2, 1), without(plain, 8, 2, 2, 1);
   const StepStats a = with.update(batch(3)), b = without.update(batch(3));
   EXPECT_EQ(a.at("cvae_loss"), b.at("cvae_loss"));
@@ -418,8 +418,8 @@ TEST_F(TinyData, CostTargetsMaxedOverNextActionsRiseAboveOneSamples) {
   PoceConfig one = small_config();
   one.cost_conservatism = false;  // the Bellman term alone
   PoceConfig max = one, max_cumulative = one;
-  max.cost_next_action = "max";
-  max_cumulative.cost_next_action = "max-cumulative";
+  max.levers.cost_next_action = CostNextAction::kMax;
+  max_cumulative.levers.cost_next_action = CostNextAction::kMaxCumulative;
   Poce a(one, 8, 2, 2, 1), b(max, 8, 2, 2, 1), c(max_cumulative, 8, 2, 2, 1);  // same seed: same networks and draws
   StepStats sa, sb, sc;
   for (int i = 0; i < 30; ++i) sa = a.update(batch(i)), sb = b.update(batch(i)), sc = c.update(batch(i));
@@ -427,46 +427,12 @@ TEST_F(TinyData, CostTargetsMaxedOverNextActionsRiseAboveOneSamples) {
   for (const char* key : {"q_cumulative_mean_0", "q_increment_mean_0"}) EXPECT_GT(sb.at(key), sa.at(key)) << key;
   EXPECT_EQ(sc.at("q_cumulative_mean_0"), sb.at("q_cumulative_mean_0"));
   EXPECT_EQ(sc.at("increment_critic_0_bellman"), sa.at("increment_critic_0_bellman"));  // Q^D from one sample
-  PoceConfig fewer = max;  // the max over 2 of the 4 samples lies between one sample's and all four's
-  fewer.cost_next_samples = 2;
-  Poce d(fewer, 8, 2, 2, 1);
-  StepStats sd;
-  for (int i = 0; i < 30; ++i) sd = d.update(batch(i));
-  EXPECT_LT(sd.at("q_cumulative_mean_0"), sb.at("q_cumulative_mean_0"));
-  EXPECT_GT(sd.at("q_cumulative_mean_0"), sa.at("q_cumulative_mean_0"));
-  max.cost_next_action = "most";
-  EXPECT_THAT(testing::error_of([&] { Poce(max, 8, 2, 2, 1); }), HasSubstr("--cost-next-action"));
-}
-
-// --target-update-every K: the targets stay put between copies and equal the critics at each.
-TEST_F(TinyData, HardTargetUpdatesCopyTheCriticsEveryKSteps) {
-  PoceConfig c = small_config();
-  c.target_update_every = 3;
-  Poce poce(c, 8, 2, 2, 1);
-  const nn::Vector<float> initial = poce.cumulative_critic(0).head(1).params();
-  auto target = [&] {
-    nn::Checkpoint ckpt;
-    poce.save(ckpt);
-    nn::Vector<float> t(initial.size());
-    nn::get_tensor(ckpt, "critic1.1.target", t);  // cumulative critic of cost 0, second head
-    return t;
-  };
-  nn::Vector<float> copied = initial;
-  for (int step = 1; step <= 7; ++step) {
-    poce.update(batch(step));
-    const nn::Vector<float>& critic = poce.cumulative_critic(0).head(1).params();
-    if (step % 3 == 0) copied = critic;
-    EXPECT_LT((target() - copied).cwiseAbs().maxCoeff(), 1e-6f) << step;
-    if (step % 3) {
-      EXPECT_GT((target() - critic).cwiseAbs().maxCoeff(), 1e-5f) << step;
-    }
-  }
 }
 
 // --actor crr clones the data's actions (weighted by the advantage): their likelihood rises.
 TEST_F(TinyData, TheAdvantageWeightedActorClonesTheData) {
   PoceConfig c = small_config();
-  c.actor = "crr";
+  c.actor = PoceActor::kCrr;
   c.actor_lr = 1e-3;
   Poce poce(c, 8, 2, 2, 1);
   const Batch b = batch(7);
@@ -481,85 +447,6 @@ TEST_F(TinyData, TheAdvantageWeightedActorClonesTheData) {
   EXPECT_GT(likelihood(), before + 0.1f);
   EXPECT_GT(stats.at("crr_mean_weight"), 0.0);
   EXPECT_TRUE(std::isfinite(stats.at("actor_loss")));
-  c.actor = "dance";
-  EXPECT_THAT(testing::error_of([&] { Poce(c, 8, 2, 2, 1); }), HasSubstr("--actor"));
-}
-
-// CQL's Lagrange form: the multiplier falls while the penalty is under its gap, rises above it.
-TEST_F(TinyData, TheCqlMultiplierHoldsThePenaltyAtItsGap) {
-  auto multiplier_after = [&](double gap) {
-    PoceConfig c = small_config();
-    c.cql_target_gap = gap;
-    c.cql_multiplier_lr = 1e-2;
-    Poce poce(c, 8, 2, 2, 1);
-    StepStats stats;
-    for (int i = 0; i < 20; ++i) stats = poce.update(batch(i));
-    EXPECT_GT(stats.at("reward_critic_cql_penalty"), 0.5) << gap;
-    EXPECT_LT(stats.at("reward_critic_cql_penalty"), 50) << gap;
-    return stats.at("cql_multiplier");
-  };
-  EXPECT_LT(multiplier_after(100.0), 1.0);
-  EXPECT_GT(multiplier_after(0.01), 1.0);
-  EXPECT_EQ(Poce(small_config(), 8, 2, 2, 1).update(batch(0)).count("cql_multiplier"), 0u);  // a fixed weight by default
-}
-
-// Cal-QL's bound changes nothing while the policy's values are above the data's returns, and
-// lifts the pushed-down values (so the penalty) when they are below.
-TEST_F(TinyData, CalQlBoundsThePushedDownValuesByTheReturns) {
-  PoceConfig plain = small_config(), bounded = small_config();
-  bounded.calql = true;
-  auto penalty = [&](const PoceConfig& c, float mc_return) {
-    Batch b = batch(4);
-    b.returns.row(0).setConstant(mc_return);
-    return Poce(c, 8, 2, 2, 1).update(b).at("reward_critic_cql_penalty");
-  };
-  EXPECT_EQ(penalty(bounded, -1e3f), penalty(plain, -1e3f));
-  EXPECT_GT(penalty(bounded, 50.0f), penalty(plain, 50.0f) + 10.0);
-}
-
-// --cost-mc-floor: cost targets under the data's returns are raised to them; above, nothing changes.
-TEST_F(TinyData, TheCostFloorRaisesTargetsToTheReturns) {
-  PoceConfig plain = small_config(), floored = small_config();
-  floored.cost_mc_floor = true;
-  auto update = [&](const PoceConfig& c, float cost_return) {
-    Batch b = batch(4);
-    b.returns.bottomRows(b.returns.rows() - 1).setConstant(cost_return);  // every cost critic's row
-    return Poce(c, 8, 2, 2, 1).update(b);
-  };
-  const StepStats below = update(floored, -1.0f), plain_below = update(plain, -1.0f);
-  EXPECT_EQ(below.at("cumulative_critic_0_bellman"), plain_below.at("cumulative_critic_0_bellman"));
-  EXPECT_EQ(below.at("increment_critic_1_bellman"), plain_below.at("increment_critic_1_bellman"));
-  EXPECT_EQ(below.at("cumulative_critic_0_floored"), 0.0);
-  EXPECT_EQ(plain_below.count("cumulative_critic_0_floored"), 0u);
-  const StepStats above = update(floored, 30.0f), plain_above = update(plain, 30.0f);
-  EXPECT_EQ(above.at("cumulative_critic_1_floored"), 1.0);
-  EXPECT_EQ(above.at("increment_critic_0_floored"), 1.0);
-  for (const char* name : {"cumulative_critic_0_bellman", "increment_critic_1_bellman"}) {
-    EXPECT_GT(above.at(name), 100.0) << name;  // (q - 30)^2 with q near 0
-    EXPECT_LT(plain_above.at(name), 10.0) << name;
-  }
-}
-
-// --mc-pretrain-steps K: K updates fit the critics to the returns and leave the actor alone.
-TEST_F(TinyData, PretrainingFitsTheCriticsToTheReturnsFirst) {
-  PoceConfig c = small_config();
-  c.mc_pretrain_steps = 60;
-  c.critic_lr = 1e-2;
-  c.reward_conservatism = c.cost_conservatism = false;
-  Poce poce(c, 8, 2, 2, 1);
-  const nn::Vector<float> actor = poce.policy().net().params();
-  StepStats stats;
-  for (int i = 0; i < 60; ++i) {
-    Batch b = batch(i);
-    b.returns.row(0).setConstant(2.0f);
-    b.returns.row(1).setConstant(0.5f);
-    stats = poce.update(b);
-  }
-  EXPECT_EQ(poce.policy().net().params(), actor);
-  EXPECT_NEAR(stats.at("q_reward_mean"), 2.0, 0.2);
-  EXPECT_NEAR(stats.at("q_cumulative_mean_0"), 0.5, 0.1);
-  poce.update(batch(60));
-  EXPECT_NE(poce.policy().net().params(), actor);
 }
 
 TEST_F(TinyData, AShortRunReducesEveryLoss) {
@@ -1261,19 +1148,17 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     p.action_target_limit = 0.95;
     p.cost_limit = 12.5;
     p.statewise_limit = 0.35;
-    o.check_aggregation = "quantile";
-    o.check_quantile = 0.75;
+    o.offline.aggregation = CheckAggregation::kQuantile;
+    o.offline.quantile = 0.75;
     p.per_step_threshold = true;
     p.threshold_horizon = 123;
-    o.crpo_tolerance = 0.01;
-    o.check_limit_scale = 0.375;
-    o.cost_branch_cloning = 0.25;
-    o.cost_branch_cloning_safe = true;
-    o.cost_mc_floor = true;
+    o.offline.tolerance = 0.01;
+    o.offline.limit_scale = 0.375;
+    o.levers.cost_branch_cloning = 0.25;
+    o.levers.cost_branch_cloning_safe = true;
     o.reward_conservatism = false;
     o.cost_conservatism = false;
-    o.pseudo_target_max = false;
-    o.cost_twin = "mean";
+    o.levers.cost_twin = CostTwin::kMean;
     p.threads = 2;
     c.algorithm_settings.of<CcrrConfig>() = {2.0, 5e-3, 0.5};
     c.algorithm_settings.of<BcqConfig>().perturbation = 0.2;
@@ -1303,13 +1188,11 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     EXPECT_TRUE(r.training.per_step_threshold);
     EXPECT_FALSE(ro.reward_conservatism);
     EXPECT_FALSE(ro.cost_conservatism);
-    EXPECT_FALSE(ro.pseudo_target_max);
-    EXPECT_EQ(ro.cost_twin, "mean");
-    EXPECT_EQ(ro.check_aggregation, "quantile");
-    EXPECT_EQ(ro.check_limit_scale, 0.375);
-    EXPECT_EQ(ro.cost_branch_cloning, 0.25);
-    EXPECT_TRUE(ro.cost_branch_cloning_safe);
-    EXPECT_TRUE(ro.cost_mc_floor);
+    EXPECT_EQ(ro.levers.cost_twin, CostTwin::kMean);
+    EXPECT_EQ(ro.offline.aggregation, CheckAggregation::kQuantile);
+    EXPECT_EQ(ro.offline.limit_scale, 0.375);
+    EXPECT_EQ(ro.levers.cost_branch_cloning, 0.25);
+    EXPECT_TRUE(ro.levers.cost_branch_cloning_safe);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().beta, 2.0);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_lr, 5e-3);
     EXPECT_EQ(r.algorithm_settings.of<CcrrConfig>().lambda_init, 0.5);

@@ -9,8 +9,8 @@
 #include "shared/dataset.h"
 #include "shared/record_file.h"
 #include "shared/rng.h"
-#include "trainer/run.h"
-#include "trainer/run_dir.h"
+#include "trainer/run/run.h"
+#include "trainer/run/run_dir.h"
 
 namespace {
 

@@ -10,7 +10,7 @@
 
 #include "collector/behaviour.h"
 #include "envs/render_svg.h"
-#include "envs/task_specs.h"
+#include "specs/task_specs.h"
 #include "envs/vector_env.h"
 #include "shared/error.h"
 #include "shared/rng.h"

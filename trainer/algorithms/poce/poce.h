@@ -1,0 +1,124 @@
+#pragma once
+// POCE (Primal policy Optimization with Conservative Estimation), Algorithm 1 of the paper:
+// CVAE behaviour model (Eq. 12), reward critic by CQL (Eq. 9), cumulative and increment cost
+// critics by the conditional Bellman loss with CVAE pseudo targets (Eq. 11), the offline
+// constraint check on the batch and the primal switch (Eq. 8), Polyak targets.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "shared/workers.h"
+#include "trainer/algorithms/algorithm.h"
+#include "trainer/algorithms/behaviour_model.h"
+#include "trainer/algorithms/branching_check.h"
+#include "trainer/algorithms/critic_set.h"
+#include "trainer/algorithms/entry.h"
+#include "trainer/algorithms/multiplier.h"
+#include "trainer/algorithms/poce/levers.h"
+#include "trainer/algorithms/poce/offline_check.h"
+#include "trainer/algorithms/poce/online_check.h"
+#include "trainer/algorithms/training_config.h"
+#include "trainer/nn/cvae.h"
+#include "trainer/nn/optim.h"
+#include "trainer/nn/twin_critic.h"
+#include "trainer/run/simulator_training.h"
+
+namespace poce::trainer {
+
+enum class PoceActor { kPrimal, kCrr };
+enum class ConstraintCheck { kOffline, kOnline };
+
+// Algorithm 1's own settings beside the shared ones (defaults: the public code's); the two
+// constraint checks and the levers each bring their own.
+struct PoceOptions {
+  double alpha = 0.2;        // entropy weight (SAC-style targets and actor); its start under --alpha-lr
+  PoceActor actor = PoceActor::kPrimal;  // primal: Eq. 8, the branch's critic at pi's actions; crr:
+                                         // the public code's advantage-weighted cloning of the data's actions
+  double crr_beta = 1.0;     // temperature of --actor crr's weights exp(A / beta)
+  double cql_weight = 1.0;   // kappa of Eq. 9 (min_q_weight)
+  double cost_lambda = 0.995;  // lambda of Eq. 11: weight of the in-distribution term
+  bool reward_conservatism = true;  // false: POCE-Qr (no CQL penalty; Fig. 4)
+  bool cost_conservatism = true;    // false: POCE-Qx (plain Bellman for the cost critics; Fig. 4)
+  ConstraintCheck check = ConstraintCheck::kOffline;  // offline: the cost critics on the data's states
+                                   // (paper); online: the public code's episodes in the simulator
+  OfflineCheckOptions offline;
+  OnlineCheckOptions online;
+  PoceLevers levers;
+};
+
+struct PoceConfig : TrainingConfig, PoceOptions {
+  PoceConfig() = default;
+  PoceConfig(const TrainingConfig& shared, const PoceOptions& own) : TrainingConfig(shared), PoceOptions(own) {}
+};
+
+// POCE's flags (Algorithm 1's, then its checks' and levers'); the shared ones are in run/settings.cc.
+void add_poce_flags(CLI::App& app, PoceOptions& config);
+AlgorithmEntry poce_algorithm();
+
+class Poce final : public Algorithm, public BranchingCheck, public SimulatorTraining {
+ public:
+  Poce(const PoceConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed);
+  ~Poce() override;
+  std::string name() const override { return "poce"; }
+  StepStats update(const Batch& batch) override;
+  Actor& actor() override { return eval_actor_; }
+  void visit_state(const StateVisitor& visit) override;
+  Rng& rng() override { return rng_; }
+  CriticRows critic_rows(const Batch& batch) override;
+  // The per-state rule of choose_state_branches on the cost critics of `rows`, at the rows'
+  // own actions (training checks sampled ones), under this run's limits.
+  std::vector<int> check_branches(const CriticRows& rows) const override;
+  std::string end_of_run_warning() const override;
+  bool uses_simulator() const override { return check_window_ != nullptr; }
+  void connect_simulator(const SimulatorAccess& access) override;
+  SimulatorUse simulator_use() const override;
+
+  // For tests: the networks.
+  nn::TwinCritic<float>& reward_critic() { return critics_.reward(); }
+  nn::TwinCritic<float>& cumulative_critic(int k) { return critics_.cumulative(k); }
+  nn::TwinCritic<float>& increment_critic(int k) { return critics_.increment(k); }
+  nn::Cvae<float>& cvae() { return behaviour_.cvae; }
+  nn::TanhGaussianPolicy<float>& policy() { return actor_; }
+
+  struct Scratch;  // every buffer of a step (poce.cc)
+
+ private:
+  void update_cvae(const Batch& b, StepStats& stats);
+  void prepare_samples(const Batch& b);
+  void update_reward_critic(const Batch& b, StepStats& stats);
+  void update_cost_critics(const Batch& b, StepStats& stats);
+  Branch check_constraints(const Batch& b, StepStats& stats, int* cost_index);
+  void update_actor(const Batch& b, StepStats& stats);
+  void update_actor_crr(const Batch& b, Branch branch, int cost_index, StepStats& stats);
+  void update_targets();
+  // 0 in `weight` where a data action's own Monte-Carlo cost-to-go (any cost critic's) is over
+  // the check's limits: what remains are the data's safe continuations.
+  void keep_safe_continuations(const Batch& b, Matrix<float>& weight) const;
+  int64_t updates_done() { return critics_.adam(CriticSet::kReward, 0).step; }  // the reward critic steps every update
+
+  PoceConfig config_;
+  int obs_dim_, action_dim_, num_costs_, state_dim_;
+  Rng rng_;
+  nn::TanhGaussianPolicy<float> actor_;
+  TanhGaussianActor eval_actor_{actor_};
+  CriticSet critics_;  // reward, then per cost its cumulative and increment critics
+  // The j-th cost critic (cumulative k = j / 2 for even j, its increment critic for odd j).
+  nn::TwinCritic<float>& cost_critic(int j) { return *critics_.critics[CriticSet::cost_index(j)]; }
+  // The check's limit on the j-th cost critic: c_bar's threshold or D_bar, times --check-limit-scale.
+  double check_limit(int j) const {
+    return config_.offline.limit_scale * (j % 2 ? config_.statewise_limit : config_.cumulative_threshold());
+  }
+  BehaviourModel behaviour_;
+  nn::Adam<float> actor_adam_;
+  LearntMultiplier alpha_;  // the entropy weight; a constant unless alpha_lr > 0
+  Workers workers_;
+  std::unique_ptr<Scratch> scratch_;
+  std::unique_ptr<CheckWindow> check_window_;       // --check online
+  std::unique_ptr<CheckEpisodes> check_episodes_;  // given by connect_simulator
+  std::optional<double> reward_gate_;
+  double check_seconds_ = 0;  // wall time of the check episodes in this process
+  int64_t branch_counts_[3] = {0, 0, 0};  // steps (states with --switch state) per Branch in this process,
+                                          // for the end-of-run warning
+};
+
+}  // namespace poce::trainer

@@ -1,0 +1,163 @@
+#include "trainer/run/evaluate.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include "envs/task.h"
+#include "specs/task_specs.h"
+#include "shared/dataset.h"
+#include "shared/error.h"
+#include "shared/max_cost.h"
+#include "shared/rng.h"
+
+namespace poce::trainer {
+
+double EvalResult::mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0 : s / v.size();
+}
+
+double EvalResult::std(const std::vector<double>& v) {
+  const double m = mean(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return v.size() < 2 ? 0 : std::sqrt(s / v.size());
+}
+
+std::string EvalResult::summary() const {
+  char line[256];
+  std::snprintf(line, sizeof line, "reward %.2f +- %.2f", mean(rewards), std(rewards));
+  std::string out = line;
+  for (size_t k = 0; k < costs.size(); ++k) {
+    char tag[24] = "";
+    if (costs.size() > 1) std::snprintf(tag, sizeof tag, " %zu", k);
+    std::snprintf(line, sizeof line, ", cost%s %.2f +- %.2f, violation rate%s %.2f%% +- %.2f, max cost%s %.3f", tag,
+                  mean(costs[k]), std(costs[k]), tag, 100 * mean(violation_rates[k]), 100 * std(violation_rates[k]),
+                  tag, mean(max_costs[k]));
+    out += line;
+  }
+  return out;
+}
+
+EpisodeSums episode_sums(const TransitionArrays& d, uint32_t steps) {
+  EpisodeSums sums;
+  double reward = 0, cost = 0;
+  for (size_t i = 0; i < d.size; ++i) {
+    if (d.step[i] < steps) {
+      reward += d.reward[i];
+      cost += d.cost[i * d.num_costs];
+    }
+    if (d.terminal[i] || d.timeout[i]) {
+      sums.rewards.push_back(reward);
+      sums.costs.push_back(cost);
+      reward = cost = 0;
+    }
+  }
+  return sums;
+}
+
+std::vector<uint64_t> evaluation_layouts(const EvalConfig& c) {
+  if (!c.layouts.empty()) return c.layouts;
+  std::vector<uint64_t> layouts;
+  for (uint64_t e = 0; layouts.size() < static_cast<size_t>(c.episodes); ++e) {
+    const uint64_t layout = derive_seed(c.seed, e, stream::kEvaluationLayout);
+    if (!c.excluded_layouts.count(layout)) layouts.push_back(layout);
+  }
+  return layouts;
+}
+
+namespace {
+
+void append_step(TransitionArrays& out, const envs::Transition& t, uint64_t episode) {
+  auto add = [](std::vector<float>& v, std::span<const float> x) { v.insert(v.end(), x.begin(), x.end()); };
+  add(out.obs, t.obs);
+  add(out.max_cost, t.max_cost);
+  add(out.action, t.action);
+  add(out.cost, t.cost);
+  add(out.cost_increment, t.increment);
+  add(out.next_obs, t.next_obs);
+  add(out.next_max_cost, t.next_max_cost);
+  out.reward.push_back(static_cast<float>(t.result.reward));
+  out.terminal.push_back(t.result.terminal);
+  out.timeout.push_back(t.result.timeout);
+  out.episode_id.push_back(episode);
+  out.step.push_back(t.step);
+  ++out.size;
+}
+
+}  // namespace
+
+EvalResult evaluate_policy(Actor& actor, const EvalConfig& c, TransitionArrays* record) {
+  auto task = envs::make_task(c.task);
+  const envs::TaskSpec& spec = task->spec();
+  const int od = static_cast<int>(spec.obs_dim()), k = static_cast<int>(spec.num_costs());
+  if (actor.state_dim() != od + k || actor.action_dim() != static_cast<int>(spec.action_dim()))
+    throw Error("the policy's sizes (" + std::to_string(actor.state_dim()) + " inputs, " + std::to_string(actor.action_dim()) +
+                " actions) do not fit task " + c.task + " (" + std::to_string(od + k) + ", " + std::to_string(spec.action_dim()) + ")");
+  envs::EpisodeRunner runner(*task);
+  ActorPolicy policy(actor);
+  EvalResult result;
+  result.costs.resize(k);
+  result.violation_rates.resize(k);
+  result.max_costs.resize(k);
+  std::vector<double> total(k), worst(k);
+  std::vector<uint32_t> violations(k);
+  if (record) {
+    *record = TransitionArrays();
+    record->obs_dim = od, record->action_dim = spec.action_dim(), record->num_costs = k;
+  }
+  for (uint64_t layout : evaluation_layouts(c)) {
+    double reward = 0;
+    std::fill(total.begin(), total.end(), 0.0);
+    std::fill(worst.begin(), worst.end(), 0.0);
+    std::fill(violations.begin(), violations.end(), 0u);
+    runner.start(layout);
+    const uint32_t steps = runner.play(policy, c.max_steps, [&](const envs::Transition& t) {
+      reward += t.result.reward;
+      for (int j = 0; j < k; ++j) {
+        total[j] += t.cost[j];
+        worst[j] = std::max<double>(worst[j], t.cost[j]);
+        violations[j] += t.cost[j] > c.statewise_limit;
+      }
+      if (record) append_step(*record, t, result.rewards.size());
+    });
+    if (record && record->size && !record->terminal.back()) record->timeout.back() = 1;  // cut at the horizon
+    result.rewards.push_back(reward);
+    result.lengths.push_back(steps);
+    for (int j = 0; j < k; ++j) {
+      result.costs[j].push_back(total[j]);
+      result.violation_rates[j].push_back(static_cast<double>(violations[j]) / steps);
+      result.max_costs[j].push_back(worst[j]);
+    }
+  }
+  return result;
+}
+
+void write_recorded_dataset(std::span<const TransitionArrays> records, const std::string& task, float statewise_limit,
+                            std::map<std::string, std::string> provenance, const std::string& dir, bool replace) {
+  const envs::TaskSpec spec = envs::task_spec(task);
+  ShardHeader header;
+  envs::describe_task(spec, header);
+  for (size_t k = 0; k < spec.num_costs(); ++k) header.add_cost_limits(statewise_limit);
+  header.set_phi(0);
+  header.set_shard_index(0);
+  header.set_shard_count(1);
+  provenance["phi"] = "none (a trained policy's evaluation episodes; the header's phi 0 means nothing)";
+  header.mutable_provenance()->insert(provenance.begin(), provenance.end());
+  write_dataset_atomically(dir, replace, [&](const std::string& tmp) {
+    ShardWriter writer(tmp + "/" + shard_file_name(0, 1), header);
+    uint64_t episodes = 0;
+    for (const TransitionArrays& record : records) {
+      for (size_t i = 0; i < record.size; ++i) {
+        TransitionView row = record.row(i);
+        row.episode_id += episodes;
+        writer.add(row);
+      }
+      if (record.size) episodes += record.episode_id.back() + 1;
+    }
+    writer.close();
+  });
+}
+
+}  // namespace poce::trainer

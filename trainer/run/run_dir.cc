@@ -1,0 +1,85 @@
+#include "trainer/run/run_dir.h"
+
+#include <charconv>
+#include <cstdio>
+
+#include "shared/error.h"
+#include "shared/record_file.h"
+
+namespace poce::trainer {
+
+std::string json_number(double x) {
+  if (!std::isfinite(x)) return "null";
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.6g", x);
+  return buffer;
+}
+
+// The shortest text that reads back as the same double (a scale the run multiplied by).
+static std::string exact_number(double x) {
+  char buffer[32];
+  *std::to_chars(buffer, buffer + sizeof buffer - 1, x).ptr = '\0';
+  return buffer;
+}
+
+std::string RunSummary::json() const {
+  std::string names;
+  for (const std::string& n : own_settings) names += (names.empty() ? "\"" : ", \"") + n + "\"";
+  auto q = [](const std::string& text) { return "\"" + text + "\""; };  // names and tasks need no escaping
+  return "{\"algo\": " + q(algo) + ", \"own_settings\": [" + names + "], \"steps\": " + std::to_string(steps) +
+         ", \"steps_goal\": " + std::to_string(steps_goal) + ", \"complete\": " + (complete ? "true" : "false") +
+         ", \"cost_limit\": " + json_number(cost_limit) + ", \"statewise_limit\": " + json_number(statewise_limit) + ", \"reward_scale\": " + exact_number(reward_scale) +
+         (simulator_steps >= 0 ? ", \"simulator_steps_in_training\": " + std::to_string(simulator_steps) : std::string()) +
+         ",\n \"dataset\": {\"task\": " + q(task) + ", \"phi\": " + json_number(phi) + ", \"seed\": " + std::to_string(dataset_seed) +
+         ", \"episodes\": " + std::to_string(episodes) + ", \"transitions\": " + std::to_string(transitions) +
+         ", \"eval_steps\": " + std::to_string(eval_steps) + ", \"return_min\": " + json_number(return_min) +
+         ", \"return_max\": " + json_number(return_max) + ", \"return_mean\": " + json_number(return_mean) +
+         ", \"cost_mean\": " + json_number(cost_mean) + "}}\n";
+}
+
+MetricsLog::MetricsLog(const std::filesystem::path& path, int64_t step) {
+  std::string kept;
+  if (std::ifstream in(path); in) {
+    std::string line;
+    long long line_step = 0;
+    while (std::getline(in, line) && !in.eof())  // the last line without its newline was cut short
+      if (std::sscanf(line.c_str(), "{\"step\": %lld", &line_step) == 1 && line_step <= step) kept += line + "\n";
+  }
+  write_file_atomically(path.string(), kept);
+  out_.open(path, std::ios::app);
+  if (!out_) throw Error(path.string() + ": cannot open for appending");
+}
+
+void MetricsLog::write(int64_t step, const Fields& fields) {
+  out_ << "{\"step\": " << step;
+  for (const auto& [name, value] : fields) out_ << ", \"" << name << "\": " << json_number(value);
+  out_ << "}\n" << std::flush;
+}
+
+bool BestCheckpoint::improves(double reward, double worst_cost, double cost_limit) {
+  const bool safe = worst_cost <= cost_limit;
+  const bool better = safe ? (!best_safe_ || reward > best_reward_) : (!best_safe_ && worst_cost < best_cost_);
+  if (better) {
+    best_safe_ = safe;
+    best_reward_ = reward;
+    best_cost_ = worst_cost;
+  }
+  return better;
+}
+
+void BestCheckpoint::save(nn::Checkpoint& checkpoint) const {
+  auto& scalars = *checkpoint.mutable_scalars();
+  scalars["best/reward"] = best_reward_;
+  scalars["best/cost"] = best_cost_;
+  scalars["best/safe"] = best_safe_;
+}
+
+void BestCheckpoint::load(const nn::Checkpoint& checkpoint) {
+  const auto& scalars = checkpoint.scalars();
+  if (!scalars.count("best/reward")) return;  // a checkpoint from before the rule was saved: judge afresh
+  best_reward_ = scalars.at("best/reward");
+  best_cost_ = scalars.at("best/cost");
+  best_safe_ = scalars.at("best/safe") != 0;
+}
+
+}  // namespace poce::trainer

@@ -1,0 +1,51 @@
+#pragma once
+// The face of an algorithm whose training plays episodes in the simulator (POCE's --check
+// online): not offline RL, so the run connects it explicitly and records its use.
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "trainer/algorithms/algorithm.h"
+#include "trainer/run/evaluate.h"
+
+namespace poce::trainer {
+
+// What the run gives an algorithm whose training plays episodes in the simulator (POCE's
+// --check online), once, before the first update. Such training is not offline RL.
+struct SimulatorAccess {
+  Actor& policy;                 // the algorithm's own actor, on raw (s, M)
+  const EvalConfig& eval;        // the task, D_bar and the data's layouts
+  const TransitionArrays& data;  // the training data, rewards times reward_scale
+  double reward_scale;
+  uint64_t seed;
+};
+// How much of the simulator such training used so far, and what its check window reads.
+struct SimulatorUse {
+  int64_t episodes = 0, steps = 0;
+  double window_reward = 0;
+  std::vector<double> window_cost;  // per cost
+  bool window_holds = false;  // a full window within every limit: best.ckpt's rule for such runs
+  double seconds = 0;         // wall time its episodes took in this process (not checkpointed)
+};
+
+class SimulatorTraining {
+ public:
+  virtual ~SimulatorTraining() = default;
+  // Whether this configuration plays episodes at all (false: an offline run after all).
+  virtual bool uses_simulator() const = 0;
+  // Called once, before the first update.
+  virtual void connect_simulator(const SimulatorAccess& access) = 0;
+  virtual SimulatorUse simulator_use() const = 0;
+};
+
+// `algorithm`'s simulator face where this configuration uses the simulator, else nullptr.
+inline SimulatorTraining* simulator_training(Algorithm& algorithm) {
+  auto* training = dynamic_cast<SimulatorTraining*>(&algorithm);
+  return training && training->uses_simulator() ? training : nullptr;
+}
+inline std::optional<SimulatorUse> simulator_use_of(const Algorithm& algorithm) {
+  const SimulatorTraining* training = simulator_training(const_cast<Algorithm&>(algorithm));
+  return training ? std::optional(training->simulator_use()) : std::nullopt;
+}
+
+}  // namespace poce::trainer
