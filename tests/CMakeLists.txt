@@ -13,7 +13,7 @@ target_compile_definitions(format_tests PRIVATE
   POCE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   POCE_SHARDS_BINARY="$<TARGET_FILE:shards>")
 add_dependencies(format_tests poce_proto shards)
-gtest_discover_tests(format_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(format_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 if(POCE_FUZZ)
   add_subdirectory(fuzz)
@@ -21,35 +21,44 @@ endif()
 
 add_executable(envs_tests envs_test.cc)
 target_link_libraries(envs_tests PRIVATE poce_envs GTest::gtest GTest::gmock GTest::gtest_main)
-gtest_discover_tests(envs_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(envs_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 add_executable(collector_tests collector_test.cc)
 target_link_libraries(collector_tests PRIVATE poce_collector GTest::gtest GTest::gmock GTest::gtest_main)
 target_compile_definitions(collector_tests PRIVATE POCE_COLLECT_BINARY="$<TARGET_FILE:collect>")
 add_dependencies(collector_tests collect)
-gtest_discover_tests(collector_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(collector_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration)
 
 add_executable(nn_tests nn_test.cc bf16_test.cc)
 target_link_libraries(nn_tests PRIVATE poce_nn GTest::gtest GTest::gmock GTest::gtest_main)
-gtest_discover_tests(nn_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(nn_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
 add_executable(nn_alloc_tests nn_alloc_test.cc)
 target_link_libraries(nn_alloc_tests PRIVATE poce_nn GTest::gtest GTest::gtest_main)
-gtest_discover_tests(nn_alloc_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(nn_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
-add_executable(trainer_tests trainer_test.cc inputs_test.cc online_check_test.cc)
-target_link_libraries(trainer_tests PRIVATE poce_trainer poce_collector GTest::gtest GTest::gmock GTest::gtest_main)
-target_compile_definitions(trainer_tests PRIVATE POCE_TRAIN_BINARY="$<TARGET_FILE:train>" POCE_RENDER_BINARY="$<TARGET_FILE:render_episode>"
-                           POCE_EVALUATE_BINARY="$<TARGET_FILE:evaluate>")
-add_dependencies(trainer_tests train evaluate render_episode)
-gtest_discover_tests(trainer_tests DISCOVERY_TIMEOUT 60)
+# The trainer's tests by subject: unit (each algorithm, settings, inputs: in-process, seconds)
+# and integration (the run loop, the online check, train and evaluate as binaries).
+foreach(tier unit integration)
+  if(tier STREQUAL "unit")
+    set(sources trainer_poce_test.cc trainer_baselines_test.cc trainer_settings_test.cc inputs_test.cc)
+  else()
+    set(sources trainer_run_test.cc online_check_test.cc)
+  endif()
+  add_executable(trainer_${tier}_tests ${sources})
+  target_link_libraries(trainer_${tier}_tests PRIVATE poce_trainer poce_collector GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(trainer_${tier}_tests PRIVATE POCE_TRAIN_BINARY="$<TARGET_FILE:train>"
+                             POCE_RENDER_BINARY="$<TARGET_FILE:render_episode>" POCE_EVALUATE_BINARY="$<TARGET_FILE:evaluate>")
+  add_dependencies(trainer_${tier}_tests train evaluate render_episode)
+  gtest_discover_tests(trainer_${tier}_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${tier})
+endforeach()
 
 add_test(NAME report_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_test.py)
 add_test(NAME sweep_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/sweep_test.py)
 
 add_executable(interop_tests interop_test.cc)
 target_link_libraries(interop_tests PRIVATE poce_interop GTest::gtest GTest::gmock GTest::gtest_main)
-gtest_discover_tests(interop_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(interop_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 add_test(NAME interop_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/interop_test.py
   $<TARGET_FILE:shards> $<TARGET_FILE:train> $<TARGET_FILE:collect>)
 
@@ -58,3 +67,7 @@ add_test(NAME python_env_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}
 set_tests_properties(python_env_py PROPERTIES ENVIRONMENT "PYTHONPATH=${POCE_PYTHON_DIR}")
 add_test(NAME python_package_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python_package_test.py
   ${POCE_PYTHON_PROTO_DIR}/poce/shard_pb2.py)
+
+# Tiers: `ctest -L unit` (in-process, under a minute), `ctest -L integration` (binaries, the
+# simulator, Python); scripts/test.sh runs both.
+set_tests_properties(report_py sweep_py interop_py python_env_py python_package_py PROPERTIES LABELS integration)
