@@ -434,8 +434,12 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
     result.steps_done = c.steps;
     result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     result.simulator_use = simulator_use_of(*algorithm);
-    if (const auto* check = dynamic_cast<const BranchingCheck*>(algorithm.get()))
-      if (const std::string warning = check->end_of_run_warning(); !warning.empty()) std::fprintf(stderr, "train: warning: %s\n", warning.c_str());
+    if (const auto* check = dynamic_cast<const BranchingCheck*>(algorithm.get())) {
+      std::optional<double> evaluated_cost;
+      if (result.evaluated)
+        for (const auto& costs : result.final_eval.costs) evaluated_cost = std::max(evaluated_cost.value_or(0.0), EvalResult::mean(costs));
+      if (const std::string note = check->end_of_run_note(evaluated_cost); !note.empty()) std::fprintf(stderr, "train: note: %s\n", note.c_str());
+    }
     return result;
   } catch (...) {
     if (created && !fs::exists(run.checkpoint("latest"))) fs::remove_all(run.root);  // nothing worth keeping: leave no empty run behind

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 #include "shared/error.h"
 #include "trainer/nn/losses.h"
@@ -469,13 +470,19 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
   return branch;
 }
 
-std::string Poce::end_of_run_warning() const {
+std::string Poce::end_of_run_note(std::optional<double> evaluated_cost) const {
   const int64_t total = branch_counts_[0] + branch_counts_[1] + branch_counts_[2];
-  if (total == 0 || (branch_counts_[0] != 0 && branch_counts_[0] != total)) return {};
-  return std::string("the reward branch ran in ") + (branch_counts_[0] ? "all" : "none") + " of " + std::to_string(total) +
-         (config_.offline.primal_switch == PrimalSwitch::kState ? " state checks" : " steps") +
-         (check_window_ ? ": the online check's window never changed sides (see --reward-gate, --online-check-tolerance)"
-                        : ": the constraint check looks miscalibrated (see --check-aggregation, --per-step-threshold, --crpo-tolerance, --check-limit-scale)");
+  const std::string unit = config_.offline.primal_switch == PrimalSwitch::kState ? " state checks" : " steps";
+  const std::string levers = check_window_ ? "--reward-gate, --online-check-tolerance"
+                                           : "--check-aggregation, --per-step-threshold, --crpo-tolerance, --check-limit-scale";
+  if (total > 0 && branch_counts_[0] == 0)
+    return "the check sent the actor to a cost critic in all " + std::to_string(total) + unit + ": it never saw the reward (see " + levers + ")";
+  if (total == 0 || branch_counts_[0] != total || !evaluated_cost || !(*evaluated_cost > config_.cost_limit)) return {};
+  char text[160];
+  std::snprintf(text, sizeof text, "the check kept the reward branch in all %lld%s while the final evaluation's cost %.2f is over c_bar %g",
+                static_cast<long long>(total), unit.c_str(), *evaluated_cost, config_.cost_limit);
+  return text + std::string(check_window_ ? ": the online window stayed within the limit (see " + levers + ")"
+                                          : ": the cost critics rate the policy's own cost below what it pays (README, Known limits; see " + levers + ")");
 }
 
 void Poce::update_actor(const Batch& b, StepStats& stats) {

@@ -68,7 +68,7 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
   // The per-state rule of choose_state_branches on the cost critics of `rows`, at the rows'
   // own actions (training checks sampled ones), under this run's limits.
   std::vector<int> check_branches(const CriticRows& rows) const override;
-  std::string end_of_run_warning() const override;
+  std::string end_of_run_note(std::optional<double> evaluated_cost) const override;
   bool uses_simulator() const override { return check_window_ != nullptr; }
   void connect_simulator(const SimulatorAccess& access) override;
   SimulatorUse simulator_use() const override;
@@ -118,7 +118,7 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
   std::optional<double> reward_gate_;
   double check_seconds_ = 0;  // wall time of the check episodes in this process
   int64_t branch_counts_[3] = {0, 0, 0};  // steps (states with --switch state) per Branch in this process,
-                                          // for the end-of-run warning
+                                          // for the end-of-run note
 };
 
 }  // namespace poce::trainer
