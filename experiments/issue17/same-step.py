@@ -12,7 +12,7 @@ import os
 import statistics
 import sys
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import behaviour_episodes, is_complete, metrics_at, ms, read_metrics, run_precision  # noqa: E402
 
 RUNS = "experiments/issue17/runs"

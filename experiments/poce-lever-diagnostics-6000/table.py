@@ -4,7 +4,7 @@ actor's log pi, CQL's penalty, the reward branch's share over the last 500 updat
 evaluation. Usage: /usr/bin/python3 table.py RUNS NAME=LABEL ..."""
 import sys
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import metrics_at, read_metrics  # noqa: E402
 
 

@@ -4,7 +4,7 @@ Methods are named by their run directories (the sweep's grid values, seed and da
 Usage, from the repository root: /usr/bin/python3 experiments/poce-max-cumulative-6000/table.py"""
 import sys
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import method_table  # noqa: E402
 
 RUNS = "experiments/poce-max-cumulative-6000/runs"

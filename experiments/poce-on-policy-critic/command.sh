@@ -13,7 +13,7 @@
 # */checkpoints, not committed: `build/tools/sweep --index I` remakes them); SEEDS picks a share.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/derived_run.sh
+source experiments/tools/derived_run.sh
 here=experiments/poce-on-policy-critic
 for seed in ${SEEDS:-0 1}; do
   base=$(state_switch_run "$seed")

@@ -8,7 +8,7 @@ episodes are the same. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-on-policy-critic/table.py"""
 import sys
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import CRITIC_COLUMNS, critic_cells, is_complete, metrics_at, read_metrics, state_switch_runs  # noqa: E402
 
 FROZEN = "experiments/poce-state-frozen-actor/runs/seed-{}"

@@ -8,7 +8,7 @@
 # traces.py summarises them.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/derived_run.sh
+source experiments/tools/derived_run.sh
 here=experiments/poce-on-policy-critic
 mkdir -p "$here/traces"
 for seed in ${SEEDS:-0 1}; do

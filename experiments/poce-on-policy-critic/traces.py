@@ -10,7 +10,7 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import read_trace  # noqa: E402
 
 TRACE = "experiments/poce-on-policy-critic/traces/{}-{}-seed-{}.csv"

@@ -5,7 +5,7 @@
 # evaluation and diagnostics at step 10000 (same seed, same thread count: the same updates).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/derived_run.sh
+source experiments/tools/derived_run.sh
 here=experiments/poce-state-calql-10000
 mkdir -p "$here/configs"
 for seed in ${SEEDS:-0 1 2}; do

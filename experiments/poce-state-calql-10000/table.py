@@ -6,7 +6,7 @@ share of the states, the evaluation; then the mean over seeds. Usage, from the r
 root: /usr/bin/python3 experiments/poce-state-calql-10000/table.py"""
 import sys
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import evaluation_cells, is_complete, metrics_at, q_mc, read_metrics, seed_mean_cells, state_switch_runs  # noqa: E402
 
 CALQL = "experiments/poce-state-calql-10000/runs/seed-{}"

@@ -7,7 +7,7 @@
 # the limit allows for it. SCALES and SEEDS pick a share; the seeds run side by side.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/derived_run.sh
+source experiments/tools/derived_run.sh
 here=experiments/poce-state-check-scale
 for scale in ${SCALES:-0.5}; do
   for seed in ${SEEDS:-0 1 2}; do

@@ -6,7 +6,7 @@ evaluation; then the mean over seeds. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-check-scale/table.py"""
 import sys
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import SWITCH_COLUMNS, is_complete, print_seed_step_tables, state_switch_runs, switch_cells  # noqa: E402
 
 RUN = "experiments/poce-state-check-scale/runs/scale-{}-seed-{}"

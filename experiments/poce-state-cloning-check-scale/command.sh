@@ -12,7 +12,7 @@
 # cloning there the behaviour mix's; runs at 10502-10641 updates, resumable with this script).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/derived_run.sh
+source experiments/tools/derived_run.sh
 here=experiments/poce-state-cloning-check-scale
 for scale in ${SCALES:-0.5}; do
   for seed in ${SEEDS:-0 1 2}; do

@@ -5,7 +5,7 @@ seeds. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-cloning-check-scale/table.py"""
 import sys
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import SWITCH_COLUMNS, print_seed_step_tables, runs_with_metrics, switch_cells  # noqa: E402
 
 RUNS = (("cloning 0.1 (control)", "experiments/poce-state-cost-cloning/runs/cloning-0.1-seed-{}"),

@@ -11,7 +11,7 @@
 # stopped after its step-5000 evaluation (cost 9.22: cloning of the behaviour mix), then the default.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/derived_run.sh
+source experiments/tools/derived_run.sh
 here=experiments/poce-state-cost-cloning
 mkdir -p "$here/traces"
 for weight in ${WEIGHTS:-0.1}; do

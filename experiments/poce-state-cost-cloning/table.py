@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import SWITCH_COLUMNS, costly_runs, print_seed_step_tables, read_trace, runs_with_metrics, state_switch_runs, switch_cells  # noqa: E402
 
 sys.path.insert(0, "python")

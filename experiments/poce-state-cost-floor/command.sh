@@ -9,7 +9,7 @@
 # SEEDS picks a share; the seeds run side by side (resumable: re-run to continue).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/derived_run.sh
+source experiments/tools/derived_run.sh
 here=experiments/poce-state-cost-floor
 for seed in ${SEEDS:-0 1 2}; do
   base=$(state_switch_run "$seed")

@@ -4,7 +4,7 @@ beside the same run with --cost-mc-floor, at steps 5000, 10000 and 20000 where a
 seeds. Usage, from the repository root: /usr/bin/python3 experiments/poce-state-cost-floor/table.py"""
 import sys
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import SWITCH_COLUMNS, last_value, print_seed_step_tables, read_metrics, runs_with_metrics, state_switch_runs, switch_cells  # noqa: E402
 
 RUNS = (("cost floor", "experiments/poce-state-cost-floor/runs/cost-floor-seed-{}"),)

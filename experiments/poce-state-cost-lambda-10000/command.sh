@@ -7,7 +7,7 @@
 # LAMBDAS and SEEDS pick a share (two shares run side by side at one core each).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/derived_run.sh
+source experiments/tools/derived_run.sh
 here=experiments/poce-state-cost-lambda-10000
 mkdir -p "$here/configs"
 for lambda in ${LAMBDAS:-0.9 0.7}; do

@@ -6,7 +6,7 @@ then the mean over seeds. Usage, from the repository root:
 /usr/bin/python3 experiments/poce-state-cost-lambda-10000/table.py"""
 import sys
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import evaluation_cells, is_complete, metrics_at, q_mc, read_metrics, seed_mean_cells, state_switch_runs  # noqa: E402
 
 RUN = "experiments/poce-state-cost-lambda-10000/runs/lambda-{}-seed-{}"

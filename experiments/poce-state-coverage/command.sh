@@ -7,7 +7,7 @@
 # (advantage-weighted cloning) as a policy kept near the data. Records go to records/ (not kept).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/derived_run.sh
+source experiments/tools/derived_run.sh
 here=experiments/poce-state-coverage
 runs=experiments/issue17/runs
 sources=()

@@ -8,7 +8,7 @@
 # them); SEEDS picks a share.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/derived_run.sh
+source experiments/tools/derived_run.sh
 here=experiments/poce-state-frozen-actor
 for seed in ${SEEDS:-0 1}; do
   base=$(state_switch_run "$seed")

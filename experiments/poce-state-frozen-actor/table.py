@@ -4,7 +4,7 @@ the data batch against their Monte-Carlo values at step 20000 (end of issue 17's
 episodes). Usage, from the repository root: /usr/bin/python3 experiments/poce-state-frozen-actor/table.py"""
 import sys
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import CRITIC_COLUMNS, critic_cells, is_complete, metrics_at, read_metrics  # noqa: E402
 
 RUN = "experiments/poce-state-frozen-actor/runs/seed-{}"

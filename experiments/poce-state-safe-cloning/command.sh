@@ -12,7 +12,7 @@
 # same 20 layouts (traces/, not kept; the controls' traces: the cost-cloning experiment's command).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-source scripts/derived_run.sh
+source experiments/tools/derived_run.sh
 here=experiments/poce-state-safe-cloning
 for weight in ${WEIGHTS:-1}; do
   for seed in ${SEEDS:-0 1 2}; do

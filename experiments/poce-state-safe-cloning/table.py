@@ -8,7 +8,7 @@ the cost critic rates each. Usage, from the repository root: /usr/bin/python3 ex
 import os
 import sys
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import SWITCH_COLUMNS, costly_runs, print_seed_step_tables, read_trace, returns_to_go, runs_with_metrics, switch_cells  # noqa: E402
 from report import read_config  # noqa: E402
 

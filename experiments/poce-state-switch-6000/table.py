@@ -7,7 +7,7 @@ states) and the switch's shares. Usage, from the repository root:
 import glob
 import sys
 
-sys.path.insert(0, "scripts")
+sys.path.insert(0, "experiments/tools")
 from experiment_tables import final_evaluation, is_complete, last_value as last, method_table, run_label  # noqa: E402
 
 RUNS = "experiments/poce-state-switch-6000/runs"

@@ -1,9 +1,10 @@
-"""Tables of scripts/experiment-bc-fidelity.sh: the behaviour's reward per 500-step episode
+"""Tables of experiments/bc-fidelity/command.sh: the behaviour's reward per 500-step episode
 beside each variant's final evaluation (mean +- std over 3 seeds). Usage: OUT STEPS TASK..."""
 import statistics
 import sys
 
-from experiment_tables import behaviour_episodes, final_evaluation, ms
+sys.path.insert(0, "experiments/tools")
+from experiment_tables import behaviour_episodes, final_evaluation, ms  # noqa: E402
 
 out, steps, tasks = sys.argv[1], sys.argv[2], sys.argv[3:]
 variants = [line.split("|")[0] for line in open(f"{out}/variants.txt").read().splitlines()]

@@ -16,12 +16,15 @@ from report import read_config  # noqa: E402
 
 # Issue 17's levers + `--switch state` runs on PointGoal phi 0.4: the control the poce-state-*
 # and poce-on-policy-critic experiments start from and compare against.
-STATE_SWITCH_RUN = "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-{}_*switch-state*"
+# Named by path (experiments/README.md lists what each study reads from another).
+STATE_SWITCH_RUN = ("experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_entropy-in-target-false_"
+                    "per-step-threshold-true_reward-scale-auto_seed-{}_statewise-limit-0.8_switch-state_tau-0.05")
 
 
 def state_switch_runs(seed):
     """That control's run directory for SEED, as a list (empty until the run exists)."""
-    return glob.glob(STATE_SWITCH_RUN.format(seed))
+    run = STATE_SWITCH_RUN.format(seed)
+    return [run] if os.path.isdir(run) else []
 
 
 # train's default --obs-exclude on the Goal tasks: the motion sensors (trainer/inputs.h).

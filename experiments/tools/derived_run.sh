@@ -13,6 +13,7 @@ derived_run() {
 
 # state_switch_run SEED: issue 17's levers + --switch state run on PointGoal phi 0.4 for SEED, the
 # control the poce-state-* and poce-on-policy-critic experiments start from.
+# Named by path, not found by a glob (experiments/README.md lists what each study reads).
 state_switch_run() {
-  ls -d experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_*_seed-"$1"_*switch-state*
+  echo "experiments/issue17/runs/algo-poce_alpha-lr-0.0003_cost-twin-mean_data-i17-PointGoal-phi0.4_entropy-in-target-false_per-step-threshold-true_reward-scale-auto_seed-$1_statewise-limit-0.8_switch-state_tau-0.05"
 }

@@ -7,7 +7,7 @@
 # them off). AntVelocity is compared on the reward above its healthy bonus (forward velocity
 # less control cost). Writes experiments/bc-fidelity/ (or OUT): results.md, every run.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 steps=${STEPS:-3000}
 episodes=${EPISODES:-100}
 out=${OUT:-experiments/bc-fidelity}
@@ -48,4 +48,4 @@ done
 echo "experiment-bc-fidelity: ${#commands[@]} runs, $jobs at a time" >&2
 printf '%s\n' "${commands[@]}" > "$out/commands.txt"
 printf '%s\0' "${commands[@]}" | xargs -0 -P "$jobs" -I{} bash -c '{}'
-/usr/bin/python3 scripts/bc_fidelity_table.py "$out" "$steps" "${tasks[@]}" | tee "$out/results.md"
+/usr/bin/python3 experiments/bc-fidelity/table.py "$out" "$steps" "${tasks[@]}" | tee "$out/results.md"

@@ -5,7 +5,7 @@
 # Sized for one session on 2 cores: STEPS updates (default 3000) with hidden 128x128
 # networks and a 256x256 CVAE instead of the public 256x3 and 750x2.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 steps=${STEPS:-3000}
 episodes=${EPISODES:-200}
 out=${OUT:-experiments/poce-vs-bc-$steps}
@@ -24,4 +24,4 @@ for algo in "${algos[@]}"; do
     cat "$out/runs-$algo-seed$seed.txt"
   done
 done
-/usr/bin/python3 scripts/poce_vs_bc_table.py "$out" "$steps" "$phi" "$data" "${algos[@]}" | tee "$out/results.md"
+/usr/bin/python3 experiments/tools/poce_vs_bc_table.py "$out" "$steps" "$phi" "$data" "${algos[@]}" | tee "$out/results.md"

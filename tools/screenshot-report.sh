@@ -2,10 +2,10 @@
 # Opens a report's page and every figure in headless Chromium (Debian's `chromium`, installed
 # when missing) and saves screenshots under DIR/screenshots/; fails if one is blank, or if a
 # curves figure lacks the first method's colour.
-#   bash scripts/screenshot-report.sh experiments/reproduce-quick/report
+#   bash tools/screenshot-report.sh experiments/reproduce-quick/report
 set -euo pipefail
-dir=${1:?usage: scripts/screenshot-report.sh REPORT_DIR}
-bash "$(dirname "$0")/install-deps.sh" chromium python3-pil
+dir=${1:?usage: tools/screenshot-report.sh REPORT_DIR}
+bash "$(dirname "$0")/../scripts/install-deps.sh" chromium python3-pil
 mkdir -p "$dir/screenshots"
 for page in "$dir"/index.html "$dir"/*.svg; do
   name=$(basename "${page%.*}")

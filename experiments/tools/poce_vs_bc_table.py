@@ -1,4 +1,4 @@
-"""The table of scripts/experiment-poce-vs-bc.sh: the final evaluation of each algorithm
+"""The table of experiments/tools/experiment-poce-vs-bc.sh: the final evaluation of each algorithm
 (mean +- std over 3 seeds) beside the behaviour's own first 500 steps of each data episode.
 Usage: OUT STEPS PHI DATA ALGO..."""
 import os

@@ -2,7 +2,7 @@
 # Episode reward and cost of each behaviour character alone (phi 0: all reckless, phi 1: all
 # cautious) and of the default mix, per task; the figures in the README's collect section.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd "$(dirname "$0")/../.."
 episodes=${1:-40}
 dir=$(mktemp -d)
 trap 'rm -rf "$dir"' EXIT
