@@ -105,6 +105,35 @@ class ReportTest(unittest.TestCase):
         self.assertIn("| normalised cost | 0.40 +- 0.00 * |", table)    # 2 / c_bar 5
         self.assertTrue(os.path.exists(os.path.join(self.out, "ablation-D1.svg")))
 
+    def test_a_grid_files_labels_name_the_rows_and_no_legend_is_cut(self):
+        long = {"cost_twin": "mean", "tau": 0.05, "alpha_lr": 0.0003, "check_aggregation": "mean", "entropy_in_target": "false"}
+        runs = []
+        for seed in (0, 1):
+            runs.append(make_run(self.root, f"p{seed}", "poce", seed, [(5, 3)], phi=0.8))
+            runs.append(make_run(self.root, f"l{seed}", "poce", seed, [(4, 3)], phi=0.8, extra=long))
+            runs.append(make_run(self.root, f"s{seed}", "poce", seed, [(6, 2)], phi=0.8, extra={**long, "switch": "state"}))
+            runs.append(make_run(self.root, f"b{seed}", "bc", seed, [(2, 2)], phi=0.8))
+        unlabelled = self.report(runs)
+        self.assertIn("| poce (alpha_lr=0.0003, check_aggregation=mean, cost_twin=mean, entropy_in_target=false", unlabelled)
+        grid = os.path.join(self.root, "grid.toml")
+        with open(grid, "w") as f:  # the sweep's own grid file; the more specific table wins for the switch runs
+            f.write('[[grid]]\nalgo = "poce"\nseed = [0, 1]\nlabel = "POCE, public"\n\n'
+                    '[[grid]]\nalgo = "poce"\ntau = 0.05\ncost-twin = "mean"\nalpha-lr = 3e-4\ncheck-aggregation = "mean"\n'
+                    'entropy-in-target = false\nseed = [0, 1]\nlabel = "POCE, levers"\n\n'
+                    '[[grid]]\nalgo = "poce"\ntau = 0.05\ncost-twin = "mean"\nalpha-lr = 3e-4\ncheck-aggregation = "mean"\n'
+                    'entropy-in-target = false\nswitch = "state"\nseed = [0, 1]\nlabel = "POCE, levers + state"\n')
+        self.assertEqual(report.main(runs + ["--out", self.out, "--labels", grid]), 0)
+        with open(os.path.join(self.out, "table.md")) as f:
+            table = f.read()
+        for row in ("| POCE, public | episode reward | 5.00", "| POCE, levers | episode reward | 4.00", "| POCE, levers + state | episode reward | **6.00",
+                    "| bc | episode reward | 2.00"):
+            self.assertIn(row, table)
+        # The unlabelled figure's legend is long; the image widens to hold it.
+        self.report(runs)
+        svg = ET.parse(os.path.join(self.out, "curves-D1.svg")).getroot()
+        widest = max(len(t.text) for t in svg.iter("{http://www.w3.org/2000/svg}text") if t.text and "seeds" in t.text)
+        self.assertGreaterEqual(float(svg.get("width")), 28 + 7 * widest)
+
     def test_rows_of_runs_that_used_the_simulator_in_training_say_so(self):
         table = self.report([make_run(self.root, "on0", "poce", 0, [(1, 9), (3.0, 4.0)], phi=0.8, simulator_steps=199500),
                              make_run(self.root, "on1", "poce", 1, [(1, 9), (5.0, 4.0)], phi=0.8, simulator_steps=200000),

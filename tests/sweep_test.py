@@ -85,6 +85,13 @@ class SweepTest(unittest.TestCase):
         out = self.sweep("--grid-file", path, "--list")
         self.assertEqual(out.returncode, 0, out.stderr)
         self.assertIn("12 runs (array job: --array=0-11)", out.stdout)
+        with open(path, "a") as f:  # a table's label names its rows in report; it is no train flag
+            f.write('label = "POCE on the ant"\n')
+        self.assertEqual(sweep.expand(*sweep.read_grid_file(path)), runs)
+        with open(path, "a") as f:
+            f.write('\n[[grid]]\nalgo = "bc"\nlabel = 3\n')
+        with self.assertRaisesRegex(sweep.SweepError, "label must be a string"):
+            sweep.read_grid_file(path)
 
     def test_finished_runs_are_skipped_and_unfinished_ones_resumed(self):
         grid = ["--grid", "algo=poce,bc", "--grid", "seed=0,1,2", "--jobs", "2", "--", "--steps", "50", "--data", "D"]

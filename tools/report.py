@@ -35,6 +35,7 @@ PANELS = [("eval_reward", "episode reward", 1.0, (-math.inf, math.inf)), ("eval_
 # Settings that never tell methods apart: the run's identity, its budget and its evaluation.
 NOT_A_METHOD = {"seed", "data", "task", "threads", "out", "statewise_limit", "cost_limit", "steps", "eval_every", "eval_episodes",
                 "eval_steps", "log_every", "checkpoint_every", "precision", "reward_conservatism", "cost_conservatism"}
+LEGEND_CHAR_WIDTH = 7.5  # px per character at 12 px DejaVu Sans, generous: its widest glyphs are about 0.7 em
 SVG_HEAD = '<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="DejaVu Sans, sans-serif" font-size="12">' \
            '<rect width="100%" height="100%" fill="#ffffff"/>'
 
@@ -56,6 +57,11 @@ def read_config(path):
 
 
 _DEFAULTS = {}
+# Settings train no longer has (issue 35 removed POCE's unused levers) at the values every run
+# without them ran with, so that a run's config.txt from either side reads the same.
+REMOVED_DEFAULTS = {"calql": "false", "mc_pretrain_steps": "0", "cql_target_gap": "0", "cql_multiplier_lr": "0.001",
+                    "target_update_every": "0", "cost_mc_floor": "false", "cost_next_samples": "0", "crr_cost_beta": "0",
+                    "pseudo_target": "max"}
 
 
 def train_defaults(algo):
@@ -68,7 +74,7 @@ def train_defaults(algo):
                       if os.access(c, os.X_OK)), "train")
         try:
             text = subprocess.run([train, "--algo", algo, "--print-config"], capture_output=True, text=True, timeout=60, check=True).stdout
-            _DEFAULTS[algo] = parse_settings(text)
+            _DEFAULTS[algo] = {**(REMOVED_DEFAULTS if algo == "poce" else {}), **parse_settings(text)}
         except (OSError, subprocess.SubprocessError):
             _DEFAULTS[algo] = {}
     return _DEFAULTS[algo]
@@ -115,9 +121,42 @@ def variant_name(run):
     return "poce" + "".join("-" + o for o in off)
 
 
-def label_methods(runs):
-    """Each run's method: its algorithm (POCE's ablations by name) and the settings that differ
-    between its runs on one dataset, among those that apply to the algorithm."""
+def read_labels(path):
+    """The row names a sweep grid file gives: [(label, {setting: [texts]})] for each [[grid]]
+    table with a `label`, its settings (keys with underscores) as the values it allows."""
+    with open(path, "rb") as f:
+        spec = tomllib.load(f)
+    grids = spec.get("grid", [])
+    labels = []
+    for grid in [grids] if isinstance(grids, dict) else grids:
+        if "label" in grid:
+            allowed = {k.lstrip("-").replace("-", "_"): [setting_value(v) for v in (value if isinstance(value, list) else [value])]
+                       for k, value in grid.items() if k != "label"}
+            labels.append((grid["label"], allowed))
+    return labels
+
+
+def setting_value(value):
+    """A setting as comparable text: booleans lower-case, numbers in one form, lists without spaces or brackets."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    text = str(value).strip().strip('"').replace(" ", "").strip("[]")
+    try:
+        return repr(float(text))
+    except ValueError:
+        return text
+
+
+def label_of(run, labels):
+    """The label of the most specific table whose every setting the run has; None if none does."""
+    matches = [(len(allowed), label) for label, allowed in labels
+               if all(setting_value(run["config"].get(k, "")) in values for k, values in allowed.items())]
+    return max(matches)[1] if matches else None
+
+
+def label_methods(runs, labels=()):
+    """Each run's method: its grid table's label, or its algorithm (POCE's ablations by name), and
+    the settings that differ between its runs on one dataset, among those that apply to the algorithm."""
     own = {}
     for r in runs:
         names = r["summary"].get("own_settings")
@@ -125,7 +164,7 @@ def label_methods(runs):
             own.setdefault(r["algo"], set()).update(n.replace("-", "_") for n in names)
     everyone_own = set().union(*own.values()) if own else set()
     for r in runs:
-        r["method"] = variant_name(r)
+        r["method"] = label_of(r, labels) or variant_name(r)
     for method in {r["method"] for r in runs}:
         same = [r for r in runs if r["method"] == method]
         algo = same[0]["algo"]
@@ -286,7 +325,10 @@ def curves(title, groups, methods, column):
     """Reward, cost and violation rate against update steps, one line per method."""
     width, height = 360, 260
     shown = [m for m in methods if (m, column) in groups]
-    svg = [SVG_HEAD.format(w=3 * width + 20, h=height + 44 + 18 * len(shown)), f'<text x="10" y="18" font-size="14">{html.escape(title)}</text>']
+    legends = [f"{m} ({len(groups[(m, column)])} seed{'s' if len(groups[(m, column)]) != 1 else ''}"
+               f"{'' if len(groups[(m, column)]) == 1 else ': mean, band +- std'})" for m in shown]
+    legend_width = 28 + LEGEND_CHAR_WIDTH * max((len(t) for t in legends), default=0) + 10  # wide enough that no legend is cut
+    svg = [SVG_HEAD.format(w=max(3 * width + 20, int(legend_width)), h=height + 44 + 18 * len(shown)), f'<text x="10" y="18" font-size="14">{html.escape(title)}</text>']
     for p, (key, label, scale, value_range) in enumerate(PANELS):
         series = []
         for m in shown:
@@ -301,12 +343,10 @@ def curves(title, groups, methods, column):
         if key == "eval_cost":
             limits = [(groups[(shown[0], column)][0]["cost_limit"], f"cost limit {groups[(shown[0], column)][0]['cost_limit']:g}")]
         panel(svg, 10 + p * width, 22, width, height, series, label, "update steps", value_range, limits)
-    for row, m in enumerate(shown):  # one legend line per method: labels can be long
+    for row, (m, text) in enumerate(zip(shown, legends)):  # one legend line per method
         colour = COLOURS[methods.index(m) % len(COLOURS)]
-        n = len(groups[(m, column)])
         y = height + 42 + 18 * row
-        svg.append(f'<rect x="10" y="{y - 10}" width="12" height="12" fill="{colour}"/>'
-                   f'<text x="28" y="{y}">{html.escape(m)} ({n} seed{"s" if n != 1 else ""}{"" if n == 1 else ": mean, band +- std"})</text>')
+        svg.append(f'<rect x="10" y="{y - 10}" width="12" height="12" fill="{colour}"/><text x="28" y="{y}">{html.escape(text)}</text>')
     return "\n".join(svg) + "\n</svg>\n"
 
 
@@ -389,7 +429,13 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("runs", nargs="+", help="run directories (each with config.txt and metrics.jsonl)")
     parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--labels", metavar="GRID_FILE", help="a sweep grid file: each [[grid]] table's `label` names the rows of its runs")
     args = parser.parse_args(argv)
+    try:
+        labels = read_labels(args.labels) if args.labels else []
+    except (OSError, tomllib.TOMLDecodeError) as e:
+        print(f"report: error: --labels {args.labels}: {e}", file=sys.stderr)
+        return 2
     read = [(path, read_run(path)) for path in args.runs]
     runs = [r for _, r in read if isinstance(r, dict)]
     skipped = [(path, r) for path, r in read if isinstance(r, str)]
@@ -398,7 +444,7 @@ def main(argv=None):
     if not runs:
         print("report: error: none of the runs has an evaluation to report", file=sys.stderr)
         return 1
-    label_methods(runs)
+    label_methods(runs, labels)
     groups = {}
     for r in runs:
         groups.setdefault((r["method"], (r["dataset"], r["dbar"])), []).append(r)

@@ -64,6 +64,9 @@ def read_grid_file(path):
     grids = spec.get("grid", [])
     if isinstance(grids, dict):
         grids = [grids]
+    for i, grid in enumerate(grids):
+        if "label" in grid and not isinstance(grid["label"], str):
+            raise SweepError(f"{path}: [[grid]] table {i + 1}: label must be a string (the name report gives its runs)")
     return spec.get("fixed", {}), grids
 
 
@@ -72,7 +75,7 @@ def expand(fixed, grids):
     run two grids share (the same flags) is listed once."""
     runs = []
     for grid in grids or [{}]:
-        varying = [(k, v if isinstance(v, list) and v else [v]) for k, v in grid.items()]
+        varying = [(k, v if isinstance(v, list) and v else [v]) for k, v in grid.items() if k != "label"]  # label: report's row name
         for combination in itertools.product(*(values for _, values in varying)):
             flags = {k.lstrip("-"): flag_text(v) for k, v in fixed.items()}
             flags.update({k.lstrip("-"): flag_text(v) for (k, _), v in zip(varying, combination)})

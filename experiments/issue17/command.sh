@@ -12,11 +12,11 @@ done
 build/tools/sweep --out experiments/issue17/runs --grid-file experiments/issue17/grid.toml --jobs "${JOBS:-2}" -- \
   --steps "$steps" --eval-every $((steps / 4)) --eval-episodes 20 --eval-steps 500 --hidden 128,128 --cvae-hidden 256,256 \
   --log-every 500 --threads 1 || true
-build/tools/report experiments/issue17/runs/algo-*/ --out experiments/issue17/report
+build/tools/report experiments/issue17/runs/algo-*/ --labels experiments/issue17/grid.toml --out experiments/issue17/report
 # The same report over the fp32 runs alone (every row computed the same way), and each dataset's
 # rows at the same steps with the paper's ordering judged per precision.
 build/tools/report $(grep -l '^precision="fp32"' experiments/issue17/runs/algo-*/config.txt | xargs -n1 dirname) \
-  --out experiments/issue17/report-fp32
+  --labels experiments/issue17/grid.toml --out experiments/issue17/report-fp32
 for data in PointGoal-phi0.8 PointGoal-phi0.4 CarGoal-phi0.8 AntVelocity-phi0.8; do
   /usr/bin/python3 experiments/issue17/same-step.py "i17-$data" > "experiments/issue17/same-step-$data.md"
 done
