@@ -6,9 +6,9 @@
 #include <cstdio>
 
 #include "shared/error.h"
+#include "trainer/algorithms/settings_flags.h"
 #include "trainer/nn/losses.h"
 #include "trainer/nn/noise.h"
-#include "trainer/algorithms/settings_flags.h"
 
 namespace poce::trainer {
 
@@ -175,24 +175,6 @@ StepStats Poce::update(const Batch& b) {
     check_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   }
   return stats;
-}
-
-void Poce::connect_simulator(const SimulatorAccess& access) {
-  if (!check_window_) return;
-  check_episodes_ = std::make_unique<CheckEpisodes>(access.policy, access.eval, access.seed, config_.online.steps);
-  reward_gate_ = resolve_reward_gate(config_.online.reward_gate, access.data, access.reward_scale, config_.online.steps);
-}
-
-SimulatorUse Poce::simulator_use() const {
-  SimulatorUse use;
-  if (!check_window_) return use;
-  use.episodes = check_window_->episodes();
-  use.steps = check_window_->simulator_steps();
-  use.window_reward = check_window_->mean_reward();
-  for (int k = 0; k < num_costs_; ++k) use.window_cost.push_back(check_window_->mean_cost(k));
-  use.window_holds = check_window_->holds(config_.cost_limit, config_.online.tolerance);
-  use.seconds = check_seconds_;
-  return use;
 }
 
 void Poce::update_cvae(const Batch& b, StepStats& stats) {
@@ -384,34 +366,6 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   }
 }
 
-CriticRows Poce::critic_rows(const Batch& b) {
-  Scratch& s = *scratch_;
-  s.x_data.topRows(state_dim_) = b.state;
-  s.x_data.bottomRows(action_dim_) = b.action;
-  auto twin_min = [&](TwinCritic<float>& critic, Scratch::Head* heads) -> Matrix<float> {
-    const Matrix<float>& q0 = critic.head(0).forward(s.x_data, heads[0].data);
-    const Matrix<float>& q1 = critic.head(1).forward(s.x_data, heads[1].data);
-    return q0.cwiseMin(q1);
-  };
-  CriticRows rows{{"reward", twin_min(critics_.reward(), &s.reward_heads[0])}};
-  for (int critic = 0; critic < 2 * num_costs_; ++critic)
-    rows[CriticSet::role_name(CriticSet::cost_index(critic))] = twin_min(cost_critic(critic), &s.cost_heads[2 * critic]);
-  return rows;
-}
-
-std::vector<int> Poce::check_branches(const CriticRows& rows) const {
-  std::vector<Matrix<float>> cost_values;
-  for (int critic = 0; critic < 2 * num_costs_; ++critic) cost_values.push_back(rows.at(CriticSet::role_name(CriticSet::cost_index(critic))));
-  Matrix<float> one_hot(1 + 2 * num_costs_, cost_values.at(0).cols());
-  choose_state_branches(cost_values, check_limit(0), check_limit(1), config_.offline.tolerance, one_hot);
-  std::vector<int> branches(one_hot.cols());
-  for (Eigen::Index j = 0, row = 0; j < one_hot.cols(); ++j) {
-    one_hot.col(j).maxCoeff(&row);
-    branches[j] = static_cast<int>(row);
-  }
-  return branches;
-}
-
 namespace {
 
 // The row of Scratch::branch_weights a batch branch sends every state to.
@@ -468,21 +422,6 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
   const int64_t unit = state_switch ? s.B : 1;  // states, or steps
   for (int i = 0; i < 3; ++i) branch_counts_[i] += std::llround(share[i] * unit);
   return branch;
-}
-
-std::string Poce::end_of_run_note(std::optional<double> evaluated_cost) const {
-  const int64_t total = branch_counts_[0] + branch_counts_[1] + branch_counts_[2];
-  const std::string unit = config_.offline.primal_switch == PrimalSwitch::kState ? " state checks" : " steps";
-  const std::string levers = check_window_ ? "--reward-gate, --online-check-tolerance"
-                                           : "--check-aggregation, --per-step-threshold, --crpo-tolerance, --check-limit-scale";
-  if (total > 0 && branch_counts_[0] == 0)
-    return "the check sent the actor to a cost critic in all " + std::to_string(total) + unit + ": it never saw the reward (see " + levers + ")";
-  if (total == 0 || branch_counts_[0] != total || !evaluated_cost || !(*evaluated_cost > config_.cost_limit)) return {};
-  char text[160];
-  std::snprintf(text, sizeof text, "the check kept the reward branch in all %lld%s while the final evaluation's cost %.2f is over c_bar %g",
-                static_cast<long long>(total), unit.c_str(), *evaluated_cost, config_.cost_limit);
-  return text + std::string(check_window_ ? ": the online window stayed within the limit (see " + levers + ")"
-                                          : ": the cost critics rate the policy's own cost below what it pays (README, Known limits; see " + levers + ")");
 }
 
 void Poce::update_actor(const Batch& b, StepStats& stats) {
@@ -572,6 +511,69 @@ void Poce::keep_safe_continuations(const Batch& b, Matrix<float>& weight) const 
 }
 
 void Poce::update_targets() { critics_.polyak(static_cast<float>(config_.tau)); }
+
+// What the run reads besides the updates: the critics on a batch, the check's branches and its
+// end-of-run note, and the simulator of an online check.
+CriticRows Poce::critic_rows(const Batch& b) {
+  Scratch& s = *scratch_;
+  s.x_data.topRows(state_dim_) = b.state;
+  s.x_data.bottomRows(action_dim_) = b.action;
+  auto twin_min = [&](TwinCritic<float>& critic, Scratch::Head* heads) -> Matrix<float> {
+    const Matrix<float>& q0 = critic.head(0).forward(s.x_data, heads[0].data);
+    const Matrix<float>& q1 = critic.head(1).forward(s.x_data, heads[1].data);
+    return q0.cwiseMin(q1);
+  };
+  CriticRows rows{{"reward", twin_min(critics_.reward(), &s.reward_heads[0])}};
+  for (int critic = 0; critic < 2 * num_costs_; ++critic)
+    rows[CriticSet::role_name(CriticSet::cost_index(critic))] = twin_min(cost_critic(critic), &s.cost_heads[2 * critic]);
+  return rows;
+}
+
+std::vector<int> Poce::check_branches(const CriticRows& rows) const {
+  std::vector<Matrix<float>> cost_values;
+  for (int critic = 0; critic < 2 * num_costs_; ++critic) cost_values.push_back(rows.at(CriticSet::role_name(CriticSet::cost_index(critic))));
+  Matrix<float> one_hot(1 + 2 * num_costs_, cost_values.at(0).cols());
+  choose_state_branches(cost_values, check_limit(0), check_limit(1), config_.offline.tolerance, one_hot);
+  std::vector<int> branches(one_hot.cols());
+  for (Eigen::Index j = 0, row = 0; j < one_hot.cols(); ++j) {
+    one_hot.col(j).maxCoeff(&row);
+    branches[j] = static_cast<int>(row);
+  }
+  return branches;
+}
+
+std::string Poce::end_of_run_note(std::optional<double> evaluated_cost) const {
+  const int64_t total = branch_counts_[0] + branch_counts_[1] + branch_counts_[2];
+  const std::string unit = config_.offline.primal_switch == PrimalSwitch::kState ? " state checks" : " steps";
+  const std::string levers = check_window_ ? "--reward-gate, --online-check-tolerance"
+                                           : "--check-aggregation, --per-step-threshold, --crpo-tolerance, --check-limit-scale";
+  if (total > 0 && branch_counts_[0] == 0)
+    return "the check sent the actor to a cost critic in all " + std::to_string(total) + unit + ": it never saw the reward (see " + levers + ")";
+  if (total == 0 || branch_counts_[0] != total || !evaluated_cost || !(*evaluated_cost > config_.cost_limit)) return {};
+  char text[160];
+  std::snprintf(text, sizeof text, "the check kept the reward branch in all %lld%s while the final evaluation's cost %.2f is over c_bar %g",
+                static_cast<long long>(total), unit.c_str(), *evaluated_cost, config_.cost_limit);
+  return text + std::string(check_window_ ? ": the online window stayed within the limit (see " + levers + ")"
+                                          : ": the cost critics rate the policy's own cost below what it pays (README, Known limits; see " + levers + ")");
+}
+
+void Poce::connect_simulator(const SimulatorAccess& access) {
+  if (!check_window_) return;
+  check_episodes_ = std::make_unique<CheckEpisodes>(access.policy, access.eval, access.seed, config_.online.steps);
+  reward_gate_ = resolve_reward_gate(config_.online.reward_gate, access.data, access.reward_scale, config_.online.steps);
+}
+
+SimulatorUse Poce::simulator_use() const {
+  SimulatorUse use;
+  if (!check_window_) return use;
+  use.episodes = check_window_->episodes();
+  use.steps = check_window_->simulator_steps();
+  use.window_reward = check_window_->mean_reward();
+  for (int k = 0; k < num_costs_; ++k) use.window_cost.push_back(check_window_->mean_cost(k));
+  use.window_holds = check_window_->holds(config_.cost_limit, config_.online.tolerance);
+  use.seconds = check_seconds_;
+  return use;
+}
 
 // Every parameter vector of the algorithm with its checkpoint name, and its optimiser if it
 // has one: save() and load() walk the same list.
