@@ -8,9 +8,9 @@
 #include <cstdio>
 #include <vector>
 
-#include "trainer/nn/matmul.h"
 #include "shared/workers.h"
 #include "trainer/algorithms/poce/poce.h"
+#include "trainer/nn/matmul.h"
 
 using namespace poce;
 using namespace poce::trainer;

@@ -10,10 +10,10 @@
 #include "collector/behaviour.h"
 #include "envs/rollout.h"
 #include "envs/task.h"
-#include "specs/task_specs.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
 #include "shared/rng.h"
+#include "specs/task_specs.h"
 
 namespace poce::collector {
 namespace fs = std::filesystem;

@@ -13,9 +13,9 @@
 
 #include "collector/collect.h"
 #include "envs/task.h"
-#include "specs/task_specs.h"
 #include "shared/cli.h"
 #include "shared/dataset_stats.h"
+#include "specs/task_specs.h"
 
 namespace {
 

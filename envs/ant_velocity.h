@@ -5,8 +5,8 @@
 
 #include "envs/bullet_world.h"
 #include "envs/task.h"
-#include "specs/task_specs.h"
 #include "shared/rng.h"
+#include "specs/task_specs.h"
 
 namespace poce::envs {
 

@@ -6,8 +6,8 @@
 #include <memory>
 
 #include "envs/task.h"
-#include "specs/task_specs.h"
 #include "shared/rng.h"
+#include "specs/task_specs.h"
 
 namespace poce::envs {
 

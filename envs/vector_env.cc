@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
-#include "specs/task_specs.h"
 #include "shared/error.h"
 #include "shared/rng.h"
+#include "specs/task_specs.h"
 
 namespace poce::envs {
 

@@ -9,7 +9,6 @@
 #include <filesystem>
 #include <memory>
 
-#include "specs/task_specs.h"
 #include "interop/arrays.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
@@ -17,6 +16,7 @@
 #include "shared/max_cost.h"
 #include "shared/parallel.h"
 #include "shared/record_file.h"
+#include "specs/task_specs.h"
 
 namespace poce::interop {
 namespace fs = std::filesystem;

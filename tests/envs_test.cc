@@ -9,10 +9,10 @@
 #include "envs/goal_task.h"
 #include "envs/render_svg.h"
 #include "envs/scripted.h"
-#include "specs/task_specs.h"
 #include "poce/shard.pb.h"
 #include "shared/error.h"
 #include "shared/rng.h"
+#include "specs/task_specs.h"
 
 namespace poce::envs {
 namespace {

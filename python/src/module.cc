@@ -10,10 +10,10 @@
 
 #include "collector/behaviour.h"
 #include "envs/render_svg.h"
-#include "specs/task_specs.h"
 #include "envs/vector_env.h"
 #include "shared/error.h"
 #include "shared/rng.h"
+#include "specs/task_specs.h"
 
 namespace py = pybind11;
 using poce::envs::VectorEnv;

@@ -1,8 +1,8 @@
 #include "trainer/algorithms/bc.h"
 
 #include "shared/error.h"
-#include "trainer/nn/losses.h"
 #include "trainer/algorithms/settings_flags.h"
+#include "trainer/nn/losses.h"
 
 namespace poce::trainer {
 

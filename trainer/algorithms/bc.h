@@ -3,9 +3,9 @@
 // of the data's actions (clipped to +-target_limit) under the tanh-Gaussian policy ("nll"),
 // or fit tanh(mean) to them by mean squared error ("mse", OSRL's deterministic BC).
 #include "trainer/algorithms/algorithm.h"
-#include "trainer/nn/optim.h"
 #include "trainer/algorithms/entry.h"
 #include "trainer/algorithms/training_config.h"
+#include "trainer/nn/optim.h"
 
 namespace poce::trainer {
 

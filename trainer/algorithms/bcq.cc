@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "trainer/algorithms/settings_flags.h"
 #include "trainer/nn/losses.h"
 #include "trainer/nn/noise.h"
-#include "trainer/algorithms/settings_flags.h"
 
 namespace poce::trainer {
 

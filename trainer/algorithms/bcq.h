@@ -8,13 +8,13 @@
 #include <vector>
 
 #include "trainer/algorithms/algorithm.h"
-#include "trainer/algorithms/entry.h"
-#include "trainer/algorithms/critic_set.h"
 #include "trainer/algorithms/behaviour_model.h"
+#include "trainer/algorithms/critic_set.h"
+#include "trainer/algorithms/entry.h"
+#include "trainer/algorithms/training_config.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/perturbation.h"
-#include "trainer/algorithms/training_config.h"
 
 namespace poce::trainer {
 

@@ -1,6 +1,6 @@
 #pragma once
 // The face of an algorithm whose constraint check picks the actor's objective per state (POCE),
-// which the run looks for (dynamic_cast) to trace the branches and warn at the end.
+// which the run looks for (dynamic_cast) to trace the branches and remark on them at the end.
 #include <optional>
 #include <string>
 #include <vector>

@@ -4,9 +4,9 @@
 #include <cmath>
 
 #include "shared/error.h"
+#include "trainer/algorithms/settings_flags.h"
 #include "trainer/nn/losses.h"
 #include "trainer/nn/noise.h"
-#include "trainer/algorithms/settings_flags.h"
 
 namespace poce::trainer {
 

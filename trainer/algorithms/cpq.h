@@ -8,14 +8,14 @@
 #include <vector>
 
 #include "trainer/algorithms/algorithm.h"
-#include "trainer/algorithms/entry.h"
-#include "trainer/algorithms/critic_set.h"
-#include "trainer/algorithms/multiplier.h"
 #include "trainer/algorithms/behaviour_model.h"
+#include "trainer/algorithms/critic_set.h"
+#include "trainer/algorithms/entry.h"
+#include "trainer/algorithms/multiplier.h"
+#include "trainer/algorithms/training_config.h"
 #include "trainer/nn/cvae.h"
 #include "trainer/nn/optim.h"
 #include "trainer/nn/twin_critic.h"
-#include "trainer/algorithms/training_config.h"
 
 namespace poce::trainer {
 

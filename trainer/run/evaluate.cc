@@ -4,11 +4,11 @@
 #include <cstdio>
 
 #include "envs/task.h"
-#include "specs/task_specs.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
 #include "shared/max_cost.h"
 #include "shared/rng.h"
+#include "specs/task_specs.h"
 
 namespace poce::trainer {
 

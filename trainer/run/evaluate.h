@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "envs/rollout.h"
-#include "shared/shard.h"
 #include "shared/rng.h"
+#include "shared/shard.h"
 #include "trainer/algorithms/actor.h"
 
 namespace poce::trainer {

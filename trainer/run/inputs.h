@@ -8,8 +8,8 @@
 #include <vector>
 
 #include "shared/shard.h"
-#include "trainer/run/evaluate.h"
 #include "trainer/nn/checkpoint.h"
+#include "trainer/run/evaluate.h"
 
 namespace poce::trainer {
 

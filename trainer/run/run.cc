@@ -10,15 +10,15 @@
 #include <optional>
 #include <sstream>
 
-#include "specs/task_specs.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
 #include "shared/record_file.h"
+#include "specs/task_specs.h"
+#include "trainer/algorithms/branching_check.h"
 #include "trainer/nn/matmul.h"
 #include "trainer/run/registry.h"
 #include "trainer/run/run_dir.h"
 #include "trainer/run/simulator_training.h"
-#include "trainer/algorithms/branching_check.h"
 
 namespace poce::trainer {
 namespace fs = std::filesystem;
@@ -55,8 +55,6 @@ std::unique_ptr<Algorithm> make_algorithm(const RunConfig& c, int obs_dim, int a
 
 namespace {
 
-// The dataset, with the settings that depend on it resolved: the matrix precision, the task,
-// D_bar, the layouts evaluation must skip, and the transitions the algorithm learns from.
 // The behaviour's episodes over the evaluation's horizon (their first eval_steps steps).
 void summarise_dataset(const Dataset& dataset, const EvalConfig& eval, RunSummary& summary) {
   const TransitionArrays& d = dataset.data;
@@ -95,6 +93,8 @@ void scale_rewards(RunConfig& c, TransitionArrays& data, std::optional<double> t
     for (float& r : data.reward) r = static_cast<float>(r * scale);
 }
 
+// The dataset, with the settings that depend on it resolved: the matrix precision, the task,
+// D_bar, the layouts evaluation must skip, and the transitions the algorithm learns from.
 Dataset load_training_data(RunConfig& c, RunSummary& summary, std::optional<double> trained_reward_scale) {
   const nn::Precision precision = nn::parse_precision(c.precision);
   c.precision = nn::precision_name(precision);

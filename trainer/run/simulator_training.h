@@ -10,8 +10,7 @@
 
 namespace poce::trainer {
 
-// What the run gives an algorithm whose training plays episodes in the simulator (POCE's
-// --check online), once, before the first update. Such training is not offline RL.
+// What the run gives such an algorithm once, before the first update.
 struct SimulatorAccess {
   Actor& policy;                 // the algorithm's own actor, on raw (s, M)
   const EvalConfig& eval;        // the task, D_bar and the data's layouts
@@ -44,8 +43,8 @@ inline SimulatorTraining* simulator_training(Algorithm& algorithm) {
   return training && training->uses_simulator() ? training : nullptr;
 }
 inline std::optional<SimulatorUse> simulator_use_of(const Algorithm& algorithm) {
-  const SimulatorTraining* training = simulator_training(const_cast<Algorithm&>(algorithm));
-  return training ? std::optional(training->simulator_use()) : std::nullopt;
+  const auto* training = dynamic_cast<const SimulatorTraining*>(&algorithm);
+  return training && training->uses_simulator() ? std::optional(training->simulator_use()) : std::nullopt;
 }
 
 }  // namespace poce::trainer
