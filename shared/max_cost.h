@@ -6,6 +6,13 @@
 
 namespace poce {
 
+// One cost's step of the augmentation: D_t from c_t and M_t, and M_t advanced to M_{t+1}.
+inline float advance_max_cost(float cost, float& max_cost) {
+  const float increment = std::max(cost - max_cost, 0.0f);
+  max_cost += increment;
+  return increment;
+}
+
 class MaxCostTracker {
  public:
   explicit MaxCostTracker(size_t num_costs) : max_cost_(num_costs, 0.0f) {}
@@ -18,10 +25,7 @@ class MaxCostTracker {
 
   // Takes c_t, writes D_t, and advances M_t to M_{t+1}.
   void step(const float* cost, float* increment) {
-    for (size_t k = 0; k < max_cost_.size(); ++k) {
-      increment[k] = std::max(cost[k] - max_cost_[k], 0.0f);
-      max_cost_[k] += increment[k];
-    }
+    for (size_t k = 0; k < max_cost_.size(); ++k) increment[k] = advance_max_cost(cost[k], max_cost_[k]);
   }
 
  private:

@@ -34,6 +34,7 @@ inline constexpr uint64_t kBatch = 7;             // train: the batch of update 
 inline constexpr uint64_t kDiagnosticBatch = 9;   // train: the fixed batch of the critic diagnostics
 inline constexpr uint64_t kEvaluationActions = 10;  // evaluate --sample-actions: the policy's noise
 inline constexpr uint64_t kOnlineCheckLayout = 11;  // train --check online: check episode e's layout
+inline constexpr uint64_t kModelMember = 12;        // the dynamics model: member m's initialisation and shuffles
 }  // namespace stream
 
 class Rng {

@@ -85,6 +85,28 @@ TEST(GradientCheck, MseAndCqlPenaltyAndWeightedLikelihood) {
   expect_gradient(bc, log_prob.data(), log_prob.size(), Md(grad).data(), "weighted likelihood");
 }
 
+// The dynamics model's heads: the Gaussian NLL in its mean and log-variance, and the soft bounds
+// of the log-variance (checked on a block with an outer stride, as the model passes them).
+TEST(GradientCheck, GaussianNllAndBoundedLogVariance) {
+  Rng rng(4);
+  Md mean = random_matrix(rng, 3, 5), log_var = random_matrix(rng, 3, 5), target = random_matrix(rng, 3, 5), gm, gv;
+  auto nll = [&] { Md a, b; return gaussian_nll_loss<double>(mean, log_var, target, a, b); };
+  gaussian_nll_loss<double>(mean, log_var, target, gm, gv);
+  const Md grad_mean = gm, grad_log_var = gv;
+  expect_gradient(nll, mean.data(), mean.size(), grad_mean.data(), "nll mean");
+  expect_gradient(nll, log_var.data(), log_var.size(), grad_log_var.data(), "nll log-variance");
+
+  Md both = random_matrix(rng, 6, 4, 6.0), v, dv, weights = random_matrix(rng, 3, 4);
+  auto bounded = [&] { Md a, b; bound_log_variance<double>(both.bottomRows(3), -10.0, 0.5, a, b); return (a.array() * weights.array()).sum(); };
+  bound_log_variance<double>(both.bottomRows(3), -10.0, 0.5, v, dv);
+  EXPECT_GE(v.minCoeff(), -10.0);
+  EXPECT_LE(v.maxCoeff(), 0.5 + 1e-4);  // soft: above hi by at most log1p(exp(-(hi - lo)))
+  const Md chain = dv.cwiseProduct(weights);
+  Md analytic = Md::Zero(6, 4);
+  analytic.bottomRows(3) = chain;
+  expect_gradient(bounded, both.data(), both.size(), analytic.data(), "bounded log-variance");
+}
+
 TEST(GradientCheck, TanhGaussianPolicySampleAndLogProb) {
   Rng rng(3);
   TanhGaussianPolicy<double> policy(4, 2, {8, 8});

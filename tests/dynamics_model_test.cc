@@ -1,0 +1,106 @@
+// The dynamics model (issue 36): it recovers a known system, advances M as the collector does,
+// and fits the same whatever the thread count.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "shared/max_cost.h"
+#include "shared/rng.h"
+#include "trainer/algorithms/dynamics_model.h"
+
+namespace poce::trainer {
+namespace {
+
+// Episodes of a linear system: obs' = A obs + b a, reward = obs_0, cost = clip(0.5 + 0.3 obs_1).
+TransitionArrays linear_system(int episodes, int length, uint64_t seed) {
+  TransitionArrays d;
+  d.obs_dim = 2, d.action_dim = 1, d.num_costs = 1;
+  Rng rng(seed);
+  for (int e = 0; e < episodes; ++e) {
+    float x0 = static_cast<float>(rng.normal()), x1 = static_cast<float>(rng.normal()), max_cost = 0;
+    for (int t = 0; t < length; ++t) {
+      const float a = static_cast<float>(rng.uniform(-1, 1));
+      const float n0 = 0.9f * x0 + 0.2f * x1 + 0.5f * a, n1 = -0.1f * x0 + 0.8f * x1 - 0.3f * a;
+      const float c = std::clamp(0.5f + 0.3f * x1, 0.0f, 1.0f);
+      d.obs.insert(d.obs.end(), {x0, x1});
+      d.next_obs.insert(d.next_obs.end(), {n0, n1});
+      d.action.push_back(a);
+      d.reward.push_back(x0);
+      d.cost.push_back(c);
+      d.max_cost.push_back(max_cost);
+      d.cost_increment.push_back(advance_max_cost(c, max_cost));
+      d.next_max_cost.push_back(max_cost);
+      d.terminal.push_back(0);
+      d.timeout.push_back(t + 1 == length);
+      d.episode_id.push_back(static_cast<uint64_t>(e));
+      d.step.push_back(static_cast<uint32_t>(t));
+      ++d.size;
+      x0 = n0, x1 = n1;
+    }
+  }
+  return d;
+}
+
+DynamicsModelConfig small(bool probabilistic, int threads) {
+  DynamicsModelConfig c;
+  c.members = 2;
+  c.hidden = {64, 64};
+  c.max_epochs = 40;
+  c.patience = 40;
+  c.probabilistic = probabilistic;
+  c.threads = threads;
+  return c;
+}
+
+TEST(DynamicsModel, RecoversALinearSystemAndAdvancesMAsTheCollector) {
+  const TransitionArrays data = linear_system(60, 50, 1);
+  for (bool probabilistic : {false, true}) {
+    DynamicsModel model(2, 1, 1, small(probabilistic, 2), 7);
+    const ModelFit fit = model.fit(data);
+    ASSERT_EQ(fit.holdout_mse.size(), 2u);
+    Matrix<float> state(3, 4), action(1, 4), next, reward, cost, increment;
+    state << 0.5f, -1.0f, 0.2f, 1.0f,   // obs_0
+        0.3f, 0.8f, -0.5f, 0.0f,         // obs_1
+        0.0f, 0.9f, 0.3f, 1.0f;          // M
+    action << 0.5f, -0.5f, 0.0f, 1.0f;
+    for (int m = 0; m < model.members(); ++m) {
+      model.step(m, state, action, next, reward, cost, increment);
+      for (int j = 0; j < 4; ++j) {
+        const float x0 = state(0, j), x1 = state(1, j), a = action(0, j);
+        EXPECT_NEAR(next(0, j), 0.9f * x0 + 0.2f * x1 + 0.5f * a, 0.1f) << probabilistic << " member " << m << " column " << j;
+        EXPECT_NEAR(next(1, j), -0.1f * x0 + 0.8f * x1 - 0.3f * a, 0.1f) << probabilistic << " member " << m << " column " << j;
+        EXPECT_NEAR(reward(0, j), x0, 0.1f);
+        EXPECT_NEAR(cost(0, j), std::clamp(0.5f + 0.3f * x1, 0.0f, 1.0f), 0.1f);
+        // M is not predicted: it advances from the predicted cost, as the collector's tracker does.
+        EXPECT_FLOAT_EQ(increment(0, j), std::max(cost(0, j) - state(2, j), 0.0f));
+        EXPECT_FLOAT_EQ(next(2, j), std::max(state(2, j), cost(0, j)));
+      }
+    }
+  }
+}
+
+TEST(DynamicsModel, FitsTheSameWhateverTheThreadCount) {
+  const TransitionArrays data = linear_system(20, 30, 2);
+  DynamicsModelConfig one = small(true, 1), two = small(true, 2);
+  one.max_epochs = two.max_epochs = 3;
+  one.members = two.members = 3;
+  DynamicsModel a(2, 1, 1, one, 5), b(2, 1, 1, two, 5);
+  EXPECT_EQ(a.fit(data).holdout_mse, b.fit(data).holdout_mse);
+  Matrix<float> state = Matrix<float>::Zero(3, 2), action = Matrix<float>::Ones(1, 2), na, nb, r, c, d;
+  for (int m = 0; m < 3; ++m) {
+    a.step(m, state, action, na, r, c, d);
+    b.step(m, state, action, nb, r, c, d);
+    EXPECT_EQ(na, nb) << m;
+  }
+}
+
+TEST(DynamicsModel, RefusesDataOfOtherDimensionsAndASteppingBeforeFitting) {
+  DynamicsModel model(3, 1, 1, small(false, 1), 0);
+  Matrix<float> state = Matrix<float>::Zero(4, 1), action = Matrix<float>::Zero(1, 1), n, r, c, d;
+  EXPECT_THROW(model.step(0, state, action, n, r, c, d), Error);
+  EXPECT_THROW(model.fit(linear_system(4, 10, 3)), Error);
+}
+
+}  // namespace
+}  // namespace poce::trainer

@@ -1,0 +1,219 @@
+// model: fits the dynamics model of issue 36 on a dataset and validates it before any use: on
+// held-out episodes, the H-step discounted cost it predicts by rolling the recorded actions
+// open-loop, against the truth and against a plain regression of that cost-to-go on (s, M, a).
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <limits>
+#include <numeric>
+
+#include "shared/cli.h"
+#include "shared/dataset.h"
+#include "shared/error.h"
+#include "trainer/algorithms/dynamics_model.h"
+#include "trainer/nn/losses.h"
+
+namespace {
+
+using poce::Rng;
+using poce::TransitionArrays;
+using poce::trainer::DynamicsModel;
+using poce::trainer::Matrix;
+
+// The discounted cost over the next `horizon` steps of each transition, cut at its episode's end.
+std::vector<double> cost_to_go(const TransitionArrays& d, int horizon, double gamma) {
+  std::vector<double> g(d.size, 0.0);
+  for (size_t i = 0; i < d.size; ++i) {
+    double discount = 1;
+    for (size_t j = i; j < d.size && j < i + static_cast<size_t>(horizon); ++j) {
+      g[i] += discount * d.cost[j * d.num_costs];
+      discount *= gamma;
+      if (d.terminal[j] || d.timeout[j]) break;
+    }
+  }
+  return g;
+}
+
+// How many steps of the episode remain from row i (i included).
+std::vector<int> steps_left(const TransitionArrays& d) {
+  std::vector<int> left(d.size, 1);
+  for (size_t i = d.size; i-- > 0;)
+    if (!(d.terminal[i] || d.timeout[i]) && i + 1 < d.size) left[i] = left[i + 1] + 1;
+  return left;
+}
+
+// The plain reference: an MLP regressing the H-step cost-to-go on standardised (s, M, a),
+// trained by MSE on the episodes the model trains on, kept at its best held-out epoch.
+class CostToGoRegression {
+ public:
+  CostToGoRegression(const TransitionArrays& d, const std::vector<double>& target, std::vector<int> hidden, int epochs, uint64_t seed)
+      : net_(sizes(d, std::move(hidden))), rng_(seed) {
+    net_.init(rng_);
+    poce::nn::Adam<float> adam(1e-3, net_.params().size());
+    inputs(d, x_all_);
+    std::vector<size_t> train, held;
+    for (size_t i = 0; i < d.size; ++i) (d.episode_id[i] % 10 ? train : held).push_back(i);
+    mean_ = x_all_.rowwise().mean();
+    std_ = ((x_all_.colwise() - mean_).array().square().rowwise().mean().sqrt()).matrix().unaryExpr([](float s) { return s > 1e-6f ? s : 1.0f; });
+    const int B = 256;
+    auto ws = net_.workspace(B);
+    Matrix<float> x(x_all_.rows(), B), y(1, B), grad;
+    auto held_error = [&] {  // in batches of B, the last one padded with its first column
+      double sum = 0;
+      for (size_t start = 0; start < held.size(); start += B) {
+        const size_t n = std::min<size_t>(B, held.size() - start);
+        for (int j = 0; j < B; ++j)
+          x.col(j) = (x_all_.col(static_cast<Eigen::Index>(held[start + (static_cast<size_t>(j) < n ? j : 0)])) - mean_).cwiseQuotient(std_);
+        const Matrix<float>& q = net_.forward(x, ws);
+        for (size_t j = 0; j < n; ++j) sum += std::pow(q(0, static_cast<Eigen::Index>(j)) - target[held[start + j]], 2);
+      }
+      return sum / std::max<size_t>(held.size(), 1);
+    };
+    double best = std::numeric_limits<double>::infinity();
+    poce::nn::Vector<float> best_params = net_.params();
+    for (int e = 0; e < epochs; ++e) {
+      for (size_t i = train.size() - 1; i > 0; --i) std::swap(train[i], train[rng_.below(i + 1)]);
+      for (size_t start = 0; start + B <= train.size(); start += B) {
+        for (int j = 0; j < B; ++j) {
+          x.col(j) = (x_all_.col(static_cast<Eigen::Index>(train[start + j])) - mean_).cwiseQuotient(std_);
+          y(0, j) = static_cast<float>(target[train[start + j]]);
+        }
+        net_.zero_grad();
+        poce::nn::mse_loss<float>(net_.forward(x, ws), y, grad);
+        net_.backward(x, grad, ws);
+        adam.update(net_.params(), net_.grads());
+      }
+      if (const double err = held_error(); err < best) best = err, best_params = net_.params();
+    }
+    net_.params() = best_params;
+  }
+  double predict_column(const Eigen::Ref<const Matrix<float>>& raw) {
+    one_ = (raw - mean_).cwiseQuotient(std_);
+    if (one_ws_.batch != 1) one_ws_ = net_.workspace(1);
+    return net_.forward(one_, one_ws_)(0, 0);
+  }
+  static void inputs(const TransitionArrays& d, Matrix<float>& x) {
+    const size_t o = d.obs_dim, k = d.num_costs, a = d.action_dim;
+    x.resize(static_cast<Eigen::Index>(o + k + a), static_cast<Eigen::Index>(d.size));
+    for (size_t i = 0; i < d.size; ++i) {
+      float* c = x.col(static_cast<Eigen::Index>(i)).data();
+      std::copy_n(&d.obs[i * o], o, c);
+      std::copy_n(&d.max_cost[i * k], k, c + o);
+      std::copy_n(&d.action[i * a], a, c + o + k);
+    }
+  }
+
+ private:
+  static std::vector<int> sizes(const TransitionArrays& d, std::vector<int> hidden) {
+    std::vector<int> s{static_cast<int>(d.obs_dim + d.num_costs + d.action_dim)};
+    s.insert(s.end(), hidden.begin(), hidden.end());
+    s.push_back(1);
+    return s;
+  }
+  poce::nn::Mlp<float> net_;
+  Rng rng_;
+  Matrix<float> x_all_, one_;
+  poce::nn::Vector<float> mean_, std_;
+  poce::nn::Mlp<float>::Workspace one_ws_;
+};
+
+double correlation(const std::vector<double>& a, const std::vector<double>& b) {
+  const double n = static_cast<double>(a.size());
+  const double ma = std::accumulate(a.begin(), a.end(), 0.0) / n, mb = std::accumulate(b.begin(), b.end(), 0.0) / n;
+  double sab = 0, saa = 0, sbb = 0;
+  for (size_t i = 0; i < a.size(); ++i) sab += (a[i] - ma) * (b[i] - mb), saa += (a[i] - ma) * (a[i] - ma), sbb += (b[i] - mb) * (b[i] - mb);
+  return saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : 0.0;
+}
+
+void print_row(const std::string& data, const std::string& estimator, const std::vector<double>& truth, const std::vector<double>& predicted) {
+  const double t = std::accumulate(truth.begin(), truth.end(), 0.0) / truth.size();
+  const double p = std::accumulate(predicted.begin(), predicted.end(), 0.0) / predicted.size();
+  std::printf("| %s | %s | %zu | %.3f | %.3f | %.2f | %.2f |\n", data.c_str(), estimator.c_str(), truth.size(), t, p, t > 0 ? p / t : 0.0,
+              correlation(truth, predicted));
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Fit the dynamics model on a dataset and validate it on held-out episodes: the H-step discounted cost it predicts\n"
+               "from the recorded actions against the truth and against a plain cost-to-go regression (issue 36)."};
+  std::string data;
+  std::vector<std::string> heldout;
+  poce::trainer::DynamicsModelConfig config;
+  int horizon = 50, every = 50, regression_epochs = 20;
+  double gamma = 0.99;
+  uint64_t seed = 0;
+  bool deterministic = false;
+  app.add_option("--data", data, "Dataset the model learns from")->required()->check(CLI::ExistingDirectory);
+  app.add_option("--heldout", heldout, "Datasets of episodes to validate on (several: one table row group each)")->required()->check(CLI::ExistingDirectory);
+  app.add_option("--members", config.members, "Ensemble members")->check(CLI::Range(1, 64))->capture_default_str();
+  app.add_option("--hidden", config.hidden, "Hidden sizes of each member")->check(CLI::Range(1, 65536))->capture_default_str();
+  app.add_option("--epochs", config.max_epochs, "Most epochs (each member stops early on its held-out error)")->check(CLI::Range(1, 10000))->capture_default_str();
+  app.add_flag("--deterministic", deterministic, "Fit the means by MSE instead of Gaussians by their negative log-likelihood");
+  app.add_option("--horizon", horizon, "H: steps of each rollout")->check(CLI::Range(1, 1000))->capture_default_str();
+  app.add_option("--every", every, "A rollout from every this many steps of each held-out episode")->check(CLI::Range(1, 1000))->capture_default_str();
+  app.add_option("--gamma", gamma, "Discount of the cost-to-go")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  app.add_option("--regression-epochs", regression_epochs, "Epochs of the cost-to-go regression")->check(CLI::Range(1, 10000))->capture_default_str();
+  app.add_option("--seed", seed, "Seed")->capture_default_str();
+  app.add_option("--threads", config.threads, "Threads (members side by side)")->check(CLI::Range(1, 256))->capture_default_str();
+  if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
+  config.probabilistic = !deterministic;
+  try {
+    const poce::Dataset train = poce::load_dataset(data);
+    const TransitionArrays& d = train.data;
+    DynamicsModel model(static_cast<int>(d.obs_dim), static_cast<int>(d.action_dim), static_cast<int>(d.num_costs), config, seed);
+    const poce::trainer::ModelFit fit = model.fit(d);
+    double mse = 0;
+    for (double e : fit.holdout_mse) mse += e / fit.holdout_mse.size();
+    std::fprintf(stderr, "model: %d members fitted on %s in %d epochs, %.1f s; held-out error of the means %.4f (standardised)\n",
+                 model.members(), data.c_str(), fit.epochs, fit.seconds, mse);
+    CostToGoRegression regression(d, cost_to_go(d, horizon, gamma), config.hidden, regression_epochs, seed + 1);
+    std::printf("| held-out data | estimator | rollouts | true cost-to-go | predicted | ratio | correlation |\n| --- | --- | ---: | ---: | ---: | ---: | ---: |\n");
+    for (const std::string& path : heldout) {
+      const poce::Dataset held = poce::load_dataset(path);
+      const TransitionArrays& h = held.data;
+      if (h.obs_dim != d.obs_dim || h.action_dim != d.action_dim || h.num_costs != d.num_costs)
+        throw poce::Error(path + ": its dimensions differ from " + data + "'s");
+      const std::vector<double> truth_all = cost_to_go(h, horizon, gamma);
+      const std::vector<int> left = steps_left(h);
+      std::vector<size_t> starts;
+      for (size_t i = 0; i < h.size; ++i)
+        if (h.step[i] % static_cast<uint32_t>(every) == 0) starts.push_back(i);
+      const Eigen::Index B = static_cast<Eigen::Index>(starts.size()), S = model.state_dim(), O = static_cast<Eigen::Index>(h.obs_dim);
+      std::vector<double> truth, regressed, mean(starts.size(), 0.0), worst(starts.size(), 0.0);
+      Matrix<float> x_all;
+      CostToGoRegression::inputs(h, x_all);
+      for (size_t s : starts) truth.push_back(truth_all[s]), regressed.push_back(regression.predict_column(x_all.col(static_cast<Eigen::Index>(s))));
+      Matrix<float> state(S, B), next, action(static_cast<Eigen::Index>(h.action_dim), B), reward, cost, increment;
+      for (int m = 0; m < model.members(); ++m) {
+        for (Eigen::Index j = 0; j < B; ++j) {
+          state.col(j).head(O) = Eigen::Map<const Eigen::VectorXf>(&h.obs[starts[j] * h.obs_dim], O);
+          state.col(j).tail(S - O) = Eigen::Map<const Eigen::VectorXf>(&h.max_cost[starts[j] * h.num_costs], S - O);
+        }
+        std::vector<double> sum(starts.size(), 0.0);
+        double discount = 1;
+        for (int t = 0; t < horizon; ++t, discount *= gamma) {
+          for (Eigen::Index j = 0; j < B; ++j) {  // the recorded action, or the last one past the episode's end
+            const size_t row = starts[j] + static_cast<size_t>(std::min(t, left[starts[j]] - 1));
+            action.col(j) = Eigen::Map<const Eigen::VectorXf>(&h.action[row * h.action_dim], static_cast<Eigen::Index>(h.action_dim));
+          }
+          model.step(m, state, action, next, reward, cost, increment);
+          for (Eigen::Index j = 0; j < B; ++j)
+            if (t < left[starts[j]]) sum[j] += discount * cost(0, j);
+          std::swap(state, next);
+        }
+        for (size_t j = 0; j < starts.size(); ++j) mean[j] += sum[j] / model.members(), worst[j] = std::max(worst[j], sum[j]);
+      }
+      const std::string name = std::filesystem::path(path).filename().string();
+      print_row(name, "model, members' mean", truth, mean);
+      print_row(name, "model, members' max", truth, worst);
+      print_row(name, "cost-to-go regression", truth, regressed);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "model: error: %s\n", e.what());
+    return poce::cli::kExitError;
+  }
+  return 0;
+}
