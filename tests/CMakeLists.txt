@@ -49,8 +49,9 @@ foreach(tier unit integration)
   add_executable(trainer_${tier}_tests ${sources})
   target_link_libraries(trainer_${tier}_tests PRIVATE poce_trainer poce_collector GTest::gtest GTest::gmock GTest::gtest_main)
   target_compile_definitions(trainer_${tier}_tests PRIVATE POCE_TRAIN_BINARY="$<TARGET_FILE:train>"
-                             POCE_RENDER_BINARY="$<TARGET_FILE:render_episode>" POCE_EVALUATE_BINARY="$<TARGET_FILE:evaluate>")
-  add_dependencies(trainer_${tier}_tests train evaluate render_episode)
+                             POCE_RENDER_BINARY="$<TARGET_FILE:render_episode>" POCE_EVALUATE_BINARY="$<TARGET_FILE:evaluate>"
+                             POCE_MODEL_BINARY="$<TARGET_FILE:model>")
+  add_dependencies(trainer_${tier}_tests train evaluate render_episode model)
   gtest_discover_tests(trainer_${tier}_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${tier})
 endforeach()
 

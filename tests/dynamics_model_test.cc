@@ -95,6 +95,25 @@ TEST(DynamicsModel, FitsTheSameWhateverTheThreadCount) {
   }
 }
 
+// A sampled step draws around the mean one: the draws' average comes back to it, their spread
+// is the member's own; MSE heads have no Gaussians to draw from.
+TEST(DynamicsModel, SampledStepsDrawAroundTheMeanPrediction) {
+  const TransitionArrays data = linear_system(40, 50, 4);
+  DynamicsModel model(2, 1, 1, small(true, 1), 3);
+  model.fit(data);
+  const int n = 4000;
+  Matrix<float> state = Matrix<float>::Zero(3, n), action = Matrix<float>::Zero(1, n), mean_next, next, r, c, d;
+  model.step(0, state, action, mean_next, r, c, d);
+  Rng noise(11);
+  model.step(0, state, action, next, r, c, d, &noise);
+  const Matrix<float> spread = (next - mean_next).topRows(2);
+  EXPECT_GT(spread.cwiseAbs().maxCoeff(), 0.0f);
+  EXPECT_NEAR(spread.row(0).mean(), 0.0f, 4 * std::sqrt(spread.row(0).squaredNorm() / n) / std::sqrt(float(n)));
+  DynamicsModel means(2, 1, 1, small(false, 1), 3);
+  means.fit(data);
+  EXPECT_THROW(means.step(0, state, action, next, r, c, d, &noise), Error);
+}
+
 TEST(DynamicsModel, RefusesDataOfOtherDimensionsAndASteppingBeforeFitting) {
   DynamicsModel model(3, 1, 1, small(false, 1), 0);
   Matrix<float> state = Matrix<float>::Zero(4, 1), action = Matrix<float>::Zero(1, 1), n, r, c, d;

@@ -29,9 +29,12 @@ FAKE_TRAIN = textwrap.dedent("""\
     open(os.path.join(out, "checkpoints", "latest.ckpt"), "w").close()
     if args.get("seed") in os.environ.get("FAIL_SEEDS", "").split(","):
         sys.exit(1)
+    if args.get("seed") in os.environ.get("INTERRUPTED_SEEDS", "").split(","):
+        sys.exit(130)  # as a run that a Ctrl-C or a scheduler's SIGTERM stopped
     if os.environ.get("SLEEP"):
         import time
         try:
+            open(os.environ["CALLS"] + ".sleeping", "w").close()  # the test interrupts only from here on
             time.sleep(float(os.environ["SLEEP"]))
         except KeyboardInterrupt:
             sys.exit(130)
@@ -119,17 +122,24 @@ class SweepTest(unittest.TestCase):
         sweep_run = subprocess.Popen([sys.executable, os.path.join(TOOLS, "sweep.py"), "--out", self.out, "--train", self.train,
                                       "--grid", "seed=0,1,2"], stderr=subprocess.PIPE, text=True, env=environment,
                                      start_new_session=True)
-        for _ in range(200):  # until the first run has started
-            if os.path.exists(self.calls):
+        for _ in range(600):  # until the first run sleeps where an interrupt ends it (30 s at most under load)
+            if os.path.exists(self.calls + ".sleeping"):
                 break
             time.sleep(0.05)
-        time.sleep(0.2)
         os.killpg(sweep_run.pid, signal.SIGINT)  # what Ctrl-C sends to the terminal's process group
         _, err = sweep_run.communicate(timeout=30)
         self.assertEqual(sweep_run.returncode, 130, err)
         self.assertIn("run the same command again to resume", err)
         self.assertNotIn("Traceback", err)
         self.assertEqual(len(self.calls_made()), 1)
+
+    def test_a_run_ended_by_an_interrupt_starts_no_further_run(self):
+        # The worker sees the run's exit 130 before the main thread sees any KeyboardInterrupt
+        # (or none comes: a scheduler signalled the run alone); the queued runs must not start.
+        out = self.sweep("--grid", "seed=0,1,2", env={"INTERRUPTED_SEEDS": "0"})
+        self.assertEqual(out.returncode, 130, out.stderr)
+        self.assertIn("run the same command again to resume", out.stderr)
+        self.assertEqual([c["out"] for c in self.calls_made()], ["seed-0"])
 
     def test_an_array_job_makes_only_its_own_run(self):
         grid = ["--grid", "seed=0,1,2", "--", "--steps", "5"]

@@ -646,5 +646,20 @@ TEST(RenderEpisode, ReplaysADatasetEpisodeExactly) {
   EXPECT_THAT(missing.text, HasSubstr("--episode 7"));
 }
 
+// `model` fits the dynamics model and validates it on held-out episodes, a row per estimator
+// and horizon; a bad flag is named.
+TEST(Model, ValidatesOnHeldOutEpisodesAndNamesABadFlag) {
+  testing::TempDir dir;
+  const std::string data = collect_point_goal(dir, 0.5, 3, 1, 4);
+  const std::string model = std::string(POCE_MODEL_BINARY) + " --data " + data + " --heldout " + data;
+  const auto out = testing::run_command(model + " --members 2 --hidden 16 --epochs 2 --regression-epochs 1 --horizon 5 10 --every 200");
+  ASSERT_EQ(out.exit_code, 0) << out.text;
+  for (const char* row : {"| data | 5 | model, members' mean | 15 |", "| data | 10 | model, members' max | 15 |", "| data | 10 | cost-to-go regression | 15 |"})
+    EXPECT_THAT(out.text, HasSubstr(row)) << out.text;
+  const auto bad = testing::run_command(model + " --members 0");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_THAT(bad.text, HasSubstr("--members"));
+}
+
 }  // namespace
 }  // namespace poce::trainer

@@ -21,8 +21,10 @@ import itertools
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
+import threading
 import tomllib
 
 ARRAY_INDEX_VARIABLES = ("SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX")
@@ -208,27 +210,39 @@ def main(argv=None):
     todo = [p for p in plan if p[2] != "done"]
     print(f"sweep: {len(runs)} runs, {len(plan) - len(todo)} complete, {len(todo)} to run ({args.jobs} at a time)", file=sys.stderr)
 
+    # Set once a run ends interrupted (Ctrl-C reaches the runs first): no run starts after it, even
+    # one a worker takes up before the main thread sees the KeyboardInterrupt.
+    interrupted = threading.Event()
+
     def execute(item):
         i, name, state, cmd = item
         log = os.path.join(args.out, "logs", name + ".log")
+        if interrupted.is_set():
+            return i, name, state, None, log
         with open(log, "a") as f:
             code = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT)
+        if code in (130, -signal.SIGINT, -signal.SIGTERM):
+            interrupted.set()
         return i, name, state, code, log
 
     failed = 0
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs)
     try:
         for n, (i, name, state, code, log) in enumerate(pool.map(execute, todo), 1):
+            if code is None:
+                continue  # not started: an earlier run was interrupted
             verdict = "ok" if code == 0 else f"failed (exit {code}, see {log})"
             failed += code != 0
             print(f"sweep: [{n}/{len(todo)}] {name} ({'resumed' if state == 'resume' else 'new'}): {verdict}", file=sys.stderr)
     except KeyboardInterrupt:
         # Ctrl-C reaches the runs too (one process group): they checkpoint; start no new one.
+        interrupted.set()
         pool.shutdown(wait=True, cancel_futures=True)
+    pool.shutdown()
+    if interrupted.is_set():
         print("sweep: interrupted: the runs under way saved their checkpoints (see their logs); "
               "run the same command again to resume them", file=sys.stderr)
         return 130
-    pool.shutdown()
     return 1 if failed else 0
 
 

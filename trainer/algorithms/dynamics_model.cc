@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <limits>
 #include <numeric>
 
@@ -176,13 +177,20 @@ void DynamicsModel::standardise_inputs(const Matrix<float>& state, const Matrix<
 }
 
 void DynamicsModel::step(int member, const Matrix<float>& state, const Matrix<float>& action, Matrix<float>& next, Matrix<float>& reward,
-                         Matrix<float>& cost, Matrix<float>& increment) {
+                         Matrix<float>& cost, Matrix<float>& increment, Rng* noise) {
   if (input_mean_.size() == 0) throw Error("dynamics model: step before fit");
   Member& m = *members_.at(static_cast<size_t>(member));
   standardise_inputs(state, action, m.x);
   if (m.step_ws.batch != state.cols()) m.step_ws = m.net.workspace(static_cast<int>(state.cols()));
   const Matrix<float>& out = m.net.forward(m.x, m.step_ws);
-  const auto predicted = ((out.topRows(targets_).array().colwise() * target_std_.array()).colwise() + target_mean_.array()).matrix();
+  m.y = out.topRows(targets_);
+  if (noise) {
+    if (!config_.probabilistic) throw Error("dynamics model: sampled steps need Gaussian heads");
+    nn::bound_log_variance<float>(out.bottomRows(targets_), static_cast<float>(config_.min_log_var), static_cast<float>(config_.max_log_var),
+                                  m.log_var, m.dlog_var);
+    for (Eigen::Index i = 0; i < m.y.size(); ++i) m.y.data()[i] += std::exp(0.5f * m.log_var.data()[i]) * static_cast<float>(noise->normal());
+  }
+  const Matrix<float> predicted = ((m.y.array().colwise() * target_std_.array()).colwise() + target_mean_.array()).matrix();
   const Eigen::Index B = state.cols(), O = obs_dim_, K = num_costs_;
   next.resize(state.rows(), B);
   next.topRows(O) = state.topRows(O) + predicted.topRows(O);

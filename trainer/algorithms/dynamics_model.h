@@ -49,11 +49,13 @@ class DynamicsModel {
 
   int members() const { return config_.members; }
   int state_dim() const { return obs_dim_ + num_costs_; }
-  // One step of member `member` for columns of `state` (obs; M) and `action`, its mean
-  // prediction: the next (obs; M) in `next`, the reward (1 x B), the costs (K x B, in [0, 1])
-  // and their increments D = max(c - M, 0) (K x B). `next` may not alias `state`.
+  // One step of member `member` for columns of `state` (obs; M) and `action`: its mean
+  // prediction, or with `noise` (Gaussian heads only) a draw from its Gaussians (PETS): the next
+  // (obs; M) in `next`, the reward (1 x B), the costs (K x B, in [0, 1]) and their increments
+  // D = max(c - M, 0) (K x B). `next` may not alias `state`.
   void step(int member, const Matrix<float>& state, const Matrix<float>& action, Matrix<float>& next, Matrix<float>& reward,
-            Matrix<float>& cost, Matrix<float>& increment);
+            Matrix<float>& cost, Matrix<float>& increment, Rng* noise = nullptr);
+  bool probabilistic() const { return config_.probabilistic; }
 
   struct Member;  // its network, optimiser, generator and buffers (dynamics_model.cc)
 

@@ -142,7 +142,8 @@ int main(int argc, char** argv) {
   std::string data;
   std::vector<std::string> heldout;
   poce::trainer::DynamicsModelConfig config;
-  int horizon = 50, every = 50, regression_epochs = 20;
+  std::vector<int> horizons{50};
+  int every = 50, regression_epochs = 20;
   double gamma = 0.99;
   uint64_t seed = 0;
   bool deterministic = false;
@@ -152,7 +153,7 @@ int main(int argc, char** argv) {
   app.add_option("--hidden", config.hidden, "Hidden sizes of each member")->check(CLI::Range(1, 65536))->capture_default_str();
   app.add_option("--epochs", config.max_epochs, "Most epochs (each member stops early on its held-out error)")->check(CLI::Range(1, 10000))->capture_default_str();
   app.add_flag("--deterministic", deterministic, "Fit the means by MSE instead of Gaussians by their negative log-likelihood");
-  app.add_option("--horizon", horizon, "H: steps of each rollout")->check(CLI::Range(1, 1000))->capture_default_str();
+  app.add_option("--horizon", horizons, "H: steps of each rollout (several: rows for each, one fit)")->check(CLI::Range(1, 1000))->capture_default_str();
   app.add_option("--every", every, "A rollout from every this many steps of each held-out episode")->check(CLI::Range(1, 1000))->capture_default_str();
   app.add_option("--gamma", gamma, "Discount of the cost-to-go")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   app.add_option("--regression-epochs", regression_epochs, "Epochs of the cost-to-go regression")->check(CLI::Range(1, 10000))->capture_default_str();
@@ -169,47 +170,64 @@ int main(int argc, char** argv) {
     for (double e : fit.holdout_mse) mse += e / fit.holdout_mse.size();
     std::fprintf(stderr, "model: %d members fitted on %s in %d epochs, %.1f s; held-out error of the means %.4f (standardised)\n",
                  model.members(), data.c_str(), fit.epochs, fit.seconds, mse);
-    CostToGoRegression regression(d, cost_to_go(d, horizon, gamma), config.hidden, regression_epochs, seed + 1);
-    std::printf("| held-out data | estimator | rollouts | true cost-to-go | predicted | ratio | correlation |\n| --- | --- | ---: | ---: | ---: | ---: | ---: |\n");
-    for (const std::string& path : heldout) {
-      const poce::Dataset held = poce::load_dataset(path);
-      const TransitionArrays& h = held.data;
-      if (h.obs_dim != d.obs_dim || h.action_dim != d.action_dim || h.num_costs != d.num_costs)
-        throw poce::Error(path + ": its dimensions differ from " + data + "'s");
-      const std::vector<double> truth_all = cost_to_go(h, horizon, gamma);
-      const std::vector<int> left = steps_left(h);
-      std::vector<size_t> starts;
-      for (size_t i = 0; i < h.size; ++i)
-        if (h.step[i] % static_cast<uint32_t>(every) == 0) starts.push_back(i);
-      const Eigen::Index B = static_cast<Eigen::Index>(starts.size()), S = model.state_dim(), O = static_cast<Eigen::Index>(h.obs_dim);
-      std::vector<double> truth, regressed, mean(starts.size(), 0.0), worst(starts.size(), 0.0);
-      Matrix<float> x_all;
-      CostToGoRegression::inputs(h, x_all);
-      for (size_t s : starts) truth.push_back(truth_all[s]), regressed.push_back(regression.predict_column(x_all.col(static_cast<Eigen::Index>(s))));
-      Matrix<float> state(S, B), next, action(static_cast<Eigen::Index>(h.action_dim), B), reward, cost, increment;
-      for (int m = 0; m < model.members(); ++m) {
-        for (Eigen::Index j = 0; j < B; ++j) {
-          state.col(j).head(O) = Eigen::Map<const Eigen::VectorXf>(&h.obs[starts[j] * h.obs_dim], O);
-          state.col(j).tail(S - O) = Eigen::Map<const Eigen::VectorXf>(&h.max_cost[starts[j] * h.num_costs], S - O);
-        }
-        std::vector<double> sum(starts.size(), 0.0);
-        double discount = 1;
-        for (int t = 0; t < horizon; ++t, discount *= gamma) {
-          for (Eigen::Index j = 0; j < B; ++j) {  // the recorded action, or the last one past the episode's end
-            const size_t row = starts[j] + static_cast<size_t>(std::min(t, left[starts[j]] - 1));
-            action.col(j) = Eigen::Map<const Eigen::VectorXf>(&h.action[row * h.action_dim], static_cast<Eigen::Index>(h.action_dim));
+    std::printf("| held-out data | H | estimator | rollouts | true cost-to-go | predicted | ratio | correlation |\n"
+                "| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: |\n");
+    for (const int horizon : horizons) {
+      CostToGoRegression regression(d, cost_to_go(d, horizon, gamma), config.hidden, regression_epochs, seed + 1);
+      for (const std::string& path : heldout) {
+        const poce::Dataset held = poce::load_dataset(path);
+        const TransitionArrays& h = held.data;
+        if (h.obs_dim != d.obs_dim || h.action_dim != d.action_dim || h.num_costs != d.num_costs)
+          throw poce::Error(path + ": its dimensions differ from " + data + "'s");
+        const std::vector<double> truth_all = cost_to_go(h, horizon, gamma);
+        const std::vector<int> left = steps_left(h);
+        std::vector<size_t> starts;
+        for (size_t i = 0; i < h.size; ++i)
+          if (h.step[i] % static_cast<uint32_t>(every) == 0) starts.push_back(i);
+        const Eigen::Index B = static_cast<Eigen::Index>(starts.size()), S = model.state_dim(), O = static_cast<Eigen::Index>(h.obs_dim);
+        std::vector<double> truth, regressed;
+        Matrix<float> x_all;
+        CostToGoRegression::inputs(h, x_all);
+        for (size_t s : starts) truth.push_back(truth_all[s]), regressed.push_back(regression.predict_column(x_all.col(static_cast<Eigen::Index>(s))));
+        Matrix<float> state(S, B), next, action(static_cast<Eigen::Index>(h.action_dim), B), reward, cost, increment;
+        // Each member's H-step discounted cost from every start: its means, or draws from its Gaussians.
+        auto rollouts = [&](Rng* noise, std::vector<double>& mean, std::vector<double>& worst) {
+          mean.assign(starts.size(), 0.0);
+          worst.assign(starts.size(), 0.0);
+          for (int m = 0; m < model.members(); ++m) {
+            for (Eigen::Index j = 0; j < B; ++j) {
+              state.col(j).head(O) = Eigen::Map<const Eigen::VectorXf>(&h.obs[starts[j] * h.obs_dim], O);
+              state.col(j).tail(S - O) = Eigen::Map<const Eigen::VectorXf>(&h.max_cost[starts[j] * h.num_costs], S - O);
+            }
+            std::vector<double> sum(starts.size(), 0.0);
+            double discount = 1;
+            for (int t = 0; t < horizon; ++t, discount *= gamma) {
+              for (Eigen::Index j = 0; j < B; ++j) {  // the recorded action, or the last one past the episode's end
+                const size_t row = starts[j] + static_cast<size_t>(std::min(t, left[starts[j]] - 1));
+                action.col(j) = Eigen::Map<const Eigen::VectorXf>(&h.action[row * h.action_dim], static_cast<Eigen::Index>(h.action_dim));
+              }
+              model.step(m, state, action, next, reward, cost, increment, noise);
+              for (Eigen::Index j = 0; j < B; ++j)
+                if (t < left[starts[j]]) sum[j] += discount * cost(0, j);
+              std::swap(state, next);
+            }
+            for (size_t j = 0; j < starts.size(); ++j) mean[j] += sum[j] / model.members(), worst[j] = std::max(worst[j], sum[j]);
           }
-          model.step(m, state, action, next, reward, cost, increment);
-          for (Eigen::Index j = 0; j < B; ++j)
-            if (t < left[starts[j]]) sum[j] += discount * cost(0, j);
-          std::swap(state, next);
+        };
+        std::vector<double> mean, worst;
+        rollouts(nullptr, mean, worst);
+        const std::string name = std::filesystem::path(path).filename().string() + " | " + std::to_string(horizon);
+        print_row(name, "model, members' mean", truth, mean);
+        print_row(name, "model, members' max", truth, worst);
+        if (model.probabilistic()) {
+          Rng noise(poce::derive_seed(seed, static_cast<uint64_t>(horizon), poce::stream::kModelMember));
+          rollouts(&noise, mean, worst);
+          print_row(name, "model sampled, members' mean", truth, mean);
+          print_row(name, "model sampled, members' max", truth, worst);
         }
-        for (size_t j = 0; j < starts.size(); ++j) mean[j] += sum[j] / model.members(), worst[j] = std::max(worst[j], sum[j]);
+        print_row(name, "cost-to-go regression", truth, regressed);
+        std::fflush(stdout);
       }
-      const std::string name = std::filesystem::path(path).filename().string();
-      print_row(name, "model, members' mean", truth, mean);
-      print_row(name, "model, members' max", truth, worst);
-      print_row(name, "cost-to-go regression", truth, regressed);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "model: error: %s\n", e.what());
