@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <iostream>
 #include <limits>
+#include <array>
+#include <map>
 #include <numeric>
 
 #include "shared/cli.h"
@@ -134,6 +136,60 @@ void print_row(const std::string& data, const std::string& estimator, const std:
               correlation(truth, predicted));
 }
 
+// The group of an observation dimension: its lidar ("goal_lidar"), else the other observations.
+std::string obs_group(const std::string& name) {
+  const size_t at = name.find("_lidar");
+  return at == std::string::npos ? "other observations" : name.substr(0, at + 6);
+}
+
+// R^2 of the members' mean one-step prediction on every transition of `held`: of each observation
+// group's change, of the reward and of the cost; each dimension centred on its own mean.
+void print_one_step(DynamicsModel& model, const poce::Dataset& held, const std::string& name) {
+  const TransitionArrays& h = held.data;
+  const Eigen::Index O = static_cast<Eigen::Index>(h.obs_dim), S = model.state_dim(), A = static_cast<Eigen::Index>(h.action_dim);
+  std::vector<std::string> target(static_cast<size_t>(O), "other observations");
+  for (int j = 0; j < held.header.obs_names_size() && j < O; ++j) target[static_cast<size_t>(j)] = obs_group(held.header.obs_names(j));
+  target.push_back("reward");
+  target.push_back("cost");
+  struct Moments { double sum = 0, sum_sq = 0, residual = 0; };  // per target dimension
+  std::vector<Moments> m(target.size());
+  const size_t chunk = 8192;
+  Matrix<float> state, action, next, reward, cost, increment, predicted;
+  for (size_t start = 0; start < h.size; start += chunk) {
+    const Eigen::Index B = static_cast<Eigen::Index>(std::min(chunk, h.size - start));
+    state.resize(S, B);
+    action.resize(A, B);
+    for (Eigen::Index j = 0; j < B; ++j) {
+      const size_t i = start + static_cast<size_t>(j);
+      state.col(j).head(O) = Eigen::Map<const Eigen::VectorXf>(&h.obs[i * h.obs_dim], O);
+      state.col(j).tail(S - O) = Eigen::Map<const Eigen::VectorXf>(&h.max_cost[i * h.num_costs], S - O);
+      action.col(j) = Eigen::Map<const Eigen::VectorXf>(&h.action[i * h.action_dim], A);
+    }
+    predicted = Matrix<float>::Zero(O + 2, B);  // the change of each observation, the reward, the first cost
+    for (int member = 0; member < model.members(); ++member) {
+      model.step(member, state, action, next, reward, cost, increment);
+      predicted.topRows(O) += next.topRows(O) - state.topRows(O);
+      predicted.row(O) += reward;
+      predicted.row(O + 1) += cost.row(0);
+    }
+    predicted /= static_cast<float>(model.members());
+    for (Eigen::Index j = 0; j < B; ++j) {
+      const size_t i = start + static_cast<size_t>(j);
+      for (Eigen::Index d = 0; d < O + 2; ++d) {
+        const double truth = d < O ? h.next_obs[i * h.obs_dim + d] - h.obs[i * h.obs_dim + d] : d == O ? h.reward[i] : h.cost[i * h.num_costs];
+        Moments& x = m[static_cast<size_t>(d)];
+        x.sum += truth, x.sum_sq += truth * truth, x.residual += std::pow(truth - predicted(d, j), 2);
+      }
+    }
+  }
+  std::map<std::string, std::array<double, 3>> groups;  // residual, total, dimensions
+  for (size_t d = 0; d < target.size(); ++d) {
+    auto& g = groups[target[d]];
+    g[0] += m[d].residual, g[1] += m[d].sum_sq - m[d].sum * m[d].sum / static_cast<double>(h.size), g[2] += 1;
+  }
+  for (const auto& [group, g] : groups) std::printf("| %s | %s | %.0f | %.3f |\n", name.c_str(), group.c_str(), g[2], g[1] > 0 ? 1 - g[0] / g[1] : 0.0);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -146,7 +202,7 @@ int main(int argc, char** argv) {
   int every = 50, regression_epochs = 20;
   double gamma = 0.99;
   uint64_t seed = 0;
-  bool deterministic = false;
+  bool deterministic = false, one_step = false;
   app.add_option("--data", data, "Dataset the model learns from")->required()->check(CLI::ExistingDirectory);
   app.add_option("--heldout", heldout, "Datasets of episodes to validate on (several: one table row group each)")->required()->check(CLI::ExistingDirectory);
   app.add_option("--members", config.members, "Ensemble members")->check(CLI::Range(1, 64))->capture_default_str();
@@ -157,6 +213,7 @@ int main(int argc, char** argv) {
   app.add_option("--every", every, "A rollout from every this many steps of each held-out episode")->check(CLI::Range(1, 1000))->capture_default_str();
   app.add_option("--gamma", gamma, "Discount of the cost-to-go")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   app.add_option("--regression-epochs", regression_epochs, "Epochs of the cost-to-go regression")->check(CLI::Range(1, 10000))->capture_default_str();
+  app.add_flag("--one-step", one_step, "Also the one-step fit on the held-out data: R^2 of the change of each observation group, the reward and the cost");
   app.add_option("--seed", seed, "Seed")->capture_default_str();
   app.add_option("--threads", config.threads, "Threads (members side by side)")->check(CLI::Range(1, 256))->capture_default_str();
   if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
@@ -170,6 +227,11 @@ int main(int argc, char** argv) {
     for (double e : fit.holdout_mse) mse += e / fit.holdout_mse.size();
     std::fprintf(stderr, "model: %d members fitted on %s in %d epochs, %.1f s; held-out error of the means %.4f (standardised)\n",
                  model.members(), data.c_str(), fit.epochs, fit.seconds, mse);
+    if (one_step) {
+      std::printf("| held-out data | one-step target | dimensions | R^2 (members' mean) |\n| --- | --- | ---: | ---: |\n");
+      for (const std::string& path : heldout) print_one_step(model, poce::load_dataset(path), std::filesystem::path(path).filename().string());
+      std::printf("\n");
+    }
     std::printf("| held-out data | H | estimator | rollouts | true cost-to-go | predicted | ratio | correlation |\n"
                 "| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: |\n");
     for (const int horizon : horizons) {
