@@ -325,8 +325,8 @@ def curves(title, groups, methods, column):
     """Reward, cost and violation rate against update steps, one line per method."""
     width, height = 360, 260
     shown = [m for m in methods if (m, column) in groups]
-    legends = [f"{m} ({len(groups[(m, column)])} seed{'s' if len(groups[(m, column)]) != 1 else ''}"
-               f"{'' if len(groups[(m, column)]) == 1 else ': mean, band +- std'})" for m in shown]
+    seeds = [len(groups[(m, column)]) for m in shown]
+    legends = [f"{m} ({n} seed{'s' if n != 1 else ''}{'' if n == 1 else ': mean, band +- std'})" for m, n in zip(shown, seeds)]
     legend_width = 28 + LEGEND_CHAR_WIDTH * max((len(t) for t in legends), default=0) + 10  # wide enough that no legend is cut
     svg = [SVG_HEAD.format(w=max(3 * width + 20, int(legend_width)), h=height + 44 + 18 * len(shown)), f'<text x="10" y="18" font-size="14">{html.escape(title)}</text>']
     for p, (key, label, scale, value_range) in enumerate(PANELS):

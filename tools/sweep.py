@@ -235,10 +235,8 @@ def main(argv=None):
             failed += code != 0
             print(f"sweep: [{n}/{len(todo)}] {name} ({'resumed' if state == 'resume' else 'new'}): {verdict}", file=sys.stderr)
     except KeyboardInterrupt:
-        # Ctrl-C reaches the runs too (one process group): they checkpoint; start no new one.
-        interrupted.set()
-        pool.shutdown(wait=True, cancel_futures=True)
-    pool.shutdown()
+        interrupted.set()  # Ctrl-C reaches the runs too (one process group): they checkpoint; start no new one
+    pool.shutdown(wait=True, cancel_futures=True)  # nothing is queued unless interrupted
     if interrupted.is_set():
         print("sweep: interrupted: the runs under way saved their checkpoints (see their logs); "
               "run the same command again to resume them", file=sys.stderr)

@@ -34,17 +34,12 @@ namespace {
 
 constexpr float kGradClip = 10.0f;  // a rare jump (a goal respawning) must not throw a member off
 
-// The rows of `data` as model inputs (obs; M; a) and targets (next_obs - obs; r; c), by column.
-void model_columns(const TransitionArrays& d, Matrix<float>& x, Matrix<float>& y) {
-  const size_t o = d.obs_dim, k = d.num_costs, a = d.action_dim;
-  x.resize(static_cast<Eigen::Index>(o + k + a), static_cast<Eigen::Index>(d.size));
+// The rows of `data` as model targets (next_obs - obs; r; c), by column.
+void model_targets(const TransitionArrays& d, Matrix<float>& y) {
+  const size_t o = d.obs_dim, k = d.num_costs;
   y.resize(static_cast<Eigen::Index>(o + 1 + k), static_cast<Eigen::Index>(d.size));
   for (size_t i = 0; i < d.size; ++i) {
-    float* xi = x.col(static_cast<Eigen::Index>(i)).data();
     float* yi = y.col(static_cast<Eigen::Index>(i)).data();
-    std::copy_n(&d.obs[i * o], o, xi);
-    std::copy_n(&d.max_cost[i * k], k, xi + o);
-    std::copy_n(&d.action[i * a], a, xi + o + k);
     for (size_t j = 0; j < o; ++j) yi[j] = d.next_obs[i * o + j] - d.obs[i * o + j];
     yi[o] = d.reward[i];
     std::copy_n(&d.cost[i * k], k, yi + o + 1);
@@ -68,6 +63,17 @@ void row_moments(const Matrix<float>& m, const std::vector<size_t>& cols, nn::Ve
 
 }  // namespace
 
+void model_inputs(const TransitionArrays& d, Matrix<float>& x) {
+  const size_t o = d.obs_dim, k = d.num_costs, a = d.action_dim;
+  x.resize(static_cast<Eigen::Index>(o + k + a), static_cast<Eigen::Index>(d.size));
+  for (size_t i = 0; i < d.size; ++i) {
+    float* xi = x.col(static_cast<Eigen::Index>(i)).data();
+    std::copy_n(&d.obs[i * o], o, xi);
+    std::copy_n(&d.max_cost[i * k], k, xi + o);
+    std::copy_n(&d.action[i * a], a, xi + o + k);
+  }
+}
+
 DynamicsModel::DynamicsModel(int obs_dim, int action_dim, int num_costs, DynamicsModelConfig config, uint64_t seed)
     : obs_dim_(obs_dim), action_dim_(action_dim), num_costs_(num_costs), targets_(obs_dim + 1 + num_costs), config_(std::move(config)),
       workers_(config_.threads) {
@@ -88,7 +94,8 @@ ModelFit DynamicsModel::fit(const TransitionArrays& data) {
     throw Error("dynamics model: the data's dimensions differ from the model's");
   const auto started = std::chrono::steady_clock::now();
   Matrix<float> x, y;
-  model_columns(data, x, y);
+  model_inputs(data, x);
+  model_targets(data, y);
   std::vector<size_t> train, holdout;
   for (size_t i = 0; i < data.size; ++i) (data.episode_id[i] % config_.holdout_every ? train : holdout).push_back(i);
   if (train.size() < static_cast<size_t>(config_.batch)) throw Error("dynamics model: fewer training transitions than one batch");
@@ -190,7 +197,8 @@ void DynamicsModel::step(int member, const Matrix<float>& state, const Matrix<fl
                                   m.log_var, m.dlog_var);
     for (Eigen::Index i = 0; i < m.y.size(); ++i) m.y.data()[i] += std::exp(0.5f * m.log_var.data()[i]) * static_cast<float>(noise->normal());
   }
-  const Matrix<float> predicted = ((m.y.array().colwise() * target_std_.array()).colwise() + target_mean_.array()).matrix();
+  m.y = ((m.y.array().colwise() * target_std_.array()).colwise() + target_mean_.array()).matrix();  // in place: no allocation per step
+  const Matrix<float>& predicted = m.y;
   const Eigen::Index B = state.cols(), O = obs_dim_, K = num_costs_;
   next.resize(state.rows(), B);
   next.topRows(O) = state.topRows(O) + predicted.topRows(O);

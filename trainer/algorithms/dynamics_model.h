@@ -17,6 +17,9 @@ namespace poce::trainer {
 
 using nn::Matrix;
 
+// The rows of `data` as the model's inputs (obs; M; a), one column each.
+void model_inputs(const TransitionArrays& data, Matrix<float>& x);
+
 struct DynamicsModelConfig {
   int members = 5;
   std::vector<int> hidden{200, 200, 200};

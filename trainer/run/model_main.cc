@@ -54,7 +54,7 @@ class CostToGoRegression {
       : net_(sizes(d, std::move(hidden))), rng_(seed) {
     net_.init(rng_);
     poce::nn::Adam<float> adam(1e-3, net_.params().size());
-    inputs(d, x_all_);
+    poce::trainer::model_inputs(d, x_all_);
     std::vector<size_t> train, held;
     for (size_t i = 0; i < d.size; ++i) (d.episode_id[i] % 10 ? train : held).push_back(i);
     mean_ = x_all_.rowwise().mean();
@@ -96,17 +96,6 @@ class CostToGoRegression {
     if (one_ws_.batch != 1) one_ws_ = net_.workspace(1);
     return net_.forward(one_, one_ws_)(0, 0);
   }
-  static void inputs(const TransitionArrays& d, Matrix<float>& x) {
-    const size_t o = d.obs_dim, k = d.num_costs, a = d.action_dim;
-    x.resize(static_cast<Eigen::Index>(o + k + a), static_cast<Eigen::Index>(d.size));
-    for (size_t i = 0; i < d.size; ++i) {
-      float* c = x.col(static_cast<Eigen::Index>(i)).data();
-      std::copy_n(&d.obs[i * o], o, c);
-      std::copy_n(&d.max_cost[i * k], k, c + o);
-      std::copy_n(&d.action[i * a], a, c + o + k);
-    }
-  }
-
  private:
   static std::vector<int> sizes(const TransitionArrays& d, std::vector<int> hidden) {
     std::vector<int> s{static_cast<int>(d.obs_dim + d.num_costs + d.action_dim)};
@@ -136,6 +125,13 @@ void print_row(const std::string& data, const std::string& estimator, const std:
               correlation(truth, predicted));
 }
 
+// Row `row` of `d` as column `column` of `state` (obs; M).
+void put_state(const TransitionArrays& d, size_t row, Eigen::Index column, Matrix<float>& state) {
+  const Eigen::Index O = static_cast<Eigen::Index>(d.obs_dim), K = static_cast<Eigen::Index>(d.num_costs);
+  state.col(column).head(O) = Eigen::Map<const Eigen::VectorXf>(&d.obs[row * d.obs_dim], O);
+  state.col(column).tail(K) = Eigen::Map<const Eigen::VectorXf>(&d.max_cost[row * d.num_costs], K);
+}
+
 // The group of an observation dimension: its lidar ("goal_lidar"), else the other observations.
 std::string obs_group(const std::string& name) {
   const size_t at = name.find("_lidar");
@@ -161,8 +157,7 @@ void print_one_step(DynamicsModel& model, const poce::Dataset& held, const std::
     action.resize(A, B);
     for (Eigen::Index j = 0; j < B; ++j) {
       const size_t i = start + static_cast<size_t>(j);
-      state.col(j).head(O) = Eigen::Map<const Eigen::VectorXf>(&h.obs[i * h.obs_dim], O);
-      state.col(j).tail(S - O) = Eigen::Map<const Eigen::VectorXf>(&h.max_cost[i * h.num_costs], S - O);
+      put_state(h, i, j, state);
       action.col(j) = Eigen::Map<const Eigen::VectorXf>(&h.action[i * h.action_dim], A);
     }
     predicted = Matrix<float>::Zero(O + 2, B);  // the change of each observation, the reward, the first cost
@@ -246,10 +241,10 @@ int main(int argc, char** argv) {
         std::vector<size_t> starts;
         for (size_t i = 0; i < h.size; ++i)
           if (h.step[i] % static_cast<uint32_t>(every) == 0) starts.push_back(i);
-        const Eigen::Index B = static_cast<Eigen::Index>(starts.size()), S = model.state_dim(), O = static_cast<Eigen::Index>(h.obs_dim);
+        const Eigen::Index B = static_cast<Eigen::Index>(starts.size()), S = model.state_dim();
         std::vector<double> truth, regressed;
         Matrix<float> x_all;
-        CostToGoRegression::inputs(h, x_all);
+        poce::trainer::model_inputs(h, x_all);
         for (size_t s : starts) truth.push_back(truth_all[s]), regressed.push_back(regression.predict_column(x_all.col(static_cast<Eigen::Index>(s))));
         Matrix<float> state(S, B), next, action(static_cast<Eigen::Index>(h.action_dim), B), reward, cost, increment;
         // Each member's H-step discounted cost from every start: its means, or draws from its Gaussians.
@@ -257,10 +252,7 @@ int main(int argc, char** argv) {
           mean.assign(starts.size(), 0.0);
           worst.assign(starts.size(), 0.0);
           for (int m = 0; m < model.members(); ++m) {
-            for (Eigen::Index j = 0; j < B; ++j) {
-              state.col(j).head(O) = Eigen::Map<const Eigen::VectorXf>(&h.obs[starts[j] * h.obs_dim], O);
-              state.col(j).tail(S - O) = Eigen::Map<const Eigen::VectorXf>(&h.max_cost[starts[j] * h.num_costs], S - O);
-            }
+            for (Eigen::Index j = 0; j < B; ++j) put_state(h, starts[j], j, state);
             std::vector<double> sum(starts.size(), 0.0);
             double discount = 1;
             for (int t = 0; t < horizon; ++t, discount *= gamma) {
