@@ -35,6 +35,7 @@ inline constexpr uint64_t kDiagnosticBatch = 9;   // train: the fixed batch of t
 inline constexpr uint64_t kEvaluationActions = 10;  // evaluate --sample-actions: the policy's noise
 inline constexpr uint64_t kOnlineCheckLayout = 11;  // train --check online: check episode e's layout
 inline constexpr uint64_t kModelMember = 12;        // the dynamics model: member m's initialisation and shuffles
+inline constexpr uint64_t kModelCheckStarts = 13;   // train --check model: check c's start states
 }  // namespace stream
 
 class Rng {

@@ -44,7 +44,7 @@ foreach(tier unit integration)
     set(sources trainer_poce_test.cc trainer_bc_test.cc trainer_bcq_test.cc trainer_ccrr_test.cc trainer_cpq_test.cc dynamics_model_test.cc
                 trainer_settings_test.cc inputs_test.cc)
   else()
-    set(sources trainer_run_test.cc online_check_test.cc)
+    set(sources trainer_run_test.cc online_check_test.cc model_check_test.cc)
   endif()
   add_executable(trainer_${tier}_tests ${sources})
   target_link_libraries(trainer_${tier}_tests PRIVATE poce_trainer poce_collector GTest::gtest GTest::gmock GTest::gtest_main)

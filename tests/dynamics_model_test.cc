@@ -12,8 +12,9 @@
 namespace poce::trainer {
 namespace {
 
-// Episodes of a linear system: obs' = A obs + b a, reward = obs_0, cost = clip(0.5 + 0.3 obs_1).
-TransitionArrays linear_system(int episodes, int length, uint64_t seed) {
+// Episodes of a linear system: obs' = A obs + b a, reward = obs_0, cost = clip(0.5 + 0.3 obs_1)
+// (of obs', where the step lands, with `cost_of_next`).
+TransitionArrays linear_system(int episodes, int length, uint64_t seed, bool cost_of_next = false) {
   TransitionArrays d;
   d.obs_dim = 2, d.action_dim = 1, d.num_costs = 1;
   Rng rng(seed);
@@ -22,7 +23,7 @@ TransitionArrays linear_system(int episodes, int length, uint64_t seed) {
     for (int t = 0; t < length; ++t) {
       const float a = static_cast<float>(rng.uniform(-1, 1));
       const float n0 = 0.9f * x0 + 0.2f * x1 + 0.5f * a, n1 = -0.1f * x0 + 0.8f * x1 - 0.3f * a;
-      const float c = std::clamp(0.5f + 0.3f * x1, 0.0f, 1.0f);
+      const float c = std::clamp(0.5f + 0.3f * (cost_of_next ? n1 : x1), 0.0f, 1.0f);
       d.obs.insert(d.obs.end(), {x0, x1});
       d.next_obs.insert(d.next_obs.end(), {n0, n1});
       d.action.push_back(a);
@@ -112,6 +113,68 @@ TEST(DynamicsModel, SampledStepsDrawAroundTheMeanPrediction) {
   DynamicsModel means(2, 1, 1, small(false, 1), 3);
   means.fit(data);
   EXPECT_THROW(means.step(0, state, action, next, r, c, d, &noise), Error);
+}
+
+// With the cost read from the next state, a cost of where the step lands is read from the
+// predicted landing, not asked of the members' heads.
+TEST(DynamicsModel, ReadsTheCostFromThePredictedNextState) {
+  const TransitionArrays data = linear_system(60, 50, 5, true);
+  DynamicsModelConfig c = small(false, 2);
+  c.cost_from_next_state = true;
+  DynamicsModel model(2, 1, 1, c, 7);
+  const ModelFit fit = model.fit(data);
+  EXPECT_GT(fit.cost_reader_mse, 0.0);
+  EXPECT_LT(fit.cost_reader_mse, 0.05);
+  Matrix<float> state(3, 3), action(1, 3), next, reward, cost, increment;
+  state << 0.5f, -1.0f, 1.0f, 0.3f, 0.8f, -1.5f, 0.0f, 0.0f, 0.0f;
+  action << 0.5f, -0.5f, 1.0f;
+  for (int m = 0; m < model.members(); ++m) {
+    model.step(m, state, action, next, reward, cost, increment);
+    for (int j = 0; j < 3; ++j) EXPECT_NEAR(cost(0, j), std::clamp(0.5f + 0.3f * next(1, j), 0.0f, 1.0f), 0.05f) << m << " " << j;
+  }
+}
+
+// A masked observation is neither seen nor moved: its value passes through a step unchanged
+// and changing it changes no prediction.
+TEST(DynamicsModel, MaskedObservationsAreUnseenAndFrozen) {
+  const TransitionArrays data = linear_system(20, 30, 6);
+  DynamicsModelConfig c = small(false, 1);
+  c.max_epochs = 3;
+  c.masked_obs = {1};
+  DynamicsModel model(2, 1, 1, c, 2);
+  model.fit(data);
+  Matrix<float> state(3, 2), action = Matrix<float>::Constant(1, 2, 0.5f), next, other_next, reward, other_reward, cost, increment;
+  state << 0.5f, 0.5f, -1.0f, 2.0f, 0.0f, 0.0f;  // the two columns differ in obs_1 only
+  model.step(0, state, action, next, reward, cost, increment);
+  EXPECT_EQ(next.row(1), state.row(1));
+  EXPECT_EQ(next(0, 0), next(0, 1));
+  EXPECT_EQ(reward(0, 0), reward(0, 1));
+  c.masked_obs = {2};
+  EXPECT_THROW(DynamicsModel(2, 1, 1, c, 2), Error);
+}
+
+// A saved model steps as the fitted one; a model of other settings refuses it.
+TEST(DynamicsModel, ASavedModelStepsAsTheFittedOne) {
+  const TransitionArrays data = linear_system(20, 30, 7, true);
+  DynamicsModelConfig c = small(true, 1);
+  c.max_epochs = 2;
+  c.cost_from_next_state = true;
+  DynamicsModel fitted(2, 1, 1, c, 3), loaded(2, 1, 1, c, 99);
+  fitted.fit(data);
+  nn::Checkpoint checkpoint;
+  fitted.save(checkpoint);
+  loaded.load(checkpoint);
+  Matrix<float> state = Matrix<float>::Constant(3, 2, 0.3f), action = Matrix<float>::Ones(1, 2), a, b, r1, r2, c1, c2, d;
+  for (int m = 0; m < 2; ++m) {
+    fitted.step(m, state, action, a, r1, c1, d);
+    loaded.step(m, state, action, b, r2, c2, d);
+    EXPECT_EQ(a, b);
+    EXPECT_EQ(r1, r2);
+    EXPECT_EQ(c1, c2);
+  }
+  c.hidden = {32};
+  DynamicsModel other(2, 1, 1, c, 3);
+  EXPECT_THROW(other.load(checkpoint), Error);
 }
 
 TEST(DynamicsModel, RefusesDataOfOtherDimensionsAndASteppingBeforeFitting) {

@@ -146,6 +146,31 @@ class Interop(unittest.TestCase):
         self.assertEqual(out.returncode, 0, out.stderr)
         self.assertIn("1 episodes of 20 steps: reward", out.stdout)  # evaluated in the simulator
 
+    def test_a_dsrl_file_of_our_data_imports_and_trains_with_the_model_check(self):
+        # Our export cut down to the seven keys DSRL publishes (no header: a foreign task, no
+        # simulator), imported, and trained with --check model: the model is learnt from the file alone.
+        full = os.path.join(self.dir, "full.hdf5")
+        self.assertEqual(run(SHARDS, "export", self.ours, "--format", "dsrl", full).returncode, 0)
+        path = os.path.join(self.dir, "dsrl-keys.hdf5")
+        with h5py.File(full, "r") as src, h5py.File(path, "w") as dst:
+            for key in ["observations", "next_observations", "actions", "rewards", "costs", "terminals", "timeouts"]:
+                dst[key] = src[key][()]
+        out_dir = os.path.join(self.dir, "dsrl-keys")
+        out = run(SHARDS, "import", path, "--format", "dsrl", "--task", "OfflinePointGoal", "--out", out_dir)
+        self.assertEqual(out.returncode, 0, out.stderr)
+        _, header, arrays = read_shard.read_dataset(out_dir)
+        for column in ["obs", "next_obs", "action", "reward", "cost", "max_cost", "step"]:
+            np.testing.assert_array_equal(arrays[column], self.arrays[column], err_msg=column)
+        run_dir = os.path.join(self.dir, "dsrl-model-run")
+        out = run(TRAIN, "--data", out_dir, "--algo", "poce", "--check", "model", "--steps", "20", "--hidden", "16", "--cvae-hidden", "16",
+                  "--batch", "8", "--threads", "1", "--model-members", "2", "--model-epochs", "2", "--model-check-every", "5",
+                  "--model-horizon", "5", "--model-starts", "8", "--log-every", "10", "--out", run_dir)
+        self.assertEqual(out.returncode, 0, out.stderr)
+        self.assertIn("offline metrics only", out.stderr)
+        self.assertIn("--check model: kept in " + out_dir + ".models/model-", out.stderr)
+        with open(os.path.join(run_dir, "metrics.jsonl")) as f:
+            self.assertIn('"model_check_cumulative_0"', f.read())
+
     def test_bad_files_fail_naming_the_key_and_write_nothing(self):
         cases = [
             ("missing", {"rewards": None}, "missing key 'rewards'"),

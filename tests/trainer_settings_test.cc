@@ -153,11 +153,20 @@ TEST(Registry, EveryAlgorithmIsBuiltUnderItsOwnName) {
   EXPECT_THROW(find_algorithm("magic"), Error);
 }
 
-}  // namespace
-}  // namespace poce::trainer
-
-namespace poce::trainer {
-namespace {
+// A checkpoint written before issue 35 removed nine POCE levers still loads where they were at
+// their old defaults; one that used a lever names it.
+TEST(Settings, ACheckpointFromBeforeTheRemovedLeversLoadsAtTheirOldDefaults) {
+  RunConfig c;
+  c.algo = "poce";
+  c.data = "data/x";
+  const std::string text = config_text(c);
+  const std::string old_defaults = "cql-target-gap=0\ncql-multiplier-lr=0.001\ncalql=false\nmc-pretrain-steps=0\npseudo-target=\"max\"\n"
+                                   "cost-next-samples=0\ntarget-update-every=0\ncost-mc-floor=false\ncrr-cost-beta=0\n";
+  EXPECT_EQ(config_text(config_from_text(text + old_defaults, "old.ckpt")), text);
+  EXPECT_THAT(testing::error_of([&] { config_from_text(text + "calql=true\n", "old.ckpt"); }),
+              ::testing::AllOf(HasSubstr("old.ckpt: calql=true"), HasSubstr("removed")));
+  EXPECT_THAT(testing::error_of([&] { config_from_text(text + "no-such-setting=1\n", "old.ckpt"); }), HasSubstr("no-such-setting"));
+}
 
 }  // namespace
 }  // namespace poce::trainer

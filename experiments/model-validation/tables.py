@@ -1,6 +1,7 @@
 """Issue 36's validation table from the `model` outputs here (TASK-HEADS.md): per task and
 horizon, each estimator's ratio (predicted / true mean H-step discounted cost) and correlation
-over start states on held-out phi 0.8 and reckless phi 0 episodes, and the gate: does the best
+over start states on held-out phi 0.8 and reckless phi 0 episodes (heads NLL or MSE; the cost
+levers of cost-path.sh where run), and the gate: does the best
 model estimator beat the cost-to-go regression on the reckless episodes in both bias and correlation?"""
 import os
 import re
@@ -8,7 +9,8 @@ import re
 HERE = os.path.dirname(os.path.abspath(__file__))
 rows = {}
 for task in ("PointGoal", "CarGoal", "AntVelocity"):
-    for heads in ("nll", "mse"):
+    for heads, label in (("nll", "NLL"), ("mse", "MSE"), ("mse-next-state", "MSE, cost from the next state,"),
+                         ("mse-next-state-mask-goal", "MSE, cost from the next state, goal lidar masked,")):
         path = os.path.join(HERE, f"{task}-{heads}.md")
         if not os.path.exists(path):
             continue
@@ -18,7 +20,7 @@ for task in ("PointGoal", "CarGoal", "AntVelocity"):
                 continue
             data, h, estimator, _, _, _, ratio, corr = cells
             shift = "phi 0" if data.endswith("phi0") else "phi 0.8"
-            name = estimator if estimator.startswith("cost-to-go") else f"{heads.upper()} {estimator}"
+            name = estimator if estimator.startswith("cost-to-go") else f"{label} {estimator}"
             rows.setdefault((task, int(h)), {}).setdefault(name, {})[shift] = (float(ratio), float(corr))
 
 print("Ratio (predicted / true mean discounted cost over H steps) and correlation over the 1000 start")

@@ -10,6 +10,7 @@
 #include "shared/rng.h"
 #include "shared/shard.h"
 #include "shared/workers.h"
+#include "trainer/nn/checkpoint.h"
 #include "trainer/nn/mlp.h"
 #include "trainer/nn/optim.h"
 
@@ -29,6 +30,11 @@ struct DynamicsModelConfig {
   int patience = 4;          // epochs without a better held-out error before a member stops
   int holdout_every = 10;    // episodes whose id is a multiple of this are held out, for stopping
   bool probabilistic = true;  // Gaussian NLL; false: the means by MSE
+  // The cost read from the predicted next observation by a network fitted on the data's
+  // (next obs, cost) pairs, instead of each member's own cost head: a cost that is a function
+  // of where a step lands (a hazard's depth) is then not asked of the dynamics' heads.
+  bool cost_from_next_state = false;
+  std::vector<int> masked_obs;  // observation dimensions kept out of the inputs and frozen in rollouts
   double min_log_var = -10.0, max_log_var = 0.5;
   int threads = 1;            // members train side by side; results do not depend on it
 };
@@ -38,6 +44,7 @@ struct DynamicsModelConfig {
 struct ModelFit {
   int epochs = 0;
   std::vector<double> holdout_mse;
+  double cost_reader_mse = 0;  // the next-state cost reader's, where there is one
   double seconds = 0;
 };
 
@@ -52,6 +59,8 @@ class DynamicsModel {
 
   int members() const { return config_.members; }
   int state_dim() const { return obs_dim_ + num_costs_; }
+  // The training data's std of observation dimension d (1 where it is nearly constant).
+  float obs_std(int d) const { return input_std_[d]; }
   // One step of member `member` for columns of `state` (obs; M) and `action`: its mean
   // prediction, or with `noise` (Gaussian heads only) a draw from its Gaussians (PETS): the next
   // (obs; M) in `next`, the reward (1 x B), the costs (K x B, in [0, 1]) and their increments
@@ -59,6 +68,11 @@ class DynamicsModel {
   void step(int member, const Matrix<float>& state, const Matrix<float>& action, Matrix<float>& next, Matrix<float>& reward,
             Matrix<float>& cost, Matrix<float>& increment, Rng* noise = nullptr);
   bool probabilistic() const { return config_.probabilistic; }
+
+  // The fitted model (every member, the cost reader, the standardisation) in a checkpoint, and
+  // back into a model of the same configuration (throws naming the entry that does not fit).
+  void save(nn::Checkpoint& checkpoint) const;
+  void load(const nn::Checkpoint& checkpoint);
 
   struct Member;  // its network, optimiser, generator and buffers (dynamics_model.cc)
 
@@ -68,6 +82,7 @@ class DynamicsModel {
   int obs_dim_, action_dim_, num_costs_, targets_;
   DynamicsModelConfig config_;
   std::vector<std::unique_ptr<Member>> members_;
+  std::unique_ptr<Member> cost_reader_;  // with cost_from_next_state: next obs -> costs
   Workers workers_;
   // Standardisation fitted on the training episodes: inputs (obs; M; a) and targets (dobs; r; c).
   nn::Vector<float> input_mean_, input_std_, target_mean_, target_std_;

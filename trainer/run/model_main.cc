@@ -2,6 +2,7 @@
 // held-out episodes, the H-step discounted cost it predicts by rolling the recorded actions
 // open-loop, against the truth and against a plain regression of that cost-to-go on (s, M, a).
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -10,12 +11,16 @@
 #include <array>
 #include <map>
 #include <numeric>
+#include <optional>
 
 #include "shared/cli.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
 #include "trainer/algorithms/dynamics_model.h"
 #include "trainer/nn/losses.h"
+#include "trainer/run/inputs.h"
+#include "trainer/run/run.h"
+#include "trainer/run/run_dir.h"
 
 namespace {
 
@@ -185,6 +190,100 @@ void print_one_step(DynamicsModel& model, const poce::Dataset& held, const std::
   for (const auto& [group, g] : groups) std::printf("| %s | %s | %.0f | %.3f |\n", name.c_str(), group.c_str(), g[2], g[1] > 0 ? 1 - g[0] / g[1] : 0.0);
 }
 
+// Each policy's episode as the model sees it: its mean action rolled for `steps` steps in every
+// member from every held-out episode's first state; the predicted episode cost and reward
+// (members' mean, and the members' max of the cost), mean over the starts.
+void print_policies(DynamicsModel& model, const std::vector<std::string>& policies, const std::vector<std::string>& heldout, int steps,
+                    int check_horizon) {
+  Matrix<float> starts;
+  for (const std::string& path : heldout) {
+    const poce::Dataset held = poce::load_dataset(path);
+    for (size_t i = 0; i < held.data.size; ++i)
+      if (held.data.step[i] == 0) {
+        starts.conservativeResize(model.state_dim(), starts.cols() + 1);
+        put_state(held.data, i, starts.cols() - 1, starts);
+      }
+  }
+  const Eigen::Index B = starts.cols();
+  std::printf("| policy | starts | steps | predicted episode cost, members' mean | members' max | predicted episode reward, members' mean "
+              "| its cost critic, Q^c(s0, pi(s0)) (1 - g) T / (1 - g^T) | the model check's model part, discounted over H, members' max "
+              "| its critic tail, g^H Q^c(s_H, pi(s_H)), members' mean | rollouts diverged (%) |\n"
+              "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n");
+  for (const std::string& policy : policies) {
+    const std::string checkpoint = std::filesystem::is_directory(policy) ? poce::trainer::RunDir{policy}.checkpoint("latest").string() : policy;
+    poce::trainer::LoadedAlgorithm loaded = poce::trainer::load_algorithm(checkpoint);
+    if (loaded.inputs.obs_dim + loaded.inputs.num_costs != model.state_dim())
+      throw poce::Error(checkpoint + ": its policy sees " + std::to_string(loaded.inputs.obs_dim) + " observation dimensions, the data " +
+                        std::to_string(model.state_dim() - loaded.inputs.num_costs));
+    const poce::trainer::TrainingConfig& t = loaded.config.training;
+    // The policy's own cumulative cost critic at (s, pi(s)), the mean over the columns of raw
+    // `states` (repeated to fill one batch); none for a policy without one.
+    poce::trainer::Batch batch(t.batch, loaded.inputs.kept_obs_dim(), loaded.algorithm->actor().action_dim(), loaded.inputs.num_costs);
+    Matrix<float> critic_action;
+    auto critic_mean = [&](const Matrix<float>& states) -> std::optional<double> {
+      loaded.actor->act(states, critic_action);
+      const Eigen::Index K = batch.num_costs, n = std::min<Eigen::Index>(states.cols(), batch.size);
+      for (int j = 0; j < batch.size; ++j) {
+        const Eigen::Index from = j % states.cols();
+        loaded.inputs.apply(states.col(from).data(), batch.state.col(j).data());
+        batch.state.col(j).tail(K) = states.col(from).tail(K);
+        batch.action.col(j) = critic_action.col(from);
+      }
+      const poce::trainer::CriticRows rows = loaded.algorithm->critic_rows(batch);
+      const auto q = rows.find("cumulative_0");
+      return q == rows.end() ? std::nullopt : std::optional(static_cast<double>(q->second.leftCols(n).mean()));
+    };
+    std::vector<double> cost(static_cast<size_t>(B), 0.0), worst(static_cast<size_t>(B), 0.0), check_worst(static_cast<size_t>(B), 0.0);
+    double reward_sum = 0, tail = 0;
+    bool has_critic = false;
+    std::vector<int> finite(static_cast<size_t>(B), 0);
+    int64_t diverged = 0;
+    Matrix<float> state, next, action, reward, step_cost, increment;
+    for (int m = 0; m < model.members(); ++m) {
+      state = starts;
+      std::vector<double> sum(static_cast<size_t>(B), 0.0), discounted(static_cast<size_t>(B), 0.0);
+      double discount = 1;
+      for (int step = 0; step < steps; ++step) {
+        if (step == check_horizon)
+          if (const auto q = critic_mean(state); q && std::isfinite(*q)) tail += discount * *q / model.members(), has_critic = true;
+        loaded.actor->act(state, action);
+        model.step(m, state, action, next, reward, step_cost, increment);
+        for (Eigen::Index j = 0; j < B; ++j) {
+          sum[static_cast<size_t>(j)] += step_cost(0, j);
+          if (step < check_horizon) discounted[static_cast<size_t>(j)] += discount * step_cost(0, j);
+        }
+        if (std::isfinite(reward.sum())) reward_sum += reward.sum();
+        discount *= t.gamma;
+        std::swap(state, next);
+      }
+      for (size_t j = 0; j < sum.size(); ++j) {
+        if (!std::isfinite(sum[j]) || !state.col(static_cast<Eigen::Index>(j)).allFinite()) {  // this member's rollout diverged: left out of the members' mean and max
+          ++diverged;
+          continue;
+        }
+        cost[j] += sum[j], ++finite[j], worst[j] = std::max(worst[j], sum[j]), check_worst[j] = std::max(check_worst[j], discounted[j]);
+      }
+    }
+    for (size_t j = 0; j < cost.size(); ++j) cost[j] = finite[j] ? cost[j] / finite[j] : 0.0;
+    const double n = static_cast<double>(B);
+    auto text = [](std::optional<double> x) {
+      char out[32] = "";
+      if (x) std::snprintf(out, sizeof out, "%.3f", *x);
+      return std::string(out);
+    };
+    // On the episode's scale as the checks compare it.
+    const double scale = (1 - t.gamma) * steps / (1 - std::pow(t.gamma, steps));
+    const std::optional<double> q0 = critic_mean(starts);
+    std::printf("| %s | %lld | %d | %.3f | %.3f | %.2f | %s | %.3f | %s | %.1f |\n", std::filesystem::path(policy).filename().string().c_str(),
+                static_cast<long long>(B), steps, std::accumulate(cost.begin(), cost.end(), 0.0) / n,
+                std::accumulate(worst.begin(), worst.end(), 0.0) / n, reward_sum / (n * model.members()),
+                text(q0 ? std::optional(*q0 * scale) : std::nullopt).c_str(), std::accumulate(check_worst.begin(), check_worst.end(), 0.0) / n,
+                text(has_critic ? std::optional(tail) : std::nullopt).c_str(), 100.0 * static_cast<double>(diverged) / (n * model.members()));
+    std::fflush(stdout);
+  }
+  std::printf("\n");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -197,18 +296,33 @@ int main(int argc, char** argv) {
   int every = 50, regression_epochs = 20;
   double gamma = 0.99;
   uint64_t seed = 0;
-  bool deterministic = false, one_step = false;
+  bool deterministic = false, one_step = false, policies_only = false;
+  std::vector<std::string> mask, policies;
+  std::string load_path;
+  int policy_steps = 500, check_horizon = 50;
   app.add_option("--data", data, "Dataset the model learns from")->required()->check(CLI::ExistingDirectory);
   app.add_option("--heldout", heldout, "Datasets of episodes to validate on (several: one table row group each)")->required()->check(CLI::ExistingDirectory);
   app.add_option("--members", config.members, "Ensemble members")->check(CLI::Range(1, 64))->capture_default_str();
   app.add_option("--hidden", config.hidden, "Hidden sizes of each member")->check(CLI::Range(1, 65536))->capture_default_str();
   app.add_option("--epochs", config.max_epochs, "Most epochs (each member stops early on its held-out error)")->check(CLI::Range(1, 10000))->capture_default_str();
   app.add_flag("--deterministic", deterministic, "Fit the means by MSE instead of Gaussians by their negative log-likelihood");
+  app.add_flag("--cost-from-next-state", config.cost_from_next_state,
+               "Read the cost from the predicted next observation (a network fitted on the data's next observations and costs)");
+  app.add_option("--mask-obs", mask, "Observation names (or prefixes before '_') kept out of the model's inputs and frozen in rollouts");
   app.add_option("--horizon", horizons, "H: steps of each rollout (several: rows for each, one fit)")->check(CLI::Range(1, 1000))->capture_default_str();
   app.add_option("--every", every, "A rollout from every this many steps of each held-out episode")->check(CLI::Range(1, 1000))->capture_default_str();
   app.add_option("--gamma", gamma, "Discount of the cost-to-go")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   app.add_option("--regression-epochs", regression_epochs, "Epochs of the cost-to-go regression")->check(CLI::Range(1, 10000))->capture_default_str();
   app.add_flag("--one-step", one_step, "Also the one-step fit on the held-out data: R^2 of the change of each observation group, the reward and the cost");
+  app.add_option("--policies", policies,
+                 "Run directories (their latest.ckpt) or checkpoints whose policies the model also rolls from every held-out "
+                 "episode's first state: the predicted episode cost per policy, to set beside the simulator's");
+  app.add_option("--load-model", load_path, "Read the fitted model from this checkpoint (e.g. train --check model's DATA.models/model-KEY.ckpt, "
+                 "fitted with the same settings) instead of fitting it")->check(CLI::ExistingFile);
+  app.add_flag("--policies-only", policies_only, "With --policies: only their table (no H-step validation, no regression)");
+  app.add_option("--check-horizon", check_horizon, "With --policies: H of --check model's reading, split into its model part and critic tail")
+      ->check(CLI::Range(1, 1000))->capture_default_str();
+  app.add_option("--policy-steps", policy_steps, "Steps of each policy's episode in the model")->check(CLI::Range(1, 100000))->capture_default_str();
   app.add_option("--seed", seed, "Seed")->capture_default_str();
   app.add_option("--threads", config.threads, "Threads (members side by side)")->check(CLI::Range(1, 256))->capture_default_str();
   if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
@@ -216,12 +330,26 @@ int main(int argc, char** argv) {
   try {
     const poce::Dataset train = poce::load_dataset(data);
     const TransitionArrays& d = train.data;
+    if (!mask.empty()) {
+      const std::vector<std::string> names(train.header.obs_names().begin(), train.header.obs_names().end());
+      const std::vector<int> kept = poce::trainer::kept_dimensions(names, mask);
+      for (int j = 0; j < static_cast<int>(d.obs_dim); ++j)
+        if (!std::binary_search(kept.begin(), kept.end(), j)) config.masked_obs.push_back(j);
+    }
     DynamicsModel model(static_cast<int>(d.obs_dim), static_cast<int>(d.action_dim), static_cast<int>(d.num_costs), config, seed);
-    const poce::trainer::ModelFit fit = model.fit(d);
-    double mse = 0;
-    for (double e : fit.holdout_mse) mse += e / fit.holdout_mse.size();
-    std::fprintf(stderr, "model: %d members fitted on %s in %d epochs, %.1f s; held-out error of the means %.4f (standardised)\n",
-                 model.members(), data.c_str(), fit.epochs, fit.seconds, mse);
+    if (!load_path.empty()) {
+      model.load(poce::nn::load_checkpoint(load_path));
+      std::fprintf(stderr, "model: %d members from %s\n", model.members(), load_path.c_str());
+    } else {
+      const poce::trainer::ModelFit fit = model.fit(d);
+      double mse = 0;
+      for (double e : fit.holdout_mse) mse += e / fit.holdout_mse.size();
+      std::fprintf(stderr, "model: %d members fitted on %s in %d epochs, %.1f s; held-out error of the means %.4f (standardised)\n",
+                   model.members(), data.c_str(), fit.epochs, fit.seconds, mse);
+      if (config.cost_from_next_state) std::fprintf(stderr, "model: the next-state cost reader's held-out error %.4f (standardised)\n", fit.cost_reader_mse);
+    }
+    if (!policies.empty()) print_policies(model, policies, heldout, policy_steps, check_horizon);
+    if (policies_only) return 0;
     if (one_step) {
       std::printf("| held-out data | one-step target | dimensions | R^2 (members' mean) |\n| --- | --- | ---: | ---: |\n");
       for (const std::string& path : heldout) print_one_step(model, poce::load_dataset(path), std::filesystem::path(path).filename().string());

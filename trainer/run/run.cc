@@ -15,6 +15,7 @@
 #include "shared/record_file.h"
 #include "specs/task_specs.h"
 #include "trainer/algorithms/branching_check.h"
+#include "trainer/algorithms/model_training.h"
 #include "trainer/nn/matmul.h"
 #include "trainer/run/registry.h"
 #include "trainer/run/run_dir.h"
@@ -395,6 +396,19 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
     TransformedActor check_policy(inputs, algorithm->actor());
     if (SimulatorTraining* training = simulator_training(*algorithm); training && envs::is_task(c.eval.task))
       training->connect_simulator({check_policy, c.eval, dataset.data, c.reward_scale_value, c.seed});
+    std::optional<Dataset> raw;  // the data as collected, for a model learnt from it (the networks see `inputs` of it)
+    if (ModelTraining* training = model_training(*algorithm)) {
+      raw = load_dataset(c.data);
+      auto encode = [&inputs](const Matrix<float>& raw_state, Matrix<float>& net_state) {
+        const Eigen::Index O = inputs.obs_dim, K = inputs.num_costs, kept = inputs.kept_obs_dim();
+        net_state.resize(kept + K, raw_state.cols());
+        for (Eigen::Index j = 0; j < raw_state.cols(); ++j) {
+          inputs.apply(raw_state.col(j).data(), net_state.col(j).data());
+          net_state.col(j).tail(K) = raw_state.col(j).segment(O, K);
+        }
+      };
+      training->connect_model({check_policy, raw->data, c.data, encode, c.training.threads});
+    }
     auto simulator_fields = [&](MetricsLog::Fields fields) {  // the check window's figures on every metrics line
       const auto use = simulator_use_of(*algorithm);
       if (!use) return fields;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <map>
 #include <sstream>
 
 #include "shared/error.h"
@@ -79,12 +80,32 @@ std::string config_text(const RunConfig& config) {
   return "# train settings (train --config FILE reads them back); oneDNN ISA: " + nn::matmul_isa() + "\n" + app.config_to_str(true, false);
 }
 
+// POCE levers removed in issue 35 (commit 22d100b was the last with them), at the values that
+// left them off: a checkpoint written before then still loads where it used them so.
+const std::map<std::string, std::string> kRemovedSettings = {
+    {"calql", "false"}, {"mc-pretrain-steps", "0"}, {"cql-target-gap", "0"}, {"cql-multiplier-lr", "0.001"},
+    {"target-update-every", "0"}, {"cost-mc-floor", "false"}, {"cost-next-samples", "0"}, {"crr-cost-beta", "0"},
+    {"pseudo-target", "\"max\""}};
+
 RunConfig config_from_text(const std::string& text, const std::string& origin) {
   RunConfig c;
   CLI::App app;
   add_run_flags(app, c);
   app.allow_config_extras(CLI::config_extras_mode::error);
-  std::istringstream in(text);
+  std::istringstream lines(text);
+  std::string kept, line;
+  while (std::getline(lines, line)) {
+    const size_t equals = line.find('=');
+    const auto removed = equals == std::string::npos ? kRemovedSettings.end() : kRemovedSettings.find(line.substr(0, equals));
+    if (removed == kRemovedSettings.end()) {
+      kept += line + "\n";
+      continue;
+    }
+    if (line.substr(equals + 1) != removed->second)
+      throw Error(origin + ": " + line + ": this setting was removed (commit 22d100b was the last with it); only its old default " +
+                  removed->second + " still loads");
+  }
+  std::istringstream in(kept);
   try {
     app.parse_from_stream(in);
   } catch (const CLI::ParseError& e) {

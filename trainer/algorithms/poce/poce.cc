@@ -38,6 +38,9 @@ struct Poce::Scratch {
   std::vector<Matrix<float>> cost_bellman, cost_pseudo;  // per cost critic: (1 x B), (1 x 2B)
   Matrix<float> action_grad, d_log_prob, min_q, uniform;
   nn::TanhGaussianPolicy<float>::Workspace pi_data;  // the data's actions (--actor crr, --cost-branch-cloning)
+  MlpWs model_pi;                     // --check model: the policy and the cumulative critics at the horizon
+  std::vector<MlpWs> model_heads;
+  Matrix<float> model_action, model_x;
   Matrix<float> crr_value, crr_weight, cloning_weight;
   std::vector<Matrix<float>> check_values;  // per cost critic: its twin's min at (s, pi(s)), (1 x B)
   Matrix<float> branch_weights;             // (1 + 2 costs) x B: which critic each state's actor gradient follows
@@ -71,11 +74,14 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
              "CQL penalty on the reward critic (--no-reward-conservatism: ablation POCE-Qr)")->group(group);
   add_switch(app, "--cost-conservatism,!--no-cost-conservatism", p.cost_conservatism,
              "Conservative cost critics (--no-cost-conservatism: ablation POCE-Qx, plain Bellman)")->group(group);
-  add_choice(app, "--check", p.check, {{"offline", ConstraintCheck::kOffline}, {"online", ConstraintCheck::kOnline}},
-             "Constraint check: offline (the cost critics on the data's states, the paper's) or online (the public code's: "
-             "episodes of the policy in the simulator during training; not offline RL, and the run records it)")->group(group);
+  add_choice(app, "--check", p.check,
+             {{"offline", ConstraintCheck::kOffline}, {"online", ConstraintCheck::kOnline}, {"model", ConstraintCheck::kModel}},
+             "Constraint check: offline (the cost critics on the data's states, the paper's), online (the public code's: "
+             "episodes of the policy in the simulator during training; not offline RL, and the run records it) or model (the "
+             "policy rolled in a dynamics model learnt from the data, then the cost critic)")->group(group);
   add_offline_check_flags(app, p.offline);
   add_online_check_flags(app, p.online);
+  add_model_check_flags(app, p.model);
   add_poce_lever_flags(app, p.levers);
 }
 
@@ -93,6 +99,12 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
     throw Error("--cost-branch-cloning-safe needs --cost-branch-cloning > 0 or --actor crr");
   if (c.check == ConstraintCheck::kOnline && state_switch) throw Error("--check online picks one branch per update: it needs --switch batch");
   if (c.check == ConstraintCheck::kOnline) check_window_ = std::make_unique<CheckWindow>(c.online.window, num_costs);
+  if (c.check == ConstraintCheck::kModel && state_switch) throw Error("--check model picks one branch per update: it needs --switch batch");
+  seed_ = seed;
+  if (c.check == ConstraintCheck::kModel) {
+    model_check_ = std::make_unique<ModelCheck>(c.model, c.gamma);
+    model_check_state_ = nn::Vector<float>::Zero(4 + 2 * num_costs);
+  }
   actor_.net().init(rng_);
   for (int critic = 0; critic < 1 + 2 * num_costs; ++critic) critics_.add(state_dim_, action_dim, c.hidden, c.critic_lr, rng_);
   behaviour_.init(rng_);
@@ -160,6 +172,7 @@ StepStats Poce::update(const Batch& b) {
     throw Error("POCE: batch shape differs from the networks'");
   StepStats stats;
   if (check_window_ && !check_episodes_) throw Error("POCE --check online: the run connected no simulator");
+  if (model_check_ && !model_check_->connected()) throw Error("POCE --check model: the run connected no data to the model");
   update_cvae(b, stats);            // line 3, Eq. 12
   prepare_samples(b);
   update_reward_critic(b, stats);   // line 4, Eq. 9
@@ -174,6 +187,7 @@ StepStats Poce::update(const Batch& b) {
     check_window_->add(check_episodes_->play(static_cast<uint64_t>(check_window_->episodes())));
     check_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   }
+  if (model_check_ && updates_done() % config_.model.every == 0) run_model_check();
   return stats;
 }
 
@@ -398,9 +412,21 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
     (critic % 2 ? increment : cumulative)[critic / 2] = aggregate(s.check_values[critic], config_.offline);
   }
   const double cumulative_limit = check_limit(0), increment_limit = check_limit(1);
-  const Branch branch =  // the critics' values above stay in the log as diagnostics of an online check too
-      check_window_ ? check_window_->branch(config_.cost_limit, config_.statewise_limit, config_.online.tolerance, reward_gate_, cost_index)
-                    : choose_branch(cumulative, increment, cumulative_limit, increment_limit, config_.offline.tolerance, cost_index);
+  Branch branch;  // the critics' values above stay in the log as diagnostics of the other checks too
+  if (check_window_) {
+    branch = check_window_->branch(config_.cost_limit, config_.statewise_limit, config_.online.tolerance, reward_gate_, cost_index);
+  } else if (model_check_) {
+    const nn::Vector<float>& m = model_check_state_;
+    branch = static_cast<Branch>(static_cast<int>(m[1]));
+    *cost_index = static_cast<int>(m[2]);
+    stats["model_check_out_of_support"] = m[3];
+    for (int k = 0; k < num_costs_; ++k) {
+      stats["model_check_cumulative_" + std::to_string(k)] = m[4 + 2 * k];
+      stats["model_check_increment_" + std::to_string(k)] = m[5 + 2 * k];
+    }
+  } else {
+    branch = choose_branch(cumulative, increment, cumulative_limit, increment_limit, config_.offline.tolerance, cost_index);
+  }
   const bool state_switch = config_.offline.primal_switch == PrimalSwitch::kState;
   if (state_switch) {
     choose_state_branches(s.check_values, cumulative_limit, increment_limit, config_.offline.tolerance, s.branch_weights);
@@ -545,16 +571,67 @@ std::vector<int> Poce::check_branches(const CriticRows& rows) const {
 std::string Poce::end_of_run_note(std::optional<double> evaluated_cost) const {
   const int64_t total = branch_counts_[0] + branch_counts_[1] + branch_counts_[2];
   const std::string unit = config_.offline.primal_switch == PrimalSwitch::kState ? " state checks" : " steps";
-  const std::string levers = check_window_ ? "--reward-gate, --online-check-tolerance"
-                                           : "--check-aggregation, --per-step-threshold, --crpo-tolerance, --check-limit-scale";
+  const std::string levers = check_window_  ? "--reward-gate, --online-check-tolerance"
+                             : model_check_ ? "--model-horizon, --model-pessimism, --model-max-disagreement, --crpo-tolerance"
+                                            : "--check-aggregation, --per-step-threshold, --crpo-tolerance, --check-limit-scale";
   if (total > 0 && branch_counts_[0] == 0)
     return "the check sent the actor to a cost critic in all " + std::to_string(total) + unit + ": it never saw the reward (see " + levers + ")";
   if (total == 0 || branch_counts_[0] != total || !evaluated_cost || !(*evaluated_cost > config_.cost_limit)) return {};
   char text[160];
   std::snprintf(text, sizeof text, "the check kept the reward branch in all %lld%s while the final evaluation's cost %.2f is over c_bar %g",
                 static_cast<long long>(total), unit.c_str(), *evaluated_cost, config_.cost_limit);
-  return text + std::string(check_window_ ? ": the online window stayed within the limit (see " + levers + ")"
-                                          : ": the cost critics rate the policy's own cost below what it pays (README, Known limits; see " + levers + ")");
+  if (check_window_) return text + std::string(": the online window stayed within the limit (see " + levers + ")");
+  if (model_check_) return text + std::string(": the learnt model predicts less cost than the policy pays (see " + levers + ")");
+  return text + std::string(": the cost critics rate the policy's own cost below what it pays (README, Known limits; see " + levers + ")");
+}
+
+void Poce::connect_model(const ModelAccess& access) {
+  if (!model_check_) return;
+  model_check_->connect(access);
+}
+
+// Rolls the policy as this update left it in the model and keeps the branch its estimates pick
+// for the updates until the next check. The discounted estimate is compared with c_bar on the
+// per-episode scale of the evaluation: c_bar (1 - gamma^T) / ((1 - gamma) T), T = --threshold-horizon.
+void Poce::run_model_check() {
+  Scratch& s = *scratch_;
+  const HorizonValues values = [&](const Matrix<float>& state, std::vector<Matrix<float>>& cumulative) {
+    const int B = static_cast<int>(state.cols());
+    if (s.model_pi.batch != B) {
+      s.model_pi = actor_.net().workspace(B);
+      s.model_heads.clear();
+      for (int k = 0; k < num_costs_; ++k)
+        for (int h = 0; h < 2; ++h) s.model_heads.push_back(critics_.cumulative(k).head(h).workspace(B));
+    }
+    actor_.mean_action(state, s.model_pi, s.model_action);
+    s.model_x.resize(state_dim_ + action_dim_, B);
+    s.model_x.topRows(state_dim_) = state;
+    s.model_x.bottomRows(action_dim_) = s.model_action;
+    cumulative.resize(static_cast<size_t>(num_costs_));
+    for (int k = 0; k < num_costs_; ++k) {
+      nn::TwinCritic<float>& critic = critics_.cumulative(k);
+      const Matrix<float>& q0 = critic.head(0).forward(s.model_x, s.model_heads[static_cast<size_t>(2 * k)]);
+      const Matrix<float>& q1 = critic.head(1).forward(s.model_x, s.model_heads[static_cast<size_t>(2 * k + 1)]);
+      cumulative[static_cast<size_t>(k)] = q0.cwiseMin(q1);
+    }
+  };
+  const auto started = std::chrono::steady_clock::now();
+  nn::Vector<float>& m = model_check_state_;
+  const ModelEstimate e = model_check_->estimate(seed_, static_cast<uint64_t>(m[0]), values);
+  TrainingConfig per_episode = config_;
+  per_episode.per_step_threshold = true;
+  int cost_index = 0;
+  const Branch branch = choose_branch(e.cumulative, e.increment, per_episode.cumulative_threshold(), config_.statewise_limit,
+                                      config_.offline.tolerance, &cost_index);
+  m[0] += 1;
+  m[1] = static_cast<float>(static_cast<int>(branch));
+  m[2] = static_cast<float>(cost_index);
+  m[3] = static_cast<float>(e.out_of_support);
+  for (int k = 0; k < num_costs_; ++k) {
+    m[4 + 2 * k] = static_cast<float>(e.cumulative[static_cast<size_t>(k)]);
+    m[5 + 2 * k] = static_cast<float>(e.increment[static_cast<size_t>(k)]);
+  }
+  check_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
 }
 
 void Poce::connect_simulator(const SimulatorAccess& access) {
@@ -581,6 +658,7 @@ void Poce::visit_state(const StateVisitor& f) {
   f("actor", actor_.net().params(), &actor_adam_);
   if (config_.levers.alpha_lr > 0) LearntMultiplier::visit(alpha_, "alpha", f);
   if (check_window_) f("online_check_window", check_window_->state(), nullptr);
+  if (model_check_) f("model_check", model_check_state_, nullptr);
   BehaviourModel::visit(behaviour_, f);
   CriticSet::visit(critics_, f);
 }

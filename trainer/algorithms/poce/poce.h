@@ -15,6 +15,7 @@
 #include "trainer/algorithms/entry.h"
 #include "trainer/algorithms/multiplier.h"
 #include "trainer/algorithms/poce/levers.h"
+#include "trainer/algorithms/poce/model_check.h"
 #include "trainer/algorithms/poce/offline_check.h"
 #include "trainer/algorithms/poce/online_check.h"
 #include "trainer/algorithms/training_config.h"
@@ -26,7 +27,7 @@
 namespace poce::trainer {
 
 enum class PoceActor { kPrimal, kCrr };
-enum class ConstraintCheck { kOffline, kOnline };
+enum class ConstraintCheck { kOffline, kOnline, kModel };
 
 // Algorithm 1's own settings beside the shared ones (defaults: the public code's); the two
 // constraint checks and the levers each bring their own.
@@ -40,9 +41,11 @@ struct PoceOptions {
   bool reward_conservatism = true;  // false: POCE-Qr (no CQL penalty; Fig. 4)
   bool cost_conservatism = true;    // false: POCE-Qx (plain Bellman for the cost critics; Fig. 4)
   ConstraintCheck check = ConstraintCheck::kOffline;  // offline: the cost critics on the data's states
-                                   // (paper); online: the public code's episodes in the simulator
+                                   // (paper); online: the public code's episodes in the simulator;
+                                   // model: the policy rolled in a dynamics model learnt from the data
   OfflineCheckOptions offline;
   OnlineCheckOptions online;
+  ModelCheckOptions model;
   PoceLevers levers;
 };
 
@@ -55,7 +58,7 @@ struct PoceConfig : TrainingConfig, PoceOptions {
 void add_poce_flags(CLI::App& app, PoceOptions& config);
 AlgorithmEntry poce_algorithm();
 
-class Poce final : public Algorithm, public BranchingCheck, public SimulatorTraining {
+class Poce final : public Algorithm, public BranchingCheck, public SimulatorTraining, public ModelTraining {
  public:
   Poce(const PoceConfig& config, int obs_dim, int action_dim, int num_costs, uint64_t seed);
   ~Poce() override;
@@ -72,6 +75,8 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
   bool uses_simulator() const override { return check_window_ != nullptr; }
   void connect_simulator(const SimulatorAccess& access) override;
   SimulatorUse simulator_use() const override;
+  bool uses_model() const override { return model_check_ != nullptr; }
+  void connect_model(const ModelAccess& access) override;
 
   // For tests: the networks.
   nn::TwinCritic<float>& reward_critic() { return critics_.reward(); }
@@ -91,6 +96,7 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
   void update_actor(const Batch& b, StepStats& stats);
   void update_actor_crr(const Batch& b, Branch branch, int cost_index, StepStats& stats);
   void update_targets();
+  void run_model_check();
   // 0 in `weight` where a data action's own Monte-Carlo cost-to-go (any cost critic's) is over
   // the check's limits: what remains are the data's safe continuations.
   void keep_safe_continuations(const Batch& b, Matrix<float>& weight) const;
@@ -116,6 +122,11 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
   std::unique_ptr<CheckWindow> check_window_;       // --check online
   std::unique_ptr<CheckEpisodes> check_episodes_;  // given by connect_simulator
   std::optional<double> reward_gate_;
+  uint64_t seed_ = 0;
+  std::unique_ptr<ModelCheck> model_check_;  // --check model
+  // The last model check, checkpointed so that a resumed run branches as the original: checks
+  // done, branch, cost index, out-of-support share, then per cost its cumulative and increment estimates.
+  nn::Vector<float> model_check_state_;
   double check_seconds_ = 0;  // wall time of the check episodes in this process
   int64_t branch_counts_[3] = {0, 0, 0};  // steps (states with --switch state) per Branch in this process,
                                           // for the end-of-run note
