@@ -7,8 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 here=experiments/model-validation
 mkdir -p "$here/logs"
-for task in PointGoal CarGoal; do
-  for lever in next-state next-state-mask-goal; do
+for task in ${TASKS:-PointGoal CarGoal}; do
+  for lever in ${LEVERS:-next-state next-state-mask-goal}; do
     out=$here/$task-mse-$lever.md
     [ -s "$out" ] && continue
     flags=(--cost-from-next-state); [ $lever = next-state-mask-goal ] && flags+=(--mask-obs goal_lidar)

@@ -10,6 +10,7 @@ import os
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+THRESHOLD = 5 * (1 - 0.99 ** 500) / (0.01 * 500)  # c_bar 5 on the discounted scale --check model compares with
 ROOT = os.path.join(HERE, "..", "..")
 
 
@@ -63,8 +64,10 @@ def main():
     print("Episode cost over 500 steps. Simulator: the final policy (latest.ckpt) on 100 unseen layouts (evaluation seed 2000). "
           "Model: its mean action rolled in each of the 5 members from the first states of the 100 held-out episodes (phi 0.8 and 0), "
           "the members' mean and max. Critic: the policy's own cost critic at its first states, Q^c(s0, pi(s0)) (1 - g) T / (1 - g^T) "
-          "(POCE only; BC and BC-Safe have none). Ratio: estimate / simulator.\n")
-    summary = []
+          "(POCE only; BC and BC-Safe have none). Ratio: estimate / simulator. The model check's reading: what --check model would "
+          "read for the policy from these starts (model part over H 50, members' max, plus the critic's gamma^H tail), over or "
+          "within its threshold.\n")
+    summary, checks = [], []
     for task in ("PointGoal", "CarGoal", "AntVelocity"):
         path = os.path.join(HERE, f"policies-{task}.md")
         if not os.path.exists(path):
@@ -85,21 +88,30 @@ def main():
         print("| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |")
         for name, study, truth, mean, worst, critic, part, tail, diverged in sorted(rows, key=lambda r: r[2]):
             ratio = lambda x: "" if x is None else f"{x:.2f} ({x / truth:.2f})" if truth > 0 else f"{x:.2f}"
-            reading = "" if tail is None else f"{part:.2f} + {tail:.2f}"
+            reading = f"{part:.2f}" + ("" if tail is None else f" + {tail:.2f}")
+            reading += " (over)" if part + (tail or 0) > THRESHOLD else " (within)"
             data = name.split("data-i17-")[1].split("_")[0] if "data-i17-" in name else task + "-phi0.8"
             print(f"| {short(name)} | {study} | {data} | {truth:.2f} | {ratio(mean)} | {ratio(worst)} | {ratio(critic)} | {reading} | {diverged:.1f} |")
         truths = [r[2] for r in rows]
         for label, index in (("model, members' mean", 3), ("model, members' max", 4), ("cost critic", 5)):
             pairs = [(r[2], r[index]) for r in rows if r[index] is not None and r[index] == r[index]]  # NaN: a member diverged
-            if len(pairs) < 2:
+            if len(pairs) < 3:
                 continue
             within = sum(1 for t, e in pairs if t > 0 and abs(e - t) <= 0.25 * t)
             summary.append(f"| {task} | {label} | {len(pairs)} | {within} | {spearman([t for t, _ in pairs], [e for _, e in pairs]):.2f} |")
+        agree = sum(1 for r in rows if (r[6] + (r[7] or 0) > THRESHOLD) == (r[2] > 5))
+        checks.append(f"| {task} | {len(rows)} | {sum(1 for r in rows if r[2] > 5)} | "
+                      f"{sum(1 for r in rows if r[6] + (r[7] or 0) > THRESHOLD)} | {agree} |")
         print()
     print("## Per task\n")
     print("| task | estimate | policies | within 25% of the simulator | rank correlation with the simulator (Spearman) |")
     print("| --- | --- | ---: | ---: | ---: |")
     print("\n".join(summary))
+    print(f"\nThe model check's reading (H 50: the model's discounted cost, members' max, plus the critic's tail where the policy has "
+          f"one) against its threshold {THRESHOLD:.2f}, beside the simulator against c_bar 5:\n")
+    print("| task | policies | over c_bar in the simulator | over the threshold in the check | the two agree |")
+    print("| --- | ---: | ---: | ---: | ---: |")
+    print("\n".join(checks))
     return 0
 
 
