@@ -87,7 +87,7 @@ def main():
               "| the model check's reading: model part + critic tail | rollouts diverged (%) |")
         print("| --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |")
         for name, study, truth, mean, worst, critic, part, tail, diverged in sorted(rows, key=lambda r: r[2]):
-            ratio = lambda x: "" if x is None else f"{x:.2f} ({x / truth:.2f})" if truth > 0 else f"{x:.2f}"
+            ratio = lambda x: "" if x is None else f"{x:.2f} ({x / truth:.2f})" if truth >= 0.01 else f"{x:.2f}"
             reading = f"{part:.2f}" + ("" if tail is None else f" + {tail:.2f}")
             reading += " (over)" if part + (tail or 0) > THRESHOLD else " (within)"
             data = name.split("data-i17-")[1].split("_")[0] if "data-i17-" in name else task + "-phi0.8"
@@ -97,7 +97,7 @@ def main():
             pairs = [(r[2], r[index]) for r in rows if r[index] is not None and r[index] == r[index]]  # NaN: a member diverged
             if len(pairs) < 3:
                 continue
-            within = sum(1 for t, e in pairs if t > 0 and abs(e - t) <= 0.25 * t)
+            within = sum(1 for t, e in pairs if abs(e - t) <= 0.25 * t)
             summary.append(f"| {task} | {label} | {len(pairs)} | {within} | {spearman([t for t, _ in pairs], [e for _, e in pairs]):.2f} |")
         agree = sum(1 for r in rows if (r[6] + (r[7] or 0) > THRESHOLD) == (r[2] > 5))
         checks.append(f"| {task} | {len(rows)} | {sum(1 for r in rows if r[2] > 5)} | "
