@@ -7,6 +7,7 @@
 
 #include "shared/max_cost.h"
 #include "shared/rng.h"
+#include "tests/two_state_episodes.h"
 #include "trainer/algorithms/dynamics_model.h"
 
 namespace poce::trainer {
@@ -15,32 +16,10 @@ namespace {
 // Episodes of a linear system: obs' = A obs + b a, reward = obs_0, cost = clip(0.5 + 0.3 obs_1)
 // (of obs', where the step lands, with `cost_of_next`).
 TransitionArrays linear_system(int episodes, int length, uint64_t seed, bool cost_of_next = false) {
-  TransitionArrays d;
-  d.obs_dim = 2, d.action_dim = 1, d.num_costs = 1;
-  Rng rng(seed);
-  for (int e = 0; e < episodes; ++e) {
-    float x0 = static_cast<float>(rng.normal()), x1 = static_cast<float>(rng.normal()), max_cost = 0;
-    for (int t = 0; t < length; ++t) {
-      const float a = static_cast<float>(rng.uniform(-1, 1));
-      const float n0 = 0.9f * x0 + 0.2f * x1 + 0.5f * a, n1 = -0.1f * x0 + 0.8f * x1 - 0.3f * a;
-      const float c = std::clamp(0.5f + 0.3f * (cost_of_next ? n1 : x1), 0.0f, 1.0f);
-      d.obs.insert(d.obs.end(), {x0, x1});
-      d.next_obs.insert(d.next_obs.end(), {n0, n1});
-      d.action.push_back(a);
-      d.reward.push_back(x0);
-      d.cost.push_back(c);
-      d.max_cost.push_back(max_cost);
-      d.cost_increment.push_back(advance_max_cost(c, max_cost));
-      d.next_max_cost.push_back(max_cost);
-      d.terminal.push_back(0);
-      d.timeout.push_back(t + 1 == length);
-      d.episode_id.push_back(static_cast<uint64_t>(e));
-      d.step.push_back(static_cast<uint32_t>(t));
-      ++d.size;
-      x0 = n0, x1 = n1;
-    }
-  }
-  return d;
+  return testing::two_state_episodes(episodes, length, seed, [&](float x0, float x1, float a) {
+    const float n0 = 0.9f * x0 + 0.2f * x1 + 0.5f * a, n1 = -0.1f * x0 + 0.8f * x1 - 0.3f * a;
+    return std::array<float, 3>{n0, n1, std::clamp(0.5f + 0.3f * (cost_of_next ? n1 : x1), 0.0f, 1.0f)};
+  });
 }
 
 DynamicsModelConfig small(bool probabilistic, int threads) {

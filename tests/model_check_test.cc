@@ -6,7 +6,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include "shared/max_cost.h"
+#include "tests/two_state_episodes.h"
 #include "tests/test_util.h"
 #include "tests/trainer_fixtures.h"
 #include "trainer/algorithms/poce/model_check.h"
@@ -19,30 +19,9 @@ using ::testing::HasSubstr;
 
 // Episodes of a stable linear system (obs 2, action 1) whose every step costs `cost`.
 TransitionArrays constant_cost_system(float cost, int episodes, int length) {
-  TransitionArrays d;
-  d.obs_dim = 2, d.action_dim = 1, d.num_costs = 1;
-  Rng rng(3);
-  for (int e = 0; e < episodes; ++e) {
-    float x0 = static_cast<float>(rng.normal()), x1 = static_cast<float>(rng.normal()), max_cost = 0;
-    for (int t = 0; t < length; ++t) {
-      const float a = static_cast<float>(rng.uniform(-1, 1)), n0 = 0.9f * x0 + 0.3f * a, n1 = 0.8f * x1;
-      d.obs.insert(d.obs.end(), {x0, x1});
-      d.next_obs.insert(d.next_obs.end(), {n0, n1});
-      d.action.push_back(a);
-      d.reward.push_back(x0);
-      d.cost.push_back(cost);
-      d.max_cost.push_back(max_cost);
-      d.cost_increment.push_back(advance_max_cost(cost, max_cost));
-      d.next_max_cost.push_back(max_cost);
-      d.terminal.push_back(0);
-      d.timeout.push_back(t + 1 == length);
-      d.episode_id.push_back(static_cast<uint64_t>(e));
-      d.step.push_back(static_cast<uint32_t>(t));
-      ++d.size;
-      x0 = n0, x1 = n1;
-    }
-  }
-  return d;
+  return testing::two_state_episodes(episodes, length, 3, [&](float x0, float x1, float a) {
+    return std::array<float, 3>{0.9f * x0 + 0.3f * a, 0.8f * x1, cost};
+  });
 }
 
 class ZeroActor final : public Actor {
