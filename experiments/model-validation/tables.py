@@ -1,7 +1,7 @@
 """Issue 36's validation table from the `model` outputs here (TASK-HEADS.md): per task and
 horizon, each estimator's ratio (predicted / true mean H-step discounted cost) and correlation
 over start states on held-out phi 0.8 and reckless phi 0 episodes (heads NLL or MSE; the cost
-levers of cost-path.sh where run), and the gate: does the best
+levers of cost-path.sh and ensemble.sh where run), and the gate: does the best
 model estimator beat the cost-to-go regression on the reckless episodes in both bias and correlation?"""
 import os
 import re
@@ -10,7 +10,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 rows = {}
 for task in ("PointGoal", "CarGoal", "AntVelocity"):
     for heads, label in (("nll", "NLL"), ("mse", "MSE"), ("mse-next-state", "MSE, cost from the next state,"),
-                         ("mse-next-state-mask-goal", "MSE, cost from the next state, goal lidar masked,")):
+                         ("mse-next-state-mask-goal", "MSE, cost from the next state, goal lidar masked,"),
+                         ("mse-10-members", "MSE, 10 members,")):
         path = os.path.join(HERE, f"{task}-{heads}.md")
         if not os.path.exists(path):
             continue
