@@ -75,6 +75,12 @@ void model_inputs(const TransitionArrays& d, Matrix<float>& x) {
   }
 }
 
+void put_state(const TransitionArrays& d, size_t row, Eigen::Index column, Matrix<float>& state) {
+  const Eigen::Index O = static_cast<Eigen::Index>(d.obs_dim), K = static_cast<Eigen::Index>(d.num_costs);
+  state.col(column).head(O) = Eigen::Map<const Eigen::VectorXf>(&d.obs[row * d.obs_dim], O);
+  state.col(column).tail(K) = Eigen::Map<const Eigen::VectorXf>(&d.max_cost[row * d.num_costs], K);
+}
+
 DynamicsModel::DynamicsModel(int obs_dim, int action_dim, int num_costs, DynamicsModelConfig config, uint64_t seed)
     : obs_dim_(obs_dim), action_dim_(action_dim), num_costs_(num_costs), targets_(obs_dim + 1 + num_costs), config_(std::move(config)),
       workers_(config_.threads) {
@@ -183,11 +189,7 @@ ModelFit DynamicsModel::fit(const TransitionArrays& data) {
   for (int d : config_.masked_obs) x.row(d).setZero(), y.row(d).setZero();  // no input, and frozen in rollouts: nothing to learn
   Matrix<float> reader_x, reader_y;  // standardised next obs (masked rows 0) -> standardised costs
   if (cost_reader_) {
-    reader_x.resize(obs_dim_, x.cols());
-    for (Eigen::Index i = 0; i < x.cols(); ++i)
-      for (Eigen::Index d = 0; d < obs_dim_; ++d)
-        reader_x(d, i) = (data.next_obs[static_cast<size_t>(i) * data.obs_dim + static_cast<size_t>(d)] - input_mean_[d]) / input_std_[d];
-    for (int d : config_.masked_obs) reader_x.row(d).setZero();
+    standardise_obs(Eigen::Map<const Matrix<float>>(data.next_obs.data(), obs_dim_, x.cols()), reader_x);
     reader_y = y.bottomRows(num_costs_);
   }
   ModelFit fit;
@@ -236,6 +238,11 @@ void DynamicsModel::standardise_inputs(const Matrix<float>& state, const Matrix<
   for (int d : config_.masked_obs) x.row(d).setZero();
 }
 
+void DynamicsModel::standardise_obs(const Eigen::Ref<const Matrix<float>>& obs, Matrix<float>& x) const {
+  x = ((obs.colwise() - input_mean_.head(obs_dim_)).array().colwise() / input_std_.head(obs_dim_).array()).matrix();
+  for (int d : config_.masked_obs) x.row(d).setZero();
+}
+
 void DynamicsModel::step(int member, const Matrix<float>& state, const Matrix<float>& action, Matrix<float>& next, Matrix<float>& reward,
                          Matrix<float>& cost, Matrix<float>& increment, Rng* noise) {
   if (input_mean_.size() == 0) throw Error("dynamics model: step before fit");
@@ -258,8 +265,7 @@ void DynamicsModel::step(int member, const Matrix<float>& state, const Matrix<fl
   for (int d : config_.masked_obs) next.row(d) = state.row(d);
   reward = predicted.row(O);
   if (cost_reader_) {  // the costs of where the step lands, in the targets' standardised units
-    m.reader_x = ((next.topRows(O).colwise() - input_mean_.head(O)).array().colwise() / input_std_.head(O).array()).matrix();
-    for (int d : config_.masked_obs) m.reader_x.row(d).setZero();
+    standardise_obs(next.topRows(O), m.reader_x);
     if (m.reader_ws.batch != B) m.reader_ws = cost_reader_->net.workspace(static_cast<int>(B));
     const Matrix<float>& c = cost_reader_->net.forward(m.reader_x, m.reader_ws);
     cost = ((c.topRows(K).array().colwise() * target_std_.tail(K).array()).colwise() + target_mean_.tail(K).array()).matrix();

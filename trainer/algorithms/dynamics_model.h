@@ -20,6 +20,8 @@ using nn::Matrix;
 
 // The rows of `data` as the model's inputs (obs; M; a), one column each.
 void model_inputs(const TransitionArrays& data, Matrix<float>& x);
+// Row `row` of `data` as column `column` of `state` (obs; M), the model's state.
+void put_state(const TransitionArrays& data, size_t row, Eigen::Index column, Matrix<float>& state);
 
 struct DynamicsModelConfig {
   int members = 5;
@@ -78,6 +80,8 @@ class DynamicsModel {
 
  private:
   void standardise_inputs(const Matrix<float>& state, const Matrix<float>& action, Matrix<float>& x) const;
+  // Observations (obs_dim x B) in the inputs' standardised units, masked rows 0: the cost reader's input.
+  void standardise_obs(const Eigen::Ref<const Matrix<float>>& obs, Matrix<float>& x) const;
 
   int obs_dim_, action_dim_, num_costs_, targets_;
   DynamicsModelConfig config_;

@@ -24,8 +24,9 @@ struct TrainingConfig {
   int threads = 1;
 
   // The limit a discounted cumulative cost critic is compared with (every method's Q^c).
-  double cumulative_threshold() const {
-    if (!per_step_threshold) return cost_limit;
+  double cumulative_threshold() const { return per_step_threshold ? per_episode_threshold() : cost_limit; }
+  // c_bar per T-step episode on the discounted scale: c_bar (1 - g^T) / ((1 - g) T).
+  double per_episode_threshold() const {
     const double g = gamma, T = threshold_horizon;
     return cost_limit * (1 - std::pow(g, T)) / ((1 - g) * T);
   }

@@ -130,13 +130,6 @@ void print_row(const std::string& data, const std::string& estimator, const std:
               correlation(truth, predicted));
 }
 
-// Row `row` of `d` as column `column` of `state` (obs; M).
-void put_state(const TransitionArrays& d, size_t row, Eigen::Index column, Matrix<float>& state) {
-  const Eigen::Index O = static_cast<Eigen::Index>(d.obs_dim), K = static_cast<Eigen::Index>(d.num_costs);
-  state.col(column).head(O) = Eigen::Map<const Eigen::VectorXf>(&d.obs[row * d.obs_dim], O);
-  state.col(column).tail(K) = Eigen::Map<const Eigen::VectorXf>(&d.max_cost[row * d.num_costs], K);
-}
-
 // The group of an observation dimension: its lidar ("goal_lidar"), else the other observations.
 std::string obs_group(const std::string& name) {
   const size_t at = name.find("_lidar");
@@ -162,7 +155,7 @@ void print_one_step(DynamicsModel& model, const poce::Dataset& held, const std::
     action.resize(A, B);
     for (Eigen::Index j = 0; j < B; ++j) {
       const size_t i = start + static_cast<size_t>(j);
-      put_state(h, i, j, state);
+      poce::trainer::put_state(h, i, j, state);
       action.col(j) = Eigen::Map<const Eigen::VectorXf>(&h.action[i * h.action_dim], A);
     }
     predicted = Matrix<float>::Zero(O + 2, B);  // the change of each observation, the reward, the first cost
@@ -201,7 +194,7 @@ void print_policies(DynamicsModel& model, const std::vector<std::string>& polici
     for (size_t i = 0; i < held.data.size; ++i)
       if (held.data.step[i] == 0) {
         starts.conservativeResize(model.state_dim(), starts.cols() + 1);
-        put_state(held.data, i, starts.cols() - 1, starts);
+        poce::trainer::put_state(held.data, i, starts.cols() - 1, starts);
       }
   }
   const Eigen::Index B = starts.cols();
@@ -380,7 +373,7 @@ int main(int argc, char** argv) {
           mean.assign(starts.size(), 0.0);
           worst.assign(starts.size(), 0.0);
           for (int m = 0; m < model.members(); ++m) {
-            for (Eigen::Index j = 0; j < B; ++j) put_state(h, starts[j], j, state);
+            for (Eigen::Index j = 0; j < B; ++j) poce::trainer::put_state(h, starts[j], j, state);
             std::vector<double> sum(starts.size(), 0.0);
             double discount = 1;
             for (int t = 0; t < horizon; ++t, discount *= gamma) {

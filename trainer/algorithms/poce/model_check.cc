@@ -102,7 +102,6 @@ void ModelCheck::connect(const ModelAccess& access) {
   }
   std::fprintf(stderr, "train: --check model: fitting the dynamics model (%d members) on %zu transitions...\n", options_.members, d.size);
   const ModelFit fit = model_->fit(d);
-  fit_seconds_ = fit.seconds;
   std::fprintf(stderr, "train: --check model: fitted in %.1f s (%d epochs)\n", fit.seconds, fit.epochs);
   if (cache.empty()) return;
   try {
@@ -126,9 +125,7 @@ ModelEstimate ModelCheck::estimate(uint64_t seed, uint64_t index, const HorizonV
   next_.resize(static_cast<size_t>(members));
   state_[0].resize(O + K, S);
   for (int j = 0; j < S; ++j) {
-    const size_t row = j < S / 2 ? rng.below(d.size) : episode_starts_[rng.below(episode_starts_.size())];
-    state_[0].col(j).head(O) = Eigen::Map<const Eigen::VectorXf>(&d.obs[row * d.obs_dim], O);
-    state_[0].col(j).tail(K) = Eigen::Map<const Eigen::VectorXf>(&d.max_cost[row * d.num_costs], K);
+    put_state(d, j < S / 2 ? rng.below(d.size) : episode_starts_[rng.below(episode_starts_.size())], j, state_[0]);
   }
   for (int m = 1; m < members; ++m) state_[static_cast<size_t>(m)] = state_[0];
   start_max_cost_ = state_[0].bottomRows(K);

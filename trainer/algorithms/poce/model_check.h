@@ -61,7 +61,6 @@ class ModelCheck {
   bool connected() const { return model_ != nullptr; }
   // Check `index`: its start states drawn from derive_seed(seed, index, stream::kModelCheckStarts).
   ModelEstimate estimate(uint64_t seed, uint64_t index, const HorizonValues& values);
-  double fit_seconds() const { return fit_seconds_; }
 
  private:
   ModelCheckOptions options_;
@@ -71,7 +70,6 @@ class ModelCheck {
   const TransitionArrays* raw_ = nullptr;
   std::function<void(const Matrix<float>&, Matrix<float>&)> encode_;
   std::vector<size_t> episode_starts_;
-  double fit_seconds_ = 0;
   // Buffers of a check, per member where they differ.
   std::vector<Matrix<float>> state_, next_;
   Matrix<float> action_, reward_, cost_, increment_, net_state_, start_max_cost_;

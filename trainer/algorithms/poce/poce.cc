@@ -618,10 +618,8 @@ void Poce::run_model_check() {
   const auto started = std::chrono::steady_clock::now();
   nn::Vector<float>& m = model_check_state_;
   const ModelEstimate e = model_check_->estimate(seed_, static_cast<uint64_t>(m[0]), values);
-  TrainingConfig per_episode = config_;
-  per_episode.per_step_threshold = true;
   int cost_index = 0;
-  const Branch branch = choose_branch(e.cumulative, e.increment, per_episode.cumulative_threshold(), config_.statewise_limit,
+  const Branch branch = choose_branch(e.cumulative, e.increment, config_.per_episode_threshold(), config_.statewise_limit,
                                       config_.offline.tolerance, &cost_index);
   m[0] += 1;
   m[1] = static_cast<float>(static_cast<int>(branch));
