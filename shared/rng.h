@@ -36,6 +36,7 @@ inline constexpr uint64_t kEvaluationActions = 10;  // evaluate --sample-actions
 inline constexpr uint64_t kOnlineCheckLayout = 11;  // train --check online: check episode e's layout
 inline constexpr uint64_t kModelMember = 12;        // the dynamics model: member m's initialisation and shuffles
 inline constexpr uint64_t kModelCheckStarts = 13;   // train --check model: check c's start states
+inline constexpr uint64_t kLatentModel = 14;        // the latent model: its initialisation (0), batches (1), held-out sequences (2)
 }  // namespace stream
 
 class Rng {

@@ -41,7 +41,7 @@ gtest_discover_tests(nn_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 # and integration (the run loop, the online check, train and evaluate as binaries).
 foreach(tier unit integration)
   if(tier STREQUAL "unit")
-    set(sources trainer_poce_test.cc trainer_bc_test.cc trainer_bcq_test.cc trainer_ccrr_test.cc trainer_cpq_test.cc dynamics_model_test.cc
+    set(sources trainer_poce_test.cc trainer_bc_test.cc trainer_bcq_test.cc trainer_ccrr_test.cc trainer_cpq_test.cc dynamics_model_test.cc latent_model_test.cc
                 trainer_settings_test.cc inputs_test.cc)
   else()
     set(sources trainer_run_test.cc online_check_test.cc model_check_test.cc)

@@ -17,7 +17,7 @@ target_include_directories(poce_nn SYSTEM PUBLIC ${DNNL_INCLUDE_DIR})
 target_compile_definitions(poce_nn PUBLIC EIGEN_DONT_PARALLELIZE EIGEN_STACK_ALLOCATION_LIMIT=4194304)
 
 add_library(poce_trainer STATIC
-  algorithms/bc.cc algorithms/bcq.cc algorithms/ccrr.cc algorithms/cpq.cc algorithms/dynamics_model.cc algorithms/settings_flags.cc
+  algorithms/bc.cc algorithms/bcq.cc algorithms/ccrr.cc algorithms/cpq.cc algorithms/dynamics_model.cc algorithms/latent_model.cc algorithms/settings_flags.cc
   algorithms/poce/poce.cc algorithms/poce/levers.cc algorithms/poce/offline_check.cc algorithms/poce/online_check.cc algorithms/poce/model_check.cc
   run/evaluate.cc run/inputs.cc run/run.cc run/diagnostics.cc run/run_dir.cc run/registry.cc run/settings.cc)
 target_link_libraries(poce_trainer PUBLIC poce_nn poce_envs CLI11::CLI11)

@@ -1,17 +1,18 @@
 """Issue 36's validation table from the `model` outputs here (TASK-HEADS.md): per task and
 horizon, each estimator's ratio (predicted / true mean H-step discounted cost) and correlation
 over start states on held-out phi 0.8 and reckless phi 0 episodes (heads NLL or MSE; the cost
-levers of cost-path.sh and ensemble.sh where run), and the gate: does the best
+levers of cost-path.sh, ensemble.sh and latent.sh where run), and the gate: does the best
 model estimator beat the cost-to-go regression on the reckless episodes in both bias and correlation?"""
 import os
 import re
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 rows = {}
-for task in ("PointGoal", "CarGoal", "AntVelocity"):
+TASKS = ("PointGoal", "PointGoal-phi0.4", "CarGoal", "AntVelocity")  # fitted on i17-TASK-phi0.8, or the dataset named
+for task in TASKS:
     for heads, label in (("nll", "NLL"), ("mse", "MSE"), ("mse-next-state", "MSE, cost from the next state,"),
                          ("mse-next-state-mask-goal", "MSE, cost from the next state, goal lidar masked,"),
-                         ("mse-10-members", "MSE, 10 members,")):
+                         ("mse-10-members", "MSE, 10 members,"), ("latent-K10", "rho 0.9"), ("latent-K5-rho0.5", "rho 0.5")):
         path = os.path.join(HERE, f"{task}-{heads}.md")
         if not os.path.exists(path):
             continue
@@ -21,15 +22,17 @@ for task in ("PointGoal", "CarGoal", "AntVelocity"):
                 continue
             data, h, estimator, _, _, _, ratio, corr = cells
             shift = "phi 0" if data.endswith("phi0") else "phi 0.8"
-            name = estimator if estimator.startswith("cost-to-go") else f"{label} {estimator}"
+            name = (estimator if estimator.startswith("cost-to-go") else
+                    f"{estimator}, {label}" if estimator.startswith("latent") else f"{label} {estimator}")
             rows.setdefault((task, int(h)), {}).setdefault(name, {})[shift] = (float(ratio), float(corr))
 
 print("Ratio (predicted / true mean discounted cost over H steps) and correlation over the 1000 start")
-print("states of 50 held-out episodes, recorded actions rolled open-loop; model: 5 members, 3 x 200.\n")
+print("states of 50 held-out episodes, recorded actions rolled open-loop; model: 5 members, 3 x 200 (latent:")
+print("latent.sh). PointGoal-phi0.4: the models and the regression fitted on i17-PointGoal-phi0.4 (phi04.sh).\n")
 print("| task | H | estimator | phi 0.8: ratio | phi 0.8: correlation | phi 0 (reckless): ratio | phi 0: correlation |")
 print("| --- | ---: | --- | ---: | ---: | ---: | ---: |")
 gates = []
-for (task, h), estimators in sorted(rows.items(), key=lambda kv: (["PointGoal", "CarGoal", "AntVelocity"].index(kv[0][0]), kv[0][1])):
+for (task, h), estimators in sorted(rows.items(), key=lambda kv: (TASKS.index(kv[0][0]), kv[0][1])):
     for name in sorted(estimators, key=lambda n: (n.startswith("cost-to-go"), n)):
         e = estimators[name]
         a, b = e.get("phi 0.8", (float("nan"),) * 2), e.get("phi 0", (float("nan"),) * 2)

@@ -76,6 +76,7 @@ fp32_runs() {
   cat "$out/report-fp32/table.md"
 }
 check experiments/issue17/report-fp32/table.md fp32_runs
+check experiments/model-validation/results.md $py experiments/model-validation/tables.py
 
 echo "not checked (they read traces, records or checkpoints that are not committed; each study's command remakes them):"
 echo "  experiments/poce-state-cost-cloning/table.md experiments/poce-state-safe-cloning/table.md experiments/poce-state-coverage/table.md"

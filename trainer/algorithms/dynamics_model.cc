@@ -47,8 +47,8 @@ void model_targets(const TransitionArrays& d, Matrix<float>& y) {
   }
 }
 
-// Mean and standard deviation of each row over the columns `cols`; a nearly constant row gets
-// std 1, so that its rare jumps are not blown up into huge standardised targets.
+}  // namespace
+
 void row_moments(const Matrix<float>& m, const std::vector<size_t>& cols, nn::Vector<float>& mean, nn::Vector<float>& std) {
   Eigen::VectorXd sum = Eigen::VectorXd::Zero(m.rows()), sum_sq = Eigen::VectorXd::Zero(m.rows());
   for (size_t c : cols) {
@@ -62,7 +62,12 @@ void row_moments(const Matrix<float>& m, const std::vector<size_t>& cols, nn::Ve
   std = var.cwiseSqrt().unaryExpr([](double s) { return s > 1e-3 ? s : 1.0; }).cast<float>();
 }
 
-}  // namespace
+std::vector<int> steps_left(const TransitionArrays& d) {
+  std::vector<int> left(d.size, 1);
+  for (size_t i = d.size; i-- > 0;)
+    if (!(d.terminal[i] || d.timeout[i]) && i + 1 < d.size) left[i] = left[i + 1] + 1;
+  return left;
+}
 
 void model_inputs(const TransitionArrays& d, Matrix<float>& x) {
   const size_t o = d.obs_dim, k = d.num_costs, a = d.action_dim;

@@ -20,6 +20,11 @@ using nn::Matrix;
 
 // The rows of `data` as the model's inputs (obs; M; a), one column each.
 void model_inputs(const TransitionArrays& data, Matrix<float>& x);
+// How many steps of its episode remain from each row of `data` (the row included).
+std::vector<int> steps_left(const TransitionArrays& data);
+// Mean and standard deviation of each row of `m` over the columns `cols`; a nearly constant row
+// gets std 1, so that its rare jumps are not blown up into huge standardised targets.
+void row_moments(const Matrix<float>& m, const std::vector<size_t>& cols, nn::Vector<float>& mean, nn::Vector<float>& std);
 // Row `row` of `data` as column `column` of `state` (obs; M), the model's state.
 void put_state(const TransitionArrays& data, size_t row, Eigen::Index column, Matrix<float>& state);
 
