@@ -114,9 +114,12 @@ CollectSummary collect_into(const CollectConfig& c, CollectProgress& progress) {
     for (const std::string& f : list_shard_files(c.out)) fs::remove(f);
     fs::remove(fs::path(c.out) / kManifestName);
   }
-  // Temporary files are what a crash or Ctrl-C left behind: never complete, always redone.
+  // Temporary files are what a crash or Ctrl-C left behind: never complete, always redone. A
+  // process making one shard (an array task) removes only its own: its siblings write beside it.
   for (const auto& entry : fs::directory_iterator(c.out))
-    if (entry.path().extension() == ".tmp") fs::remove(entry.path());
+    if (entry.path().extension() == ".tmp" &&
+        (!c.shard_index || entry.path().filename() == shard_file_name(*c.shard_index, c.shards) + ".tmp"))
+      fs::remove(entry.path());
   std::vector<uint32_t> todo;
   CollectSummary summary;
   for (uint32_t i = 0; i < c.shards; ++i) {

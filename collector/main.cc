@@ -12,8 +12,10 @@
 #include <unistd.h>
 
 #include "collector/collect.h"
+#include "collector/slurm.h"
 #include "envs/task.h"
 #include "shared/cli.h"
+#include "shared/dataset.h"
 #include "shared/dataset_stats.h"
 #include "specs/task_specs.h"
 
@@ -75,8 +77,32 @@ int main(int argc, char** argv) {
   auto* index_option = app.add_option("--shard-index", shard_index,
                                       "Make this shard only (also read from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX)");
   app.add_flag("--force", config.force, "Replace a different dataset already in --out");
+  poce::collector::SlurmSubmission slurm;
+  poce::collector::add_slurm_options(app, slurm);
+  app.get_option("--slurm")->excludes(index_option);
   if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
   if (!shards_option->count()) config.shards = std::min(config.shards, config.episodes);
+  if (slurm.submit) {
+    try {
+      config.out = out.empty() ? default_out(config) : out;
+      std::vector<uint32_t> missing;
+      for (uint32_t i = 0; i < config.shards; ++i)
+        if (!std::filesystem::exists(std::filesystem::path(config.out) / poce::shard_file_name(i, config.shards))) missing.push_back(i);
+      if (missing.empty()) {
+        std::cout << config.out << ": all " << config.shards << " shards exist; nothing to submit (`shards manifest " << config.out << "` lists them)\n";
+        return 0;
+      }
+      std::vector<std::string> task_args = poce::collector::without_slurm_flags(argc, argv);
+      if (out.empty()) task_args.insert(task_args.end(), {"--out", config.out});  // every task writes where this default points
+      const auto [shards_job, manifest_job] = poce::collector::submit_collection(slurm, config.out, missing, task_args);
+      std::cout << config.out << ": submitted array job " << shards_job << " (" << missing.size() << " of " << config.shards
+                << " shards) and the manifest job " << manifest_job << " after it (scripts in " << config.out << "/slurm)\n";
+    } catch (const std::exception& e) {
+      std::cerr << "collect: error: " << e.what() << "\n";
+      return poce::cli::kExitError;
+    }
+    return 0;
+  }
 
   poce::collector::CollectProgress progress;
   g_progress = &progress;

@@ -10,6 +10,7 @@ packages=("$@"
   libhdf5-dev libzip-dev libssl-dev zlib1g-dev libdnnl-dev
   python3 python3-protobuf python3-numpy python3-crc32c python3-h5py librsvg2-bin
   python3-dev pybind11-dev python3-pybind11 python3-venv python3-wheel
+  slurm-wlm munge
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -35,7 +35,9 @@ constexpr size_t kIoBuffer = 1 << 20;
 }  // namespace
 
 void write_file_atomically(const std::string& path, std::string_view contents) {
-  const std::string tmp = path + ".tmp";
+  // Its own temporary name: processes writing the same file at once (array tasks that each
+  // finish a dataset's last shard and write its manifest) never rename each other's.
+  const std::string tmp = path + "." + std::to_string(::getpid()) + ".tmp";
   std::FILE* file = std::fopen(tmp.c_str(), "wb");
   if (!file) throw Error(system_error(tmp, "cannot create"));
   if (std::fwrite(contents.data(), 1, contents.size(), file) != contents.size()) {

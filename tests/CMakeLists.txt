@@ -57,6 +57,10 @@ endforeach()
 
 add_test(NAME report_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_test.py)
 add_test(NAME sweep_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/sweep_test.py)
+# Issue 37 on a live local Slurm cluster; skipped (exit 77, said in its output) without root or the packages.
+add_test(NAME cluster_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/cluster_test.py $<TARGET_FILE:collect> $<TARGET_FILE:train>
+         $<TARGET_FILE:shards>)
+set_tests_properties(cluster_py PROPERTIES LABELS integration SKIP_RETURN_CODE 77 TIMEOUT 900)
 
 add_executable(interop_tests interop_test.cc)
 target_link_libraries(interop_tests PRIVATE poce_interop GTest::gtest GTest::gmock GTest::gtest_main)

@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """tools/sweep.py with a stand-in for train: grid expansion and names, skipping finished runs,
 resuming unfinished ones, the array-job index."""
+import fcntl
 import json
 import os
 import shutil
@@ -152,6 +153,40 @@ class SweepTest(unittest.TestCase):
         self.assertIn("run index 3 is outside the sweep's 3 runs", out.stderr)
         self.assertEqual(self.sweep("--index", "2", *grid).returncode, 0)
         self.assertEqual([c["out"] for c in self.calls_made()], ["seed-2"])
+
+    def test_status_names_each_runs_state_and_its_logs_last_line(self):
+        self.assertEqual(self.sweep("--grid", "seed=0,1", env={"FAIL_SEEDS": "1"}).returncode, 1)
+        out = self.sweep("--grid", "seed=0,1,2", "--status")  # seed 2 is new to the grid
+        self.assertEqual(out.returncode, 0, out.stderr)
+        lines = out.stdout.splitlines()
+        self.assertEqual(lines[0], "3 runs: 1 done, 0 running, 0 pending, 1 failed, 1 never started")
+        self.assertRegex(lines[1], r"^\s+0  done\s+seed-0$")
+        self.assertRegex(lines[2], r"^\s+1  failed\s+seed-1  exit 1")
+        self.assertRegex(lines[3], r"^\s+2  never started\s+seed-2$")
+        with open(os.path.join(self.out, "logs", "seed-1.exit")) as f:
+            self.assertEqual(f.read(), "1\n")
+        self.calls_made()
+
+    def test_two_sweeps_on_one_directory_never_run_one_run_twice(self):
+        os.makedirs(os.path.join(self.out, "logs"))
+        with open(os.path.join(self.out, "logs", "seed-1.lock"), "w") as held:  # as a sweep running seed 1 holds it
+            fcntl.flock(held, fcntl.LOCK_EX)
+            out = self.sweep("--grid", "seed=0,1")
+            self.assertEqual(out.returncode, 0, out.stderr)
+            self.assertIn("seed-1: skipped, another sweep is running it", out.stderr)
+            self.assertEqual([c["out"] for c in self.calls_made()], ["seed-0"])
+            self.assertIn("1 running", self.sweep("--grid", "seed=0,1", "--status").stdout)
+        self.assertEqual(self.sweep("--grid", "seed=0,1").returncode, 0)  # released: now it runs
+        self.assertEqual([c["out"] for c in self.calls_made()], ["seed-1"])
+
+    def test_resubmit_needs_an_earlier_submission_and_sbatch_errors_are_clear(self):
+        out = self.sweep("--grid", "seed=0,1", "--resubmit")
+        self.assertEqual(out.returncode, 2)
+        self.assertIn("no earlier --slurm submission", out.stderr)
+        out = self.sweep("--grid", "seed=0,1", "--slurm", env={"PATH": self.dir})  # no sbatch, no squeue here
+        self.assertEqual(out.returncode, 2)
+        self.assertIn("squeue", out.stderr)
+        self.assertEqual(self.calls_made(), [])
 
     def test_bad_grids_are_errors(self):
         self.assertIn("expected FLAG=VALUE", self.sweep("--grid", "seed").stderr)

@@ -14,13 +14,27 @@ so re-running a sweep finishes what is missing. Under SLURM_ARRAY_TASK_ID or
 JOB_COMPLETION_INDEX (or --index) only that run of the list is made: a sweep is one array job
 of `sweep --list`'s count. Standard library only; --jobs N runs N at a time, each with
 --threads cores/N unless the grid sets threads.
+
+On a Slurm cluster (the same grid flags):
+
+    sweep ... --slurm [--partition P --time 2:00:00 --cpus-per-task 2 --mem 4G --throttle 20]
+    sweep ... --status      done / running / pending / failed / never started, per run
+    sweep ... --resubmit    submit the failed and never-started runs again (the last --slurm settings)
+
+--slurm writes OUT/slurm/submit-K.sbatch and submits one array job over the runs still to do
+(task I makes run I); a task is signalled (USR1) --signal-seconds before its time limit, its run
+checkpoints and the task requeues itself, and a requeued or preempted task resumes its run
+from the checkpoint. Each run leaves OUT/logs/NAME.log and NAME.exit (its exit code).
 """
 import argparse
 import concurrent.futures
+import fcntl
+import hashlib
 import itertools
 import json
 import os
 import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -118,6 +132,155 @@ def status(run_dir, steps):
     return "resume" if os.path.exists(os.path.join(run_dir, "checkpoints", "latest.ckpt")) else "new"
 
 
+def exit_record(out, name):
+    """The exit code the run's last attempt left in OUT/logs/NAME.exit, or None."""
+    try:
+        with open(os.path.join(out, "logs", name + ".exit")) as f:
+            return int(f.read().strip())
+    except (OSError, ValueError):
+        return None
+
+
+def last_line(path):
+    try:
+        with open(path, errors="replace") as f:
+            lines = [line.strip() for line in f if line.strip()]
+        return lines[-1] if lines else ""
+    except OSError:
+        return ""
+
+
+def locked(out, name):
+    """Whether a sweep on this machine holds the run's lock (it is running it now)."""
+    try:
+        with open(os.path.join(out, "logs", name + ".lock"), "a") as f:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                return True
+            fcntl.flock(f, fcntl.LOCK_UN)
+    except OSError:
+        pass
+    return False
+
+
+def job_name(out):
+    """The Slurm job name of a sweep: one per output directory."""
+    return "sweep-" + hashlib.sha256(os.path.abspath(out).encode()).hexdigest()[:12]
+
+
+def scheduled_tasks(out):
+    """{run index: 'running' or 'pending'} for the sweep's array tasks Slurm still has queued."""
+    try:
+        listed = subprocess.run(["squeue", "-h", "-r", "-n", job_name(out), "-o", "%K %T"], capture_output=True, text=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        raise SweepError(f"squeue (is this a Slurm cluster?): {e}")
+    if listed.returncode != 0:
+        message = listed.stderr.strip().splitlines()
+        raise SweepError(f"squeue failed (is a Slurm cluster reachable?): {message[-1] if message else listed.returncode}")
+    tasks = {}
+    for line in listed.stdout.splitlines():
+        task, _, state = line.strip().partition(" ")
+        if task.isdigit():
+            tasks[int(task)] = "running" if state in ("RUNNING", "COMPLETING", "CONFIGURING") else "pending"
+    return tasks
+
+
+def run_states(out, names, runs, scheduler):
+    """(state, detail) per run: done, running, pending, failed or never started, from run.json,
+    the run's lock, its exit record and log, and the scheduler's queue (with `scheduler`)."""
+    queued = scheduled_tasks(out) if scheduler else {}
+    states = []
+    for i, (name, run) in enumerate(zip(names, runs)):
+        log = os.path.join(out, "logs", name + ".log")
+        code = exit_record(out, name)
+        if status(os.path.join(out, name), run.get("steps")) == "done":
+            states.append(("done", ""))
+        elif i in queued:
+            states.append((queued[i], ""))
+        elif locked(out, name):
+            states.append(("running", "in a sweep on this machine"))
+        elif code is not None and code != 0:
+            states.append(("failed", f"exit {code}{' (interrupted: resumes from its checkpoint)' if code == 130 else ''}: {last_line(log)}"))
+        elif os.path.exists(log):
+            states.append(("failed", f"ended without a complete run.json or an exit record (killed?): {last_line(log)}"))
+        else:
+            states.append(("never started", ""))
+    return states
+
+
+def print_status(names, states):
+    counts = {k: sum(1 for s, _ in states if s == k) for k in ("done", "running", "pending", "failed", "never started")}
+    print(f"{len(names)} runs: " + ", ".join(f"{n} {k}" for k, n in counts.items()))
+    for i, (name, (state, detail)) in enumerate(zip(names, states)):
+        print(f"{i:4d}  {state:13s}  {name}" + (f"  {detail}" if detail else ""))
+
+
+SLURM_SETTINGS = ("partition", "time", "cpus_per_task", "mem", "throttle", "sbatch_option", "signal_seconds")
+
+
+def submit(args, fixed_args, runs, names, states):
+    """One sbatch array job over the failed and never-started runs: task I makes run I."""
+    todo = [i for i, (state, _) in enumerate(states) if state in ("failed", "never started")]
+    busy = sum(1 for state, _ in states if state in ("running", "pending"))
+    if not todo:
+        print(f"sweep: nothing to submit ({sum(1 for s, _ in states if s == 'done')} done, {busy} running or pending)", file=sys.stderr)
+        return 0
+    slurm_dir = os.path.abspath(os.path.join(args.out, "slurm"))
+    os.makedirs(slurm_dir, exist_ok=True)
+    os.makedirs(os.path.join(args.out, "logs"), exist_ok=True)
+    saved_path = os.path.join(slurm_dir, "settings.json")
+    settings = {}
+    if os.path.exists(saved_path):
+        with open(saved_path) as f:
+            settings = json.load(f)
+    for key in SLURM_SETTINGS:
+        if getattr(args, key) is not None:
+            settings[key] = getattr(args, key)
+    threads = {r.get("threads") for r in runs}
+    settings.setdefault("cpus_per_task", int(threads.pop()) if len(threads) == 1 and None not in threads else 1)
+    settings.setdefault("signal_seconds", 120)
+    for key, low in (("cpus_per_task", 1), ("throttle", 1), ("signal_seconds", 1)):
+        if settings.get(key) is not None and settings[key] < low:
+            raise SweepError(f"--{key.replace('_', '-')} {settings[key]} must be at least {low}")
+    task_args = ["--out", os.path.abspath(args.out), "--train", os.path.abspath(args.train) if os.path.exists(args.train) else args.train]
+    if args.grid_file:
+        task_args += ["--grid-file", os.path.abspath(args.grid_file)]
+    for item in args.grid:
+        task_args += ["--grid", item]
+    array = ",".join(str(i) for i in todo) + (f"%{settings['throttle']}" if settings.get("throttle") else "")
+    lines = ["#!/bin/bash", f"#SBATCH --job-name={job_name(args.out)}", f"#SBATCH --array={array}",
+             f"#SBATCH --output={slurm_dir}/%A_%a.out", f"#SBATCH --chdir={os.getcwd()}", "#SBATCH --requeue",
+             f"#SBATCH --signal=B:USR1@{settings['signal_seconds']}", f"#SBATCH --cpus-per-task={settings['cpus_per_task']}"]
+    for key in ("partition", "time", "mem"):
+        if settings.get(key):
+            lines.append(f"#SBATCH --{key}={settings[key]}")
+    lines += [f"#SBATCH {option}" for option in settings.get("sbatch_option") or []]
+    lines += ["# Array task I makes run I of the sweep (sweep --list); its log is OUT/logs/NAME.log.",
+              "exec " + shlex.join([sys.executable, os.path.abspath(__file__), *task_args]) + ' --index "$SLURM_ARRAY_TASK_ID"' +
+              (" -- " + shlex.join(fixed_args) if fixed_args else "")]
+    number = 1 + sum(1 for f in os.listdir(slurm_dir) if f.startswith("submit-") and f.endswith(".sbatch"))
+    script = os.path.join(slurm_dir, f"submit-{number}.sbatch")
+    with open(script + ".tmp", "w") as f:
+        f.write("\n".join(lines) + "\n")
+    os.replace(script + ".tmp", script)
+    try:
+        result = subprocess.run(["sbatch", "--parsable", script], capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        raise SweepError(f"sbatch: {e}")
+    if result.returncode != 0:
+        raise SweepError(f"sbatch {script} failed: {result.stderr.strip()}")
+    job = result.stdout.strip().split(";")[0]
+    with open(saved_path + ".tmp", "w") as f:
+        json.dump(settings, f, indent=1)
+    os.replace(saved_path + ".tmp", saved_path)
+    with open(os.path.join(slurm_dir, "jobs.jsonl"), "a") as f:
+        f.write(json.dumps({"job": job, "script": script, "runs": todo}) + "\n")
+    print(f"sweep: submitted array job {job}: {len(todo)} runs ({busy} already running or pending), script {script}", file=sys.stderr)
+    print(job)
+    return 0
+
+
 def command(train, flags, run_dir, state, threads):
     args = [train]
     for key, value in flags.items():
@@ -164,6 +327,17 @@ def main(argv=None):
     parser.add_argument("--index", type=int, help="make run I only (else SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX)")
     parser.add_argument("--list", action="store_true", help="print the runs, their status and commands; run nothing")
     parser.add_argument("--train", default=default_train(), help="the train binary (default: the build's)")
+    cluster = parser.add_argument_group("Slurm")
+    cluster.add_argument("--slurm", action="store_true", help="submit the runs still to do as one Slurm array job")
+    cluster.add_argument("--status", action="store_true", help="each run: done, running, pending, failed (with its log's last line) or never started")
+    cluster.add_argument("--resubmit", action="store_true", help="submit the failed and never-started runs again, with the last --slurm settings")
+    cluster.add_argument("--partition", help="sbatch --partition")
+    cluster.add_argument("--time", help="sbatch --time per run, e.g. 2:00:00")
+    cluster.add_argument("--cpus-per-task", type=int, help="sbatch --cpus-per-task (default: the grid's threads, else 1); each run's --threads")
+    cluster.add_argument("--mem", help="sbatch --mem per run, e.g. 4G")
+    cluster.add_argument("--throttle", type=int, help="at most N runs at a time (the array's %%N)")
+    cluster.add_argument("--sbatch-option", action="append", help="one more sbatch option, e.g. --sbatch-option=--qos=long (repeatable)")
+    cluster.add_argument("--signal-seconds", type=int, help="signal a run this long before its time limit, to checkpoint and requeue (default 120)")
     args = parser.parse_args(argv)
     try:
         if args.jobs < 1:
@@ -194,7 +368,21 @@ def main(argv=None):
     except SweepError as e:
         print(f"sweep: error: {e}", file=sys.stderr)
         return 2
-    threads = max(1, (os.cpu_count() or 1) // args.jobs)
+    if args.status or args.slurm or args.resubmit:
+        try:
+            if args.resubmit and not os.path.exists(os.path.join(args.out, "slurm", "settings.json")):
+                raise SweepError(f"--resubmit: {args.out} has no earlier --slurm submission")
+            scheduler = os.path.exists(os.path.join(args.out, "slurm", "jobs.jsonl")) or not args.status
+            states = run_states(args.out, names, runs, scheduler)
+            if args.status:
+                print_status(names, states)
+                return 0
+            return submit(args, fixed_args, runs, names, states)
+        except SweepError as e:
+            print(f"sweep: error: {e}", file=sys.stderr)
+            return 2
+    cpus = os.environ.get("SLURM_CPUS_PER_TASK", "")  # a scheduler's allocation, not the node's CPUs
+    threads = max(1, (int(cpus) if cpus.isdigit() else os.cpu_count() or 1) // args.jobs)
     chosen = [index] if index is not None else range(len(runs))
     plan = []
     for i in chosen:
@@ -213,14 +401,48 @@ def main(argv=None):
     # Set once a run ends interrupted (Ctrl-C reaches the runs first): no run starts after it, even
     # one a worker takes up before the main thread sees the KeyboardInterrupt.
     interrupted = threading.Event()
+    children, children_lock = set(), threading.Lock()
+    requeue = threading.Event()
+
+    def forward(signum, _frame):
+        """SIGTERM (a scheduler's kill, requeue or preemption) or USR1 (its time limit is near): the
+        runs checkpoint and stop; after USR1 the array task requeues itself."""
+        interrupted.set()
+        if signum == signal.SIGUSR1:
+            requeue.set()
+        with children_lock:
+            for child in children:
+                try:
+                    child.send_signal(signal.SIGTERM)
+                except OSError:
+                    pass
+
+    signal.signal(signal.SIGTERM, forward)
+    signal.signal(signal.SIGUSR1, forward)
 
     def execute(item):
         i, name, state, cmd = item
         log = os.path.join(args.out, "logs", name + ".log")
         if interrupted.is_set():
             return i, name, state, None, log
-        with open(log, "a") as f:
-            code = subprocess.call(cmd, stdout=f, stderr=subprocess.STDOUT)
+        with open(os.path.join(args.out, "logs", name + ".lock"), "a") as lock:
+            try:  # two sweeps on one directory never run one run twice
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                return i, name, "busy", None, log
+            exit_file = os.path.join(args.out, "logs", name + ".exit")
+            if os.path.exists(exit_file):
+                os.remove(exit_file)
+            with open(log, "a") as f:
+                with children_lock:
+                    child = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT)
+                    children.add(child)
+                code = child.wait()
+                with children_lock:
+                    children.discard(child)
+            with open(exit_file + ".tmp", "w") as f:
+                f.write(f"{code}\n")
+            os.replace(exit_file + ".tmp", exit_file)
         if code in (130, -signal.SIGINT, -signal.SIGTERM):
             interrupted.set()
         return i, name, state, code, log
@@ -230,7 +452,9 @@ def main(argv=None):
     try:
         for n, (i, name, state, code, log) in enumerate(pool.map(execute, todo), 1):
             if code is None:
-                continue  # not started: an earlier run was interrupted
+                if state == "busy":
+                    print(f"sweep: {name}: skipped, another sweep is running it", file=sys.stderr)
+                continue  # not started: an earlier run was interrupted, or another sweep has it
             verdict = "ok" if code == 0 else f"failed (exit {code}, see {log})"
             failed += code != 0
             print(f"sweep: [{n}/{len(todo)}] {name} ({'resumed' if state == 'resume' else 'new'}): {verdict}", file=sys.stderr)
@@ -238,6 +462,10 @@ def main(argv=None):
         interrupted.set()  # Ctrl-C reaches the runs too (one process group): they checkpoint; start no new one
     pool.shutdown(wait=True, cancel_futures=True)  # nothing is queued unless interrupted
     if interrupted.is_set():
+        if requeue.is_set() and os.environ.get("SLURM_JOB_ID"):
+            print("sweep: the time limit is near: the run saved its checkpoint; requeueing this task to resume it", file=sys.stderr)
+            subprocess.call(["scontrol", "requeue", os.environ["SLURM_JOB_ID"]])
+            return 130
         print("sweep: interrupted: the runs under way saved their checkpoints (see their logs); "
               "run the same command again to resume them", file=sys.stderr)
         return 130
