@@ -89,10 +89,14 @@ class ClusterTest(unittest.TestCase):
         local, cluster = os.path.join(self.dir, "sweep-local"), os.path.join(self.dir, "sweep-cluster")
         grid = ["--grid", "seed=0,1", "--grid", "algo=bc,bc-safe", "--", "--data", self.data, "--steps", "300", *TINY[2:]]
         self.assertEqual(sweep("--out", local, "--jobs", "2", *grid).returncode, 0)
-        submitted = sweep("--out", cluster, "--slurm", *grid)
+        report = os.path.join(self.dir, "sweep-report")
+        submitted = sweep("--out", cluster, "--slurm", "--report", report, *grid[:4], "--", *grid[5:])
         self.assertEqual(submitted.returncode, 0, submitted.stderr)
         self.assertIn("submitted array job", submitted.stderr)
         wait(lambda: "4 done" in sweep("--out", cluster, "--status", *grid).stdout, "the 4 runs")
+        wait(lambda: os.path.exists(os.path.join(report, "table.md")), "the report job after the sweep")
+        with open(os.path.join(report, "table.md")) as f:
+            self.assertIn("bc-safe", f.read().lower())
         for name in sorted(os.listdir(local)):
             if name not in ("logs", "slurm"):
                 same_run(self, os.path.join(local, name), os.path.join(cluster, name))

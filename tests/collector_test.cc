@@ -128,6 +128,26 @@ TEST(Collect, ResumesOnlyTheMissingShardsAfterAnInterruption) {
   EXPECT_FALSE(fs::exists(dir.file(shard_file_name(1, 3) + ".tmp")));
 }
 
+// Array tasks write their shards side by side: a task removes only its own shard's leftover
+// temporary file, never a sibling's shard in the making; a whole collection removes them all.
+TEST(Collect, AShardTaskLeavesItsSiblingsTemporaryFiles) {
+  testing::TempDir dir;
+  CollectConfig c = small(dir.path().string());
+  const std::string sibling = dir.file(shard_file_name(2, 3) + ".tmp"), own = dir.file(shard_file_name(0, 3) + ".tmp");
+  fs::create_directories(dir.path());
+  testing::write_bytes(sibling, "a sibling's shard in the making");
+  testing::write_bytes(own, "what a crash of this task left");
+  c.shard_index = 0;
+  CollectProgress progress;
+  run_collection(c, progress);
+  EXPECT_TRUE(fs::exists(sibling));
+  EXPECT_FALSE(fs::exists(own));
+  EXPECT_TRUE(fs::exists(dir.file(shard_file_name(0, 3))));
+  c.shard_index.reset();
+  run_collection(c, progress);
+  EXPECT_FALSE(fs::exists(sibling));
+}
+
 TEST(Collect, AStopRequestLeavesNoFileThatReadsAsComplete) {
   testing::TempDir dir;
   CollectProgress progress;

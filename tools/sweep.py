@@ -278,6 +278,23 @@ def submit(args, fixed_args, runs, names, states):
         f.write(json.dumps({"job": job, "script": script, "runs": todo}) + "\n")
     print(f"sweep: submitted array job {job}: {len(todo)} runs ({busy} already running or pending), script {script}", file=sys.stderr)
     print(job)
+    if args.report:
+        report = os.path.join(os.path.dirname(os.path.abspath(__file__)), "report" + (".py" if __file__.endswith(".py") else ""))
+        runs_dirs = [os.path.join(os.path.abspath(args.out), n) for n in names]
+        words = [sys.executable, report, "--out", os.path.abspath(args.report), *(["--labels", os.path.abspath(args.grid_file)] if args.grid_file else [])]
+        lines = ["#!/bin/bash", f"#SBATCH --job-name={job_name(args.out)}-report", f"#SBATCH --output={slurm_dir}/report-%j.out",
+                 f"#SBATCH --chdir={os.getcwd()}", *(f"#SBATCH --{k}={settings[k]}" for k in ("partition",) if settings.get(k)),
+                 "# After the sweep's array job, whatever its runs' ends: the tables of the runs that logged metrics.",
+                 "runs=()", f"for run in {shlex.join(runs_dirs)}; do [ -s \"$run/metrics.jsonl\" ] && runs+=(\"$run\"); done",
+                 "exec " + shlex.join(words) + ' "${runs[@]}"']
+        script = os.path.join(slurm_dir, f"report-{number}.sbatch")
+        with open(script + ".tmp", "w") as f:
+            f.write("\n".join(lines) + "\n")
+        os.replace(script + ".tmp", script)
+        result = subprocess.run(["sbatch", "--parsable", f"--dependency=afterany:{job}", script], capture_output=True, text=True, timeout=120)
+        if result.returncode != 0:
+            raise SweepError(f"sbatch {script} failed: {result.stderr.strip()}")
+        print(f"sweep: submitted the report job {result.stdout.strip().split(';')[0]} after it: {args.report}", file=sys.stderr)
     return 0
 
 
@@ -337,6 +354,7 @@ def main(argv=None):
     cluster.add_argument("--mem", help="sbatch --mem per run, e.g. 4G")
     cluster.add_argument("--throttle", type=int, help="at most N runs at a time (the array's %%N)")
     cluster.add_argument("--sbatch-option", action="append", help="one more sbatch option, e.g. --sbatch-option=--qos=long (repeatable)")
+    cluster.add_argument("--report", metavar="DIR", help="with --slurm: a job after the array (whatever its runs' ends) writes report's tables of the sweep's runs into DIR")
     cluster.add_argument("--signal-seconds", type=int, help="signal a run this long before its time limit, to checkpoint and requeue (default 120)")
     args = parser.parse_args(argv)
     try:
