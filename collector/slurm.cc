@@ -103,7 +103,7 @@ std::pair<std::string, std::string> submit_collection(const SlurmSubmission& s, 
     return h.str();
   };
   std::ostringstream collect;
-  collect << header(name, "shard-%a.out") << "#SBATCH --array=" << array.str() << "\n#SBATCH --requeue\n#SBATCH --signal=B:USR1@" << s.signal_seconds
+  collect << header(name, "shard-%a.out") << "#SBATCH --array=" << array.str() << "\n#SBATCH --requeue\n#SBATCH --open-mode=append\n#SBATCH --signal=B:USR1@" << s.signal_seconds
           << "\n# Task I makes shard I. USR1 (the time limit is near): the shard stops and the task requeues itself;\n"
              "# TERM (scancel, scontrol requeue, preemption): the shard stops; finished shards are kept.\n";
   collect << quoted(sibling("collector", "collect"));

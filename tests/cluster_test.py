@@ -104,30 +104,35 @@ class ClusterTest(unittest.TestCase):
         self.assertEqual(again.returncode, 0)
         self.assertIn("nothing to submit", again.stderr)
 
-    def test_a_requeued_training_job_resumes_to_the_uninterrupted_files(self):
+    def test_a_requeued_or_time_limited_training_job_resumes_to_the_uninterrupted_files(self):
+        # Run 0 is requeued from outside (scontrol requeue, as preemption does); run 1 gets the
+        # USR1 Slurm sends before a time limit (scancel --signal USR1 --batch sends the same) and
+        # requeues itself. Both resume from their checkpoints.
         local, cluster = os.path.join(self.dir, "requeue-local"), os.path.join(self.dir, "requeue-cluster")
-        grid = ["--grid", "seed=4", "--", "--data", self.data, "--steps", "60000", "--checkpoint-every", "2000",
+        grid = ["--grid", "seed=4,5", "--", "--data", self.data, "--steps", "60000", "--checkpoint-every", "2000",
                 "--algo", "bc", "--hidden", "256", "--batch", "256", "--eval-episodes", "1", "--threads", "1", "--log-every", "500"]
-        self.assertEqual(sweep("--out", local, *grid).returncode, 0)
+        self.assertEqual(sweep("--out", local, "--jobs", "2", *grid).returncode, 0)
         submitted = sweep("--out", cluster, "--slurm", *grid)
         self.assertEqual(submitted.returncode, 0, submitted.stderr)
         job = submitted.stdout.strip()
-        metrics = os.path.join(cluster, "run", "metrics.jsonl")
 
-        def under_way():
+        def under_way(name):
             try:
-                with open(metrics) as f:
+                with open(os.path.join(cluster, name, "metrics.jsonl")) as f:
                     return len(f.readlines()) >= 3
             except OSError:
                 return False
-        wait(under_way, "the run to log a few steps")
+        wait(lambda: under_way("seed-4") and under_way("seed-5"), "both runs to log a few steps")
         self.assertEqual(run("scontrol", "requeue", f"{job}_0").returncode, 0)
-        wait(lambda: "1 done" in sweep("--out", cluster, "--status", *grid).stdout, "the requeued run to finish", timeout=300)
-        shown = run("scontrol", "show", "job", f"{job}_0").stdout
-        self.assertIn("Restarts=1", shown)
-        with open(os.path.join(cluster, "logs", "run.log")) as f:
-            self.assertIn("train: interrupted", f.read())  # it did stop mid-run, and resumed
-        same_run(self, os.path.join(local, "run"), os.path.join(cluster, "run"))  # one run: named "run"
+        self.assertEqual(run("scancel", "--signal", "USR1", "--batch", f"{job}_1").returncode, 0)
+        wait(lambda: "2 done" in sweep("--out", cluster, "--status", *grid).stdout, "the requeued runs to finish", timeout=300)
+        for task, name in ((0, "seed-4"), (1, "seed-5")):
+            self.assertIn("Restarts=1", run("scontrol", "show", "job", f"{job}_{task}").stdout, name)
+            with open(os.path.join(cluster, "logs", name + ".log")) as f:
+                self.assertIn("train: interrupted", f.read())  # it did stop mid-run, and resumed
+            same_run(self, os.path.join(local, name), os.path.join(cluster, name))
+        with open(os.path.join(cluster, "slurm", f"{job}_1.out")) as f:
+            self.assertIn("requeueing this task", f.read())
 
     def test_status_names_the_failed_run_and_resubmit_runs_only_it(self):
         cluster = os.path.join(self.dir, "status-cluster")

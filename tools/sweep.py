@@ -250,7 +250,7 @@ def submit(args, fixed_args, runs, names, states):
         task_args += ["--grid", item]
     array = ",".join(str(i) for i in todo) + (f"%{settings['throttle']}" if settings.get("throttle") else "")
     lines = ["#!/bin/bash", f"#SBATCH --job-name={job_name(args.out)}", f"#SBATCH --array={array}",
-             f"#SBATCH --output={slurm_dir}/%A_%a.out", f"#SBATCH --chdir={os.getcwd()}", "#SBATCH --requeue",
+             f"#SBATCH --output={slurm_dir}/%A_%a.out", "#SBATCH --open-mode=append", f"#SBATCH --chdir={os.getcwd()}", "#SBATCH --requeue",
              f"#SBATCH --signal=B:USR1@{settings['signal_seconds']}", f"#SBATCH --cpus-per-task={settings['cpus_per_task']}"]
     for key in ("partition", "time", "mem"):
         if settings.get(key):
