@@ -252,8 +252,11 @@ DatasetShards::DatasetShards(const std::string& path) : is_dataset_(fs::is_direc
 
 std::unique_ptr<ShardReader> DatasetShards::open(size_t i) const {
   auto reader = std::make_unique<ShardReader>(paths_[i]);
-  if (!is_dataset_) return reader;
   const ShardHeader& h = reader->header();
+  if (!is_dataset_) {
+    check_file_name(paths_[i], h);  // a lone shard's name is all that places it in a dataset
+    return reader;
+  }
   check_same_dataset(first_, h, paths_[i]);
   if (h.shard_index() != i)
     throw Error(paths_[i] + ": header says shard_index " + std::to_string(h.shard_index()) + ", its entry in " + manifest_path_ + " says " +
@@ -298,6 +301,15 @@ Dataset load_dataset(const std::string& dir) {
     shards.finish(i, *reader);
   });
   return dataset;
+}
+
+uint32_t dataset_digest(const TransitionArrays& data) {
+  uint32_t crc = 0;
+  for (const auto& [column, column_crc] : column_digests(data)) {
+    crc = crc32c_extend(crc, column.data(), column.size());
+    crc = crc32c_extend(crc, &column_crc, sizeof column_crc);
+  }
+  return crc;
 }
 
 std::pair<ShardHeader, TransitionArrays> load_path(const std::string& path) {

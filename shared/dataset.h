@@ -66,6 +66,10 @@ struct Dataset {
 // no shard file in the directory is missing from it.
 Dataset load_dataset(const std::string& dir);
 
+// A dataset's identity whatever its path or when it was written: the CRC32C of its decoded
+// columns' CRC32Cs (shards digest prints them). The same collection made again has the same.
+uint32_t dataset_digest(const TransitionArrays& data);
+
 // A dataset directory (as load_dataset) or a single shard file, loaded whole.
 std::pair<ShardHeader, TransitionArrays> load_path(const std::string& path);
 

@@ -364,6 +364,9 @@ TEST_F(DatasetDir, AShardCopiedOverASiblingIsRejectedByEveryReader) {
   EXPECT_THAT(error_of([&] { verify_path(dir_.path().string()); }), HasSubstr(expected));
   EXPECT_THAT(error_of([&] { compute_stats(dir_.path().string(), {0.5f}); }), HasSubstr(expected));
   EXPECT_THAT(error_of([&] { write_manifest(dir_.path().string()); }), HasSubstr("file name says otherwise"));
+  // Checked alone (shards verify FILE), the copy's name disagrees with its header too.
+  EXPECT_THAT(error_of([&] { verify_path(two); }), HasSubstr(two + ": header says shard_index 1 of shard_count 3, the file name says otherwise"));
+  EXPECT_NO_THROW(verify_path(one));
   // Under a name of its own the copy is a second shard 1.
   std::filesystem::copy_file(dir_.file(shard_file_name(1, 3)), dir_.file("copy of shard 1.shard"));
   std::filesystem::remove(two);

@@ -55,6 +55,36 @@ TEST_F(TinyData, ResumingContinuesBitIdentically) {
   EXPECT_THAT(testing::error_of([&] { run_training(c); }), HasSubstr("--resume"));
 }
 
+// A run records its dataset's digest: --resume on another dataset (of the same task and shape)
+// is refused naming both, unless the user says so; the same data at another path resumes.
+TEST_F(TinyData, ResumingOnOtherDataIsRefusedUnlessAsked) {
+  write_synthetic_dataset(spec(1), dir_.file("other"));
+  std::filesystem::copy(dir_.file("data"), dir_.file("copy"));
+  RunConfig c;
+  c.data = dir_.file("data");
+  c.training = small_config();
+  c.steps = 10;
+  c.log_every = 5;
+  c.out = dir_.file("run");
+  run_training(c);
+  c.steps = 20;
+  c.resume = true;
+  c.data = dir_.file("other");
+  const std::string error = testing::error_of([&] { run_training(c); });
+  EXPECT_THAT(error, HasSubstr(dir_.file("run") + " trained on " + dir_.file("data") + " (dataset digest "));
+  EXPECT_THAT(error, HasSubstr("--data " + dir_.file("other") + " is another dataset"));
+  EXPECT_THAT(error, HasSubstr("--resume-other-data"));
+  c.data = dir_.file("copy");  // the same data elsewhere: its digest is the run's
+  c.steps = 15;
+  EXPECT_EQ(run_training(c).steps_done, 15);
+  c.data = dir_.file("other");
+  c.steps = 20;
+  c.resume_other_data = true;
+  EXPECT_EQ(run_training(c).steps_done, 20);
+  std::ifstream summary(dir_.file("run") + "/run.json");
+  EXPECT_THAT(std::string(std::istreambuf_iterator<char>(summary), {}), HasSubstr("\"digest\": " + std::to_string(dataset_digest(load_dataset(dir_.file("other")).data))));
+}
+
 // --init-from: a fresh run on other data that starts from a checkpoint's networks, input
 // normalisation and reward scale (not refitted on its own data), at step 0.
 TEST_F(TinyData, InitFromStartsFromTheCheckpointOnOtherData) {

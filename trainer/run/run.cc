@@ -155,7 +155,7 @@ std::optional<double> trained_reward_scale(const std::optional<StartingPoint>& f
 }
 
 // Throws naming the starting checkpoint when its dimensions, task or algorithm are not the run's.
-void check_starting_point(const RunConfig& c, const StartingPoint& from, const ShardHeader& header) {
+void check_starting_point(const RunConfig& c, const StartingPoint& from, const ShardHeader& header, uint32_t data_digest) {
   const nn::Checkpoint& ckpt = from.ckpt;
   const auto& scalars = ckpt.scalars();
   for (const auto& [key, value] : {std::pair<const char*, int64_t>{"obs_dim", header.obs_dim()}, {"action_dim", header.action_dim()},
@@ -167,6 +167,12 @@ void check_starting_point(const RunConfig& c, const StartingPoint& from, const S
   if (saved.eval.task != c.eval.task)
     throw Error(from.path + ": checkpoint task '" + saved.eval.task + "' differs from dataset task '" + c.eval.task + "'");
   if (saved.algo != c.algo) throw Error(from.path + ": checkpoint algorithm '" + saved.algo + "' differs from --algo " + c.algo);
+  // A resumed run goes on with the data it trained on (checkpoints from before the digest have none).
+  if (const auto digest = scalars.find("dataset_digest"); from.resumed && digest != scalars.end() && !c.resume_other_data &&
+                                                          static_cast<uint32_t>(digest->second) != data_digest)
+    throw Error(c.out + " trained on " + saved.data + " (dataset digest " + std::to_string(static_cast<uint32_t>(digest->second)) + "); --data " +
+                c.data + " is another dataset (digest " + std::to_string(data_digest) +
+                "). Pass --resume-other-data to continue on it anyway, or --force to start over");
 }
 
 // The mean of every statistic over the steps since the last metrics line; a loss that is not
@@ -218,8 +224,8 @@ class Evaluation {
   // `settings`: config_text(c), stored in every checkpoint.
   Evaluation(const RunConfig& c, std::string settings, const Dataset& dataset, const std::map<std::string, std::vector<float>>& returns,
              const InputTransform& inputs, Algorithm& algorithm, const RunDir& run, MetricsLog& log, const StatsWindow& window,
-             const BestCheckpoint& best)
-      : c_(c), settings_(std::move(settings)), header_(dataset.header), inputs_(inputs), algorithm_(algorithm),
+             const BestCheckpoint& best, uint32_t data_digest)
+      : c_(c), settings_(std::move(settings)), header_(dataset.header), data_digest_(data_digest), inputs_(inputs), algorithm_(algorithm),
         actor_(inputs, algorithm.actor()), run_(run), log_(log), window_(window), best_(best),
         returns_(returns),
         diagnostic_(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(header_.action_dim()), static_cast<int>(header_.num_costs())),
@@ -318,12 +324,14 @@ class Evaluation {
     (*ckpt.mutable_scalars())["action_dim"] = header_.action_dim();
     (*ckpt.mutable_scalars())["num_costs"] = header_.num_costs();
     (*ckpt.mutable_scalars())["reward_scale"] = reward_scale_;
+    (*ckpt.mutable_scalars())["dataset_digest"] = data_digest_;
     nn::save_checkpoint(run_.checkpoint(which).string(), ckpt);
   }
 
   const RunConfig& c_;
   const std::string settings_;
   const ShardHeader& header_;
+  const uint32_t data_digest_;  // recorded in every checkpoint: --resume checks it (dataset_digest)
   const InputTransform& inputs_;
   Algorithm& algorithm_;
   TransformedActor actor_;
@@ -353,7 +361,8 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
   summary.cost_limit = c.training.cost_limit;
   summary.statewise_limit = c.training.statewise_limit;
   summary.steps_goal = c.steps;
-  if (from) check_starting_point(c, *from, dataset.header);
+  const uint32_t data_digest = summary.dataset_digest = dataset_digest(dataset.data);
+  if (from) check_starting_point(c, *from, dataset.header, data_digest);
   const std::optional<InputTransform> trained_inputs =
       from ? std::optional(InputTransform::load(from->ckpt, from->path)) : std::nullopt;
   const InputTransform inputs = prepare_inputs(c, dataset, trained_inputs ? &*trained_inputs : nullptr);
@@ -392,7 +401,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
     MetricsLog log(run.metrics(), start);
     const auto returns = monte_carlo_returns(dataset.data, c.training.gamma);
     const ReturnTable return_rows = return_table(returns, dataset.header.num_costs());  // for learners that use them
-    Evaluation evaluation(c, settings, dataset, returns, inputs, *algorithm, run, log, window, best);
+    Evaluation evaluation(c, settings, dataset, returns, inputs, *algorithm, run, log, window, best, data_digest);
     TransformedActor check_policy(inputs, algorithm->actor());
     if (SimulatorTraining* training = simulator_training(*algorithm); training && envs::is_task(c.eval.task))
       training->connect_simulator({check_policy, c.eval, dataset.data, c.reward_scale_value, c.seed});

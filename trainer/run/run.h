@@ -52,6 +52,7 @@ struct RunConfig {
   // normalisation and reward scale a fresh run starts from, at step 0 on --data.
   std::string init_from;
   bool resume = false;
+  bool resume_other_data = false;  // with resume: continue although --data is not the run's dataset
   bool force = false;
 };
 

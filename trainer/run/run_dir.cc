@@ -31,7 +31,7 @@ std::string RunSummary::json() const {
          ", \"cost_limit\": " + json_number(cost_limit) + ", \"statewise_limit\": " + json_number(statewise_limit) + ", \"reward_scale\": " + exact_number(reward_scale) +
          (simulator_steps >= 0 ? ", \"simulator_steps_in_training\": " + std::to_string(simulator_steps) : std::string()) +
          ",\n \"dataset\": {\"task\": " + q(task) + ", \"phi\": " + json_number(phi) + ", \"seed\": " + std::to_string(dataset_seed) +
-         ", \"episodes\": " + std::to_string(episodes) + ", \"transitions\": " + std::to_string(transitions) +
+         ", \"episodes\": " + std::to_string(episodes) + ", \"transitions\": " + std::to_string(transitions) + ", \"digest\": " + std::to_string(dataset_digest) +
          ", \"eval_steps\": " + std::to_string(eval_steps) + ", \"return_min\": " + json_number(return_min) +
          ", \"return_max\": " + json_number(return_max) + ", \"return_mean\": " + json_number(return_mean) +
          ", \"cost_mean\": " + json_number(cost_mean) + "}}\n";

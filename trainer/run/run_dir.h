@@ -36,6 +36,7 @@ struct RunSummary {
   std::vector<std::string> own_settings;
   double phi = 0, statewise_limit = 0, cost_limit = 0;
   uint64_t dataset_seed = 0, episodes = 0, transitions = 0;
+  uint32_t dataset_digest = 0;  // dataset_digest(): what --resume checks the data against
   uint32_t eval_steps = 0;
   double return_min = 0, return_max = 0, return_mean = 0, cost_mean = 0;  // per episode, first eval_steps steps
   double reward_scale = 1;  // what --reward-scale resolved to

@@ -53,6 +53,10 @@ struct TrainApp {
     app.allow_config_extras(CLI::config_extras_mode::error);  // a misspelt setting is an error, not ignored
     app.add_option("--out", c.out, "Run directory (default: runs/ALGO-DATASET-seedS)")->configurable(false);
     app.add_flag("--resume", c.resume, "Continue the run in --out from its latest checkpoint, with its config.txt")->configurable(false);
+    app.add_flag("--resume-other-data", c.resume_other_data,
+                 "With --resume: continue although --data is not the dataset the run trained on (its digest differs)")
+        ->configurable(false)
+        ->needs("--resume");
     app.add_flag("--force", c.force, "Replace a run already in --out")->configurable(false);
     app.add_flag("--print-config", print_config, "Print the settings these flags give, as config.txt holds them, and exit")
         ->configurable(false);
