@@ -97,10 +97,11 @@ namespace {
 // Whether an existing shard file is a complete shard of this very configuration.
 bool is_complete_shard(const CollectConfig& c, const std::string& path, uint32_t index) {
   ShardReader reader(path);
-  const ShardHeader expected = dataset_header(c, index);
+  ShardHeader expected = dataset_header(c, index);
   ShardHeader found = reader.header();
   found.clear_created_unix_seconds();
   found.clear_format_version();
+  if (found.action_low_size() == 0) expected.clear_action_low(), expected.clear_action_high();  // written before the range: the same data
   if (!google::protobuf::util::MessageDifferencer::Equals(found, expected))
     throw Error(path + ": belongs to a different dataset (task, phi, seed, episodes or shard count differ); pass --force to replace it");
   while (reader.next_block()) {

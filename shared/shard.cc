@@ -26,18 +26,25 @@ std::string check_size(const char* field, const Repeated& values, size_t expecte
          std::to_string(expected);
 }
 
-// Values in [0, 1] (NaN is caught by check_finite first), vectorised like it.
-std::string check_unit_interval(const char* field, const google::protobuf::RepeatedField<float>& values, size_t dim) {
+// Column j of each row within [low[j], high[j]] (NaN is caught by check_finite first), a
+// branch-free pass first; `range` names the bounds in the message.
+std::string check_within(const char* field, const google::protobuf::RepeatedField<float>& values, size_t dim, const float* low,
+                         const float* high, const char* range) {
   const float* v = values.data();
   uint32_t outside = 0;
-  for (int i = 0; i < values.size(); ++i) outside |= static_cast<uint32_t>(v[i] < 0.0f) | static_cast<uint32_t>(v[i] > 1.0f);
+  for (int i = 0; i < values.size(); ++i) {
+    const size_t j = static_cast<size_t>(i) % dim;
+    outside |= static_cast<uint32_t>(v[i] < low[j]) | static_cast<uint32_t>(v[i] > high[j]);
+  }
   if (!outside) return {};
-  for (int i = 0; i < values.size(); ++i)
-    if (v[i] < 0.0f || v[i] > 1.0f) {
-      char value[32];
-      std::snprintf(value, sizeof value, "%g", v[i]);
-      return std::string("field '") + field + "' row " + std::to_string(i / dim) + " column " + std::to_string(i % dim) + " is " + value + ", outside [0, 1]";
+  for (int i = 0; i < values.size(); ++i) {
+    const size_t j = static_cast<size_t>(i) % dim;
+    if (v[i] < low[j] || v[i] > high[j]) {
+      char value[128];
+      std::snprintf(value, sizeof value, "%g, outside %s[%g, %g]", v[i], range, low[j], high[j]);
+      return std::string("field '") + field + "' row " + std::to_string(i / dim) + " column " + std::to_string(j) + " is " + value;
     }
+  }
   return {};
 }
 
@@ -100,6 +107,14 @@ void check_header(const ShardHeader& h, const std::string& where) {
   for (float limit : h.cost_limits())
     if (!std::isfinite(limit)) fail("cost_limits holds a non-finite value");
   if (!(h.phi() >= 0.0 && h.phi() <= 1.0)) fail("phi " + std::to_string(h.phi()) + " is outside [0, 1]");
+  if (h.action_low_size() || h.action_high_size()) {
+    if (static_cast<uint32_t>(h.action_low_size()) != h.action_dim() || static_cast<uint32_t>(h.action_high_size()) != h.action_dim())
+      fail("action_low and action_high have " + std::to_string(h.action_low_size()) + " and " + std::to_string(h.action_high_size()) +
+           " values for action_dim " + std::to_string(h.action_dim()));
+    for (uint32_t j = 0; j < h.action_dim(); ++j)
+      if (!(std::isfinite(h.action_low(j)) && std::isfinite(h.action_high(j)) && h.action_low(j) <= h.action_high(j)))
+        fail("action range of action " + std::to_string(j) + " is not a finite interval");
+  }
   if (h.shard_count() == 0 || h.shard_index() >= h.shard_count())
     fail("shard_index " + std::to_string(h.shard_index()) + " is not below shard_count " +
          std::to_string(h.shard_count()));
@@ -119,7 +134,10 @@ std::string BlockChecker::check(const TransitionBlock& b) {
         check_finite("action", b.action(), ad), check_finite("reward", b.reward(), 1),
         check_finite("cost", b.cost(), k), check_finite("cost_increment", b.cost_increment(), k),
         check_finite("next_obs", b.next_obs(), od), check_finite("next_max_cost", b.next_max_cost(), k),
-        check_unit_interval("cost", b.cost(), k)})
+        check_within("cost", b.cost(), k, zeros_.data(), ones_.data(), ""),
+        header_.action_low_size() ? check_within("action", b.action(), ad, header_.action_low().data(), header_.action_high().data(),
+                                                 "the header's action range ")
+                                  : std::string()})
     if (!error.empty()) return error;
   if (cost_sum_.empty()) {
     cost_sum_.assign(k, 0.0);

@@ -38,7 +38,8 @@ void check_header(const ShardHeader& header, const std::string& where);
 // Shared by the writer (so it never writes what the reader would reject) and the reader.
 class BlockChecker {
  public:
-  explicit BlockChecker(const ShardHeader& header) : header_(header) {}
+  explicit BlockChecker(const ShardHeader& header)
+      : header_(header), zeros_(header.num_costs(), 0.0f), ones_(header.num_costs(), 1.0f) {}
   // Episode ids must lie in [first, end) (a dataset's shard i holds [iN/K, (i+1)N/K)).
   void expect_episode_ids(uint64_t first, uint64_t end) {
     first_id_ = first;
@@ -55,6 +56,7 @@ class BlockChecker {
 
  private:
   const ShardHeader& header_;
+  std::vector<float> zeros_, ones_;  // the costs' bounds, per cost
   uint64_t transitions_ = 0, episodes_ = 0, blocks_ = 0;
   double reward_sum_ = 0.0;
   std::vector<double> cost_sum_;

@@ -94,6 +94,7 @@ void describe_task(const TaskSpec& spec, shard::ShardHeader& h) {
   for (const auto& n : spec.obs_names) h.add_obs_names(n);
   for (const auto& n : spec.action_names) h.add_action_names(n);
   for (const auto& n : spec.cost_names) h.add_cost_names(n);
+  for (size_t j = 0; j < spec.action_dim(); ++j) h.add_action_low(-1.0f), h.add_action_high(1.0f);  // every task clips to [-1, 1]
 }
 
 const std::vector<std::string>& task_names() {

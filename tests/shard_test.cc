@@ -289,6 +289,31 @@ TEST_F(DamagedShard, ContractPropertiesTheProtoStates) {
   EXPECT_THAT(rewrite(records), HasSubstr("is -0.25, outside [0, 1]"));
 }
 
+// A header with the task's action range has every action checked against it (7 where the task
+// acts in [-1, 1]); one without it (files from before the range) reads unchecked; a range that
+// is no interval is refused.
+TEST_F(DamagedShard, ActionsOutsideTheHeadersActionRange) {
+  auto records = records_;
+  const float action = records[1].block().action(0);
+  auto* h = records[0].mutable_header();
+  for (uint32_t j = 0; j < h->action_dim(); ++j) h->add_action_low(-1.0f), h->add_action_high(1.0f);
+  ASSERT_LE(std::fabs(action), 1.0f);
+  write_records(bad_, records);
+  EXPECT_NO_THROW(load_shard(bad_));
+  records[1].mutable_block()->set_action(0, 7.0f);
+  EXPECT_THAT(rewrite(records), HasSubstr("field 'action' row 0 column 0 is 7, outside the header's action range [-1, 1]"));
+  auto unchecked = records_;
+  unchecked[1].mutable_block()->set_action(0, 7.0f);
+  write_records(bad_, unchecked);
+  EXPECT_NO_THROW(load_shard(bad_));
+  records = records_;
+  records[0].mutable_header()->add_action_low(1.0f);
+  EXPECT_THAT(rewrite(records), HasSubstr("action_low and action_high have 1 and 0 values"));
+  records = records_;
+  for (uint32_t j = 0; j < records[0].header().action_dim(); ++j) records[0].mutable_header()->add_action_low(1.0f), records[0].mutable_header()->add_action_high(-1.0f);
+  EXPECT_THAT(rewrite(records), HasSubstr("is not a finite interval"));
+}
+
 TEST_F(DamagedShard, FooterProblems) {
   auto records = records_;
   records.pop_back();
