@@ -21,6 +21,12 @@ endif()
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
 option(POCE_FUZZ "Build the libFuzzer target (needs clang)" OFF)
+if(POCE_FUZZ)
+  # Every library instrumented for coverage and the sanitizers: libFuzzer then sees the edges of
+  # the parser and the checks it drives, not only the target's own.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(PkgConfig REQUIRED)
 find_package(Protobuf REQUIRED)
