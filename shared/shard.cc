@@ -30,13 +30,14 @@ std::string check_size(const char* field, const Repeated& values, size_t expecte
 // branch-free pass first; `range` names the bounds in the message.
 std::string check_within(const char* field, const google::protobuf::RepeatedField<float>& values, size_t dim, const float* low,
                          const float* high, const char* range) {
+  if (dim == 0) return {};
   const float* v = values.data();
+  const size_t rows = static_cast<size_t>(values.size()) / dim;  // a wrong size is reported before this
   uint32_t outside = 0;
-  for (int i = 0; i < values.size(); ++i) {
-    const size_t j = static_cast<size_t>(i) % dim;
-    outside |= static_cast<uint32_t>(v[i] < low[j]) | static_cast<uint32_t>(v[i] > high[j]);
-  }
+  for (size_t r = 0; r < rows; ++r, v += dim)
+    for (size_t j = 0; j < dim; ++j) outside |= static_cast<uint32_t>(v[j] < low[j]) | static_cast<uint32_t>(v[j] > high[j]);
   if (!outside) return {};
+  v = values.data();
   for (int i = 0; i < values.size(); ++i) {
     const size_t j = static_cast<size_t>(i) % dim;
     if (v[i] < low[j] || v[i] > high[j]) {

@@ -164,6 +164,13 @@ def locked(out, name):
     return False
 
 
+def write_atomically(path, text):
+    """Writes `path` through a temporary name: a reader never sees half of it."""
+    with open(path + ".tmp", "w") as f:
+        f.write(text)
+    os.replace(path + ".tmp", path)
+
+
 def job_name(out):
     """The Slurm job name of a sweep: one per output directory."""
     return "sweep-" + hashlib.sha256(os.path.abspath(out).encode()).hexdigest()[:12]
@@ -261,9 +268,7 @@ def submit(args, fixed_args, runs, names, states):
               (" -- " + shlex.join(fixed_args) if fixed_args else "")]
     number = 1 + sum(1 for f in os.listdir(slurm_dir) if f.startswith("submit-") and f.endswith(".sbatch"))
     script = os.path.join(slurm_dir, f"submit-{number}.sbatch")
-    with open(script + ".tmp", "w") as f:
-        f.write("\n".join(lines) + "\n")
-    os.replace(script + ".tmp", script)
+    write_atomically(script, "\n".join(lines) + "\n")
     try:
         result = subprocess.run(["sbatch", "--parsable", script], capture_output=True, text=True, timeout=120)
     except (OSError, subprocess.TimeoutExpired) as e:
@@ -271,9 +276,7 @@ def submit(args, fixed_args, runs, names, states):
     if result.returncode != 0:
         raise SweepError(f"sbatch {script} failed: {result.stderr.strip()}")
     job = result.stdout.strip().split(";")[0]
-    with open(saved_path + ".tmp", "w") as f:
-        json.dump(settings, f, indent=1)
-    os.replace(saved_path + ".tmp", saved_path)
+    write_atomically(saved_path, json.dumps(settings, indent=1))
     with open(os.path.join(slurm_dir, "jobs.jsonl"), "a") as f:
         f.write(json.dumps({"job": job, "script": script, "runs": todo}) + "\n")
     print(f"sweep: submitted array job {job}: {len(todo)} runs ({busy} already running or pending), script {script}", file=sys.stderr)
@@ -288,9 +291,7 @@ def submit(args, fixed_args, runs, names, states):
                  "runs=()", f"for run in {shlex.join(runs_dirs)}; do [ -s \"$run/metrics.jsonl\" ] && runs+=(\"$run\"); done",
                  "exec " + shlex.join(words) + ' "${runs[@]}"']
         script = os.path.join(slurm_dir, f"report-{number}.sbatch")
-        with open(script + ".tmp", "w") as f:
-            f.write("\n".join(lines) + "\n")
-        os.replace(script + ".tmp", script)
+        write_atomically(script, "\n".join(lines) + "\n")
         result = subprocess.run(["sbatch", "--parsable", f"--dependency=afterany:{job}", script], capture_output=True, text=True, timeout=120)
         if result.returncode != 0:
             raise SweepError(f"sbatch {script} failed: {result.stderr.strip()}")
@@ -458,9 +459,7 @@ def main(argv=None):
                 code = child.wait()
                 with children_lock:
                     children.discard(child)
-            with open(exit_file + ".tmp", "w") as f:
-                f.write(f"{code}\n")
-            os.replace(exit_file + ".tmp", exit_file)
+            write_atomically(exit_file, f"{code}\n")
         if code in (130, -signal.SIGINT, -signal.SIGTERM):
             interrupted.set()
         return i, name, state, code, log

@@ -33,14 +33,13 @@ LatentModel::LatentModel(int obs_dim, int action_dim, int num_costs, LatentModel
 }
 
 void LatentModel::gather(const TransitionArrays& d, const std::vector<size_t>& rows, size_t first) {
-  const Eigen::Index O = obs_dim_, C = num_costs_, A = action_dim_;
+  const Eigen::Index C = num_costs_, A = action_dim_;
   for (int j = 0; j < config_.batch; ++j) {
     const size_t start = rows[first + static_cast<size_t>(j)];
     for (int t = 0; t <= config_.horizon; ++t) {
       const size_t r = start + static_cast<size_t>(t);
+      put_state(d, r, j, states_[static_cast<size_t>(t)]);
       auto s = states_[static_cast<size_t>(t)].col(j);
-      s.head(O) = Eigen::Map<const Eigen::VectorXf>(&d.obs[r * d.obs_dim], O);
-      s.tail(C) = Eigen::Map<const Eigen::VectorXf>(&d.max_cost[r * d.num_costs], C);
       s = (s - state_mean_).cwiseQuotient(state_std_);
       if (t == config_.horizon) break;
       actions_[static_cast<size_t>(t)].col(j) = Eigen::Map<const Eigen::VectorXf>(&d.action[r * d.action_dim], A);
