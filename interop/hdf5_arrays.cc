@@ -44,6 +44,7 @@ static_assert(std::endian::native == std::endian::little);
 constexpr int kGzipLevel = 4;      // D4RL's files; gzip, not the disk, bounds HDF5 exchange
 constexpr size_t kChunkBytes = 1 << 18;
 constexpr size_t kChunksPerBatch = 64;  // compressed chunks held in memory at once
+constexpr size_t kMaxChunkBytes = size_t{64} << 20;  // a chunk beyond this and beyond its dataset is crafted (h5py writes <= 1 MiB)
 
 hid_t open_file(const std::string& path) {
   silence_hdf5();
@@ -154,9 +155,25 @@ class Hdf5Source final : public ArraySource {
     if (!d.ok()) throw fail(key, "is not a dataset");
     return d;
   }
+  // The type's class where it is one of the standard IEEE floats, standard integers or an
+  // enum over a standard byte; H5T_NO_CLASS for any other (libhdf5 1.10 converts a crafted
+  // float layout past its buffer).
   static H5T_class_t type_class(const Handle& d) {
     Handle t(H5Dget_type(d.get()), H5Tclose);
-    return H5Tget_class(t.get());
+    const H5T_class_t c = H5Tget_class(t.get());
+    auto one_of = [](hid_t type, std::initializer_list<hid_t> standard) {
+      return std::any_of(standard.begin(), standard.end(), [type](hid_t s) { return H5Tequal(type, s) > 0; });
+    };
+    const std::initializer_list<hid_t> integers = {H5T_STD_I8LE,  H5T_STD_I16LE, H5T_STD_I32LE, H5T_STD_I64LE, H5T_STD_U8LE,  H5T_STD_U16LE,
+                                                   H5T_STD_U32LE, H5T_STD_U64LE, H5T_STD_I8BE,  H5T_STD_I16BE, H5T_STD_I32BE, H5T_STD_I64BE,
+                                                   H5T_STD_U8BE,  H5T_STD_U16BE, H5T_STD_U32BE, H5T_STD_U64BE};
+    if (c == H5T_FLOAT) return one_of(t.get(), {H5T_IEEE_F32LE, H5T_IEEE_F64LE, H5T_IEEE_F32BE, H5T_IEEE_F64BE}) ? c : H5T_NO_CLASS;
+    if (c == H5T_INTEGER) return one_of(t.get(), integers) ? c : H5T_NO_CLASS;
+    if (c == H5T_ENUM) {
+      Handle base(H5Tget_super(t.get()), H5Tclose);
+      return one_of(base.get(), {H5T_STD_I8LE, H5T_STD_U8LE, H5T_STD_I8BE, H5T_STD_U8BE}) ? c : H5T_NO_CLASS;
+    }
+    return c;
   }
   static std::string class_name(H5T_class_t c) {
     switch (c) {
@@ -165,7 +182,7 @@ class Hdf5Source final : public ArraySource {
       case H5T_STRING: return "string";
       case H5T_ENUM: return "enum";
       case H5T_COMPOUND: return "compound";
-      default: return "non-numeric";
+      default: return "non-standard or non-numeric";
     }
   }
   // A gzip-chunked dataset of `file_type` whose chunks span whole rows: its chunks read in
@@ -226,6 +243,14 @@ class Hdf5Source final : public ArraySource {
     const size_t claimed = shape_bytes(s, H5Tget_size(type.get()));
     const size_t stored = H5Dget_storage_size(d.get());
     const bool filtered = H5Pget_nfilters(dcpl.get()) > 0;
+    if (H5Pget_layout(dcpl.get()) == H5D_CHUNKED) {  // libhdf5 1.10 reads past its buffer for a crafted chunk far wider than the data
+      hsize_t chunk[2] = {0, 0};
+      const int rank = H5Pget_chunk(dcpl.get(), 2, chunk);
+      const size_t chunk_bytes = shape_bytes({static_cast<size_t>(chunk[0]), rank == 2 ? static_cast<size_t>(chunk[1]) : 0}, H5Tget_size(type.get()));
+      if (rank < 1 || (rank == 2 && chunk[1] > s.width()) || chunk_bytes > std::max(claimed, kMaxChunkBytes))
+        throw fail(key, "has chunks of " + std::to_string(chunk[0]) + (rank == 2 ? " x " + std::to_string(chunk[1]) : std::string()) +
+                            " for extent " + s.text() + " (a damaged or crafted file)");
+    }
     const bool fits = filtered ? claimed / kMaxInflateRatio <= stored + kInflateSlack : claimed <= stored;
     if (!fits && claimed > 0)
       throw fail(key, "has extent " + s.text() + ", " + (claimed == SIZE_MAX ? std::string("more bytes than fit in memory") : std::to_string(claimed) + " bytes") +

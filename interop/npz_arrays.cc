@@ -2,6 +2,7 @@
 // few lines of text and is written and parsed here.
 #include <zip.h>
 
+#include <charconv>
 #include <cstring>
 #include <deque>
 #include <filesystem>
@@ -18,7 +19,8 @@ struct NpyHeader {
   std::string descr;
   Shape shape;
   bool fortran_order = false;
-  size_t item_size() const { return std::stoul(descr.substr(2)); }
+  size_t item_bytes = 0;  // parsed from descr: 4 or 8 for floats, 1 for booleans, 1, 2, 4 or 8 for integers
+  size_t item_size() const { return item_bytes; }
   char kind() const { return descr[1]; }  // f, b, u, i
   size_t data_bytes() const { return shape_bytes(shape, item_size()); }
 };
@@ -44,15 +46,22 @@ NpyHeader parse_npy_header(const std::string& header, const std::string& where) 
   if (a.descr[0] == '>' && a.descr.substr(2) != "1") throw fail("dtype " + a.descr + " is big-endian; save it little-endian");
   if (a.descr.size() < 3 || std::string("<|=>").find(a.descr[0]) == std::string::npos || std::string("fbui").find(a.descr[1]) == std::string::npos)
     throw fail("dtype " + a.descr + " is not a number or boolean");
+  const std::string width = a.descr.substr(2);
+  const char kind = a.descr[1];
+  if (kind == 'f' ? width != "4" && width != "8" : kind == 'b' ? width != "1" : width != "1" && width != "2" && width != "4" && width != "8")
+    throw fail("dtype " + a.descr + " is not a width this reader reads (float32/64, bool, 8- to 64-bit integers)");
+  a.item_bytes = static_cast<size_t>(width[0] - '0');
   a.fortran_order = npy_header_value(header, "fortran_order").rfind("True", 0) == 0;
   const std::string shape = npy_header_value(header, "shape");
   std::vector<size_t> dims;
   for (size_t i = 1; i < shape.size();) {
     while (i < shape.size() && (shape[i] == ' ' || shape[i] == ',')) ++i;
     if (i >= shape.size() || shape[i] == ')') break;
-    size_t used = 0;
-    dims.push_back(std::stoull(shape.substr(i), &used));
-    i += used;
+    size_t dim = 0;
+    const auto [end, error] = std::from_chars(shape.data() + i, shape.data() + shape.size(), dim);
+    if (error != std::errc() || end == shape.data() + i) throw fail("shape " + shape + " is not a tuple of sizes");
+    dims.push_back(dim);
+    i = static_cast<size_t>(end - shape.data());
   }
   if (dims.empty() || dims.size() > 2) throw fail("shape " + shape + " is not 1-D or 2-D");
   a.shape = {dims[0], dims.size() == 2 ? dims[1] : 0};
@@ -148,7 +157,8 @@ class NpzSource final : public ArraySource {
   struct Member {
     const NpzSource& source;
     std::string key;
-    zip_file_t* file = nullptr;
+    // Owned by a member, not the destructor: a constructor that throws closes it too.
+    std::unique_ptr<zip_file_t, int (*)(zip_file_t*)> file{nullptr, zip_fclose};
     NpyHeader header;
 
     Member(const NpzSource& s, const std::string& k) : source(s), key(k) {
@@ -161,7 +171,7 @@ class NpzSource final : public ArraySource {
       if (stat.size / kMaxInflateRatio > stat.comp_size + kInflateSlack)
         throw s.fail(key, "claims " + std::to_string(stat.size) + " bytes uncompressed from " + std::to_string(stat.comp_size) +
                               " stored, beyond what deflate can inflate (a damaged or crafted archive)");
-      file = zip_fopen_index(s.zip_, index, 0);
+      file.reset(zip_fopen_index(s.zip_, index, 0));
       if (!file) throw s.fail(key, "cannot be opened: " + std::string(zip_strerror(s.zip_)));
       if (stat.size < 10) throw s.fail(key, "is " + std::to_string(stat.size) + " bytes, too short for a .npy array");
       std::string preamble = bytes(10);
@@ -183,11 +193,9 @@ class NpzSource final : public ArraySource {
                               (header.data_bytes() == SIZE_MAX ? std::string("more bytes than fit in memory") : std::to_string(header.data_bytes()) + " bytes") +
                               ", but the member holds " + std::to_string(held) + " bytes of data");
     }
-    ~Member() { zip_fclose(file); }
-
     std::string bytes(size_t n) {
       std::string out(n, '\0');
-      if (n > 0 && zip_fread(file, out.data(), n) != static_cast<zip_int64_t>(n)) throw source.fail(key, "is truncated or damaged");
+      if (n > 0 && zip_fread(file.get(), out.data(), n) != static_cast<zip_int64_t>(n)) throw source.fail(key, "is truncated or damaged");
       return out;
     }
     // The data as T: read straight into place when the dtype is `direct`, else converted
@@ -197,7 +205,7 @@ class NpzSource final : public ArraySource {
       const size_t n = header.shape.rows * header.shape.width();
       std::vector<T> out = huge_vector<T>(n);
       if (header.descr == direct && !(header.fortran_order && header.shape.cols > 1)) {
-        if (n > 0 && zip_fread(file, out.data(), n * sizeof(T)) != static_cast<zip_int64_t>(n * sizeof(T))) throw source.fail(key, "is truncated or damaged");
+        if (n > 0 && zip_fread(file.get(), out.data(), n * sizeof(T)) != static_cast<zip_int64_t>(n * sizeof(T))) throw source.fail(key, "is truncated or damaged");
       } else {
         const std::string raw = bytes(header.data_bytes());
         const size_t rows = header.shape.rows, cols = header.shape.width();
@@ -207,7 +215,7 @@ class NpzSource final : public ArraySource {
         }
       }
       char probe;
-      if (zip_fread(file, &probe, 1) != 0) throw source.fail(key, "is damaged (CRC mismatch or data beyond its shape)");
+      if (zip_fread(file.get(), &probe, 1) != 0) throw source.fail(key, "is damaged (CRC mismatch or data beyond its shape)");
       return out;
     }
   };

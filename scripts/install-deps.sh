@@ -11,6 +11,7 @@ packages=("$@"
   python3 python3-protobuf python3-numpy python3-crc32c python3-h5py librsvg2-bin
   python3-dev pybind11-dev python3-pybind11 python3-venv python3-wheel
   slurm-wlm munge
+  clang libclang-rt-14-dev
 )
 missing=()
 for p in "${packages[@]}"; do

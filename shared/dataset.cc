@@ -185,8 +185,11 @@ std::vector<std::string> manifest_paths(const std::string& dir, const DatasetMan
   if (manifest.shards_size() == 0) throw Error(manifest_path + ": lists no shards");
   std::vector<std::string> paths;
   for (const ShardEntry& entry : manifest.shards()) {
-    const std::string path = (fs::path(dir) / entry.file()).string();
-    if (!fs::exists(path)) throw Error(manifest_path + ": lists " + entry.file() + ", which does not exist");
+    const std::string& file = entry.file();
+    if (file.empty() || file == "." || file == ".." || file.find('/') != std::string::npos)
+      throw Error(manifest_path + ": entry " + std::to_string(paths.size()) + " names file '" + file + "', not a file in " + dir);
+    const std::string path = (fs::path(dir) / file).string();
+    if (!fs::is_regular_file(path)) throw Error(manifest_path + ": lists " + file + ", which does not exist (or is not a file)");
     if (fs::file_size(path) != entry.size_bytes())
       throw Error(path + ": " + std::to_string(fs::file_size(path)) + " bytes, the manifest says " +
                   std::to_string(entry.size_bytes()));

@@ -77,3 +77,9 @@ add_test(NAME python_package_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_
 # Tiers: `ctest -L unit` (in-process, under a minute), `ctest -L integration` (binaries, the
 # simulator, Python); scripts/test.sh runs both.
 set_tests_properties(report_py sweep_py interop_py python_env_py python_package_py PROPERTIES LABELS integration)
+
+# What fuzzing found, one test per finding (the inputs: tests/fuzz/regressions/).
+add_executable(fuzz_findings_tests fuzz_findings_test.cc)
+target_link_libraries(fuzz_findings_tests PRIVATE poce_trainer poce_interop PkgConfig::LIBZIP GTest::gtest GTest::gmock GTest::gtest_main)
+target_compile_definitions(fuzz_findings_tests PRIVATE POCE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(fuzz_findings_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)

@@ -1,11 +1,25 @@
-# libFuzzer build of the shard reader (clang only): scripts/fuzz-reader.sh drives it.
-add_executable(shard_reader_fuzzer shard_reader_fuzz.cc)
-target_link_libraries(shard_reader_fuzzer PRIVATE poce_shared)
-target_compile_options(shard_reader_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
-target_link_options(shard_reader_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
-# The same target mutated through the structure-aware mutator (valid frames and CRCs).
-add_executable(shard_reader_structured_fuzzer shard_reader_fuzz.cc)
-target_compile_definitions(shard_reader_structured_fuzzer PRIVATE POCE_STRUCTURED_MUTATOR)
-target_link_libraries(shard_reader_structured_fuzzer PRIVATE poce_shared)
-target_compile_options(shard_reader_structured_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
-target_link_options(shard_reader_structured_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+# libFuzzer targets (clang only; scripts/fuzz.sh drives them). Each is built twice: NAME_fuzzer
+# with libFuzzer's byte mutations, NAME_structured_fuzzer through its structure-aware mutator.
+function(poce_fuzz_target name source library)
+  foreach(variant plain structured)
+    set(target ${name}_fuzzer)
+    if(variant STREQUAL structured)
+      set(target ${name}_structured_fuzzer)
+    endif()
+    add_executable(${target} ${source})
+    target_link_libraries(${target} PRIVATE ${library})
+    target_compile_definitions(${target} PRIVATE ${ARGN} $<$<STREQUAL:${variant},structured>:POCE_STRUCTURED_MUTATOR>)
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+  endforeach()
+endfunction()
+
+poce_fuzz_target(shard_reader shard_reader_fuzz.cc poce_shared)
+poce_fuzz_target(manifest manifest_fuzz.cc poce_shared)
+poce_fuzz_target(import_npz import_fuzz.cc poce_interop)
+poce_fuzz_target(import_hdf5 import_fuzz.cc poce_interop POCE_FUZZ_HDF5)
+poce_fuzz_target(checkpoint checkpoint_fuzz.cc poce_trainer)
+poce_fuzz_target(config config_fuzz.cc poce_trainer)
+
+add_executable(fuzz_seeds fuzz_seeds.cc)
+target_link_libraries(fuzz_seeds PRIVATE poce_trainer poce_interop)

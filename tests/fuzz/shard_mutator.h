@@ -11,12 +11,11 @@
 #include <vector>
 
 #include "shared/crc32c.h"
+#include "tests/fuzz/proto_mutator.h"
 #include "shared/record_file.h"
 #include "poce/shard.pb.h"
 
 namespace poce::fuzz {
-
-using ByteMutator = size_t (*)(uint8_t* data, size_t size, size_t max_size);
 
 struct Frames {
   std::string preamble;
@@ -118,11 +117,7 @@ inline size_t mutate_shard(uint8_t* data, size_t size, size_t max_size, unsigned
       payload = record.SerializeAsString();
       break;
     }
-    case 1: {  // the payload's bytes, then framed again
-      payload.resize(payload.size() + 64);
-      payload.resize(bytes(reinterpret_cast<uint8_t*>(payload.data()), payload.size() - 64, payload.size()));
-      break;
-    }
+    case 1: mutate_text_bytes(payload, bytes); break;  // the payload's bytes, then framed again
     case 2: frames.payloads.erase(frames.payloads.begin() + static_cast<long>(i)); break;
     default: frames.payloads.insert(frames.payloads.begin() + static_cast<long>(i), payload); break;
   }

@@ -26,6 +26,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// The largest observation, action or cost count a checkpoint may claim (ours are at most 100).
+constexpr int kMaxDimension = 1 << 20;
+
 // Resolves --obs-exclude against the dataset's names, fits the normalisation on the training
 // data (or takes `trained`, the one of the checkpoint the run starts from), and rewrites its
 // observations in place to what the networks see.
@@ -473,8 +476,12 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
 LoadedAlgorithm load_algorithm(const std::string& path) {
   const nn::Checkpoint ckpt = nn::load_checkpoint(path);
   const auto& scalars = ckpt.scalars();
-  for (const char* key : {"obs_dim", "action_dim", "num_costs"})
+  for (const char* key : {"obs_dim", "action_dim", "num_costs"}) {
     if (!scalars.count(key)) throw Error(path + ": checkpoint lacks '" + key + "'");
+    const double value = scalars.at(key);  // a whole number a network can have, before anything is sized by it
+    if (!(value >= 1 && value <= kMaxDimension) || value != std::floor(value))
+      throw Error(path + ": checkpoint '" + key + "' is " + json_number(value) + ", not a dimension (1 to " + std::to_string(kMaxDimension) + ")");
+  }
   const RunConfig c = config_from_text(ckpt.config(), path + " (its settings)");
   // A bf16-trained policy acts in fp32 where oneDNN has no bf16 (the parameters are fp32).
   nn::set_default_precision(c.precision == "bf16" && !nn::bf16_available() ? nn::Precision::kFp32 : nn::parse_precision(c.precision));

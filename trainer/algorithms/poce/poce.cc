@@ -505,7 +505,9 @@ void Poce::update_actor(const Batch& b, StepStats& stats) {
 void Poce::update_actor_crr(const Batch& b, Branch branch, int cost_index, StepStats& stats) {
   Scratch& s = *scratch_;
   const int B = s.B, N = s.N;
-  auto [critic, heads] = row_critic(critics_, s, branch_row(branch, cost_index));
+  const auto row = row_critic(critics_, s, branch_row(branch, cost_index));
+  const auto& critic = row.first;  // not a structured binding: clang before 16 cannot capture one
+  const auto& heads = row.second;
   auto twin_min = [&](const auto& x, MlpWs Scratch::Head::*ws) -> const Matrix<float>& {
     s.min_q = critic->head(0).forward(x, heads[0].*ws).cwiseMin(critic->head(1).forward(x, heads[1].*ws));
     return s.min_q;
