@@ -17,6 +17,7 @@
 #include "shared/cli.h"
 #include "shared/dataset.h"
 #include "shared/dataset_stats.h"
+#include "shared/progress.h"
 #include "specs/task_specs.h"
 
 namespace {
@@ -77,6 +78,13 @@ int main(int argc, char** argv) {
   auto* index_option = app.add_option("--shard-index", shard_index,
                                       "Make this shard only (also read from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX)");
   app.add_flag("--force", config.force, "Replace a different dataset already in --out");
+  double progress_every = 30;
+  bool quiet = false;
+  app.add_option("--progress-every", progress_every,
+                 "Where standard error is not a terminal: a progress line every SECONDS (on a terminal one line is redrawn in place)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_flag("--quiet", quiet, "No progress lines");
   poce::collector::SlurmSubmission slurm;
   poce::collector::add_slurm_options(app, slurm);
   app.get_option("--slurm")->excludes(index_option);
@@ -127,23 +135,24 @@ int main(int argc, char** argv) {
       }
       done = true;
     });
-    const auto start = std::chrono::steady_clock::now();
-    auto report = [&](const char* end) {
-      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    poce::Progress display(progress_every, quiet);
+    auto report = [&] {
+      const double seconds = display.seconds();
       const uint64_t episodes = progress.episodes, transitions = progress.transitions;
-      const double eta = episodes ? seconds * (double(expected_episodes) / episodes - 1) : 0;
-      std::fprintf(stderr, "\rcollect %s: %llu/%llu episodes, %llu transitions, %.0f transitions/s, ETA %.0f s   %s",
-                   config.task.c_str(), static_cast<unsigned long long>(episodes),
-                   static_cast<unsigned long long>(expected_episodes), static_cast<unsigned long long>(transitions),
-                   transitions / std::max(seconds, 1e-9), std::max(0.0, eta), end);
+      const double eta = episodes ? seconds * (double(expected_episodes) / episodes - 1) : NAN;
+      char line[200];
+      std::snprintf(line, sizeof line, "collect %s: %llu/%llu episodes, %llu transitions, %.0f transitions/s, %s left", config.task.c_str(),
+                    static_cast<unsigned long long>(episodes), static_cast<unsigned long long>(expected_episodes),
+                    static_cast<unsigned long long>(transitions), transitions / std::max(seconds, 1e-9), poce::format_duration(eta).c_str());
+      display.show(line);
     };
-    const bool tty = ::isatty(STDERR_FILENO);  // a progress line on a terminal, quiet in logs
     while (!done) {
       std::this_thread::sleep_for(std::chrono::milliseconds(200));
-      if (tty) report("");
+      if (display.due()) report();
     }
     runner.join();
-    if (tty) report("\n");
+    if (!failure && display.terminal()) report();  // the line's last state, complete
+    display.finish();
     if (failure) std::rethrow_exception(failure);
     std::cout << config.out << ": " << summary.written << " shards written, " << summary.skipped << " already complete\n";
     if (summary.manifest_written)
@@ -152,12 +161,11 @@ int main(int argc, char** argv) {
       std::cout << "the manifest is written once all " << config.shards << " shards exist (or run `shards manifest "
                 << config.out << "`)\n";
   } catch (const std::exception& e) {
-    const char* newline = ::isatty(STDERR_FILENO) ? "\n" : "";  // after the progress line
     if (g_interrupted) {
-      std::cerr << newline << "collect: interrupted; finished shards are kept, re-run the same command to resume\n";
+      std::cerr << "collect: interrupted; finished shards are kept, re-run the same command to resume\n";
       return poce::cli::kExitInterrupted;
     }
-    std::cerr << newline << "collect: error: " << e.what() << "\n";
+    std::cerr << "collect: error: " << e.what() << "\n";
     return poce::cli::kExitError;
   }
   return 0;

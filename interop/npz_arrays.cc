@@ -244,6 +244,7 @@ class NpzSink final : public ArraySink {
     add(key, "|u1", Shape{text.size(), 0}, texts_.back().data(), 1);
   }
   void commit() override {
+    if (headers_.empty()) throw Error(tmp_ + ": an npz archive needs at least one array (libzip writes no file for none)");
     const int closed = zip_close(zip_);
     if (closed != 0) throw Error(tmp_ + ": cannot complete the zip archive: " + zip_strerror(zip_));
     zip_ = nullptr;

@@ -8,7 +8,9 @@
 #   scripts/reproduce.sh --quick    a smoke-sized run (< 30 min on 2 cores): 40 episodes, 300 updates,
 #                                   64-wide networks, 5 evaluation episodes
 # Re-running it finishes what is missing (finished runs are skipped, interrupted ones resumed).
-# JOBS (default: the cores) runs that many at a time, one thread each.
+# JOBS (default: the cores) runs that many at a time, one thread each. Each stage says where it
+# is on standard error: collect and sweep print their own progress (redrawn on a terminal, a
+# line every PROGRESS_EVERY seconds, default 30, in a log).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=0
@@ -21,17 +23,25 @@ else
   budget=()
 fi
 jobs=${JOBS:-$(nproc)}
+every=${PROGRESS_EVERY:-30}
+started=$SECONDS
+stage() { echo "reproduce: [$1/4] $2 ($(( (SECONDS - started) / 60 )) min so far)" >&2; }
 mkdir -p "$out"
+stage 1 "building"
 bash scripts/build.sh > /dev/null
-for spec in PointGoal:0.8 PointGoal:0.6 PointGoal:0.4 CarGoal:0.8 CarGoal:0.6 CarGoal:0.4 AntVelocity:0.8; do
-  task=${spec%%:*}; phi=${spec##*:}
+datasets=(PointGoal:0.8 PointGoal:0.6 PointGoal:0.4 CarGoal:0.8 CarGoal:0.6 CarGoal:0.4 AntVelocity:0.8)
+for k in "${!datasets[@]}"; do
+  spec=${datasets[$k]}; task=${spec%%:*}; phi=${spec##*:}
+  stage 2 "collecting dataset $((k + 1)) of ${#datasets[@]}: $task at phi $phi, $episodes episodes"
   build/collector/collect --task "$task" --phi "$phi" --episodes "$episodes" --shards 4 --seed 21 \
-    --out "data/repro-$task-phi$phi" > /dev/null
+    --out "data/repro-$task-phi$phi" --progress-every "$every" > /dev/null
 done
+stage 3 "training: the sweep of scripts/grids/paper.toml, $jobs at a time"
 status=0
-build/tools/sweep --out "$out/runs" --grid-file scripts/grids/paper.toml --jobs "$jobs" -- \
+build/tools/sweep --out "$out/runs" --grid-file scripts/grids/paper.toml --jobs "$jobs" --progress-every "$every" -- \
   --steps "$steps" --eval-every $((steps / 3)) --eval-episodes "$evals" --eval-steps 500 --log-every 100 --threads 1 \
   ${budget[@]+"${budget[@]}"} || status=$?  # a failed run is reported (logs in $out/runs/logs) and the report made of the rest
+stage 4 "the report"
 build/tools/report "$out"/runs/algo-*/ --out "$out/report" > /dev/null
 echo "reproduce: $out/report/index.html (table.md, figures as SVG, PNG and PDF)"
 exit $status

@@ -185,7 +185,7 @@ TEST_F(TinyData, AModelCheckedRunKeepsItsModelAndResumesExactly) {
   EXPECT_EQ(testing::read_bytes(dir_.file("again/metrics.jsonl")), metrics);
   RunConfig c = config("resumed", 30);
   std::atomic<bool> stop{false};  // interrupted after step 13: between two checks and two metrics lines
-  EXPECT_TRUE(run_training(c, [&](int64_t step, double) { stop = step == 12; }, &stop).interrupted);
+  EXPECT_TRUE(run_training(c, [&](const TrainingProgress& p) { stop = p.step == 12; }, &stop).interrupted);
   c.resume = true;
   run_training(c);
   EXPECT_EQ(testing::read_bytes(dir_.file("resumed/metrics.jsonl")), metrics);

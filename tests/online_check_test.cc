@@ -131,7 +131,7 @@ TEST_F(OnlineRun, RecordsItsSimulatorStepsAndTheWindowAndResumesExactly) {
   EXPECT_THAT(evaluated.text, HasSubstr("an online check, 160 steps by then): not offline RL"));
   RunConfig c = config("resumed", 40);
   std::atomic<bool> stop{false};  // interrupted after step 17: between two check episodes and two metrics lines
-  EXPECT_TRUE(run_training(c, [&](int64_t step, double) { stop = step == 16; }, &stop).interrupted);
+  EXPECT_TRUE(run_training(c, [&](const TrainingProgress& p) { stop = p.step == 16; }, &stop).interrupted);
   EXPECT_EQ(nn::load_checkpoint(dir_.file("resumed/checkpoints/latest.ckpt")).step(), 17);
   c.resume = true;
   run_training(c);

@@ -32,6 +32,8 @@ FAKE_TRAIN = textwrap.dedent("""\
         sys.exit(1)
     if args.get("seed") in os.environ.get("INTERRUPTED_SEEDS", "").split(","):
         sys.exit(130)  # as a run that a Ctrl-C or a scheduler's SIGTERM stopped
+    if os.environ.get("PROGRESS_LINE"):  # as train writes into its log
+        print(os.environ["PROGRESS_LINE"], file=sys.stderr, flush=True)
     if os.environ.get("SLEEP"):
         import time
         try:
@@ -187,6 +189,22 @@ class SweepTest(unittest.TestCase):
         self.assertEqual(out.returncode, 2)
         self.assertIn("squeue", out.stderr)
         self.assertEqual(self.calls_made(), [])
+
+    def test_progress_lines_count_the_runs_and_estimate_the_time_left_from_their_rates(self):
+        grid = ["--grid", "seed=0,1", "--jobs", "1", "--progress-every", "0.1", "--", "--steps", "100"]
+        line = "train: step 50/100 (50%), 25.0 updates/s, 2 s left, losses actor 0.1"
+        out = self.sweep(*grid, env={"SLEEP": "1.5", "PROGRESS_LINE": line})
+        self.assertEqual(out.returncode, 0, out.stderr)
+        # The running run has 2 s left by its own rate; the waiting one is estimated as long as it.
+        self.assertRegex(out.stderr, r"sweep: 0/2 runs done, 1 running, 1 waiting, about \d+ s left")
+        self.assertRegex(out.stderr, r"sweep: 1/2 runs done, 1 running, 0 waiting, about \d+ s left")
+        self.assertIn("sweep: [1/2] seed-0 (new): ok", out.stderr)
+        grid[grid.index("100")] = "200"
+        quiet = self.sweep("--quiet", *grid, env={"SLEEP": "0.5", "PROGRESS_LINE": line})
+        self.assertEqual(quiet.returncode, 0, quiet.stderr)
+        self.assertNotIn("runs done", quiet.stderr)
+        self.assertIn("sweep: [2/2] seed-1 (resumed): ok", quiet.stderr)
+        self.assertEqual(self.sweep("--grid", "seed=0", "--progress-every", "0").returncode, 2)
 
     def test_bad_grids_are_errors(self):
         self.assertIn("expected FLAG=VALUE", self.sweep("--grid", "seed").stderr)

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <numeric>
 #include <random>
+#include <regex>
 #include <sstream>
 
 #include "collector/collect.h"
@@ -28,6 +29,7 @@ namespace poce::trainer {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 TEST_F(TinyData, ResumingContinuesBitIdentically) {
   RunConfig c;
@@ -576,6 +578,79 @@ namespace poce::trainer {
 namespace {
 
 // `train --print-config` prints the settings its flags give, in config.txt's form, and runs nothing.
+// Issue 39. A short POCE run with an evaluation half-way, progress shown or not.
+std::string progress_run(const std::string& data, const std::string& run) {
+  return std::string(POCE_TRAIN_BINARY) + " --data " + data + " --steps 40 --eval-every 20 --eval-episodes 1 --eval-steps 20 --log-every 10" +
+         " --hidden 8 --cvae-hidden 8 --batch 8 --samples 2 --threads 1 --seed 3 --out " + run;
+}
+
+// Where standard error is not a terminal (here a pipe) train prints plain lines, each evaluation
+// as it happens; --quiet prints neither; the run's files are the same either way.
+TEST(Progress, TrainPrintsPlainLinesInALogAndTheSameFilesWhenQuiet) {
+  testing::TempDir dir;
+  const std::string data = collect_point_goal(dir, 0.8, 2, 1, 0);
+  const auto shown = testing::run_command(progress_run(data, dir.file("shown")) + " --progress-every 0.001");
+  ASSERT_EQ(shown.exit_code, 0) << shown.text;
+  const std::regex line(R"(train: step (\d+)/40 \((\d+)%\), [0-9.]+ updates/s, (.+) left(.*))");
+  std::istringstream lines(shown.text);
+  std::string text;
+  std::vector<int> steps;
+  while (std::getline(lines, text)) {
+    std::smatch m;
+    if (!std::regex_match(text, m, line)) continue;
+    const int step = std::stoi(m[1]);
+    EXPECT_NEAR(std::stoi(m[2]), 100.0 * step / 40, 0.5) << text;  // the share, rounded
+    if (step >= 10) {  // a metrics line written
+      EXPECT_THAT(m[4].str(), HasSubstr(", branch cumulative_cost ")) << text;
+      EXPECT_THAT(m[4].str(), HasSubstr(", losses actor ")) << text;
+    }
+    if (step > 20) {
+      EXPECT_THAT(m[4].str(), HasSubstr(", eval at 20: reward ")) << text;
+    }
+    if (!steps.empty()) {
+      EXPECT_GE(step, steps.back());
+    }
+    steps.push_back(step);
+  }
+  ASSERT_GE(steps.size(), 2u) << shown.text;
+  EXPECT_EQ(steps.back(), 40);
+  EXPECT_THAT(shown.text, HasSubstr("train: step 20 evaluation: reward "));
+  EXPECT_THAT(shown.text, Not(HasSubstr("\r")));
+
+  const auto quiet = testing::run_command(progress_run(data, dir.file("quiet")) + " --quiet");
+  ASSERT_EQ(quiet.exit_code, 0) << quiet.text;
+  EXPECT_THAT(quiet.text, Not(HasSubstr("train: step")));
+  EXPECT_THAT(quiet.text, HasSubstr(dir.file("quiet") + ": step 40, 1 episodes of 20 steps: reward "));
+  for (const char* file : {"metrics.jsonl", "config.txt", "checkpoints/latest.ckpt", "checkpoints/best.ckpt"})
+    EXPECT_EQ(testing::read_bytes(dir.file("shown/") + file), testing::read_bytes(dir.file("quiet/") + file)) << file;
+}
+
+// On a terminal (script(1) gives the run one) the progress is one line redrawn in place.
+TEST(Progress, TrainRedrawsOneLineOnATerminal) {
+  if (std::system("command -v script > /dev/null 2>&1") != 0) GTEST_SKIP() << "script(1) (util-linux) is not installed";
+  testing::TempDir dir;
+  const std::string data = collect_point_goal(dir, 0.8, 2, 1, 0);
+  const auto out = testing::run_command("script -qec '" + progress_run(data, dir.file("run")) + "' /dev/null");
+  ASSERT_EQ(out.exit_code, 0) << out.text;
+  EXPECT_THAT(out.text, HasSubstr("\rtrain: step 40/40 (100%)"));
+  EXPECT_THAT(out.text, HasSubstr("\ntrain: step 20 evaluation: reward "));  // a line of its own
+  // Every progress state starts with a carriage return: none stands on a new line of its own.
+  EXPECT_FALSE(std::regex_search(out.text, std::regex("\ntrain: step \\d+/40"))) << out.text;
+}
+
+// evaluate counts its episodes over every seed.
+TEST(Progress, EvaluateCountsEpisodesOverSeeds) {
+  testing::TempDir dir;
+  const std::string data = collect_point_goal(dir, 0.8, 2, 1, 0);
+  ASSERT_EQ(testing::run_command(progress_run(data, dir.file("run")) + " --algo bc --quiet").exit_code, 0);
+  const std::string evaluate = std::string(POCE_EVALUATE_BINARY) + " " + dir.file("run") + " --seeds 1,2 --episodes 2 --eval-steps 10";
+  const auto shown = testing::run_command(evaluate + " --progress-every 0.001");
+  ASSERT_EQ(shown.exit_code, 0) << shown.text;
+  EXPECT_THAT(shown.text, HasSubstr("evaluate: 2/4 episodes (seed 1, 1 of 2)"));
+  EXPECT_THAT(shown.text, HasSubstr("evaluate: 4/4 episodes (seed 2, 2 of 2)"));
+  EXPECT_THAT(testing::run_command(evaluate + " --quiet").text, Not(HasSubstr("evaluate: ")));
+}
+
 TEST(Train, PrintConfigShowsTheSettingsTheFlagsGive) {
   const auto out = testing::run_command(std::string(POCE_TRAIN_BINARY) + " --algo bc --cql-weight 3 --print-config");
   ASSERT_EQ(out.exit_code, 0) << out.text;

@@ -35,10 +35,12 @@ import json
 import os
 import re
 import shlex
+import shutil
 import signal
 import subprocess
 import sys
 import threading
+import time
 import tomllib
 
 ARRAY_INDEX_VARIABLES = ("SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX")
@@ -299,6 +301,116 @@ def submit(args, fixed_args, runs, names, states):
     return 0
 
 
+TRAIN_PROGRESS = re.compile(r"train: step (\d+)/(\d+) \(\d+%\), ([0-9.]+) updates/s")
+
+
+def train_progress(log):
+    """(step, steps, rate) from the last progress line a run wrote into its log, or None."""
+    try:
+        with open(log, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            f.seek(max(0, f.tell() - 65536))
+            tail = f.read().decode("utf-8", "replace")
+    except OSError:
+        return None
+    found = TRAIN_PROGRESS.findall(tail.replace("\r", "\n"))
+    return tuple(float(x) for x in found[-1]) if found else None
+
+
+def format_duration(seconds):
+    """42 s, 3 min 05 s, 2 h 07 min (as train prints it)."""
+    s = round(seconds)
+    if s < 60:
+        return f"{s} s"
+    if s < 3600:
+        return f"{s // 60} min {s % 60:02d} s"
+    return f"{s // 3600} h {s // 60 % 60:02d} min"
+
+
+class SweepProgress:
+    """Runs done / running / left and the time left, on standard error: one line redrawn in place
+    on a terminal, else a plain line every `every` seconds (the first within 3 s); the time left
+    from the running runs' own progress lines (their step and rate) and the finished runs' times."""
+
+    def __init__(self, total, jobs, every, quiet):
+        self.total, self.jobs, self.every, self.quiet = total, jobs, every, quiet
+        self.tty = sys.stderr.isatty()
+        self.lock = threading.Lock()
+        self.running = {}  # log path -> start time
+        self.finished, self.durations = 0, []
+        self.open = False
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self.loop, daemon=True)
+
+    def started(self, log):
+        with self.lock:
+            self.running[log] = time.monotonic()
+
+    def ended(self, log):
+        with self.lock:
+            start = self.running.pop(log, None)
+            self.finished += 1
+            if start is not None:
+                self.durations.append(time.monotonic() - start)
+
+    def note(self, text):
+        """A line that stays (a run's verdict)."""
+        with self.lock:
+            if self.open:
+                sys.stderr.write("\n")
+                self.open = False
+            print(text, file=sys.stderr, flush=True)
+
+    def line(self):
+        now = time.monotonic()
+        with self.lock:
+            running = dict(self.running)
+            finished, durations = self.finished, list(self.durations)
+        left = self.total - finished - len(running)
+        work, whole = 0.0, []  # seconds of work still to do; the whole length of each run we can estimate
+        for log, start in running.items():
+            seen = train_progress(log)
+            if seen and seen[2] > 0:
+                step, steps, rate = seen
+                work += (steps - step) / rate
+                whole.append((now - start) + (steps - step) / rate)
+        whole += durations
+        text = f"sweep: {finished}/{self.total} runs done, {len(running)} running, {left} waiting"
+        if whole:
+            work += left * sum(whole) / len(whole)
+            text += f", about {format_duration(work / max(1, min(self.jobs, len(running) + left)))} left"
+        return text
+
+    def show(self):
+        text = self.line()
+        with self.lock:
+            if self.tty:
+                width = shutil.get_terminal_size((120, 24)).columns
+                sys.stderr.write("\r" + text[: width - 1] + "\033[K")
+                self.open = True
+            else:
+                sys.stderr.write(text + "\n")
+            sys.stderr.flush()
+
+    def loop(self):
+        wait = 1.0 if self.tty else min(3.0, self.every)
+        while not self.stop.wait(wait):
+            self.show()
+            wait = 1.0 if self.tty else self.every
+
+    def __enter__(self):
+        if not self.quiet:
+            self.thread.start()
+        return self
+
+    def __exit__(self, *_):
+        self.stop.set()
+        if self.thread.is_alive():
+            self.thread.join()
+        if self.open:
+            sys.stderr.write("\n")
+
+
 def command(train, flags, run_dir, state, threads):
     args = [train]
     for key, value in flags.items():
@@ -345,6 +457,9 @@ def main(argv=None):
     parser.add_argument("--index", type=int, help="make run I only (else SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX)")
     parser.add_argument("--list", action="store_true", help="print the runs, their status and commands; run nothing")
     parser.add_argument("--train", default=default_train(), help="the train binary (default: the build's)")
+    parser.add_argument("--progress-every", type=float, default=30, metavar="SECONDS",
+                        help="where standard error is not a terminal: a progress line every SECONDS (default 30; on a terminal one line is redrawn)")
+    parser.add_argument("--quiet", action="store_true", help="no progress lines (each run's verdict still prints)")
     cluster = parser.add_argument_group("Slurm")
     cluster.add_argument("--slurm", action="store_true", help="submit the runs still to do as one Slurm array job")
     cluster.add_argument("--status", action="store_true", help="each run: done, running, pending, failed (with its log's last line) or never started")
@@ -361,6 +476,8 @@ def main(argv=None):
     try:
         if args.jobs < 1:
             raise SweepError(f"--jobs {args.jobs} must be at least 1")
+        if not args.progress_every > 0:
+            raise SweepError(f"--progress-every {args.progress_every} must be a positive number of seconds")
         fixed, grids = read_grid_file(args.grid_file) if args.grid_file else ({}, [])
         if args.grid:
             grids = grids + [parse_cli_grid(args.grid)] if not grids else [{**g, **parse_cli_grid(args.grid)} for g in grids]
@@ -456,7 +573,9 @@ def main(argv=None):
                 with children_lock:
                     child = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT)
                     children.add(child)
+                progress.started(log)
                 code = child.wait()
+                progress.ended(log)
                 with children_lock:
                     children.discard(child)
             write_atomically(exit_file, f"{code}\n")
@@ -466,18 +585,19 @@ def main(argv=None):
 
     failed = 0
     pool = concurrent.futures.ThreadPoolExecutor(max_workers=args.jobs)
-    try:
-        for n, (i, name, state, code, log) in enumerate(pool.map(execute, todo), 1):
-            if code is None:
-                if state == "busy":
-                    print(f"sweep: {name}: skipped, another sweep is running it", file=sys.stderr)
-                continue  # not started: an earlier run was interrupted, or another sweep has it
-            verdict = "ok" if code == 0 else f"failed (exit {code}, see {log})"
-            failed += code != 0
-            print(f"sweep: [{n}/{len(todo)}] {name} ({'resumed' if state == 'resume' else 'new'}): {verdict}", file=sys.stderr)
-    except KeyboardInterrupt:
-        interrupted.set()  # Ctrl-C reaches the runs too (one process group): they checkpoint; start no new one
-    pool.shutdown(wait=True, cancel_futures=True)  # nothing is queued unless interrupted
+    with SweepProgress(len(todo), args.jobs, args.progress_every, args.quiet) as progress:
+        try:
+            for n, (i, name, state, code, log) in enumerate(pool.map(execute, todo), 1):
+                if code is None:
+                    if state == "busy":
+                        progress.note(f"sweep: {name}: skipped, another sweep is running it")
+                    continue  # not started: an earlier run was interrupted, or another sweep has it
+                verdict = "ok" if code == 0 else f"failed (exit {code}, see {log})"
+                failed += code != 0
+                progress.note(f"sweep: [{n}/{len(todo)}] {name} ({'resumed' if state == 'resume' else 'new'}): {verdict}")
+        except KeyboardInterrupt:
+            interrupted.set()  # Ctrl-C reaches the runs too (one process group): they checkpoint; start no new one
+        pool.shutdown(wait=True, cancel_futures=True)  # nothing is queued unless interrupted
     if interrupted.is_set():
         if requeue.is_set() and os.environ.get("SLURM_JOB_ID"):
             print("sweep: the time limit is near: the run saved its checkpoint; requeueing this task to resume it", file=sys.stderr)

@@ -88,7 +88,7 @@ void append_step(TransitionArrays& out, const envs::Transition& t, uint64_t epis
 
 }  // namespace
 
-EvalResult evaluate_policy(Actor& actor, const EvalConfig& c, TransitionArrays* record) {
+EvalResult evaluate_policy(Actor& actor, const EvalConfig& c, TransitionArrays* record, const std::function<void(size_t, size_t)>& episode_done) {
   auto task = envs::make_task(c.task);
   const envs::TaskSpec& spec = task->spec();
   const int od = static_cast<int>(spec.obs_dim()), k = static_cast<int>(spec.num_costs());
@@ -107,7 +107,8 @@ EvalResult evaluate_policy(Actor& actor, const EvalConfig& c, TransitionArrays* 
     *record = TransitionArrays();
     record->obs_dim = od, record->action_dim = spec.action_dim(), record->num_costs = k;
   }
-  for (uint64_t layout : evaluation_layouts(c)) {
+  const std::vector<uint64_t> layouts = evaluation_layouts(c);
+  for (uint64_t layout : layouts) {
     double reward = 0;
     std::fill(total.begin(), total.end(), 0.0);
     std::fill(worst.begin(), worst.end(), 0.0);
@@ -130,6 +131,7 @@ EvalResult evaluate_policy(Actor& actor, const EvalConfig& c, TransitionArrays* 
       result.violation_rates[j].push_back(static_cast<double>(violations[j]) / steps);
       result.max_costs[j].push_back(worst[j]);
     }
+    if (episode_done) episode_done(result.rewards.size(), layouts.size());
   }
   return result;
 }

@@ -2,6 +2,7 @@
 // Online evaluation in the Bullet task: an algorithm's deterministic policy on (s, M), with
 // M tracked online exactly as the collector computed it.
 #include <algorithm>
+#include <functional>
 #include <map>
 #include <span>
 #include <string>
@@ -67,7 +68,9 @@ EpisodeSums episode_sums(const TransitionArrays& data, uint32_t steps);
 
 // `record`, when given, receives every step (the episode's last one marked timeout unless
 // terminal), for comparing the critics with the policy's own returns.
-EvalResult evaluate_policy(Actor& actor, const EvalConfig& config, TransitionArrays* record = nullptr);
+// `episode_done(done, total)` is called after each episode.
+EvalResult evaluate_policy(Actor& actor, const EvalConfig& config, TransitionArrays* record = nullptr,
+                           const std::function<void(size_t, size_t)>& episode_done = {});
 
 // Recorded evaluations (evaluate_policy's `record`s, one after another, their episodes
 // renumbered in order) as a dataset in `dir`: one shard of task `task` with D_bar as its cost

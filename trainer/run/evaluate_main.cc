@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "shared/cli.h"
+#include "shared/progress.h"
 #include "shared/record_file.h"
 #include "trainer/run/run.h"
 #include "trainer/run/run_dir.h"
@@ -50,7 +51,8 @@ int main(int argc, char** argv) {
   poce::trainer::EvalConfig e;
   std::vector<uint64_t> seeds{1000};
   std::string json_path, record_dir, trace_path;
-  bool force = false, sample_actions = false;
+  bool force = false, sample_actions = false, quiet = false;
+  double progress_every = 30;
   app.add_option("path", path, "Checkpoint file or run directory")->required()->check(CLI::ExistingPath);
   app.add_option("--which", which, "In a run directory: best or latest")->capture_default_str()->check(CLI::IsMember({"best", "latest"}));
   app.add_option("--episodes", e.episodes, "Episodes per seed")->capture_default_str()->check(CLI::Range(1, 1000000));
@@ -68,6 +70,11 @@ int main(int argc, char** argv) {
   app.add_flag("--sample-actions", sample_actions,
                "Act by sampling the policy's distribution (what the critics' targets assume), seeded per evaluation seed, "
                "instead of its deterministic action");
+  app.add_option("--progress-every", progress_every,
+                 "Where standard error is not a terminal: a progress line every SECONDS (on a terminal one line is redrawn in place)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_flag("--quiet", quiet, "No progress lines");
   if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
   try {
     if (std::filesystem::is_directory(path)) path = poce::trainer::RunDir{path}.checkpoint(which).string();
@@ -81,12 +88,24 @@ int main(int argc, char** argv) {
     poce::trainer::EvalResult all;
     std::string per_seed, layouts;
     std::vector<poce::TransitionArrays> records(record_dir.empty() && trace_path.empty() ? 0 : seeds.size());
+    poce::Progress progress(progress_every, quiet);
+    const size_t total_episodes = seeds.size() * static_cast<size_t>(e.episodes);
     for (size_t i = 0; i < seeds.size(); ++i) {
       const uint64_t seed = seeds[i];
       e.seed = seed;
       if (sample_actions && !loaded.actor->sample_actions(poce::derive_seed(seed, 0, poce::stream::kEvaluationActions)))
         throw poce::Error("--sample-actions: " + path + "'s policy has no distribution to sample");
-      const auto r = poce::trainer::evaluate_policy(*loaded.actor, e, records.empty() ? nullptr : &records[i]);
+      const auto r = poce::trainer::evaluate_policy(*loaded.actor, e, records.empty() ? nullptr : &records[i], [&](size_t done, size_t of) {
+        const size_t all_done = i * static_cast<size_t>(e.episodes) + done;
+        if (!progress.due() && done != of) return;  // each seed's end is shown
+        const double rate = all_done / std::max(progress.seconds(), 1e-9);
+        char line[200];
+        std::snprintf(line, sizeof line, "evaluate: %zu/%zu episodes (seed %llu, %zu of %zu), %.2f episodes/s, %s left", all_done,
+                      total_episodes, static_cast<unsigned long long>(seed), i + 1, seeds.size(), rate,
+                      poce::format_duration((total_episodes - all_done) / std::max(rate, 1e-9)).c_str());
+        progress.show(line);
+      });
+      progress.finish();
       for (uint64_t layout : poce::trainer::evaluation_layouts(e)) layouts += (layouts.empty() ? "" : ",") + std::to_string(layout);
       text << path << " (step " << loaded.step << ", " << loaded.task << ", seed " << seed << ", " << e.episodes << " x " << e.max_steps
            << " steps" << (sample_actions ? ", sampled actions" : "") << "): " << r.summary() << "\n";

@@ -351,7 +351,19 @@ class Evaluation {
 
 }  // namespace
 
-RunResult run_training(const RunConfig& config, const std::function<void(int64_t, double)>& progress, const std::atomic<bool>* interrupt) {
+namespace {
+
+void note_evaluation(TrainingProgress& where, int64_t step, const EvalResult& e) {
+  where.eval_step = step;
+  where.eval_reward = EvalResult::mean(e.rewards);
+  where.eval_cost = 0;
+  for (const auto& costs : e.costs) where.eval_cost = std::max(where.eval_cost, EvalResult::mean(costs));
+  where.eval_summary = e.summary();
+}
+
+}  // namespace
+
+RunResult run_training(const RunConfig& config, const std::function<void(const TrainingProgress&)>& progress, const std::atomic<bool>* interrupt) {
   RunConfig c = config;
   const RunDir run{c.out};
   if (fs::exists(run.checkpoint("latest")) && !c.resume && !c.force)
@@ -432,15 +444,24 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
     };
     Batch batch(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()), static_cast<int>(dataset.header.num_costs()));
     RunResult result;
+    TrainingProgress where;
+    where.steps = c.steps;
     const auto started = std::chrono::steady_clock::now();
     for (int64_t step = start; step < c.steps; ++step) {
       Rng batch_rng(derive_seed(c.seed, static_cast<uint64_t>(step), stream::kBatch));  // step-indexed: resumption is exact
       batch.sample(dataset.data, batch_rng, nullptr, &return_rows);
       window.add(step, algorithm->update(batch), run);
       const int64_t done = step + 1;
-      if (done % c.log_every == 0 || done == c.steps) log.write(done, simulator_fields(window.take_means()));
+      if (done % c.log_every == 0 || done == c.steps) {
+        where.latest = simulator_fields(window.take_means());
+        log.write(done, where.latest);
+      }
       const bool evaluating = c.eval_every > 0 && done % c.eval_every == 0 && done < c.steps;
-      if (evaluating) evaluation.at(done, result);
+      if (evaluating) {
+        evaluation.at(done, result);
+        if (result.evaluated) note_evaluation(where, done, result.final_eval);
+      }
+      where.evaluated = evaluating && result.evaluated;
       const bool stopping = done < c.steps && interrupt && interrupt->load();  // at the last step: finish instead
       const bool scheduled = c.checkpoint_every > 0 && done % c.checkpoint_every == 0;
       if (!evaluating && done < c.steps && (stopping || scheduled)) evaluation.checkpoint(done, scheduled);
@@ -452,7 +473,9 @@ RunResult run_training(const RunConfig& config, const std::function<void(int64_t
       }
       if (progress) {
         const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-        progress(done, (done - start) / std::max(seconds, 1e-9));
+        where.step = done;
+        where.rate = (done - start) / std::max(seconds, 1e-9);
+        progress(where);
       }
     }
     evaluation.at(c.steps, result);

@@ -69,11 +69,23 @@ struct RunResult {
   std::optional<SimulatorUse> simulator_use;  // where training used the simulator
 };
 
+// Where a run stands, for its progress line: passed after every update step (a caller builds
+// text from it only when a line is due).
+struct TrainingProgress {
+  int64_t step = 0, steps = 0;  // done, of the run's total
+  double rate = 0;              // update steps per second in this process
+  std::vector<std::pair<std::string, double>> latest;  // the last metrics line's means (losses, POCE's branch shares)
+  int64_t eval_step = -1;       // the last evaluation's step; -1 before the first
+  double eval_reward = 0, eval_cost = 0;  // its mean reward and its worst cost's mean
+  std::string eval_summary;     // its result line
+  bool evaluated = false;       // that evaluation finished at this very step
+};
+
 // Trains, logging to RUN/metrics.jsonl, evaluating every eval_every steps and at the end,
 // keeping RUN/checkpoints/latest.ckpt (also every checkpoint_every steps) and best.ckpt.
-// `progress` is called after each step; once `interrupt` is set, the run checkpoints the step
+// `progress` is called after each step (the final evaluation is the result's); once `interrupt` is set, the run checkpoints the step
 // it finished and returns. A resumed run writes the same files as one never stopped.
-RunResult run_training(const RunConfig& config, const std::function<void(int64_t, double)>& progress = {},
+RunResult run_training(const RunConfig& config, const std::function<void(const TrainingProgress&)>& progress = {},
                        const std::atomic<bool>* interrupt = nullptr);
 
 // The algorithm saved in a run's checkpoint, rebuilt from its configuration, for `evaluate`.

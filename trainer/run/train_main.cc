@@ -9,11 +9,11 @@
 #include <iostream>
 #include <memory>
 #include <thread>
-#include <unistd.h>
 
 #include "shared/cli.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
+#include "shared/progress.h"
 #include "trainer/run/run.h"
 
 namespace fs = std::filesystem;
@@ -34,6 +34,34 @@ std::string newest_dataset() {
     }
   if (best.empty()) throw poce::Error("--data: no dataset under data/ (collect one first: collect --phi 0.8)");
   return best;
+}
+
+// "train: step 420/1000 (42%), 9.8 updates/s, 59 s left, eval at 400: reward 11.02, cost 4.61,
+// branch reward 62% / cumulative_cost 30% / increment_cost 8%, losses actor -1.23 / ...": the
+// last evaluation, then POCE's branch shares and the losses of the last metrics line (what a
+// terminal cuts at its width comes last).
+std::string progress_line(const poce::trainer::TrainingProgress& p) {
+  char text[160];
+  std::snprintf(text, sizeof text, "train: step %lld/%lld (%.0f%%), %.1f updates/s, %s left", static_cast<long long>(p.step),
+                static_cast<long long>(p.steps), 100.0 * p.step / p.steps, p.rate,
+                poce::format_duration((p.steps - p.step) / std::max(p.rate, 1e-9)).c_str());
+  std::string line = text;
+  if (p.eval_step >= 0) {
+    std::snprintf(text, sizeof text, ", eval at %lld: reward %.2f, cost %.2f", static_cast<long long>(p.eval_step), p.eval_reward, p.eval_cost);
+    line += text;
+  }
+  std::string branches, losses;
+  const std::string loss = "_loss", branch = "branch_";
+  for (const auto& [name, value] : p.latest) {
+    if (name.starts_with(branch)) {
+      std::snprintf(text, sizeof text, "%s%s %.0f%%", branches.empty() ? ", branch " : " / ", name.substr(branch.size()).c_str(), 100 * value);
+      branches += text;
+    } else if (name.size() > loss.size() && name.ends_with(loss)) {
+      std::snprintf(text, sizeof text, "%s%s %.4g", losses.empty() ? ", losses " : " / ", name.substr(0, name.size() - loss.size()).c_str(), value);
+      losses += text;
+    }
+  }
+  return line + branches + losses;
 }
 
 std::atomic<bool> interrupted{false};
@@ -60,8 +88,16 @@ struct TrainApp {
     app.add_flag("--force", c.force, "Replace a run already in --out")->configurable(false);
     app.add_flag("--print-config", print_config, "Print the settings these flags give, as config.txt holds them, and exit")
         ->configurable(false);
+    app.add_option("--progress-every", progress_every,
+                   "Where standard error is not a terminal (a log file, a Slurm job): a progress line every SECONDS "
+                   "(on a terminal one line is redrawn in place)")
+        ->capture_default_str()
+        ->check(CLI::PositiveNumber)
+        ->configurable(false);
+    app.add_flag("--quiet", quiet, "No progress lines and no evaluation lines (errors and the result still print)")->configurable(false);
   }
-  bool print_config = false;
+  bool print_config = false, quiet = false;
+  double progress_every = 30;
 };
 
 int main(int argc, char** argv) {
@@ -83,27 +119,24 @@ int main(int argc, char** argv) {
     return 0;
   }
   c.statewise_limit_from_data = parsed->app.count("--statewise-limit") == 0;
-  bool progress_shown = false;  // a progress line waits for its newline
   try {
     if (c.data.empty()) c.data = newest_dataset();
     if (c.out.empty()) c.out = "runs/" + c.algo + "-" + fs::path(c.data).filename().string() + "-seed" + std::to_string(c.seed);
-    const bool tty = ::isatty(STDERR_FILENO);
+    poce::Progress progress(parsed->progress_every, parsed->quiet);
     bool started = false;  // the banner once training runs, so that an error is the first line
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
     const auto result = poce::trainer::run_training(
         c,
-        [&](int64_t step, double rate) {
-          if (!started) std::cerr << "train: " << c.algo << " on " << c.data << " -> " << c.out << "\n";
+        [&](const poce::trainer::TrainingProgress& p) {
+          if (!started) progress.note("train: " + c.algo + " on " + c.data + " -> " + c.out);
           started = true;
-          if (!tty || (step % 10 != 0 && step != c.steps)) return;
-          std::fprintf(stderr, "\rtrain: step %lld/%lld, %.1f steps/s, ETA %.0f s   ", static_cast<long long>(step),
-                       static_cast<long long>(c.steps), rate, (c.steps - step) / std::max(rate, 1e-9));
-          progress_shown = true;
+          if (p.evaluated) progress.note("train: step " + std::to_string(p.step) + " evaluation: " + p.eval_summary);
+          if (progress.due() || p.step == p.steps) progress.show(progress_line(p));
+          if (p.step == p.steps) progress.finish();  // the final evaluation's notes start on a line of their own
         },
         &interrupted);
-    if (progress_shown) std::fprintf(stderr, "\n");
-    progress_shown = false;
+    progress.finish();
     if (result.interrupted) {
       std::cerr << "train: interrupted: " << c.out << "/checkpoints/latest.ckpt holds step " << result.steps_done
                 << "; continue with: train --out " << c.out << " --resume\n";
@@ -121,7 +154,7 @@ int main(int argc, char** argv) {
                    static_cast<long long>(use->episodes), static_cast<long long>(use->steps), use->seconds, result.seconds,
                    100 * use->seconds / std::max(result.seconds, 1e-9));
   } catch (const std::exception& e) {
-    std::cerr << (progress_shown ? "\n" : "") << "train: error: " << e.what() << "\n";
+    std::cerr << "train: error: " << e.what() << "\n";  // the progress line, if any, was ended as `progress` went
     return poce::cli::kExitError;
   }
   return 0;
