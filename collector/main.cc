@@ -151,7 +151,7 @@ int main(int argc, char** argv) {
       if (display.due()) report();
     }
     runner.join();
-    if (!failure && display.terminal()) report();  // the line's last state, complete
+    if (!failure) report();  // the last state: complete
     display.finish();
     if (failure) std::rethrow_exception(failure);
     std::cout << config.out << ": " << summary.written << " shards written, " << summary.skipped << " already complete\n";

@@ -24,8 +24,10 @@ build=build-fuzz
 binary() { if [ "$2" = structured ]; then echo "$1_structured_fuzzer"; else echo "$1_fuzzer"; fi; }  # TARGET VARIANT
 binaries=(fuzz_seeds)
 for t in "${targets[@]}"; do for v in "${variants[@]}"; do binaries+=("$(binary "$t" "$v")"); done; done
-cmake -S . -B $build -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOCE_FUZZ=ON >/dev/null
-cmake --build $build -j"$(nproc)" --target "${binaries[@]}" >/dev/null
+mkdir -p $build
+{ cmake -S . -B $build -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPOCE_FUZZ=ON &&
+  cmake --build $build -j"$(nproc)" --target "${binaries[@]}"; } >$build/build.log 2>&1 ||
+  { tail -40 $build/build.log >&2; echo "fuzz.sh: the build failed ($build/build.log)" >&2; exit 1; }
 rm -rf $build/seeds $build/runs && mkdir -p $build/crashes $build/runs
 ASAN_OPTIONS=detect_leaks=0 $build/tests/fuzz/fuzz_seeds $build/seeds >$build/seeds.log 2>&1 ||
   { cat $build/seeds.log >&2; exit 1; }

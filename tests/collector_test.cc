@@ -19,6 +19,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 // Shards carry a creation time; a fixed one makes whole files comparable byte for byte.
 class Reproducible : public ::testing::Environment {
@@ -167,6 +168,19 @@ TEST(Collect, RefusesToOverwriteADifferentDatasetUnlessForced) {
   c.force = true;
   run_collection(c, progress);
   EXPECT_EQ(load_dataset(dir.path().string()).header.phi(), 0.9);
+}
+
+// Issue 39: in a log (here a pipe) a plain progress line, the last one complete; none when quiet.
+TEST(Collect, ReportsProgressInALogUnlessQuiet) {
+  testing::TempDir dir;
+  const std::string args = "--task PointGoal --episodes 6 --shards 2 --jobs 1 --out " + dir.file("d");
+  const Output shown = collect(args + " --progress-every 0.001");
+  ASSERT_EQ(shown.exit_code, 0) << shown.text;
+  EXPECT_THAT(shown.text, HasSubstr("collect PointGoal: 6/6 episodes, "));
+  EXPECT_THAT(shown.text, Not(HasSubstr("\r")));
+  const Output quiet = collect(args + " --quiet --force");
+  ASSERT_EQ(quiet.exit_code, 0) << quiet.text;
+  EXPECT_THAT(quiet.text, Not(HasSubstr("collect PointGoal:")));
 }
 
 TEST(Collect, RejectsBadFlagsNamingThem) {

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "interop/arrays.h"
 #include "interop/exchange.h"
 #include "shared/dataset.h"
 #include "shared/synthetic_data.h"
@@ -116,6 +117,15 @@ TEST(FuzzFindings, AnNpyDtypeOfAnUnreadWidthIsAnError) {
     EXPECT_THAT(import_error(dir.file("odd.npz"), interop::Format::kOmnisafe, dir),
                 HasSubstr("dtype " + descr + " is not a width this reader reads")) << descr;
   }
+}
+
+// The npz writer given no array: libzip writes no file, and the rename threw
+// std::filesystem_error (found by the npz mutator removing every array).
+TEST(FuzzFindings, AnNpzArchiveOfNoArrayIsAClearError) {
+  testing::TempDir dir;
+  EXPECT_THAT(testing::error_of([&] { interop::create_npz(dir.file("empty.npz"), 0)->commit(); }),
+              HasSubstr("an npz archive needs at least one array"));
+  EXPECT_FALSE(fs::exists(dir.file("empty.npz")));
 }
 
 }  // namespace
