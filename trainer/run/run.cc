@@ -349,10 +349,7 @@ class Evaluation {
   double reward_scale_ = c_.reward_scale_value;
 };
 
-}  // namespace
-
-namespace {
-
+// Where a run stands after its evaluation at `step`, for the progress line.
 void note_evaluation(TrainingProgress& where, int64_t step, const EvalResult& e) {
   where.eval_step = step;
   where.eval_reward = EvalResult::mean(e.rewards);
