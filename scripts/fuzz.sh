@@ -62,7 +62,7 @@ for name in "${names[@]}"; do
   status=$(cat $build/runs/$name.exit)
   log=$build/runs/$name.log
   # The last status line ("#N DONE cov: E ft: F corp: C/..."), or the last one before a crash.
-  read -r inputs edges features corpus < <(grep -E '^#[0-9]+' "$log" | tail -1 |
+  read -r inputs edges features corpus < <(grep -a -E '^#[0-9]+' "$log" | tail -1 |
     sed -E 's/^#([0-9]+).* cov: ([0-9]+) ft: ([0-9]+) corp: ([0-9]+).*/\1 \2 \3 \4/') || true
   result=ok
   if [ $status -ne 0 ]; then result="FAILED (exit $status; $log)"; failed=1; fi
