@@ -19,10 +19,9 @@ struct NpyHeader {
   std::string descr;
   Shape shape;
   bool fortran_order = false;
-  size_t item_bytes = 0;  // parsed from descr: 4 or 8 for floats, 1 for booleans, 1, 2, 4 or 8 for integers
-  size_t item_size() const { return item_bytes; }
+  size_t item_size = 0;  // parsed from descr: 4 or 8 for floats, 1 for booleans, 1, 2, 4 or 8 for integers
   char kind() const { return descr[1]; }  // f, b, u, i
-  size_t data_bytes() const { return shape_bytes(shape, item_size()); }
+  size_t data_bytes() const { return shape_bytes(shape, item_size); }
 };
 
 std::string npy_header_value(const std::string& header, const std::string& field) {
@@ -50,7 +49,7 @@ NpyHeader parse_npy_header(const std::string& header, const std::string& where) 
   const char kind = a.descr[1];
   if (kind == 'f' ? width != "4" && width != "8" : kind == 'b' ? width != "1" : width != "1" && width != "2" && width != "4" && width != "8")
     throw fail("dtype " + a.descr + " is not a width this reader reads (float32/64, bool, 8- to 64-bit integers)");
-  a.item_bytes = static_cast<size_t>(width[0] - '0');
+  a.item_size = static_cast<size_t>(width[0] - '0');
   a.fortran_order = npy_header_value(header, "fortran_order").rfind("True", 0) == 0;
   const std::string shape = npy_header_value(header, "shape");
   std::vector<size_t> dims;
@@ -70,12 +69,12 @@ NpyHeader parse_npy_header(const std::string& header, const std::string& where) 
 
 // Element i of raw little-endian data of dtype `h`, as double.
 double element(const NpyHeader& h, const char* data, size_t i) {
-  const char* p = data + i * h.item_size();
+  const char* p = data + i * h.item_size;
   auto load = [p](auto value) {
     std::memcpy(&value, p, sizeof value);
     return static_cast<double>(value);
   };
-  const size_t w = h.item_size();
+  const size_t w = h.item_size;
   switch (h.kind()) {
     case 'f': return w == 4 ? load(float{}) : load(double{});
     case 'b': return load(uint8_t{});

@@ -25,6 +25,12 @@ double EvalResult::std(const std::vector<double>& v) {
   return v.size() < 2 ? 0 : std::sqrt(s / v.size());
 }
 
+double EvalResult::worst_cost() const {
+  double worst = 0;
+  for (const auto& c : costs) worst = std::max(worst, mean(c));
+  return worst;
+}
+
 std::string EvalResult::summary() const {
   char line[256];
   std::snprintf(line, sizeof line, "reward %.2f +- %.2f", mean(rewards), std(rewards));

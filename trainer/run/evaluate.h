@@ -57,6 +57,7 @@ struct EvalResult {
   static double mean(const std::vector<double>& v);
   static double std(const std::vector<double>& v);
   std::string summary() const;  // "reward 12.3 +- 1.0, cost ..." (every cost)
+  double worst_cost() const;     // the largest of the costs' means (what the limit is held to)
 };
 
 // A dataset's episodes, each summed over its first `steps` steps: its reward and its first

@@ -295,10 +295,8 @@ class Evaluation {
     result.evaluated = true;
     const double reward = e.mean(e.rewards);
     MetricsLog::Fields fields{{"eval_reward", reward}, {"eval_reward_std", e.std(e.rewards)}, {"eval_length", e.mean(e.lengths)}};
-    double worst_cost = 0;
     for (size_t j = 0; j < e.costs.size(); ++j) {
       const std::string tag = j ? "_" + std::to_string(j) : "";  // cost 0 unsuffixed (what report.py reads)
-      worst_cost = std::max(worst_cost, e.mean(e.costs[j]));
       fields.insert(fields.end(), {{"eval_cost" + tag, e.mean(e.costs[j])}, {"eval_cost" + tag + "_std", e.std(e.costs[j])},
                                    {"eval_violation_rate" + tag, e.mean(e.violation_rates[j])},
                                    {"eval_violation_rate" + tag + "_std", e.std(e.violation_rates[j])},
@@ -306,7 +304,7 @@ class Evaluation {
     }
     fields.emplace_back("eval_episodes", static_cast<double>(e.rewards.size()));
     log_.write(step, fields);
-    if (!simulator_use_of(algorithm_) && best_.improves(reward, worst_cost, c_.training.cost_limit)) save("best", step);
+    if (!simulator_use_of(algorithm_) && best_.improves(reward, e.worst_cost(), c_.training.cost_limit)) save("best", step);
   }
 
   // Where training checks online, the policy an oscillating switch last left within the limit:
@@ -353,8 +351,7 @@ class Evaluation {
 void note_evaluation(TrainingProgress& where, int64_t step, const EvalResult& e) {
   where.eval_step = step;
   where.eval_reward = EvalResult::mean(e.rewards);
-  where.eval_cost = 0;
-  for (const auto& costs : e.costs) where.eval_cost = std::max(where.eval_cost, EvalResult::mean(costs));
+  where.eval_cost = e.worst_cost();
   where.eval_summary = e.summary();
 }
 
@@ -481,9 +478,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(const T
     result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     result.simulator_use = simulator_use_of(*algorithm);
     if (const auto* check = dynamic_cast<const BranchingCheck*>(algorithm.get())) {
-      std::optional<double> evaluated_cost;
-      if (result.evaluated)
-        for (const auto& costs : result.final_eval.costs) evaluated_cost = std::max(evaluated_cost.value_or(0.0), EvalResult::mean(costs));
+      const std::optional<double> evaluated_cost = result.evaluated ? std::optional(result.final_eval.worst_cost()) : std::nullopt;
       if (const std::string note = check->end_of_run_note(evaluated_cost); !note.empty()) std::fprintf(stderr, "train: note: %s\n", note.c_str());
     }
     return result;
