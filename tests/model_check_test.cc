@@ -161,13 +161,9 @@ TEST(ModelCheck, NeedsTheBatchSwitch) {
 // the next run, which ends the same; interrupted and resumed, it ends the same bit for bit.
 TEST_F(TinyData, AModelCheckedRunKeepsItsModelAndResumesExactly) {
   auto config = [&](const std::string& out, int64_t steps) {
-    RunConfig c;
-    c.data = dir_.file("data");
-    c.out = dir_.file(out);
-    c.steps = steps;
+    RunConfig c = run_config(out, steps);
     c.log_every = 10;
     c.eval_every = 0;
-    c.training = small_config();
     PoceOptions& p = c.algorithm_settings.of<PoceOptions>();
     p.check = ConstraintCheck::kModel;
     p.model = quick_options();

@@ -52,12 +52,8 @@ TEST_F(TinyData, BcSafeKeepsOnlyEpisodesWithinBothLimits) {
   EXPECT_EQ(kept.obs.size(), kept.size * 8);
   EXPECT_EQ(kept.cost.size(), kept.size * 2);
   for (size_t i = 0; i < kept.size; ++i) ASSERT_EQ(kept.step[i], i % 50);  // whole episodes only
-  RunConfig c;
-  c.data = dir_.file("data");
+  RunConfig c = run_config("bc-safe", 5);
   c.algo = "bc-safe";
-  c.training = small_config();
-  c.steps = 5;
-  c.out = dir_.file("bc-safe");
   EXPECT_EQ(run_training(c).steps_done, 5);
   c.training.cost_limit = 0;
   c.training.statewise_limit = 0;

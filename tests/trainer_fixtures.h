@@ -59,14 +59,19 @@ class TinyData : public ::testing::Test {
     spec.seed = seed;
     return spec;
   }
-  // A run of 12 steps equals 6 steps, then a resume to 12, tensor for tensor.
-  void expect_exact_resume(const std::string& algo) {
+  // A run of `steps` small-network updates on the fixture's data into dir_/NAME.
+  RunConfig run_config(const std::string& name, int64_t steps) const {
     RunConfig c;
     c.data = dir_.file("data");
-    c.algo = algo;
     c.training = small_config();
-    c.steps = 12;
-    c.out = dir_.file(algo + "-straight");
+    c.steps = steps;
+    c.out = dir_.file(name);
+    return c;
+  }
+  // A run of 12 steps equals 6 steps, then a resume to 12, tensor for tensor.
+  void expect_exact_resume(const std::string& algo) {
+    RunConfig c = run_config(algo + "-straight", 12);
+    c.algo = algo;
     run_training(c);
     c.out = dir_.file(algo + "-resumed");
     c.steps = 6;

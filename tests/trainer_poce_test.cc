@@ -34,13 +34,9 @@ using ::testing::HasSubstr;
 TEST_F(TinyData, Bf16RunsAreReproducibleWhateverTheThreadCount) {
   POCE_SKIP_WITHOUT_BF16();
   auto run = [&](const std::string& name, const std::string& precision, int threads) {
-    RunConfig c;
-    c.data = dir_.file("data");
-    c.training = small_config();
+    RunConfig c = run_config(name, 8);
     c.training.threads = threads;
     c.precision = precision;
-    c.steps = 8;
-    c.out = dir_.file(name);
     run_training(c);
     return nn::load_checkpoint(dir_.file(name) + "/checkpoints/latest.ckpt");
   };

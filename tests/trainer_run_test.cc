@@ -32,12 +32,8 @@ using ::testing::HasSubstr;
 using ::testing::Not;
 
 TEST_F(TinyData, ResumingContinuesBitIdentically) {
-  RunConfig c;
-  c.data = dir_.file("data");
-  c.training = small_config();
-  c.steps = 30;
+  RunConfig c = run_config("straight", 30);
   c.log_every = 10;
-  c.out = dir_.file("straight");
   run_training(c);
   c.out = dir_.file("resumed");
   c.steps = 15;
@@ -62,12 +58,8 @@ TEST_F(TinyData, ResumingContinuesBitIdentically) {
 TEST_F(TinyData, ResumingOnOtherDataIsRefusedUnlessAsked) {
   write_synthetic_dataset(spec(1), dir_.file("other"));
   std::filesystem::copy(dir_.file("data"), dir_.file("copy"));
-  RunConfig c;
-  c.data = dir_.file("data");
-  c.training = small_config();
-  c.steps = 10;
+  RunConfig c = run_config("run", 10);
   c.log_every = 5;
-  c.out = dir_.file("run");
   run_training(c);
   c.steps = 20;
   c.resume = true;
@@ -91,13 +83,9 @@ TEST_F(TinyData, ResumingOnOtherDataIsRefusedUnlessAsked) {
 // normalisation and reward scale (not refitted on its own data), at step 0.
 TEST_F(TinyData, InitFromStartsFromTheCheckpointOnOtherData) {
   write_synthetic_dataset(spec(7), dir_.file("other"));
-  RunConfig c;
-  c.data = dir_.file("data");
-  c.training = small_config();
+  RunConfig c = run_config("source", 6);
   c.reward_scale = "auto";
-  c.steps = 6;
   c.seed = 1;
-  c.out = dir_.file("source");
   run_training(c);
   c.data = dir_.file("other");
   c.seed = 2;
@@ -150,12 +138,8 @@ TEST_F(TinyData, InitFromStartsFromTheCheckpointOnOtherData) {
 // the number "auto" resolved to, and the diagnostics stay in the task's units.
 TEST_F(TinyData, RewardScaleIsResolvedRecordedAndUndoneInTheDiagnostics) {
   auto mc_reward = [&](const std::string& scale) {
-    RunConfig c;
-    c.data = dir_.file("data");
-    c.training = small_config();
-    c.steps = 4;
+    RunConfig c = run_config("scale-" + scale, 4);
     c.reward_scale = scale;
-    c.out = dir_.file("scale-" + scale);
     run_training(c);
     const RunConfig saved = config_from_text(testing::read_bytes(c.out + "/config.txt"), "config.txt");
     std::ifstream in(c.out + "/metrics.jsonl");
@@ -186,12 +170,8 @@ TEST_F(TinyData, RewardScaleIsResolvedRecordedAndUndoneInTheDiagnostics) {
 }
 
 TEST_F(TinyData, ClearErrorsForDivergenceAndMismatches) {
-  RunConfig c;
-  c.data = dir_.file("data");
-  c.training = small_config();
+  RunConfig c = run_config("diverged", 200);
   c.training.critic_lr = 1e30;
-  c.steps = 200;
-  c.out = dir_.file("diverged");
   EXPECT_THAT(testing::error_of([&] { run_training(c); }),
               ::testing::AllOf(HasSubstr("step "), HasSubstr("diverged"), HasSubstr("no checkpoint was written before it")));
   EXPECT_FALSE(std::filesystem::exists(c.out));  // nothing of worth: no run directory left behind
@@ -228,12 +208,7 @@ TEST(Diagnostics, MonteCarloReturnsRestartAtEpisodeEnds) {
 }
 
 TEST_F(TinyData, MetricsCompareCriticsWithMonteCarloReturns) {
-  RunConfig c;
-  c.data = dir_.file("data");
-  c.training = small_config();
-  c.steps = 10;
-  c.out = dir_.file("run");
-  run_training(c);
+  run_training(run_config("run", 10));
   const std::string metrics = testing::read_bytes(dir_.file("run") + "/metrics.jsonl");
   for (const char* key : {"q_data_reward", "mc_data_reward", "q_data_cumulative_1", "mc_data_increment_1"})
     EXPECT_THAT(metrics, HasSubstr(key));
@@ -242,13 +217,9 @@ TEST_F(TinyData, MetricsCompareCriticsWithMonteCarloReturns) {
 TEST_F(TinyData, EvaluateRebuildsEachAlgorithmAndEveryCriticReportsItsValues) {
   const Batch b = batch(11);
   for (const std::string algo : {"poce", "bcq-lag", "cpq-lag", "ccrr", "bc"}) {
-    RunConfig c;
-    c.data = dir_.file("data");
+    RunConfig c = run_config("load-" + algo, 5);
     c.algo = algo;
-    c.training = small_config();
     c.algorithm_settings.of<BcqConfig>().perturbation = 0.2;
-    c.steps = 5;
-    c.out = dir_.file("load-" + algo);
     run_training(c);
     // The same algorithm, trained the same way in memory, acts as the loaded one.
     auto trained = make_algorithm(c, 8, 2, 2);
