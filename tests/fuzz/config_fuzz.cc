@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "shared/error.h"
+#include "tests/fuzz/fuzz_input.h"
 #include "trainer/run/run.h"
 #include "trainer/run/settings.h"
 
@@ -37,12 +38,7 @@ extern "C" size_t LLVMFuzzerCustomMutator(uint8_t* data, size_t size, size_t max
     case 3:
       if (equals != std::string::npos) lines[i] = lines[i].substr(0, equals + 1) + values[rng() % (sizeof values / sizeof values[0])];
       break;
-    default: {
-      std::string& text = lines[i];
-      const size_t n = text.size();
-      text.resize(n + 32);
-      text.resize(LLVMFuzzerMutate(reinterpret_cast<uint8_t*>(text.data()), n, text.size()));
-    }
+    default: poce::fuzz::mutate_text_bytes(lines[i], LLVMFuzzerMutate);
   }
   std::string out;
   for (const std::string& l : lines) out += l + "\n";

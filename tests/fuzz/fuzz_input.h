@@ -28,6 +28,15 @@ inline const std::string& scratch_dir() {
   return dir;
 }
 
+using ByteMutator = size_t (*)(uint8_t* data, size_t size, size_t max_size);
+
+// A string's bytes through libFuzzer's byte mutation (at most 64 bytes longer).
+inline void mutate_text_bytes(std::string& text, ByteMutator bytes) {
+  const size_t size = text.size();
+  text.resize(size + 64);
+  text.resize(bytes(reinterpret_cast<uint8_t*>(text.data()), size, text.size()));
+}
+
 // Writes the input to scratch_dir()/NAME and returns that path.
 inline std::string write_input(const uint8_t* data, size_t size, const std::string& name) {
   const std::string path = scratch_dir() + "/" + name;

@@ -14,16 +14,9 @@
 #include <string>
 #include <vector>
 
+#include "tests/fuzz/fuzz_input.h"
+
 namespace poce::fuzz {
-
-using ByteMutator = size_t (*)(uint8_t* data, size_t size, size_t max_size);
-
-// A string's bytes through libFuzzer's byte mutation (at most 64 bytes longer).
-inline void mutate_text_bytes(std::string& text, ByteMutator bytes) {
-  const size_t size = text.size();
-  text.resize(size + 64);
-  text.resize(bytes(reinterpret_cast<uint8_t*>(text.data()), size, text.size()));
-}
 
 namespace detail {
 
