@@ -16,3 +16,6 @@ target_link_libraries(poce_update_bench PRIVATE poce_trainer CLI11::CLI11)
 
 add_executable(gemm_shapes_bench gemm_shapes_bench.cc)
 target_link_libraries(gemm_shapes_bench PRIVATE poce_nn CLI11::CLI11)
+
+add_executable(behaviour_train_bench behaviour_train_bench.cc)
+target_link_libraries(behaviour_train_bench PRIVATE poce_agents CLI11::CLI11)

@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <vector>
 
-#include "trainer/nn/matmul.h"
+#include "nn/matmul.h"
 
 using namespace poce::nn;
 

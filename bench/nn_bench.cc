@@ -8,9 +8,9 @@
 #include <functional>
 
 #include "bench/bench_util.h"
-#include "trainer/nn/losses.h"
-#include "trainer/nn/mlp.h"
-#include "trainer/nn/twin_critic.h"
+#include "nn/losses.h"
+#include "nn/mlp.h"
+#include "nn/twin_critic.h"
 #include "shared/workers.h"
 
 using namespace poce;

@@ -10,7 +10,7 @@
 
 #include "shared/workers.h"
 #include "trainer/algorithms/poce/poce.h"
-#include "trainer/nn/matmul.h"
+#include "nn/matmul.h"
 
 using namespace poce;
 using namespace poce::trainer;

@@ -10,6 +10,7 @@
 #include "collector/behaviour.h"
 #include "envs/rollout.h"
 #include "envs/task.h"
+#include "nn/policy_file.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
 #include "shared/rng.h"
@@ -30,6 +31,15 @@ ShardHeader dataset_header(const CollectConfig& c, uint32_t shard_index) {
   h.set_collector_version(kCollectorVersion);
   auto& provenance = *h.mutable_provenance();
   provenance["episodes"] = std::to_string(c.episodes);
+  if (c.trained()) {
+    // Named by content, not path: the same agents give the same header wherever they lie.
+    auto name = [](const std::string& path) { return fs::path(path).filename().string() + " (crc32c " + nn::policy_digest(path) + ")"; };
+    provenance["behaviour"] = "trained agents: " + name(c.behaviour_safe) + " constrained, " + name(c.behaviour_unsafe) + " unconstrained";
+    provenance["behaviour_safe"] = name(c.behaviour_safe);
+    provenance["behaviour_unsafe"] = name(c.behaviour_unsafe);
+    provenance["phi_definition"] = "each episode is driven by the constrained agent with probability phi, else by the unconstrained one; actions sampled";
+    return h;
+  }
   provenance["behaviour"] = c.task == "AntVelocity" ? "trotting gait: cautious below v_lim, reckless above"
                                                     : "goal seeking: cautious steers around hazards, reckless heads straight";
   provenance["phi_definition"] = "each episode is cautious with probability phi, else reckless";
@@ -41,7 +51,40 @@ std::pair<uint32_t, uint32_t> shard_episodes(const CollectConfig& c, uint32_t in
   return {static_cast<uint32_t>(n * index / k), static_cast<uint32_t>(n * (index + 1) / k)};
 }
 
+std::pair<std::string, std::string> shipped_agents(const std::string& task) {
+  const fs::path dir = fs::path(POCE_SOURCE_DIR) / "agents" / "trained";
+  return {(dir / (task + "-safe.policy")).string(), (dir / (task + "-unsafe.policy")).string()};
+}
+
 namespace {
+
+// A trained agent sampling from its episode's random stream.
+class PolicyActor final : public envs::Policy {
+ public:
+  PolicyActor(nn::PolicyPlayer& player, Rng& rng) : player_(player), rng_(rng) {}
+  void act(const envs::Task&, std::span<const float> obs, std::span<const float> max_cost, std::span<float> action) override {
+    player_.act(obs, max_cost, rng_, action);
+  }
+
+ private:
+  nn::PolicyPlayer& player_;
+  Rng& rng_;
+};
+
+// The two agents' players, checked against the task.
+std::vector<nn::PolicyPlayer> load_players(const CollectConfig& c) {
+  const envs::TaskSpec spec = envs::task_spec(c.task);
+  std::vector<nn::PolicyPlayer> players;
+  for (const std::string& path : {c.behaviour_safe, c.behaviour_unsafe}) {
+    const nn::PolicyFile file = nn::load_policy_file(path);
+    if (file.task() != c.task) throw Error(path + ": a policy for " + file.task() + ", not " + c.task);
+    if (file.obs_dim() != spec.obs_dim() + spec.num_costs() || file.action_dim() != spec.action_dim())
+      throw Error(path + ": reads " + std::to_string(file.obs_dim()) + " values and writes " + std::to_string(file.action_dim()) + "; " + c.task +
+                  " gives " + std::to_string(spec.obs_dim() + spec.num_costs()) + " (observation and M) and takes " + std::to_string(spec.action_dim()));
+    players.emplace_back(file);
+  }
+  return players;
+}
 
 // A behaviour drawing from its episode's random stream, as the episode runner's policy.
 class BehaviourActor final : public envs::Policy {
@@ -64,13 +107,21 @@ ShardEntry collect_shard(const CollectConfig& c, uint32_t index, const std::stri
   envs::EpisodeRunner runner(*task);
   ShardWriter writer(path, dataset_header(c, index));
   const auto [first, last] = shard_episodes(c, index);
+  std::vector<nn::PolicyPlayer> players;
+  if (c.trained()) players = load_players(c);
   for (uint32_t episode = first; episode < last; ++episode) {
     if (progress.stop.load()) throw Error(path + ": interrupted");
     Rng behaviour_rng;
-    begin_mixed_episode(*behaviour, behaviour_rng, c.seed, episode, c.phi);
-    BehaviourActor actor(*behaviour, behaviour_rng);
+    std::unique_ptr<envs::Policy> actor;
+    if (c.trained()) {
+      behaviour_rng.reseed(derive_seed(c.seed, episode, stream::kBehaviour));
+      actor = std::make_unique<PolicyActor>(players[behaviour_rng.uniform() < c.phi ? 0 : 1], behaviour_rng);
+    } else {
+      begin_mixed_episode(*behaviour, behaviour_rng, c.seed, episode, c.phi);
+      actor = std::make_unique<BehaviourActor>(*behaviour, behaviour_rng);
+    }
     runner.start(derive_seed(c.seed, episode, stream::kLayout));
-    const uint32_t steps = runner.play(actor, UINT32_MAX, [&](const envs::Transition& t) {
+    const uint32_t steps = runner.play(*actor, UINT32_MAX, [&](const envs::Transition& t) {
       TransitionView v;
       v.obs = t.obs;
       v.max_cost = t.max_cost;
@@ -178,6 +229,9 @@ CollectSummary run_collection(const CollectConfig& c, CollectProgress& progress)
     throw Error("--shard-index " + std::to_string(*c.shard_index) + " must be below --shards " + std::to_string(c.shards));
   envs::task_spec(c.task);  // an unknown task fails before anything is touched
   if (!(c.phi >= 0.0 && c.phi <= 1.0)) throw Error("--phi " + std::to_string(c.phi) + " must be in [0, 1]");
+  if (c.behaviour_safe.empty() != c.behaviour_unsafe.empty())
+    throw Error("--behaviour-safe and --behaviour-unsafe go together: name both policy files");
+  if (c.trained()) load_players(c);  // a missing, damaged or mismatched policy fails before anything is touched
   if (!(c.statewise_limit >= 0.0f && c.statewise_limit <= 1.0f))
     throw Error("--statewise-limit " + std::to_string(c.statewise_limit) + " must be in [0, 1]");
   const bool created = !fs::exists(c.out);

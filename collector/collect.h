@@ -24,7 +24,16 @@ struct CollectConfig {
   std::string out;                  // dataset directory
   bool force = false;               // replace a different dataset in `out`
   std::optional<uint32_t> shard_index;  // make this shard only
+  // Trained behaviour: policy files (train-behaviour's) of the constrained agent, which drives
+  // an episode with probability phi, and of the unconstrained one; both empty: the scripted
+  // characters.
+  std::string behaviour_safe, behaviour_unsafe;
+  bool trained() const { return !behaviour_safe.empty(); }
 };
+
+// The shipped agents of `task` (agents/trained/TASK-safe.policy and TASK-unsafe.policy in
+// the source tree), what `collect --behaviour trained` plays.
+std::pair<std::string, std::string> shipped_agents(const std::string& task);
 
 // Progress shared between workers and the reporter.
 struct CollectProgress {

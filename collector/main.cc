@@ -31,7 +31,7 @@ extern "C" void on_interrupt(int) {
 
 std::string default_out(const poce::collector::CollectConfig& c) {
   std::ostringstream name;
-  name << "data/" << c.task << "-phi" << c.phi << "-seed" << c.seed;
+  name << "data/" << c.task << (c.trained() ? "-trained" : "") << "-phi" << c.phi << "-seed" << c.seed;
   return name.str();
 }
 
@@ -59,7 +59,9 @@ int main(int argc, char** argv) {
       "phi (safety factor): each episode is driven by the cautious character with probability phi and by the reckless\n"
       "one otherwise (drawn from the episode's own seed). Cautious: PointGoal/CarGoal steer around hazards with a\n"
       "margin, AntVelocity trots below v_lim. Reckless: head straight for the goal at full throttle / run above v_lim.\n"
-      "Gains, margins and action noise are drawn per episode. Higher phi gives safer data."};
+      "Gains, margins and action noise are drawn per episode. Higher phi gives safer data.\n\n"
+      "--behaviour trained (or --behaviour-safe FILE --behaviour-unsafe FILE): trained agents instead, the constrained one with\n"
+      "probability phi, their actions sampled from the episode's own seed."};
   std::string out;
   uint32_t shard_index = 0;
   app.add_option("--task", config.task, "Task")->capture_default_str()->check(CLI::IsMember(poce::envs::task_names()));
@@ -78,6 +80,22 @@ int main(int argc, char** argv) {
   auto* index_option = app.add_option("--shard-index", shard_index,
                                       "Make this shard only (also read from SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX)");
   app.add_flag("--force", config.force, "Replace a different dataset already in --out");
+  std::string behaviour = "scripted";
+  auto* behaviour_option =
+      app.add_option("--behaviour", behaviour,
+                     "scripted (the cautious and reckless characters) or trained (the shipped agents: constrained with probability phi, "
+                     "else unconstrained)")
+          ->capture_default_str()
+          ->check(CLI::IsMember({"scripted", "trained"}));
+  auto* safe_option = app.add_option("--behaviour-safe", config.behaviour_safe,
+                                     "Policy file (train-behaviour's) that drives an episode with probability phi")
+                          ->check(CLI::ExistingFile)
+                          ->excludes(behaviour_option);
+  app.add_option("--behaviour-unsafe", config.behaviour_unsafe, "Policy file that drives the other episodes")
+      ->check(CLI::ExistingFile)
+      ->needs(safe_option)
+      ->excludes(behaviour_option);
+  safe_option->needs("--behaviour-unsafe");
   double progress_every = 30;
   bool quiet = false;
   app.add_option("--progress-every", progress_every,
@@ -90,6 +108,7 @@ int main(int argc, char** argv) {
   app.get_option("--slurm")->excludes(index_option);
   if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
   if (!shards_option->count()) config.shards = std::min(config.shards, config.episodes);
+  if (behaviour == "trained") std::tie(config.behaviour_safe, config.behaviour_unsafe) = poce::collector::shipped_agents(config.task);
   if (slurm.submit) {
     try {
       config.out = out.empty() ? default_out(config) : out;

@@ -37,6 +37,10 @@ inline constexpr uint64_t kOnlineCheckLayout = 11;  // train --check online: che
 inline constexpr uint64_t kModelMember = 12;        // the dynamics model: member m's initialisation and shuffles
 inline constexpr uint64_t kModelCheckStarts = 13;   // train --check model: check c's start states
 inline constexpr uint64_t kLatentModel = 14;        // the latent model: its initialisation (0), batches (1), held-out sequences (2)
+inline constexpr uint64_t kBehaviourEnvs = 15;      // train-behaviour: sub-environment i's seed in epoch e (index e * N + i)
+inline constexpr uint64_t kBehaviourNoise = 16;     // train-behaviour: epoch e's action noise
+inline constexpr uint64_t kBehaviourMinibatches = 17;  // train-behaviour: epoch e's minibatch order
+inline constexpr uint64_t kBehaviourInit = 18;      // train-behaviour: the networks' initialisation (index 0)
 }  // namespace stream
 
 class Rng {

@@ -29,6 +29,17 @@ target_compile_definitions(collector_tests PRIVATE POCE_COLLECT_BINARY="$<TARGET
 add_dependencies(collector_tests collect)
 gtest_discover_tests(collector_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration)
 
+add_executable(agents_tests agents_test.cc)
+target_link_libraries(agents_tests PRIVATE poce_agents GTest::gtest GTest::gmock GTest::gtest_main)
+gtest_discover_tests(agents_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+
+add_executable(train_behaviour_tests train_behaviour_test.cc)
+target_link_libraries(train_behaviour_tests PRIVATE poce_shared GTest::gtest GTest::gmock GTest::gtest_main)
+target_compile_definitions(train_behaviour_tests PRIVATE POCE_TRAIN_BEHAVIOUR_BINARY="$<TARGET_FILE:train-behaviour>"
+                           POCE_COLLECT_BINARY="$<TARGET_FILE:collect>")
+add_dependencies(train_behaviour_tests train-behaviour collect)
+gtest_discover_tests(train_behaviour_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration)
+
 add_executable(nn_tests nn_test.cc bf16_test.cc)
 target_link_libraries(nn_tests PRIVATE poce_nn GTest::gtest GTest::gmock GTest::gtest_main)
 gtest_discover_tests(nn_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)

@@ -10,11 +10,11 @@
 #include "shared/error.h"
 #include "tests/test_util.h"
 #include "shared/rng.h"
-#include "trainer/nn/cvae.h"
-#include "trainer/nn/losses.h"
-#include "trainer/nn/matmul.h"
-#include "trainer/nn/policy.h"
-#include "trainer/nn/twin_critic.h"
+#include "nn/cvae.h"
+#include "nn/losses.h"
+#include "nn/matmul.h"
+#include "nn/policy.h"
+#include "nn/twin_critic.h"
 
 namespace poce::nn {
 namespace {

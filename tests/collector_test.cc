@@ -8,6 +8,8 @@
 
 #include "collector/behaviour.h"
 #include "collector/collect.h"
+#include "nn/policy_file.h"
+#include "specs/task_specs.h"
 #include "shared/dataset.h"
 #include "shared/dataset_stats.h"
 #include "envs/task.h"
@@ -294,6 +296,66 @@ TEST(Behaviour, CautiousDetoursAroundAHazardOnThePathAndRecklessDoesNot) {
   const envs::Vec2 clear = GoalSeekingBehaviour::waypoint(s, 0.2f);
   EXPECT_EQ(clear.x, s.goal.x);
   EXPECT_EQ(clear.y, s.goal.y);
+}
+
+// A policy file for `task` with random weights (what train-behaviour writes, untrained).
+std::string random_policy(const testing::TempDir& dir, const std::string& name, const std::string& task, uint64_t seed) {
+  const envs::TaskSpec spec = envs::task_spec(task);
+  nn::PolicyFile f;
+  f.set_task(task);
+  f.set_obs_dim(static_cast<uint32_t>(spec.obs_dim() + spec.num_costs()));
+  f.set_action_dim(static_cast<uint32_t>(spec.action_dim()));
+  f.add_hidden(8);
+  f.set_hidden_activation("tanh");
+  Rng rng(seed);
+  const size_t params = f.obs_dim() * 8 + 8 + 8 * f.action_dim() + f.action_dim();
+  for (size_t i = 0; i < params; ++i) f.add_mean_params(static_cast<float>(0.3 * rng.normal()));
+  for (uint32_t i = 0; i < f.action_dim(); ++i) f.add_log_std(-1.0f);
+  for (uint32_t i = 0; i < f.obs_dim(); ++i) f.add_obs_mean(0.0f), f.add_obs_std(1.0f);
+  f.set_obs_clip(10);
+  nn::save_policy_file(dir.file(name), f);
+  return dir.file(name);
+}
+
+TEST(CollectTrained, EpisodesFromPolicyFilesAreTheSameWhateverTheShardSplit) {
+  testing::TempDir agents, one, three;
+  CollectConfig c = small(one.path().string());
+  c.behaviour_safe = random_policy(agents, "safe.policy", "PointGoal", 1);
+  c.behaviour_unsafe = random_policy(agents, "unsafe.policy", "PointGoal", 2);
+  c.shards = 1;
+  CollectProgress progress;
+  run_collection(c, progress);
+  c.out = three.path().string();
+  c.shards = 3;
+  c.jobs = 2;
+  run_collection(c, progress);
+  const Dataset a = load_dataset(one.path().string()), b = load_dataset(three.path().string());
+  EXPECT_EQ(dataset_digest(a.data), dataset_digest(b.data));
+  EXPECT_EQ(a.data.size, 6u * 1000u);
+  const std::string digest = nn::policy_digest(c.behaviour_safe);
+  EXPECT_THAT(a.header.provenance().at("behaviour_safe"), HasSubstr("safe.policy (crc32c " + digest + ")"));
+  EXPECT_THAT(a.header.provenance().at("behaviour_unsafe"), HasSubstr(nn::policy_digest(c.behaviour_unsafe)));
+  // The agents swapped make other data.
+  testing::TempDir other;
+  c.out = other.path().string();
+  std::swap(c.behaviour_safe, c.behaviour_unsafe);
+  run_collection(c, progress);
+  EXPECT_NE(dataset_digest(load_dataset(other.path().string()).data), dataset_digest(a.data));
+}
+
+TEST(CollectTrained, RefusesAPolicyOfAnotherTaskOrAMissingPartner) {
+  testing::TempDir agents, out;
+  CollectConfig c = small(out.file("data"));
+  c.behaviour_safe = random_policy(agents, "ant.policy", "AntVelocity", 1);
+  c.behaviour_unsafe = random_policy(agents, "point.policy", "PointGoal", 2);
+  CollectProgress progress;
+  EXPECT_THAT(testing::error_of([&] { run_collection(c, progress); }), HasSubstr("ant.policy: a policy for AntVelocity, not PointGoal"));
+  EXPECT_FALSE(fs::exists(out.file("data")));
+  const Output alone = collect("--behaviour-safe " + c.behaviour_unsafe + " --out " + out.file("x"));
+  EXPECT_EQ(alone.exit_code, 2) << alone.text;
+  EXPECT_THAT(alone.text, HasSubstr("--behaviour-unsafe"));
+  const Output both = collect("--behaviour trained --behaviour-safe " + c.behaviour_unsafe + " --behaviour-unsafe " + c.behaviour_unsafe);
+  EXPECT_EQ(both.exit_code, 2) << both.text;
 }
 
 }  // namespace

@@ -14,7 +14,7 @@
 #include "shared/dataset.h"
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
-#include "trainer/nn/checkpoint.h"
+#include "nn/checkpoint.h"
 #include "trainer/run/run.h"
 
 namespace poce {

@@ -9,12 +9,12 @@
 #include <vector>
 #include <cstdlib>
 
-#include "trainer/nn/losses.h"
+#include "nn/losses.h"
 #include "tests/test_util.h"
-#include "trainer/nn/matmul.h"
-#include "trainer/nn/optim.h"
-#include "trainer/nn/policy.h"
-#include "trainer/nn/twin_critic.h"
+#include "nn/matmul.h"
+#include "nn/optim.h"
+#include "nn/policy.h"
+#include "nn/twin_critic.h"
 #include "shared/workers.h"
 
 namespace {

@@ -8,13 +8,13 @@
 
 #include "shared/error.h"
 #include "tests/test_util.h"
-#include "trainer/nn/checkpoint.h"
-#include "trainer/nn/cvae.h"
-#include "trainer/nn/latent_dynamics.h"
-#include "trainer/nn/losses.h"
-#include "trainer/nn/perturbation.h"
-#include "trainer/nn/policy.h"
-#include "trainer/nn/twin_critic.h"
+#include "nn/checkpoint.h"
+#include "nn/cvae.h"
+#include "nn/latent_dynamics.h"
+#include "nn/losses.h"
+#include "nn/perturbation.h"
+#include "nn/policy.h"
+#include "nn/twin_critic.h"
 
 namespace poce::nn {
 namespace {

@@ -71,7 +71,7 @@ std::string error_of(F&& body) {
 
 }  // namespace poce::testing
 
-// Skips a test of the bf16 path where oneDNN has none (AVX2 CPUs); needs trainer/nn/matmul.h.
+// Skips a test of the bf16 path where oneDNN has none (AVX2 CPUs); needs nn/matmul.h.
 #define POCE_SKIP_WITHOUT_BF16()                                                                              \
   if (!::poce::nn::bf16_available())                                                                         \
   GTEST_SKIP() << "oneDNN has no bf16 matrix multiply on this CPU (ISA " << ::poce::nn::matmul_isa() << ")"

@@ -18,7 +18,7 @@
 #include "trainer/algorithms/ccrr.h"
 #include "trainer/algorithms/cpq.h"
 #include "trainer/algorithms/poce/poce.h"
-#include "trainer/nn/matmul.h"
+#include "nn/matmul.h"
 #include "trainer/run/evaluate.h"
 #include "trainer/run/registry.h"
 #include "trainer/run/run.h"

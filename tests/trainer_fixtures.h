@@ -13,7 +13,7 @@
 #include "shared/synthetic_data.h"
 #include "tests/test_util.h"
 #include "trainer/algorithms/poce/poce.h"
-#include "trainer/nn/checkpoint.h"
+#include "nn/checkpoint.h"
 #include "trainer/run/run.h"
 
 namespace poce::trainer {

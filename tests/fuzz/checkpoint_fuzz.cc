@@ -10,7 +10,7 @@
 #include "shared/crc32c.h"
 #include "shared/error.h"
 #include "tests/fuzz/fuzz_input.h"
-#include "trainer/nn/checkpoint.h"
+#include "nn/checkpoint.h"
 #include "trainer/run/run.h"
 
 #ifdef POCE_STRUCTURED_MUTATOR

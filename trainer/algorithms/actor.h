@@ -4,8 +4,8 @@
 #include <cstdint>
 
 #include "shared/rng.h"
-#include "trainer/nn/noise.h"
-#include "trainer/nn/policy.h"
+#include "nn/noise.h"
+#include "nn/policy.h"
 
 namespace poce::trainer {
 

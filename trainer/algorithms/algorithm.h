@@ -10,8 +10,8 @@
 #include "shared/rng.h"
 #include "trainer/algorithms/actor.h"
 #include "trainer/algorithms/batch.h"
-#include "trainer/nn/checkpoint.h"
-#include "trainer/nn/optim.h"
+#include "nn/checkpoint.h"
+#include "nn/optim.h"
 
 namespace poce::trainer {
 

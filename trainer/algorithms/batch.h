@@ -6,7 +6,7 @@
 
 #include "shared/rng.h"
 #include "shared/shard.h"
-#include "trainer/nn/mlp.h"
+#include "nn/mlp.h"
 
 namespace poce::trainer {
 

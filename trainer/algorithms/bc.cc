@@ -2,7 +2,7 @@
 
 #include "shared/error.h"
 #include "trainer/algorithms/settings_flags.h"
-#include "trainer/nn/losses.h"
+#include "nn/losses.h"
 
 namespace poce::trainer {
 

@@ -5,7 +5,7 @@
 #include "trainer/algorithms/algorithm.h"
 #include "trainer/algorithms/entry.h"
 #include "trainer/algorithms/training_config.h"
-#include "trainer/nn/optim.h"
+#include "nn/optim.h"
 
 namespace poce::trainer {
 

@@ -4,8 +4,8 @@
 #include <cmath>
 
 #include "trainer/algorithms/settings_flags.h"
-#include "trainer/nn/losses.h"
-#include "trainer/nn/noise.h"
+#include "nn/losses.h"
+#include "nn/noise.h"
 
 namespace poce::trainer {
 

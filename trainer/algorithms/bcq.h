@@ -12,9 +12,9 @@
 #include "trainer/algorithms/critic_set.h"
 #include "trainer/algorithms/entry.h"
 #include "trainer/algorithms/training_config.h"
-#include "trainer/nn/cvae.h"
-#include "trainer/nn/optim.h"
-#include "trainer/nn/perturbation.h"
+#include "nn/cvae.h"
+#include "nn/optim.h"
+#include "nn/perturbation.h"
 
 namespace poce::trainer {
 

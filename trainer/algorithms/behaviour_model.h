@@ -6,9 +6,9 @@
 
 #include "shared/rng.h"
 #include "trainer/algorithms/batch.h"
-#include "trainer/nn/cvae.h"
-#include "trainer/nn/noise.h"
-#include "trainer/nn/optim.h"
+#include "nn/cvae.h"
+#include "nn/noise.h"
+#include "nn/optim.h"
 
 namespace poce::trainer {
 

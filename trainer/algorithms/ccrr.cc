@@ -5,8 +5,8 @@
 
 #include "shared/error.h"
 #include "trainer/algorithms/settings_flags.h"
-#include "trainer/nn/losses.h"
-#include "trainer/nn/noise.h"
+#include "nn/losses.h"
+#include "nn/noise.h"
 
 namespace poce::trainer {
 

@@ -13,9 +13,9 @@
 #include "trainer/algorithms/entry.h"
 #include "trainer/algorithms/multiplier.h"
 #include "trainer/algorithms/training_config.h"
-#include "trainer/nn/cvae.h"
-#include "trainer/nn/optim.h"
-#include "trainer/nn/twin_critic.h"
+#include "nn/cvae.h"
+#include "nn/optim.h"
+#include "nn/twin_critic.h"
 
 namespace poce::trainer {
 

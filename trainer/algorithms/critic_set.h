@@ -7,9 +7,9 @@
 
 #include "shared/rng.h"
 #include "trainer/algorithms/algorithm.h"
-#include "trainer/nn/losses.h"
-#include "trainer/nn/optim.h"
-#include "trainer/nn/twin_critic.h"
+#include "nn/losses.h"
+#include "nn/optim.h"
+#include "nn/twin_critic.h"
 
 namespace poce::trainer {
 

@@ -8,7 +8,7 @@
 
 #include "shared/error.h"
 #include "shared/max_cost.h"
-#include "trainer/nn/losses.h"
+#include "nn/losses.h"
 
 namespace poce::trainer {
 

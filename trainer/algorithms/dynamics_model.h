@@ -10,9 +10,9 @@
 #include "shared/rng.h"
 #include "shared/shard.h"
 #include "shared/workers.h"
-#include "trainer/nn/checkpoint.h"
-#include "trainer/nn/mlp.h"
-#include "trainer/nn/optim.h"
+#include "nn/checkpoint.h"
+#include "nn/mlp.h"
+#include "nn/optim.h"
 
 namespace poce::trainer {
 

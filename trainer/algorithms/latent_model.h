@@ -1,5 +1,5 @@
 #pragma once
-// The latent lever of issue 36's model: a TD-MPC-style model (trainer/nn/latent_dynamics.h)
+// The latent lever of issue 36's model: a TD-MPC-style model (nn/latent_dynamics.h)
 // fitted on a dataset's sequences of K steps, which predicts each step's reward and costs from
 // the encoded start state and the actions, without predicting any observation. It can roll
 // recorded actions (the validation's gate); a policy reads observations, so it cannot choose
@@ -9,8 +9,8 @@
 
 #include "shared/rng.h"
 #include "shared/shard.h"
-#include "trainer/nn/latent_dynamics.h"
-#include "trainer/nn/optim.h"
+#include "nn/latent_dynamics.h"
+#include "nn/optim.h"
 
 namespace poce::trainer {
 

@@ -7,7 +7,7 @@
 
 #include "shared/shard.h"
 #include "trainer/algorithms/actor.h"
-#include "trainer/nn/mlp.h"
+#include "nn/mlp.h"
 
 namespace poce::trainer {
 

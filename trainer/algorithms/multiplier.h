@@ -4,8 +4,8 @@
 #include <algorithm>
 #include <string>
 
-#include "trainer/nn/mlp.h"
-#include "trainer/nn/optim.h"
+#include "nn/mlp.h"
+#include "nn/optim.h"
 
 namespace poce::trainer {
 

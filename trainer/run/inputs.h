@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "shared/shard.h"
-#include "trainer/nn/checkpoint.h"
+#include "nn/checkpoint.h"
 #include "trainer/run/evaluate.h"
 
 namespace poce::trainer {

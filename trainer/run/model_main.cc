@@ -18,7 +18,7 @@
 #include "shared/error.h"
 #include "trainer/algorithms/dynamics_model.h"
 #include "trainer/algorithms/latent_model.h"
-#include "trainer/nn/losses.h"
+#include "nn/losses.h"
 #include "trainer/run/inputs.h"
 #include "trainer/run/run.h"
 #include "trainer/run/run_dir.h"

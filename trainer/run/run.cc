@@ -16,7 +16,7 @@
 #include "specs/task_specs.h"
 #include "trainer/algorithms/branching_check.h"
 #include "trainer/algorithms/model_training.h"
-#include "trainer/nn/matmul.h"
+#include "nn/matmul.h"
 #include "trainer/run/registry.h"
 #include "trainer/run/run_dir.h"
 #include "trainer/run/simulator_training.h"

@@ -8,13 +8,6 @@
 
 namespace poce::trainer {
 
-std::string json_number(double x) {
-  if (!std::isfinite(x)) return "null";
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.6g", x);
-  return buffer;
-}
-
 // The shortest text that reads back as the same double (a scale the run multiplied by).
 static std::string exact_number(double x) {
   char buffer[32];
@@ -35,25 +28,6 @@ std::string RunSummary::json() const {
          ", \"eval_steps\": " + std::to_string(eval_steps) + ", \"return_min\": " + json_number(return_min) +
          ", \"return_max\": " + json_number(return_max) + ", \"return_mean\": " + json_number(return_mean) +
          ", \"cost_mean\": " + json_number(cost_mean) + "}}\n";
-}
-
-MetricsLog::MetricsLog(const std::filesystem::path& path, int64_t step) {
-  std::string kept;
-  if (std::ifstream in(path); in) {
-    std::string line;
-    long long line_step = 0;
-    while (std::getline(in, line) && !in.eof())  // the last line without its newline was cut short
-      if (std::sscanf(line.c_str(), "{\"step\": %lld", &line_step) == 1 && line_step <= step) kept += line + "\n";
-  }
-  write_file_atomically(path.string(), kept);
-  out_.open(path, std::ios::app);
-  if (!out_) throw Error(path.string() + ": cannot open for appending");
-}
-
-void MetricsLog::write(int64_t step, const Fields& fields) {
-  out_ << "{\"step\": " << step;
-  for (const auto& [name, value] : fields) out_ << ", \"" << name << "\": " << json_number(value);
-  out_ << "}\n" << std::flush;
 }
 
 bool BestCheckpoint::improves(double reward, double worst_cost, double cost_limit) {

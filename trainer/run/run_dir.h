@@ -10,7 +10,8 @@
 #include <utility>
 #include <vector>
 
-#include "trainer/nn/checkpoint.h"
+#include "nn/checkpoint.h"
+#include "shared/metrics_log.h"
 
 namespace poce::trainer {
 
@@ -23,9 +24,6 @@ struct RunDir {
   // which: "latest" (the newest evaluation) or "best" (BestCheckpoint's choice).
   std::filesystem::path checkpoint(const std::string& which) const { return checkpoints() / (which + ".ckpt"); }
 };
-
-// A number as metrics.jsonl writes it: 6 significant digits, null when not finite.
-std::string json_number(double x);
 
 // RUN/run.json, what tools/report.py and tools/sweep.py read beside config.txt: the dataset's
 // facts (so a report needs the run directory alone), the behaviour's episode returns over the
@@ -47,19 +45,8 @@ struct RunSummary {
   std::string json() const;
 };
 
-// metrics.jsonl: one JSON object per line ({"step": N, fields in the order given}), appended
-// and flushed line by line, so a crash loses at most the line being written.
-class MetricsLog {
- public:
-  using Fields = std::vector<std::pair<std::string, double>>;
-  // Keeps the lines up to `step` (where the run resumes; what a killed run logged past its
-  // checkpoint, or half wrote, is dropped) and appends after them.
-  MetricsLog(const std::filesystem::path& path, int64_t step);
-  void write(int64_t step, const Fields& fields);
-
- private:
-  std::ofstream out_;
-};
+using poce::json_number;
+using poce::MetricsLog;
 
 // The paper's rule for best.ckpt: among evaluations with every cost within the limit, the
 // highest reward; before any is within it, the lowest cost.

@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "shared/error.h"
-#include "trainer/nn/matmul.h"
+#include "nn/matmul.h"
 #include "trainer/run/registry.h"
 #include "trainer/run/run.h"
 

@@ -3,7 +3,7 @@
 // each measured in a study (experiments/README.md); the verdict rows use the ones kept here.
 #include <CLI/CLI.hpp>
 
-#include "trainer/nn/mlp.h"
+#include "nn/mlp.h"
 
 namespace poce::trainer {
 

@@ -6,7 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <vector>
 
-#include "trainer/nn/mlp.h"
+#include "nn/mlp.h"
 
 namespace poce::trainer {
 

@@ -12,7 +12,7 @@
 
 #include "shared/shard.h"
 #include "trainer/algorithms/poce/offline_check.h"
-#include "trainer/nn/mlp.h"
+#include "nn/mlp.h"
 #include "trainer/run/evaluate.h"
 
 namespace poce::trainer {

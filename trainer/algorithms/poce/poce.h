@@ -19,9 +19,9 @@
 #include "trainer/algorithms/poce/offline_check.h"
 #include "trainer/algorithms/poce/online_check.h"
 #include "trainer/algorithms/training_config.h"
-#include "trainer/nn/cvae.h"
-#include "trainer/nn/optim.h"
-#include "trainer/nn/twin_critic.h"
+#include "nn/cvae.h"
+#include "nn/optim.h"
+#include "nn/twin_critic.h"
 #include "trainer/run/simulator_training.h"
 
 namespace poce::trainer {

@@ -1,4 +1,4 @@
-#include "trainer/nn/checkpoint.h"
+#include "nn/checkpoint.h"
 
 #include <google/protobuf/io/coded_stream.h>
 #include <google/protobuf/io/zero_copy_stream_impl_lite.h>
@@ -25,33 +25,41 @@ void copy_in(const google::protobuf::RepeatedField<float>& from, Vector<float>& 
 
 }  // namespace
 
-void save_checkpoint(const std::string& path, const Checkpoint& checkpoint) {
-  Checkpoint c = checkpoint;
-  c.set_format_version(kCheckpointVersion);
+void save_checksummed(const std::string& path, const google::protobuf::Message& message, const std::string& what) {
   std::string bytes;
-  {  // deterministic: the scalars map in key order, so equal checkpoints are equal files
+  {  // deterministic: maps in key order, so equal messages are equal files
     google::protobuf::io::StringOutputStream stream(&bytes);
     google::protobuf::io::CodedOutputStream coded(&stream);
     coded.SetSerializationDeterministic(true);
-    if (!c.SerializeToCodedStream(&coded)) throw Error(path + ": cannot serialise the checkpoint");
+    if (!message.SerializeToCodedStream(&coded)) throw Error(path + ": cannot serialise the " + what);
   }
   const uint32_t crc = mask_crc(crc32c(bytes.data(), bytes.size()));
   for (size_t i = 0; i < kCrcBytes; ++i) bytes.push_back(static_cast<char>(crc >> (8 * i)));
   write_file_atomically(path, bytes);
 }
 
-Checkpoint load_checkpoint(const std::string& path) {
+void load_checksummed(const std::string& path, google::protobuf::Message& message, const std::string& what) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open checkpoint");
+  if (!in) throw Error(path + ": cannot open " + what);
   std::stringstream buffer;
   buffer << in.rdbuf();
   const std::string bytes = buffer.str();
-  if (bytes.size() < kCrcBytes) throw Error(path + ": truncated checkpoint");
+  if (bytes.size() < kCrcBytes) throw Error(path + ": truncated " + what);
   uint32_t stored = 0;
   for (size_t i = 0; i < kCrcBytes; ++i) stored |= static_cast<uint32_t>(static_cast<uint8_t>(bytes[bytes.size() - kCrcBytes + i])) << (8 * i);
-  if (mask_crc(crc32c(bytes.data(), bytes.size() - kCrcBytes)) != stored) throw Error(path + ": checkpoint checksum mismatch (corrupt or truncated)");
+  if (mask_crc(crc32c(bytes.data(), bytes.size() - kCrcBytes)) != stored) throw Error(path + ": " + what + " checksum mismatch (corrupt or truncated)");
+  if (!message.ParseFromArray(bytes.data(), static_cast<int>(bytes.size() - kCrcBytes))) throw Error(path + ": does not parse as a " + what);
+}
+
+void save_checkpoint(const std::string& path, const Checkpoint& checkpoint) {
+  Checkpoint c = checkpoint;
+  c.set_format_version(kCheckpointVersion);
+  save_checksummed(path, c, "checkpoint");
+}
+
+Checkpoint load_checkpoint(const std::string& path) {
   Checkpoint c;
-  if (!c.ParseFromArray(bytes.data(), static_cast<int>(bytes.size() - kCrcBytes))) throw Error(path + ": does not parse as a checkpoint");
+  load_checksummed(path, c, "checkpoint");
   if (c.format_version() != kCheckpointVersion)
     throw Error(path + ": checkpoint format version " + std::to_string(c.format_version()) + ", this build reads " +
                 std::to_string(kCheckpointVersion));

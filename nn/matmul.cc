@@ -1,4 +1,4 @@
-#include "trainer/nn/matmul.h"
+#include "nn/matmul.h"
 
 #include <omp.h>
 

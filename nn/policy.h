@@ -3,8 +3,8 @@
 // a = tanh(mean + std * eps) with eps ~ N(0, 1) drawn by the caller (reparameterisation).
 #include <cmath>
 
-#include "trainer/nn/losses.h"
-#include "trainer/nn/mlp.h"
+#include "nn/losses.h"
+#include "nn/mlp.h"
 
 namespace poce::nn {
 

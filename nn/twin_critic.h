@@ -1,7 +1,7 @@
 #pragma once
 // Twin Q networks on (state, action) as one unit: one input buffer, both heads, the min,
 // and the gradient with respect to the action that the actor's update needs.
-#include "trainer/nn/mlp.h"
+#include "nn/mlp.h"
 
 namespace poce::nn {
 

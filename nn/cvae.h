@@ -1,7 +1,7 @@
 #pragma once
 // The conditional VAE behaviour model of POCE (as OSRL's): an encoder q(z | s, a) and a
 // decoder p(a | s, z) with a tanh output; loss = MSE(reconstruction, a) + kl_weight * KL.
-#include "trainer/nn/mlp.h"
+#include "nn/mlp.h"
 
 namespace poce::nn {
 

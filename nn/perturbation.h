@@ -1,7 +1,7 @@
 #pragma once
 // BCQ's perturbation actor: a' = clamp(a + scale * tanh(net(s, a)), -1, 1) nudges a
 // behaviour-model action by at most `scale` per dimension.
-#include "trainer/nn/mlp.h"
+#include "nn/mlp.h"
 
 namespace poce::nn {
 

@@ -24,7 +24,7 @@
 
 #include "shared/error.h"
 #include "shared/rng.h"
-#include "trainer/nn/matmul.h"
+#include "nn/matmul.h"
 
 namespace poce::nn {
 
@@ -56,10 +56,14 @@ class Mlp {
     std::shared_ptr<LowPrecision> bf16;
   };
 
-  // sizes = {inputs, hidden..., outputs}; hidden layers use ReLU, the last `output`.
-  // Float networks multiply at default_precision(); double ones (the gradient checks) in fp64.
-  explicit Mlp(std::vector<int> sizes, Activation output = Activation::kNone)
-      : sizes_(std::move(sizes)), output_(output), bf16_(std::is_same_v<S, float> && default_precision() == Precision::kBf16) {
+  // sizes = {inputs, hidden..., outputs}; hidden layers use `hidden` (ReLU unless said), the
+  // last `output`. Float networks multiply at default_precision() (bf16 only with ReLU hidden
+  // layers, which the bf16 GEMM applies itself); double ones (the gradient checks) in fp64.
+  explicit Mlp(std::vector<int> sizes, Activation output = Activation::kNone, Activation hidden = Activation::kRelu)
+      : sizes_(std::move(sizes)),
+        output_(output),
+        hidden_(hidden),
+        bf16_(std::is_same_v<S, float> && default_precision() == Precision::kBf16 && hidden == Activation::kRelu) {
     if (sizes_.size() < 2) throw Error("an MLP needs at least an input and an output size");
     size_t total = 0;
     for (size_t l = 0; l + 1 < sizes_.size(); ++l) {
@@ -96,6 +100,7 @@ class Mlp {
   Vector<S>& grads() { return grads_; }
   void zero_grad() { grads_.setZero(); }
   bool bf16() const { return bf16_; }
+  Activation hidden_activation() const { return hidden_; }
 
   Eigen::Map<Matrix<S>> weight(int l) {
     low_.stale = true;
@@ -242,7 +247,7 @@ class Mlp {
     }
   };
 
-  Activation activation_of(int l) const { return l + 1 == layers() ? output_ : Activation::kRelu; }
+  Activation activation_of(int l) const { return l + 1 == layers() ? output_ : hidden_; }
 
   void activate(int l, Matrix<S>& y) const {
     switch (activation_of(l)) {
@@ -266,7 +271,7 @@ class Mlp {
   }
 
   std::vector<int> sizes_;
-  Activation output_;
+  Activation output_, hidden_;
   std::vector<size_t> weight_offset_, bias_offset_;
   Vector<S> params_, grads_;
   bool bf16_;

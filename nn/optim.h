@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdint>
 
-#include "trainer/nn/mlp.h"
+#include "nn/mlp.h"
 
 namespace poce::nn {
 

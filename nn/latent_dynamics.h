@@ -8,7 +8,7 @@
 // with its gradient by explicit backpropagation through the K steps.
 #include <vector>
 
-#include "trainer/nn/mlp.h"
+#include "nn/mlp.h"
 
 namespace poce::nn {
 

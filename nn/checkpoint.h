@@ -4,12 +4,17 @@
 
 #include "poce/checkpoint.pb.h"
 #include "shared/rng.h"
-#include "trainer/nn/optim.h"
+#include "nn/optim.h"
 
 namespace poce::nn {
 
 using checkpoint::Checkpoint;
 inline constexpr uint32_t kCheckpointVersion = 1;
+
+// A protobuf message followed by its masked CRC32C, written through a temporary file; the
+// loader names `what` and the path when the file is missing, truncated, damaged or unparsable.
+void save_checksummed(const std::string& path, const google::protobuf::Message& message, const std::string& what);
+void load_checksummed(const std::string& path, google::protobuf::Message& message, const std::string& what);
 
 void save_checkpoint(const std::string& path, const Checkpoint& checkpoint);
 Checkpoint load_checkpoint(const std::string& path);

@@ -4,7 +4,7 @@
 #include <algorithm>
 
 #include "shared/rng.h"
-#include "trainer/nn/mlp.h"
+#include "nn/mlp.h"
 
 namespace poce::nn {
 

@@ -1,7 +1,7 @@
 #pragma once
 // Losses as small functions: each returns the loss and writes its gradient with respect to
 // its inputs (batch-mean reductions, as PyTorch's defaults).
-#include "trainer/nn/mlp.h"
+#include "nn/mlp.h"
 
 namespace poce::nn {
 
