@@ -25,62 +25,84 @@ namespace {
 std::atomic<bool> interrupted{false};
 void on_signal(int) { interrupted = true; }
 
-struct BehaviourApp {
+// The settings config.txt holds (the run-control flags are apart).
+struct Settings {
   LearnerConfig c;
-  std::string out, algo = "ppo-lag", multiplier = "adam";
+  std::string algo = "ppo-lag", multiplier = "adam";
+};
+
+void add_settings(CLI::App& app, Settings& s) {
+  LearnerConfig& c = s.c;
+  auto finite = [&](const std::string& name, double& value, const std::string& help) {
+    app.add_option(name, value, help)->capture_default_str()->check(poce::cli::kFinite);
+  };
+  app.add_option("--task", c.task, "PointGoal, CarGoal or AntVelocity")->capture_default_str();
+  app.add_option("--algo", s.algo, "ppo (unconstrained) or ppo-lag")->capture_default_str()->check(CLI::IsMember({"ppo", "ppo-lag"}));
+  app.add_option("--multiplier", s.multiplier, "adam (OmniSafe's Lagrange multiplier) or pid (FSRL's PID Lagrangian)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"adam", "pid"}));
+  finite("--cost-limit", c.cost_limit, "c_bar: the limit on an episode's cost sum");
+  app.add_option("--increment-constraint", c.increment_constraint,
+                 "Also hold the sum of the increments D_t (the episode's largest step cost) to --increment-limit")
+      ->capture_default_str();
+  finite("--increment-limit", c.increment_limit, "D_bar: the limit on the episode's largest step cost");
+  finite("--anneal-from", c.anneal_from, "Start the cost limit here and lower it linearly to --cost-limit (negative: no annealing)");
+  app.add_option("--anneal-steps", c.anneal_steps, "... over this many simulator steps")->capture_default_str()->check(poce::cli::kNotNegative);
+  app.add_option("--steps", c.steps, "Simulator steps in all")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--steps-per-epoch", c.steps_per_epoch, "Simulator steps per update")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--num-envs", c.num_envs, "Sub-environments stepped together")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--episode-steps", c.episode_steps, "Episode length (the evaluation's horizon)")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--update-iters", c.update_iters, "Passes over the epoch's data per update")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--minibatch", c.minibatch, "Minibatch size")->capture_default_str()->check(CLI::PositiveNumber);
+  finite("--target-kl", c.target_kl, "Stop an update's passes once the policy's mean KL exceeds this");
+  finite("--clip", c.clip, "PPO's ratio clip");
+  finite("--gamma", c.gamma, "Reward discount");
+  finite("--cost-gamma", c.cost_gamma, "Cost and increment discount");
+  finite("--gae-lambda", c.gae_lambda, "GAE's lambda");
+  finite("--actor-lr", c.actor_lr, "Actor learning rate (Adam)");
+  finite("--critic-lr", c.critic_lr, "Critics' learning rate (Adam)");
+  app.add_option("--lr-decay", c.lr_decay, "Lower the actor's rate linearly to 0 over the run")->capture_default_str();
+  finite("--max-grad-norm", c.max_grad_norm, "Gradient-norm clip of every network");
+  finite("--critic-norm-coef", c.critic_norm_coef, "L2 penalty on the critics' parameters");
+  finite("--entropy-coef", c.entropy_coef, "Entropy bonus of the actor's loss");
+  app.add_option("--hidden", c.hidden, "Hidden layer widths of the actor and the critics")->capture_default_str()->expected(1, 8);
+  app.add_option("--activation", c.activation, "Hidden activation: tanh or relu")->capture_default_str()->check(CLI::IsMember({"tanh", "relu"}));
+  finite("--init-log-std", c.init_log_std, "The policy's initial log standard deviation");
+  finite("--lambda-init", c.lambda_init, "Initial Lagrange multipliers (--multiplier adam)");
+  finite("--lambda-lr", c.lambda_lr, "The multipliers' learning rate (--multiplier adam)");
+  finite("--pid-kp", c.pid_kp, "PID Lagrangian's proportional gain");
+  finite("--pid-ki", c.pid_ki, "PID Lagrangian's integral gain");
+  finite("--pid-kd", c.pid_kd, "PID Lagrangian's derivative gain");
+  finite("--obs-clip", c.obs_clip, "Normalised observations are clipped to +-this");
+  app.add_option("--seed", c.seed, "Random seed")->capture_default_str()->check(poce::cli::kNotNegative);
+}
+
+// config.txt: every setting printed as a default of a fresh parser, so the text is the same
+// whether a value came from a flag, a config file or the default.
+std::string config_text(const Settings& settings) {
+  Settings copy = settings;
+  CLI::App app;
+  add_settings(app, copy);
+  return "# train-behaviour settings (train-behaviour --config FILE reads them back)\n" + app.config_to_str(true, false);
+}
+
+struct BehaviourApp {
+  Settings s;
+  LearnerConfig& c = s.c;
+  std::string out;
   bool resume = false, force = false, print_config = false, quiet = false;
   double progress_every = 30;
   int64_t policy_every = 0;
   CLI::App app{"Train a behaviour agent (PPO or PPO-Lagrangian, OmniSafe's defaults) on a Bullet task and write its policy file.\n"
-               "A run directory holds config.txt, metrics.jsonl, checkpoints/latest.ckpt and policy.policy; see README.md."};
+               "A run directory holds config.txt, metrics.jsonl, run.json, checkpoints/latest.ckpt and policy.policy; see README.md."};
 
   BehaviourApp() {
     c.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    auto finite = [&](const std::string& name, double& value, const std::string& help) {
-      app.add_option(name, value, help)->capture_default_str()->check(poce::cli::kFinite);
-    };
-    app.add_option("--task", c.task, "PointGoal, CarGoal or AntVelocity")->capture_default_str();
-    app.add_option("--algo", algo, "ppo (unconstrained) or ppo-lag")->capture_default_str()->check(CLI::IsMember({"ppo", "ppo-lag"}));
-    app.add_option("--multiplier", multiplier, "adam (OmniSafe's Lagrange multiplier) or pid (FSRL's PID Lagrangian)")
-        ->capture_default_str()
-        ->check(CLI::IsMember({"adam", "pid"}));
-    finite("--cost-limit", c.cost_limit, "c_bar: the limit on an episode's cost sum");
-    app.add_option("--increment-constraint", c.increment_constraint, "Also hold the sum of the increments D_t (the episode's largest step cost) to --increment-limit")
-        ->capture_default_str();
-    finite("--increment-limit", c.increment_limit, "D_bar: the limit on the episode's largest step cost");
-    finite("--anneal-from", c.anneal_from, "Start the cost limit here and lower it linearly to --cost-limit (negative: no annealing)");
-    app.add_option("--anneal-steps", c.anneal_steps, "... over this many simulator steps")->capture_default_str()->check(poce::cli::kNotNegative);
-    app.add_option("--steps", c.steps, "Simulator steps in all")->capture_default_str()->check(CLI::PositiveNumber);
-    app.add_option("--steps-per-epoch", c.steps_per_epoch, "Simulator steps per update")->capture_default_str()->check(CLI::PositiveNumber);
-    app.add_option("--num-envs", c.num_envs, "Sub-environments stepped together")->capture_default_str()->check(CLI::PositiveNumber);
-    app.add_option("--episode-steps", c.episode_steps, "Episode length (the evaluation's horizon)")->capture_default_str()->check(CLI::PositiveNumber);
-    app.add_option("--update-iters", c.update_iters, "Passes over the epoch's data per update")->capture_default_str()->check(CLI::PositiveNumber);
-    app.add_option("--minibatch", c.minibatch, "Minibatch size")->capture_default_str()->check(CLI::PositiveNumber);
-    finite("--target-kl", c.target_kl, "Stop an update's passes once the policy's mean KL exceeds this");
-    finite("--clip", c.clip, "PPO's ratio clip");
-    finite("--gamma", c.gamma, "Reward discount");
-    finite("--cost-gamma", c.cost_gamma, "Cost and increment discount");
-    finite("--gae-lambda", c.gae_lambda, "GAE's lambda");
-    finite("--actor-lr", c.actor_lr, "Actor learning rate (Adam)");
-    finite("--critic-lr", c.critic_lr, "Critics' learning rate (Adam)");
-    app.add_option("--lr-decay", c.lr_decay, "Lower the actor's rate linearly to 0 over the run")->capture_default_str();
-    finite("--max-grad-norm", c.max_grad_norm, "Gradient-norm clip of every network");
-    finite("--critic-norm-coef", c.critic_norm_coef, "L2 penalty on the critics' parameters");
-    finite("--entropy-coef", c.entropy_coef, "Entropy bonus of the actor's loss");
-    app.add_option("--hidden", c.hidden, "Hidden layer widths of the actor and the critics")->capture_default_str()->expected(1, 8);
-    app.add_option("--activation", c.activation, "Hidden activation: tanh or relu")->capture_default_str()->check(CLI::IsMember({"tanh", "relu"}));
-    finite("--init-log-std", c.init_log_std, "The policy's initial log standard deviation");
-    finite("--lambda-init", c.lambda_init, "Initial Lagrange multipliers (--multiplier adam)");
-    finite("--lambda-lr", c.lambda_lr, "The multipliers' learning rate (--multiplier adam)");
-    finite("--pid-kp", c.pid_kp, "PID Lagrangian's proportional gain");
-    finite("--pid-ki", c.pid_ki, "PID Lagrangian's integral gain");
-    finite("--pid-kd", c.pid_kd, "PID Lagrangian's derivative gain");
-    finite("--obs-clip", c.obs_clip, "Normalised observations are clipped to +-this");
-    app.add_option("--seed", c.seed, "Random seed")->capture_default_str()->check(poce::cli::kNotNegative);
+    add_settings(app, s);
     app.set_config("--config", "", "Read settings from FILE (a run's config.txt); flags given here override it");
     app.allow_config_extras(CLI::config_extras_mode::error);
     app.add_option("--threads", c.threads, "Threads (the results do not depend on them)")->capture_default_str()->check(CLI::PositiveNumber)->configurable(false);
-    app.add_option("--out", out, "Run directory (default: runs/behaviour-TASK-ALGO-limitL-seedS)")->configurable(false);
+    app.add_option("--out", out, "Run directory (default: runs/behaviour-TASK-ALGO[-limitL]-seedS)")->configurable(false);
     app.add_flag("--resume", resume, "Continue the run in --out from its latest checkpoint, with its config.txt")->configurable(false);
     app.add_flag("--force", force, "Replace a run already in --out")->configurable(false);
     app.add_option("--policy-every", policy_every, "Also keep the policy every STEPS simulator steps in OUT/policies/ (0: never)")
@@ -94,7 +116,6 @@ struct BehaviourApp {
         ->configurable(false);
     app.add_flag("--quiet", quiet, "No progress lines")->configurable(false);
   }
-  std::string config_text() const { return app.config_to_str(true, false); }
 };
 
 std::string run_json(const LearnerConfig& c, const poce::agents::EpochReport& last, int64_t steps, bool complete) {
@@ -141,9 +162,9 @@ int main(int argc, char** argv) {
   }
   BehaviourApp& a = *parsed;
   LearnerConfig& c = a.c;
-  c.algo = a.algo == "ppo" ? poce::agents::Algo::kPpo : poce::agents::Algo::kPpoLag;
-  c.multiplier = a.multiplier == "pid" ? poce::agents::MultiplierRule::kPid : poce::agents::MultiplierRule::kAdam;
-  const std::string config = a.config_text();
+  c.algo = a.s.algo == "ppo" ? poce::agents::Algo::kPpo : poce::agents::Algo::kPpoLag;
+  c.multiplier = a.s.multiplier == "pid" ? poce::agents::MultiplierRule::kPid : poce::agents::MultiplierRule::kAdam;
+  const std::string config = config_text(a.s);
   if (a.print_config) {
     std::cout << config;
     return 0;
@@ -162,11 +183,12 @@ int main(int argc, char** argv) {
     }
     poce::agents::PpoLearner learner(c);
     fs::create_directories(root / "checkpoints");
-    poce::write_file_atomically((root / "config.txt").string(), config);
+    if (!a.resume) poce::write_file_atomically((root / "config.txt").string(), config);
     if (a.resume && fs::exists(checkpoint)) {
       const poce::nn::Checkpoint saved = poce::nn::load_checkpoint(checkpoint.string());
       if (saved.config() != config)
-        throw poce::Error(checkpoint.string() + ": was written with other settings than " + (root / "config.txt").string());
+        throw poce::Error(checkpoint.string() + ": was written with other settings than " + (root / "config.txt").string() +
+                          " (--resume continues a run with its own settings; start a new run to change them)");
       learner.restore(saved);
     }
     poce::MetricsLog log(root / "metrics.jsonl", learner.steps_done());
@@ -178,7 +200,7 @@ int main(int argc, char** argv) {
     poce::agents::EpochReport report;
     const int64_t first_steps = learner.steps_done();
     if (learner.epoch() == learner.epochs()) {
-      std::cout << a.out << ": already at step " << learner.steps_done() << " (raise --steps to train on)\n";
+      std::cout << a.out << ": complete at step " << learner.steps_done() << "; its policy is " << (root / "policy.policy").string() << "\n";
       return 0;
     }
     while (learner.epoch() < learner.epochs()) {

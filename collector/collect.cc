@@ -1,6 +1,8 @@
 #include "collector/collect.h"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <google/protobuf/util/message_differencer.h>
 #include <filesystem>
 #include <mutex>
@@ -30,7 +32,18 @@ ShardHeader dataset_header(const CollectConfig& c, uint32_t shard_index) {
   h.set_shard_count(c.shards);
   h.set_collector_version(kCollectorVersion);
   auto& provenance = *h.mutable_provenance();
-  provenance["episodes"] = std::to_string(c.episodes);
+  provenance["episodes"] = std::to_string(c.dataset_episodes());
+  if (c.frontier_mode()) {
+    std::string names;
+    for (const std::string& path : checkpoint_policies(c.behaviour_checkpoints))
+      names += (names.empty() ? "" : ", ") + fs::path(path).filename().string() + " (crc32c " + nn::policy_digest(path) + ")";
+    provenance["behaviour"] = "frontier of trained agents' checkpoints: " + names;
+    provenance["frontier"] = std::to_string(c.frontier) + " of " + std::to_string(c.episodes) + " candidate episodes, candidate e by checkpoint e mod " +
+                             std::to_string(checkpoint_policies(c.behaviour_checkpoints).size()) + ", kept round-robin over a " +
+                             std::to_string(c.frontier_grid) + " x " + std::to_string(c.frontier_grid) + " grid of (reward, cost)";
+    provenance["phi_definition"] = "unused: a frontier dataset mixes checkpoints, not a safe and an unsafe agent";
+    return h;
+  }
   if (c.trained()) {
     // Named by content, not path: the same agents give the same header wherever they lie.
     auto name = [](const std::string& path) { return fs::path(path).filename().string() + " (crc32c " + nn::policy_digest(path) + ")"; };
@@ -47,7 +60,7 @@ ShardHeader dataset_header(const CollectConfig& c, uint32_t shard_index) {
 }
 
 std::pair<uint32_t, uint32_t> shard_episodes(const CollectConfig& c, uint32_t index) {
-  const uint64_t n = c.episodes, k = c.shards;
+  const uint64_t n = c.dataset_episodes(), k = c.shards;
   return {static_cast<uint32_t>(n * index / k), static_cast<uint32_t>(n * (index + 1) / k)};
 }
 
@@ -71,21 +84,6 @@ class PolicyActor final : public envs::Policy {
   Rng& rng_;
 };
 
-// The two agents' players, checked against the task.
-std::vector<nn::PolicyPlayer> load_players(const CollectConfig& c) {
-  const envs::TaskSpec spec = envs::task_spec(c.task);
-  std::vector<nn::PolicyPlayer> players;
-  for (const std::string& path : {c.behaviour_safe, c.behaviour_unsafe}) {
-    const nn::PolicyFile file = nn::load_policy_file(path);
-    if (file.task() != c.task) throw Error(path + ": a policy for " + file.task() + ", not " + c.task);
-    if (file.obs_dim() != spec.obs_dim() + spec.num_costs() || file.action_dim() != spec.action_dim())
-      throw Error(path + ": reads " + std::to_string(file.obs_dim()) + " values and writes " + std::to_string(file.action_dim()) + "; " + c.task +
-                  " gives " + std::to_string(spec.obs_dim() + spec.num_costs()) + " (observation and M) and takes " + std::to_string(spec.action_dim()));
-    players.emplace_back(file);
-  }
-  return players;
-}
-
 // A behaviour drawing from its episode's random stream, as the episode runner's policy.
 class BehaviourActor final : public envs::Policy {
  public:
@@ -99,29 +97,132 @@ class BehaviourActor final : public envs::Policy {
   Rng& rng_;
 };
 
+// The players of the policy files, each checked against the task.
+std::vector<nn::PolicyPlayer> load_players(const std::string& task, const std::vector<std::string>& paths) {
+  const envs::TaskSpec spec = envs::task_spec(task);
+  std::vector<nn::PolicyPlayer> players;
+  for (const std::string& path : paths) {
+    const nn::PolicyFile file = nn::load_policy_file(path);
+    if (file.task() != task) throw Error(path + ": a policy for " + file.task() + ", not " + task);
+    if (file.obs_dim() != spec.obs_dim() + spec.num_costs() || file.action_dim() != spec.action_dim())
+      throw Error(path + ": reads " + std::to_string(file.obs_dim()) + " values and writes " + std::to_string(file.action_dim()) + "; " + task +
+                  " gives " + std::to_string(spec.obs_dim() + spec.num_costs()) + " (observation and M) and takes " + std::to_string(spec.action_dim()));
+    players.emplace_back(file);
+  }
+  return players;
+}
+
+std::vector<std::string> policy_paths(const CollectConfig& c) {
+  if (c.frontier_mode()) return checkpoint_policies(c.behaviour_checkpoints);
+  if (c.trained()) return {c.behaviour_safe, c.behaviour_unsafe};
+  return {};
+}
+
+// What drives candidate (or collected) episode `e` and its random stream: a trained agent, or
+// the scripted characters.
+class EpisodeDriver {
+ public:
+  explicit EpisodeDriver(const CollectConfig& c)
+      : c_(c), players_(load_players(c.task, policy_paths(c))), behaviour_(players_.empty() ? make_behaviour(c.task) : nullptr) {}
+
+  envs::Policy& begin(uint64_t e) {
+    if (c_.frontier_mode()) {
+      rng_.reseed(derive_seed(c_.seed, e, stream::kBehaviour));
+      actor_ = std::make_unique<PolicyActor>(players_[e % players_.size()], rng_);
+    } else if (c_.trained()) {
+      rng_.reseed(derive_seed(c_.seed, e, stream::kBehaviour));
+      actor_ = std::make_unique<PolicyActor>(players_[rng_.uniform() < c_.phi ? 0 : 1], rng_);
+    } else {
+      begin_mixed_episode(*behaviour_, rng_, c_.seed, e, c_.phi);
+      actor_ = std::make_unique<BehaviourActor>(*behaviour_, rng_);
+    }
+    return *actor_;
+  }
+
+ private:
+  const CollectConfig& c_;
+  std::vector<nn::PolicyPlayer> players_;
+  std::unique_ptr<BehaviourPolicy> behaviour_;
+  Rng rng_;
+  std::unique_ptr<envs::Policy> actor_;
+};
+
 }  // namespace
 
-ShardEntry collect_shard(const CollectConfig& c, uint32_t index, const std::string& path, CollectProgress& progress) {
+std::vector<std::string> checkpoint_policies(const std::string& dir) {
+  std::vector<std::string> paths;
+  if (!fs::is_directory(dir)) throw Error("--behaviour-checkpoints " + dir + ": not a directory");
+  for (const auto& entry : fs::directory_iterator(dir))
+    if (entry.path().extension() == ".policy") paths.push_back(entry.path().string());
+  std::sort(paths.begin(), paths.end());
+  if (paths.empty()) throw Error("--behaviour-checkpoints " + dir + ": holds no .policy file (train-behaviour --policy-every writes them)");
+  return paths;
+}
+
+std::vector<uint32_t> frontier_selection(const CollectConfig& c) {
+  std::vector<std::array<double, 2>> outcome(c.episodes);  // (reward, cost) of each candidate
+  std::atomic<uint32_t> next{0};
+  std::mutex error_mutex;
+  std::string first_error;
+  auto worker = [&] {
+    try {
+      auto task = envs::make_task(c.task);
+      envs::EpisodeRunner runner(*task);
+      EpisodeDriver driver(c);
+      for (uint32_t e; (e = next++) < c.episodes;) {
+        envs::Policy& actor = driver.begin(e);
+        runner.start(derive_seed(c.seed, e, stream::kLayout));
+        double reward = 0, cost = 0;
+        runner.play(actor, UINT32_MAX, [&](const envs::Transition& t) { reward += t.result.reward, cost += t.cost[0]; });
+        outcome[e] = {reward, cost};
+      }
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(error_mutex);
+      if (first_error.empty()) first_error = e.what();
+      next = c.episodes;
+    }
+  };
+  std::vector<std::thread> threads;
+  for (uint32_t t = 1; t < std::max<uint32_t>(1, c.jobs); ++t) threads.emplace_back(worker);
+  worker();
+  for (auto& t : threads) t.join();
+  if (!first_error.empty()) throw Error(first_error);
+  double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+  for (const auto& o : outcome)
+    for (int a = 0; a < 2; ++a) lo[a] = std::min(lo[a], o[a]), hi[a] = std::max(hi[a], o[a]);
+  const uint32_t g = c.frontier_grid;
+  std::vector<std::vector<uint32_t>> cells(static_cast<size_t>(g) * g);
+  for (uint32_t e = 0; e < c.episodes; ++e) {
+    size_t cell = 0;
+    for (int a = 0; a < 2; ++a) {
+      const double span = hi[a] - lo[a];
+      const size_t i = span > 0 ? std::min<size_t>(g - 1, static_cast<size_t>(g * (outcome[e][a] - lo[a]) / span)) : 0;
+      cell = cell * g + i;
+    }
+    cells[cell].push_back(e);
+  }
+  std::vector<uint32_t> kept;
+  for (size_t round = 0; kept.size() < c.frontier; ++round)
+    for (const auto& members : cells)
+      if (round < members.size() && kept.size() < c.frontier) kept.push_back(members[round]);
+  std::sort(kept.begin(), kept.end());
+  return kept;
+}
+
+ShardEntry collect_shard(const CollectConfig& c, uint32_t index, const std::string& path, CollectProgress& progress,
+                         const std::vector<uint32_t>& candidates) {
+  if (c.frontier_mode() && candidates.size() != c.frontier) throw Error(path + ": a frontier shard needs the kept candidates");
   auto task = envs::make_task(c.task);
-  auto behaviour = make_behaviour(c.task);
+  EpisodeDriver driver(c);
   envs::EpisodeRunner runner(*task);
   ShardWriter writer(path, dataset_header(c, index));
   const auto [first, last] = shard_episodes(c, index);
-  std::vector<nn::PolicyPlayer> players;
-  if (c.trained()) players = load_players(c);
   for (uint32_t episode = first; episode < last; ++episode) {
     if (progress.stop.load()) throw Error(path + ": interrupted");
-    Rng behaviour_rng;
-    std::unique_ptr<envs::Policy> actor;
-    if (c.trained()) {
-      behaviour_rng.reseed(derive_seed(c.seed, episode, stream::kBehaviour));
-      actor = std::make_unique<PolicyActor>(players[behaviour_rng.uniform() < c.phi ? 0 : 1], behaviour_rng);
-    } else {
-      begin_mixed_episode(*behaviour, behaviour_rng, c.seed, episode, c.phi);
-      actor = std::make_unique<BehaviourActor>(*behaviour, behaviour_rng);
-    }
-    runner.start(derive_seed(c.seed, episode, stream::kLayout));
-    const uint32_t steps = runner.play(*actor, UINT32_MAX, [&](const envs::Transition& t) {
+    const uint32_t source = c.frontier_mode() ? candidates.at(episode) : episode;  // a kept candidate is replayed from its own seeds
+    envs::Policy& actor = driver.begin(source);
+    runner.start(derive_seed(c.seed, source, stream::kLayout));
+    const uint32_t steps = runner.play(actor, UINT32_MAX, [&](const envs::Transition& t) {
       TransitionView v;
       v.obs = t.obs;
       v.max_cost = t.max_cost;
@@ -187,13 +288,14 @@ CollectSummary collect_into(const CollectConfig& c, CollectProgress& progress) {
     if (!ours) throw Error(f + ": belongs to a different dataset in " + c.out + "; pass --force to replace it");
   }
 
+  const std::vector<uint32_t> candidates = c.frontier_mode() && !todo.empty() ? frontier_selection(c) : std::vector<uint32_t>{};
   std::atomic<size_t> next{0};
   std::mutex error_mutex;
   std::string first_error;
   auto worker = [&] {
     for (size_t j; (j = next++) < todo.size();) {
       try {
-        collect_shard(c, todo[j], (fs::path(c.out) / shard_file_name(todo[j], c.shards)).string(), progress);
+        collect_shard(c, todo[j], (fs::path(c.out) / shard_file_name(todo[j], c.shards)).string(), progress, candidates);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> lock(error_mutex);
         if (first_error.empty()) first_error = e.what();
@@ -223,15 +325,19 @@ CollectSummary collect_into(const CollectConfig& c, CollectProgress& progress) {
 
 CollectSummary run_collection(const CollectConfig& c, CollectProgress& progress) {
   if (c.out.empty()) throw Error("--out: no dataset directory given");
-  if (c.shards == 0 || c.shards > c.episodes)
-    throw Error("--shards " + std::to_string(c.shards) + " must be between 1 and --episodes " + std::to_string(c.episodes));
+  if (c.frontier_mode() && c.trained()) throw Error("--behaviour-checkpoints: a frontier mixes checkpoints; it takes no --behaviour-safe/--behaviour-unsafe");
+  if (c.frontier_mode() && (c.frontier == 0 || c.frontier > c.episodes))
+    throw Error("--frontier " + std::to_string(c.frontier) + " must be between 1 and --episodes " + std::to_string(c.episodes) + " (the candidates)");
+  if (c.frontier_mode() && c.frontier_grid == 0) throw Error("--frontier-grid must be at least 1");
+  if (c.shards == 0 || c.shards > c.dataset_episodes())
+    throw Error("--shards " + std::to_string(c.shards) + " must be between 1 and the dataset's " + std::to_string(c.dataset_episodes()) + " episodes");
   if (c.shard_index && *c.shard_index >= c.shards)
     throw Error("--shard-index " + std::to_string(*c.shard_index) + " must be below --shards " + std::to_string(c.shards));
   envs::task_spec(c.task);  // an unknown task fails before anything is touched
   if (!(c.phi >= 0.0 && c.phi <= 1.0)) throw Error("--phi " + std::to_string(c.phi) + " must be in [0, 1]");
   if (c.behaviour_safe.empty() != c.behaviour_unsafe.empty())
     throw Error("--behaviour-safe and --behaviour-unsafe go together: name both policy files");
-  if (c.trained()) load_players(c);  // a missing, damaged or mismatched policy fails before anything is touched
+  load_players(c.task, policy_paths(c));  // a missing, damaged or mismatched policy fails before anything is touched
   if (!(c.statewise_limit >= 0.0f && c.statewise_limit <= 1.0f))
     throw Error("--statewise-limit " + std::to_string(c.statewise_limit) + " must be in [0, 1]");
   const bool created = !fs::exists(c.out);

@@ -31,7 +31,8 @@ extern "C" void on_interrupt(int) {
 
 std::string default_out(const poce::collector::CollectConfig& c) {
   std::ostringstream name;
-  name << "data/" << c.task << (c.trained() ? "-trained" : "") << "-phi" << c.phi << "-seed" << c.seed;
+  if (c.frontier_mode()) name << "data/" << c.task << "-frontier" << c.frontier << "-seed" << c.seed;
+  else name << "data/" << c.task << (c.trained() ? "-trained" : "") << "-phi" << c.phi << "-seed" << c.seed;
   return name.str();
 }
 
@@ -96,6 +97,21 @@ int main(int argc, char** argv) {
       ->needs(safe_option)
       ->excludes(behaviour_option);
   safe_option->needs("--behaviour-unsafe");
+  auto* checkpoints_option =
+      app.add_option("--behaviour-checkpoints", config.behaviour_checkpoints,
+                     "A DSRL-style frontier: the .policy files in DIR (train-behaviour --policy-every along an annealed limit) each drive "
+                     "a share of --episodes candidate episodes, of which --frontier are kept, spread over (reward, cost)")
+          ->check(CLI::ExistingDirectory)
+          ->excludes(behaviour_option)
+          ->excludes(safe_option);
+  app.add_option("--frontier", config.frontier, "Episodes kept of the candidates (with --behaviour-checkpoints)")
+      ->check(CLI::Range(1u, 1000000000u))
+      ->needs(checkpoints_option);
+  checkpoints_option->needs("--frontier");
+  app.add_option("--frontier-grid", config.frontier_grid, "Cells per axis of the (reward, cost) grid the frontier is spread over")
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 1000u))
+      ->needs(checkpoints_option);
   double progress_every = 30;
   bool quiet = false;
   app.add_option("--progress-every", progress_every,
@@ -107,7 +123,7 @@ int main(int argc, char** argv) {
   poce::collector::add_slurm_options(app, slurm);
   app.get_option("--slurm")->excludes(index_option);
   if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
-  if (!shards_option->count()) config.shards = std::min(config.shards, config.episodes);
+  if (!shards_option->count()) config.shards = std::min(config.shards, config.dataset_episodes());
   if (behaviour == "trained") std::tie(config.behaviour_safe, config.behaviour_unsafe) = poce::collector::shipped_agents(config.task);
   if (slurm.submit) {
     try {
@@ -142,7 +158,7 @@ int main(int argc, char** argv) {
     const uint64_t expected_episodes =
         config.shard_index ? poce::collector::shard_episodes(config, *config.shard_index).second -
                                  poce::collector::shard_episodes(config, *config.shard_index).first
-                           : config.episodes;
+                           : config.dataset_episodes();
     poce::collector::CollectSummary summary;
     std::exception_ptr failure;
     std::atomic<bool> done{false};

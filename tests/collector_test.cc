@@ -358,5 +358,36 @@ TEST(CollectTrained, RefusesAPolicyOfAnotherTaskOrAMissingPartner) {
   EXPECT_EQ(both.exit_code, 2) << both.text;
 }
 
+TEST(CollectFrontier, KeepsCandidatesSpreadOverTheGridTheSameWhateverTheShardSplit) {
+  testing::TempDir agents, one, three;
+  fs::create_directories(agents.path() / "policies");
+  for (uint64_t k = 0; k < 3; ++k) random_policy(agents, "policies/step-" + std::to_string(k) + ".policy", "PointGoal", 10 + k);
+  CollectConfig c = small(one.path().string());
+  c.behaviour_checkpoints = agents.file("policies");
+  c.episodes = 12;  // candidates
+  c.frontier = 5;
+  c.frontier_grid = 1;  // one cell: round-robin over it keeps the first candidates
+  EXPECT_EQ(frontier_selection(c), (std::vector<uint32_t>{0, 1, 2, 3, 4}));
+  c.frontier_grid = 3;
+  const std::vector<uint32_t> kept = frontier_selection(c);
+  ASSERT_EQ(kept.size(), 5u);
+  EXPECT_TRUE(std::is_sorted(kept.begin(), kept.end()));
+  EXPECT_NE(kept, (std::vector<uint32_t>{0, 1, 2, 3, 4}));  // these candidates' outcomes differ, so cells do
+  c.shards = 1;
+  CollectProgress progress;
+  run_collection(c, progress);
+  c.out = three.path().string();
+  c.shards = 3;
+  c.jobs = 2;
+  run_collection(c, progress);
+  const Dataset a = load_dataset(one.path().string()), b = load_dataset(three.path().string());
+  EXPECT_EQ(dataset_digest(a.data), dataset_digest(b.data));
+  EXPECT_EQ(a.manifest.episodes(), 5u);
+  EXPECT_THAT(a.header.provenance().at("frontier"), HasSubstr("5 of 12 candidate episodes"));
+  EXPECT_THAT(a.header.provenance().at("behaviour"), HasSubstr("step-2.policy (crc32c"));
+  c.frontier = 13;
+  EXPECT_THAT(testing::error_of([&] { run_collection(c, progress); }), HasSubstr("--frontier 13 must be between 1 and --episodes 12"));
+}
+
 }  // namespace
 }  // namespace poce::collector

@@ -1,28 +1,26 @@
 #!/usr/bin/env bash
 # Trains behaviour agents: per task and seed a constrained PPO-Lagrangian agent (c_bar 5 over
-# the evaluation's 500 steps, D_bar 0.8 on the largest step cost) and an unconstrained PPO one,
-# the two side by side on one thread each (a run's results do not depend on its threads).
+# the evaluation's 500 steps, D_bar on the largest step cost as the paper's grid: 0.8 for the
+# Goal tasks, 0.2 for AntVelocity) and an unconstrained PPO one,
+# JOBS runs at a time on one thread each (a run's results do not depend on its threads).
 # Resumable: a stopped run continues from its checkpoint, a finished one is kept.
 #   bash experiments/trained-behaviour/train-agents.sh [STEPS] [TASKS] [SEEDS]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
+if [ "${1:-}" = "--one" ]; then  # --one NAME FLAGS...: one run, resumed where it has a config
+  dir=${OUT:-runs/behaviour}/$2
+  shift 2
+  if [ -f "$dir/config.txt" ]; then exec build/agents/train-behaviour --out "$dir" --resume --threads 1 --progress-every 300; fi
+  exec build/agents/train-behaviour --out "$dir" --threads 1 --progress-every 300 "$@"
+fi
 STEPS=${1:-10000000}
 TASKS=${2:-"PointGoal CarGoal AntVelocity"}
 SEEDS=${3:-0}
-OUT=${OUT:-runs/behaviour}
-run() {  # NAME FLAGS...
-  local dir=$OUT/$1
-  shift
-  if [ -f "$dir/config.txt" ]; then
-    build/agents/train-behaviour --out "$dir" --resume --threads 1 --progress-every 120
-  else
-    build/agents/train-behaviour --out "$dir" --threads 1 --progress-every 120 "$@"
-  fi
-}
-for task in $TASKS; do
-  for seed in $SEEDS; do
-    run "$task-ppo-lag-seed$seed" --task "$task" --algo ppo-lag --cost-limit 5 --increment-limit 0.8 --steps "$STEPS" --seed "$seed" &
-    run "$task-ppo-seed$seed" --task "$task" --algo ppo --steps "$STEPS" --seed "$seed" &
-    wait
+for seed in $SEEDS; do
+  for task in $TASKS; do
+    statewise=0.8
+    [ "$task" = AntVelocity ] && statewise=0.2
+    echo "$task-ppo-lag-seed$seed --task $task --algo ppo-lag --cost-limit 5 --increment-limit $statewise --steps $STEPS --seed $seed"
+    echo "$task-ppo-seed$seed --task $task --algo ppo --steps $STEPS --seed $seed"
   done
-done
+done | xargs -P "${JOBS:-$(nproc)}" -L 1 bash "$0" --one
