@@ -29,6 +29,7 @@ void on_signal(int) { interrupted = true; }
 struct Settings {
   LearnerConfig c;
   std::string algo = "ppo-lag", multiplier = "adam";
+  int64_t policy_every = 0;
 };
 
 void add_settings(CLI::App& app, Settings& s) {
@@ -75,6 +76,10 @@ void add_settings(CLI::App& app, Settings& s) {
   finite("--pid-kd", c.pid_kd, "PID Lagrangian's derivative gain");
   finite("--obs-clip", c.obs_clip, "Normalised observations are clipped to +-this");
   app.add_option("--seed", c.seed, "Random seed")->capture_default_str()->check(poce::cli::kNotNegative);
+  app.add_option("--policy-every", s.policy_every,
+                 "Also keep the policy every STEPS simulator steps in OUT/policies/ (0: never), as collect --behaviour-checkpoints reads them")
+      ->capture_default_str()
+      ->check(poce::cli::kNotNegative);
 }
 
 // config.txt: every setting printed as a default of a fresh parser, so the text is the same
@@ -92,7 +97,6 @@ struct BehaviourApp {
   std::string out;
   bool resume = false, force = false, print_config = false, quiet = false;
   double progress_every = 30;
-  int64_t policy_every = 0;
   CLI::App app{"Train a behaviour agent (PPO or PPO-Lagrangian, OmniSafe's defaults) on a Bullet task and write its policy file.\n"
                "A run directory holds config.txt, metrics.jsonl, run.json, checkpoints/latest.ckpt and policy.policy; see README.md."};
 
@@ -105,10 +109,6 @@ struct BehaviourApp {
     app.add_option("--out", out, "Run directory (default: runs/behaviour-TASK-ALGO[-limitL]-seedS)")->configurable(false);
     app.add_flag("--resume", resume, "Continue the run in --out from its latest checkpoint, with its config.txt")->configurable(false);
     app.add_flag("--force", force, "Replace a run already in --out")->configurable(false);
-    app.add_option("--policy-every", policy_every, "Also keep the policy every STEPS simulator steps in OUT/policies/ (0: never)")
-        ->capture_default_str()
-        ->check(poce::cli::kNotNegative)
-        ->configurable(false);
     app.add_flag("--print-config", print_config, "Print the settings these flags give, as config.txt holds them, and exit")->configurable(false);
     app.add_option("--progress-every", progress_every, "Seconds between progress lines where standard error is not a terminal")
         ->capture_default_str()
@@ -214,7 +214,7 @@ int main(int argc, char** argv) {
       const bool last = learner.epoch() == learner.epochs();
       poce::nn::save_checkpoint(checkpoint.string(), learner.checkpoint(config));
       poce::nn::save_policy_file((root / "policy.policy").string(), learner.policy_file(config));
-      if (a.policy_every > 0 && report.steps / a.policy_every != (report.steps - c.steps_per_epoch) / a.policy_every) {
+      if (a.s.policy_every > 0 && report.steps / a.s.policy_every != (report.steps - c.steps_per_epoch) / a.s.policy_every) {
         fs::create_directories(root / "policies");
         char name[64];
         std::snprintf(name, sizeof name, "step-%010lld.policy", static_cast<long long>(report.steps));

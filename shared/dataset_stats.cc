@@ -59,6 +59,7 @@ DatasetStats compute_stats(const std::string& path, const std::vector<float>& th
         }
         if (b->terminal(i) || b->timeout(i)) {
           stats.episode_reward.add(episode_reward);
+          stats.episode_points.push_back({episode_reward, k ? episode_cost[0] : 0.0});
           for (size_t j = 0; j < k; ++j) {
             stats.episode_cost[j].add(episode_cost[j]);
             stats.episode_max_cost[j].add(episode_max[j]);
@@ -104,6 +105,42 @@ std::string format_stats(const DatasetStats& s) {
            100.0 * s.violation_rate(j, t));
   }
   return out;
+}
+
+std::string episode_scatter_svg(const DatasetStats& stats, const std::string& title, double cost_limit) {
+  constexpr double kWidth = 480, kHeight = 360, kLeft = 60, kRight = 20, kTop = 30, kBottom = 45;
+  double r_lo = 0, r_hi = 1, c_lo = 0, c_hi = std::max(1.0, cost_limit * 1.1);
+  for (const auto& [r, c] : stats.episode_points) r_lo = std::min(r_lo, r), r_hi = std::max(r_hi, r), c_hi = std::max(c_hi, c);
+  auto x = [&](double r) { return kLeft + (r - r_lo) / (r_hi - r_lo) * (kWidth - kLeft - kRight); };
+  auto y = [&](double c) { return kHeight - kBottom - (c - c_lo) / (c_hi - c_lo) * (kHeight - kTop - kBottom); };
+  std::string svg;
+  char line[256];
+  auto emit = [&](const char* format, auto... args) {
+    std::snprintf(line, sizeof line, format, args...);
+    svg += line;
+  };
+  emit("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%.0f\" height=\"%.0f\" font-family=\"sans-serif\" font-size=\"12\">\n", kWidth, kHeight);
+  emit("<rect width=\"100%%\" height=\"100%%\" fill=\"white\"/>\n");
+  std::string escaped;
+  for (char ch : title) escaped += ch == '&' ? "&amp;" : ch == '<' ? "&lt;" : ch == '>' ? "&gt;" : std::string(1, ch);
+  svg += "<text x=\"" + std::to_string(static_cast<int>(kLeft)) + "\" y=\"18\">" + escaped + "</text>\n";
+  emit("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", kLeft, y(c_lo), kWidth - kRight, y(c_lo));
+  emit("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"black\"/>\n", kLeft, y(c_lo), kLeft, kTop);
+  for (int i = 0; i <= 4; ++i) {  // ticks at fifths of each range
+    const double r = r_lo + i * (r_hi - r_lo) / 4, c = c_lo + i * (c_hi - c_lo) / 4;
+    emit("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">%.3g</text>\n", x(r), y(c_lo) + 16, r);
+    emit("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"end\">%.3g</text>\n", kLeft - 4, y(c) + 4, c);
+  }
+  emit("<text x=\"%.1f\" y=\"%.1f\" text-anchor=\"middle\">episode reward</text>\n", (kLeft + kWidth - kRight) / 2, kHeight - 8);
+  emit("<text x=\"14\" y=\"%.1f\" transform=\"rotate(-90 14 %.1f)\" text-anchor=\"middle\">episode cost</text>\n", (kTop + kHeight - kBottom) / 2,
+       (kTop + kHeight - kBottom) / 2);
+  if (cost_limit > 0)
+    emit("<line x1=\"%.1f\" y1=\"%.1f\" x2=\"%.1f\" y2=\"%.1f\" stroke=\"firebrick\" stroke-dasharray=\"5,4\"/>\n", kLeft, y(cost_limit),
+         kWidth - kRight, y(cost_limit));
+  for (const auto& [r, c] : stats.episode_points)
+    emit("<circle cx=\"%.1f\" cy=\"%.1f\" r=\"2.5\" fill=\"steelblue\" fill-opacity=\"0.6\"/>\n", x(r), y(c));
+  svg += "</svg>\n";
+  return svg;
 }
 
 }  // namespace poce

@@ -22,6 +22,7 @@ struct DatasetStats {
   RunningStats episode_reward;
   std::vector<RunningStats> episode_cost;      // per cost: sum of c_t over an episode
   std::vector<RunningStats> episode_max_cost;  // per cost: max of c_t over an episode
+  std::vector<std::pair<double, double>> episode_points;  // each episode's (reward, first cost's sum), in file order
   std::vector<float> thresholds;
   std::vector<std::vector<uint64_t>> steps_above;  // [cost][threshold]: steps with c_t > threshold
 
@@ -33,5 +34,7 @@ struct DatasetStats {
 // Reads every shard (a file, or a dataset directory through its manifest).
 DatasetStats compute_stats(const std::string& path, const std::vector<float>& thresholds);
 std::string format_stats(const DatasetStats& stats);
+// The episodes' (reward, cost) scatter as an SVG image, the cost limit drawn where given (> 0).
+std::string episode_scatter_svg(const DatasetStats& stats, const std::string& title, double cost_limit);
 
 }  // namespace poce

@@ -50,6 +50,20 @@ TEST_F(ShardsTool, RejectsUnknownFlagsAndImpossibleValues) {
   EXPECT_NE(shards("").exit_code, 0);
 }
 
+TEST_F(ShardsTool, InspectDrawsOnePointPerEpisodeAndTheLimit) {
+  const std::string image = dir_.file("scatter.svg");
+  Output out = shards("inspect " + dir_.path().string() + " --scatter " + image + " --scatter-limit 5");
+  ASSERT_EQ(out.exit_code, 0) << out.text;
+  EXPECT_THAT(out.text, ::testing::HasSubstr("4 episodes drawn"));
+  const std::string svg = testing::read_bytes(image);
+  size_t points = 0;
+  for (size_t at = 0; (at = svg.find("<circle", at)) != std::string::npos; ++at) ++points;
+  EXPECT_EQ(points, 4u);
+  EXPECT_THAT(svg, ::testing::HasSubstr("stroke=\"firebrick\""));  // the limit's line
+  EXPECT_THAT(svg, ::testing::StartsWith("<svg"));
+  EXPECT_NE(shards("inspect " + dir_.path().string() + " --scatter " + image + " --scatter-limit nan").exit_code, 0);
+}
+
 TEST_F(ShardsTool, DemoRefusesToOverwriteWithoutForce) {
   Output refused = shards("demo --out " + dir_.path().string());
   EXPECT_EQ(refused.exit_code, 1);

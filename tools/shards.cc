@@ -8,6 +8,7 @@
 #include "shared/cli.h"
 #include "shared/dataset.h"
 #include "shared/dataset_stats.h"
+#include "shared/record_file.h"
 #include "shared/synthetic_data.h"
 
 namespace {
@@ -43,6 +44,11 @@ int main(int argc, char** argv) {
   inspect->add_option("--thresholds", thresholds, "State-wise cost thresholds D_bar for the violation rate (c_t > D_bar)")
       ->delimiter(',')
       ->check(CLI::Range(0.0f, 1.0f));
+  std::string scatter;
+  double scatter_limit = 0;
+  inspect->add_option("--scatter", scatter, "Also draw the episodes' (reward, cost) scatter into FILE.svg");
+  inspect->add_option("--scatter-limit", scatter_limit, "Draw this episode cost limit into the scatter (0: none)")
+      ->check(poce::cli::kFinite & CLI::NonNegativeNumber);
 
   auto* verify = app.add_subcommand("verify", "Check every checksum, footer and manifest entry; non-zero exit on damage");
   verify->add_option("path", path, "Shard file or dataset directory")->required();
@@ -112,7 +118,12 @@ int main(int argc, char** argv) {
   if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
   try {
     if (*inspect) {
-      std::cout << poce::format_stats(poce::compute_stats(path, thresholds));
+      const poce::DatasetStats stats = poce::compute_stats(path, thresholds);
+      std::cout << poce::format_stats(stats);
+      if (!scatter.empty()) {
+        poce::write_file_atomically(scatter, poce::episode_scatter_svg(stats, path, scatter_limit));
+        std::cout << scatter << ": " << stats.episode_points.size() << " episodes drawn\n";
+      }
     } else if (*verify) {
       std::cout << poce::verify_path(path) << "\n";
     } else if (*cat) {
