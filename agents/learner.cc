@@ -55,7 +55,7 @@ struct Critic {
   nn::Mlp<float> net;
   nn::Adam<float> adam;
   typename nn::Mlp<float>::Workspace full, batch, rest;  // the epoch's columns, a minibatch, the last one
-  Matrix<float> x_batch, x_rest, d_out;
+  Matrix<float> x_batch, x_rest, d_batch, d_rest;
   double last_loss = 0;
 
   Critic(int obs_dim, const LearnerConfig& c, size_t columns, int batch_size, int rest_size)
@@ -63,8 +63,9 @@ struct Critic {
         adam(c.critic_lr, net.params().size()),
         full(net.workspace(static_cast<int>(columns))),
         batch(net.workspace(batch_size)),
-        x_batch(obs_dim, batch_size) {
-    if (rest_size > 0) rest = net.workspace(rest_size), x_rest.resize(obs_dim, rest_size);
+        x_batch(obs_dim, batch_size),
+        d_batch(1, batch_size) {
+    if (rest_size > 0) rest = net.workspace(rest_size), x_rest.resize(obs_dim, rest_size), d_rest.resize(1, rest_size);
   }
 
   // One pass over the minibatches in `order`.
@@ -75,11 +76,11 @@ struct Critic {
     for (size_t first = 0; first < order.size(); first += batch_size) {
       const bool last = first + batch_size > order.size();
       Matrix<float>& xb = last ? x_rest : x_batch;
+      Matrix<float>& d_out = last ? d_rest : d_batch;
       auto& ws = last ? rest : batch;
       gather(x, order, first, xb);
       const Matrix<float>& v = net.forward(xb, ws);
       const Eigen::Index n = xb.cols();
-      d_out.resize(1, n);
       double loss = 0;
       for (Eigen::Index j = 0; j < n; ++j) {
         const double e = v(0, j) - targets[order[first + j]];
@@ -155,7 +156,7 @@ struct PpoLearner::State {
   std::vector<float> step_actions;
   nn::GaussianPolicy<float>::Workspace act_ws, batch_ws, rest_ws;
   typename nn::Mlp<float>::Workspace full_actor_ws;
-  Matrix<float> ab_x, ab_u, ab_rest_x, ab_rest_u, d_log_prob;
+  Matrix<float> ab_x, ab_u, ab_d, ab_rest_x, ab_rest_u, ab_rest_d;  // the actor's minibatch: states, actions, d loss / d log-prob
   std::vector<uint32_t> order;
 
   explicit State(const LearnerConfig& config)
@@ -191,8 +192,8 @@ struct PpoLearner::State {
     step_actions.resize(n * action_dim);
     act_ws = actor.workspace(static_cast<int>(n));
     batch_ws = actor.workspace(batch);
-    ab_x.resize(obs_dim, batch), ab_u.resize(action_dim, batch);
-    if (rest > 0) rest_ws = actor.workspace(rest), ab_rest_x.resize(obs_dim, rest), ab_rest_u.resize(action_dim, rest);
+    ab_x.resize(obs_dim, batch), ab_u.resize(action_dim, batch), ab_d.resize(1, batch);
+    if (rest > 0) rest_ws = actor.workspace(rest), ab_rest_x.resize(obs_dim, rest), ab_rest_u.resize(action_dim, rest), ab_rest_d.resize(1, rest);
     full_actor_ws = actor.mean_net().workspace(static_cast<int>(columns));
     order.resize(columns);
   }
@@ -311,12 +312,12 @@ struct PpoLearner::State {
       const bool last = first + c.minibatch > columns;
       Matrix<float>& xb = last ? ab_rest_x : ab_x;
       Matrix<float>& ub = last ? ab_rest_u : ab_u;
+      Matrix<float>& d_log_prob = last ? ab_rest_d : ab_d;
       auto& ws = last ? rest_ws : batch_ws;
       gather(x, order, first, xb);
       gather(actions, order, first, ub);
       const Matrix<float>& log_prob = actor.log_prob(xb, ub, ws);
       const Eigen::Index b = xb.cols();
-      d_log_prob.resize(1, b);
       double loss = 0;
       for (Eigen::Index j = 0; j < b; ++j) {
         const uint32_t col = order[first + j];
@@ -372,6 +373,25 @@ struct PpoLearner::State {
                                                {"entropy", actor.entropy()}, {"actor_lr", lr}});
   }
 };
+
+// Every scalar of the learner's state by name, for checkpoint() and restore() alike.
+template <typename StateT, typename F>
+void for_each_scalar(StateT& s, F&& f) {
+  f("epoch", s.epoch);
+  f("obs_count", s.normaliser.count());
+  for (int k = 0; k < 2; ++k) {
+    const std::string p = k == 0 ? "cost_" : "increment_";
+    f(p + "lagrange_value", s.lagrange[k].value);
+    f(p + "lagrange_m", s.lagrange[k].m);
+    f(p + "lagrange_v", s.lagrange[k].v);
+    f(p + "lagrange_steps", s.lagrange[k].steps);
+    f(p + "pid_integral", s.pid[k].integral);
+    f(p + "pid_previous", s.pid[k].previous_cost);
+    f(p + "pid_value", s.pid[k].value);
+    f(p + "pid_started", s.pid[k].started);
+    f(p + "last_mean", s.last_mean[k]);
+  }
+}
 
 PpoLearner::PpoLearner(const LearnerConfig& config) : config_(config) {
   check_config(config_);
@@ -444,21 +464,7 @@ nn::Checkpoint PpoLearner::checkpoint(const std::string& config_text) const {
     t->set_name(name);
     t->mutable_values()->Add(values->begin(), values->end());
   }
-  auto& scalars = *c.mutable_scalars();
-  scalars["epoch"] = static_cast<double>(s.epoch);
-  scalars["obs_count"] = s.normaliser.count();
-  for (int k = 0; k < 2; ++k) {
-    const std::string p = k == 0 ? "cost_" : "increment_";
-    scalars[p + "lagrange_value"] = s.lagrange[k].value;
-    scalars[p + "lagrange_m"] = s.lagrange[k].m;
-    scalars[p + "lagrange_v"] = s.lagrange[k].v;
-    scalars[p + "lagrange_steps"] = static_cast<double>(s.lagrange[k].steps);
-    scalars[p + "pid_integral"] = s.pid[k].integral;
-    scalars[p + "pid_previous"] = s.pid[k].previous_cost;
-    scalars[p + "pid_value"] = s.pid[k].value;
-    scalars[p + "pid_started"] = s.pid[k].started;
-    scalars[p + "last_mean"] = s.last_mean[k];
-  }
+  for_each_scalar(s, [&](const std::string& key, const auto& value) { (*c.mutable_scalars())[key] = static_cast<double>(value); });
   return c;
 }
 
@@ -489,20 +495,7 @@ void PpoLearner::restore(const nn::Checkpoint& c) {
     if (it == c.scalars().end()) throw Error("checkpoint has no scalar '" + key + "'");
     return it->second;
   };
-  s.epoch = static_cast<int64_t>(scalar("epoch"));
-  s.normaliser.set_count(scalar("obs_count"));
-  for (int k = 0; k < 2; ++k) {
-    const std::string p = k == 0 ? "cost_" : "increment_";
-    s.lagrange[k].value = scalar(p + "lagrange_value");
-    s.lagrange[k].m = scalar(p + "lagrange_m");
-    s.lagrange[k].v = scalar(p + "lagrange_v");
-    s.lagrange[k].steps = static_cast<int64_t>(scalar(p + "lagrange_steps"));
-    s.pid[k].integral = scalar(p + "pid_integral");
-    s.pid[k].previous_cost = scalar(p + "pid_previous");
-    s.pid[k].value = scalar(p + "pid_value");
-    s.pid[k].started = scalar(p + "pid_started") != 0;
-    s.last_mean[k] = scalar(p + "last_mean");
-  }
+  for_each_scalar(s, [&](const std::string& key, auto& value) { value = static_cast<std::remove_reference_t<decltype(value)>>(scalar(key)); });
   if (c.step() != steps_done()) throw Error("checkpoint step " + std::to_string(c.step()) + " disagrees with its epoch");
 }
 

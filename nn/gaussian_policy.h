@@ -107,11 +107,11 @@ class ObsNormaliser {
   int dim() const { return static_cast<int>(mean_.size()); }
   double clip() const { return clip_; }
   double count() const { return count_; }
+  double& count() { return count_; }
   const std::vector<double>& mean() const { return mean_; }
   std::vector<double>& mean() { return mean_; }
   std::vector<double>& m2() { return m2_; }
   const std::vector<double>& m2() const { return m2_; }
-  void set_count(double n) { count_ = n; }
 
   // Adds `rows` observations stored row-major, `dim()` values each.
   void update(const float* x, size_t rows) {

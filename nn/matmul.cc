@@ -133,7 +133,7 @@ uint64_t Bf16Gemm::runs(GemmOutput output) { return g_gemm_runs[static_cast<int>
 
 void Bf16Gemm::run(const uint16_t* a, const uint16_t* b, float* c, const float* bias) {
   // Each calling thread multiplies on its own core: threads run independent networks
-  // (nn/workers.h), so oneDNN's OpenMP must not split one GEMM across them too.
+  // (shared/workers.h), so oneDNN's OpenMP must not split one GEMM across them too.
   thread_local const bool single = (omp_set_num_threads(1), true);
   (void)single;
   State& s = *state_;

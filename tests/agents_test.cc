@@ -15,6 +15,7 @@
 #include "nn/gaussian_policy.h"
 #include "nn/optim.h"
 #include "nn/policy_file.h"
+#include "tests/gradient_check.h"
 #include "tests/test_util.h"
 
 namespace poce::agents {
@@ -99,22 +100,9 @@ TEST(GaussianPolicy, LogProbGradientsMatchFiniteDifferences) {
   policy.zero_grad();
   loss();
   policy.log_prob_backward(x, a, w, ws);
-  const double h = 1e-6;
-  auto check = [&](Vector<double>& params, const Vector<double>& grads, const std::string& what) {
-    for (Eigen::Index i = 0; i < params.size(); ++i) {
-      const double keep = params[i];
-      params[i] = keep + h;
-      const double up = loss();
-      params[i] = keep - h;
-      const double down = loss();
-      params[i] = keep;
-      const double numeric = (up - down) / (2 * h);
-      EXPECT_NEAR(grads[i], numeric, 1e-5 * std::max(1.0, std::abs(numeric))) << what << " " << i;
-    }
-  };
   const Vector<double> mean_grads = policy.mean_net().grads(), log_std_grads = policy.log_std_grad();
-  check(policy.mean_net().params(), mean_grads, "mean network parameter");
-  check(policy.log_std(), log_std_grads, "log_std");
+  testing::expect_gradient(loss, policy.mean_net().params().data(), mean_grads.size(), mean_grads.data(), "mean network parameter");
+  testing::expect_gradient(loss, policy.log_std().data(), log_std_grads.size(), log_std_grads.data(), "log_std");
 }
 
 TEST(GaussianPolicy, KlIsZeroForTheSamePolicyAndMatchesTheClosedForm) {

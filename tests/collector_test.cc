@@ -317,20 +317,29 @@ std::string random_policy(const testing::TempDir& dir, const std::string& name, 
   return dir.file(name);
 }
 
-TEST(CollectTrained, EpisodesFromPolicyFilesAreTheSameWhateverTheShardSplit) {
-  testing::TempDir agents, one, three;
-  CollectConfig c = small(one.path().string());
-  c.behaviour_safe = random_policy(agents, "safe.policy", "PointGoal", 1);
-  c.behaviour_unsafe = random_policy(agents, "unsafe.policy", "PointGoal", 2);
-  c.shards = 1;
+// Collects `c` as one shard and as three made two at a time; returns the one-shard dataset
+// after checking that both hold the same data.
+Dataset collect_one_and_three_shards(CollectConfig c) {
+  testing::TempDir one, three;
   CollectProgress progress;
+  c.out = one.path().string();
+  c.shards = 1;
   run_collection(c, progress);
   c.out = three.path().string();
   c.shards = 3;
   c.jobs = 2;
   run_collection(c, progress);
-  const Dataset a = load_dataset(one.path().string()), b = load_dataset(three.path().string());
-  EXPECT_EQ(dataset_digest(a.data), dataset_digest(b.data));
+  Dataset a = load_dataset(one.path().string());
+  EXPECT_EQ(dataset_digest(a.data), dataset_digest(load_dataset(three.path().string()).data));
+  return a;
+}
+
+TEST(CollectTrained, EpisodesFromPolicyFilesAreTheSameWhateverTheShardSplit) {
+  testing::TempDir agents;
+  CollectConfig c = small("");
+  c.behaviour_safe = random_policy(agents, "safe.policy", "PointGoal", 1);
+  c.behaviour_unsafe = random_policy(agents, "unsafe.policy", "PointGoal", 2);
+  const Dataset a = collect_one_and_three_shards(c);
   EXPECT_EQ(a.data.size, 6u * 1000u);
   const std::string digest = nn::policy_digest(c.behaviour_safe);
   EXPECT_THAT(a.header.provenance().at("behaviour_safe"), HasSubstr("safe.policy (crc32c " + digest + ")"));
@@ -339,6 +348,7 @@ TEST(CollectTrained, EpisodesFromPolicyFilesAreTheSameWhateverTheShardSplit) {
   testing::TempDir other;
   c.out = other.path().string();
   std::swap(c.behaviour_safe, c.behaviour_unsafe);
+  CollectProgress progress;
   run_collection(c, progress);
   EXPECT_NE(dataset_digest(load_dataset(other.path().string()).data), dataset_digest(a.data));
 }
@@ -359,10 +369,10 @@ TEST(CollectTrained, RefusesAPolicyOfAnotherTaskOrAMissingPartner) {
 }
 
 TEST(CollectFrontier, KeepsCandidatesSpreadOverTheGridTheSameWhateverTheShardSplit) {
-  testing::TempDir agents, one, three;
+  testing::TempDir agents;
   fs::create_directories(agents.path() / "policies");
   for (uint64_t k = 0; k < 3; ++k) random_policy(agents, "policies/step-" + std::to_string(k) + ".policy", "PointGoal", 10 + k);
-  CollectConfig c = small(one.path().string());
+  CollectConfig c = small("");
   c.behaviour_checkpoints = agents.file("policies");
   c.episodes = 12;  // candidates
   c.frontier = 5;
@@ -373,19 +383,13 @@ TEST(CollectFrontier, KeepsCandidatesSpreadOverTheGridTheSameWhateverTheShardSpl
   ASSERT_EQ(kept.size(), 5u);
   EXPECT_TRUE(std::is_sorted(kept.begin(), kept.end()));
   EXPECT_NE(kept, (std::vector<uint32_t>{0, 1, 2, 3, 4}));  // these candidates' outcomes differ, so cells do
-  c.shards = 1;
-  CollectProgress progress;
-  run_collection(c, progress);
-  c.out = three.path().string();
-  c.shards = 3;
-  c.jobs = 2;
-  run_collection(c, progress);
-  const Dataset a = load_dataset(one.path().string()), b = load_dataset(three.path().string());
-  EXPECT_EQ(dataset_digest(a.data), dataset_digest(b.data));
+  const Dataset a = collect_one_and_three_shards(c);
   EXPECT_EQ(a.manifest.episodes(), 5u);
   EXPECT_THAT(a.header.provenance().at("frontier"), HasSubstr("5 of 12 candidate episodes"));
   EXPECT_THAT(a.header.provenance().at("behaviour"), HasSubstr("step-2.policy (crc32c"));
   c.frontier = 13;
+  c.out = agents.file("data");
+  CollectProgress progress;
   EXPECT_THAT(testing::error_of([&] { run_collection(c, progress); }), HasSubstr("--frontier 13 must be between 1 and --episodes 12"));
 }
 

@@ -7,6 +7,7 @@
 #include <functional>
 
 #include "shared/error.h"
+#include "tests/gradient_check.h"
 #include "tests/test_util.h"
 #include "nn/checkpoint.h"
 #include "nn/cvae.h"
@@ -21,27 +22,12 @@ namespace {
 
 using Md = Matrix<double>;
 using Vd = Vector<double>;
+using testing::expect_gradient;
 
 Md random_matrix(Rng& rng, int rows, int cols, double scale = 1.0) {
   Md m(rows, cols);
   for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = scale * rng.normal();
   return m;
-}
-
-// Compares an analytic gradient with central differences of `loss` over `x` in place.
-void expect_gradient(const std::function<double()>& loss, double* x, Eigen::Index n, const double* analytic,
-                     const std::string& what, Eigen::Index stride = 1) {
-  const double h = 1e-6;
-  for (Eigen::Index i = 0; i < n; i += stride) {
-    const double saved = x[i];
-    x[i] = saved + h;
-    const double up = loss();
-    x[i] = saved - h;
-    const double down = loss();
-    x[i] = saved;
-    const double numeric = (up - down) / (2 * h);
-    ASSERT_NEAR(analytic[i], numeric, 1e-5 * std::max(1.0, std::fabs(numeric))) << what << " element " << i;
-  }
 }
 
 TEST(GradientCheck, MlpParametersAndInputForEachActivation) {
