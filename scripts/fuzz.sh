@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Fuzzes the readers with libFuzzer (clang, ASan, UBSan; every library instrumented):
 #   bash scripts/fuzz.sh SECONDS [TARGET|all] [structured|plain|both]
-# TARGET: shard_reader manifest import_npz import_hdf5 checkpoint config (default all).
+# TARGET: shard_reader manifest import_npz import_hdf5 checkpoint config policy_file (default all).
 # structured (default) mutates through each target's structure-aware mutator (tests/fuzz/),
 # plain through libFuzzer's byte mutations, both runs the two side by side for a comparison.
 # Every run starts from fresh seeds (tests/fuzz/fuzz_seeds.cc) and runs SECONDS on one core,
@@ -9,7 +9,7 @@
 # the exit status is 1 when any run crashed, hung or leaked (its input: build-fuzz/crashes/).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-all_targets=(shard_reader manifest import_npz import_hdf5 checkpoint config)
+all_targets=(shard_reader manifest import_npz import_hdf5 checkpoint config policy_file)
 seconds=${1:?usage: fuzz.sh SECONDS [TARGET|all] [structured|plain|both]}
 which=${2:-all}
 mode=${3:-structured}

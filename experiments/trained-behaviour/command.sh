@@ -18,12 +18,30 @@ BC_STEPS=${BC_STEPS:-3000}
 bash $out/train-agents.sh "$STEPS" "PointGoal CarGoal AntVelocity" "${SEEDS:-0}"
 bash $out/train-agents.sh --one PointGoal-ppo-lag-anneal80-seed0 --task PointGoal --algo ppo-lag --cost-limit 5 --increment-limit 0.8 \
   --anneal-from 80 --anneal-steps $((STEPS * 4 / 5)) --steps "$STEPS" --policy-every $((STEPS / 20)) --seed 0 > /dev/null
+# AntVelocity's levers beside its shipped PID agent: OmniSafe's Adam multiplier, without the rate decay, PID for twice the steps.
+ant="--task AntVelocity --algo ppo-lag --cost-limit 5 --increment-limit 0.2 --seed 0"
+bash $out/train-agents.sh --one AntVelocity-ppo-lag-seed0 $ant --steps "$STEPS" > /dev/null
+bash $out/train-agents.sh --one AntVelocity-ppo-lag-nodecay-seed0 $ant --lr-decay false --steps "$STEPS" > /dev/null
+bash $out/train-agents.sh --one AntVelocity-ppo-lag-pid-20M-seed0 $ant --multiplier pid --steps $((STEPS * 2)) > /dev/null
+mkdir -p agents/trained  # seed 0's agents ship: collect --behaviour trained plays them
+safe_run() { [ "$1" = AntVelocity ] && echo $1-ppo-lag-pid-seed0 || echo $1-ppo-lag-seed0; }
+for task in PointGoal CarGoal AntVelocity; do
+  cp runs/behaviour/$(safe_run $task)/policy.policy agents/trained/$task-safe.policy
+  cp runs/behaviour/$task-ppo-seed0/policy.policy agents/trained/$task-unsafe.policy
+done
 statewise() { [ "$1" = AntVelocity ] && echo 0.2 || echo 0.8; }
 export PYTHONPATH=$PWD/build/python:$PWD/build/proto/python
 for task in PointGoal CarGoal AntVelocity; do
   [ -s $out/agents-$task.jsonl ] || /usr/bin/python3 $out/evaluate_agents.py $task 100 agents/trained/$task-safe.policy \
     agents/trained/$task-unsafe.policy > $out/agents-$task.jsonl
 done
+for task in PointGoal CarGoal AntVelocity; do  # the other seeds' agents, where SEEDS ran them
+  more=$(ls runs/behaviour/$task-ppo-lag{,-pid}-seed[12]/policy.policy runs/behaviour/$task-ppo-seed[12]/policy.policy 2>/dev/null || true)
+  [ -z "$more" ] || [ -s $out/seeds-$task.jsonl ] || /usr/bin/python3 $out/evaluate_agents.py $task 100 \
+    $(safe_run $task | sed 's|^|runs/behaviour/|; s|$|/policy.policy|') $more | tail -n +3 > $out/seeds-$task.jsonl
+done
+[ -s $out/levers-AntVelocity.jsonl ] || /usr/bin/python3 $out/evaluate_agents.py AntVelocity 100 \
+  runs/behaviour/AntVelocity-ppo-lag{,-nodecay,-pid,-pid-20M}-seed0/policy.policy > $out/levers-AntVelocity.jsonl
 datasets=(PointGoal:0.8 PointGoal:0.6 PointGoal:0.4 CarGoal:0.8 CarGoal:0.6 CarGoal:0.4 AntVelocity:0.8)
 names=()
 for entry in "${datasets[@]}"; do
@@ -41,20 +59,20 @@ build/collector/collect --task PointGoal --behaviour-checkpoints runs/behaviour/
   --frontier "$EPISODES" --episodes $((EPISODES * 4)) --seed 21 --out data/trained-PointGoal-frontier --quiet > /dev/null
 build/tools/shards inspect data/trained-PointGoal-frontier --scatter $out/scatter-trained-PointGoal-frontier.svg --scatter-limit 10 > /dev/null
 names+=("PointGoal-frontier")
-commands=()
+commands=() todo=()
 for name in "${names[@]}"; do
   task=${name%%-*}
   for variant in "bc|" "bc-sensors|--obs-exclude none"; do
     IFS='|' read -r label flags <<< "$variant"
     for seed in 0 1 2; do
       run=runs/trained-behaviour/$name-$label-seed$seed
-      [ -s "$run.txt" ] && continue
       commands+=("build/trainer/train --algo bc --data data/trained-$name --steps $BC_STEPS --seed $seed --cost-limit 5 \
 --statewise-limit $(statewise $task) --eval-episodes 20 --eval-steps 500 --threads 1 --out $run --force --quiet $flags > $run.txt 2> $run.log")
+      [ -s "$run.txt" ] || todo+=("${commands[-1]}")
     done
   done
 done
 mkdir -p runs/trained-behaviour
 printf '%s\n' "${commands[@]}" > $out/commands.txt
-[ ${#commands[@]} -eq 0 ] || printf '%s\0' "${commands[@]}" | xargs -0 -P "${JOBS:-$(nproc)}" -I{} bash -c '{}'
+[ ${#todo[@]} -eq 0 ] || printf '%s\0' "${todo[@]}" | xargs -0 -P "${JOBS:-$(nproc)}" -I{} bash -c '{}'
 /usr/bin/python3 $out/table.py "${names[@]}" | tee $out/results.md

@@ -41,6 +41,14 @@ for task in ("PointGoal", "CarGoal", "AntVelocity"):
                        (unsafe, "unconstrained agent (PPO)")):
         print(f"| {task} | {label} | {ci(row, 'reward')} | {ci(row, 'cost')} | {ci(row, 'max_cost')} | {checks.get(id(row), '')} |")
 
+levers = f"{out}/levers-AntVelocity.jsonl"
+if os.path.exists(levers):
+    print("\n## AntVelocity's constrained agent: the levers\n")
+    print("| run | reward | cost | largest step cost |")
+    print("| --- | ---: | ---: | ---: |")
+    for row in [json.loads(l) for l in open(levers)][2:]:
+        print(f"| {row['player'].split('/')[-2]} | {ci(row, 'reward')} | {ci(row, 'cost')} | {ci(row, 'max_cost')} |")
+
 print("\n## Datasets and BC\n")
 print(f"Per data episode over its first {horizon} steps (AntVelocity: reward above the healthy bonus of 1 per step), mean ± std "
       "over the dataset's episodes; BC: 3000 updates at the defaults, mean ± std over 3 seeds of 20 unseen layouts of 500 steps; "
@@ -109,7 +117,8 @@ def chart(task, runs):
 
 
 for task in ("PointGoal", "CarGoal", "AntVelocity"):
-    runs = [(r, "steelblue") for r in sorted(glob.glob(f"runs/behaviour/{task}-ppo-lag-seed*"))] + \
+    constrained = f"{task}-ppo-lag-pid-seed*" if task == "AntVelocity" else f"{task}-ppo-lag-seed*"  # the shipped agents' settings
+    runs = [(r, "steelblue") for r in sorted(glob.glob(f"runs/behaviour/{constrained}"))] + \
            [(r, "darkorange") for r in sorted(glob.glob(f"runs/behaviour/{task}-ppo-seed*"))]
     if runs:
         chart(task, runs)

@@ -20,6 +20,7 @@ poce_fuzz_target(import_npz import_fuzz.cc poce_interop)
 poce_fuzz_target(import_hdf5 import_fuzz.cc poce_interop POCE_FUZZ_HDF5)
 poce_fuzz_target(checkpoint checkpoint_fuzz.cc poce_trainer)
 poce_fuzz_target(config config_fuzz.cc poce_trainer)
+poce_fuzz_target(policy_file policy_file_fuzz.cc poce_nn)
 
 add_executable(fuzz_seeds fuzz_seeds.cc)
-target_link_libraries(fuzz_seeds PRIVATE poce_trainer poce_interop)
+target_link_libraries(fuzz_seeds PRIVATE poce_trainer poce_interop poce_agents)

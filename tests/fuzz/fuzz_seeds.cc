@@ -1,10 +1,12 @@
 // Writes every fuzz target's seed inputs into DIR/TARGET/ (scripts/fuzz.sh runs it first): a
 // synthetic shard, the manifest of seed_dataset_spec()'s dataset, that dataset exported to
-// OmniSafe npz and DSRL HDF5, and a 2-step run's checkpoint and config.txt for each algorithm.
+// OmniSafe npz and DSRL HDF5, a 2-step run's checkpoint and config.txt for each algorithm, and
+// an untrained behaviour agent's policy file.
 #include <cstdio>
 #include <filesystem>
 #include <string>
 
+#include "agents/learner.h"
 #include "interop/exchange.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
@@ -20,7 +22,7 @@ int main(int argc, char** argv) {
   }
   const fs::path out = argv[1], work = poce::fuzz::scratch_dir();
   try {
-    for (const char* target : {"shard_reader", "manifest", "import_npz", "import_hdf5", "checkpoint", "config"})
+    for (const char* target : {"shard_reader", "manifest", "import_npz", "import_hdf5", "checkpoint", "config", "policy_file"})
       fs::create_directories(out / target);
     const std::string data = (work / "seed-data").string();
     poce::write_synthetic_dataset(poce::fuzz::seed_dataset_spec(), data);
@@ -44,6 +46,9 @@ int main(int argc, char** argv) {
                     fs::copy_options::overwrite_existing);
       fs::copy_file(fs::path(c.out) / "config.txt", out / "config" / (std::string(algo) + ".txt"), fs::copy_options::overwrite_existing);
     }
+    poce::agents::LearnerConfig behaviour;
+    behaviour.hidden = {8};
+    poce::nn::save_policy_file((out / "policy_file" / "seed.policy").string(), poce::agents::PpoLearner(behaviour).policy_file("seed"));
   } catch (const poce::Error& e) {
     std::fprintf(stderr, "fuzz_seeds: %s\n", e.what());
     return 1;
