@@ -41,7 +41,8 @@ ShardHeader dataset_header(const CollectConfig& c, uint32_t shard_index) {
     provenance["frontier"] = std::to_string(c.frontier) + " of " + std::to_string(c.episodes) + " candidate episodes, candidate e by checkpoint e mod " +
                              std::to_string(checkpoint_policies(c.behaviour_checkpoints).size()) + ", kept round-robin over a " +
                              std::to_string(c.frontier_grid) + " x " + std::to_string(c.frontier_grid) + " grid of (reward, cost)";
-    provenance["phi_definition"] = "unused: a frontier dataset mixes checkpoints, not a safe and an unsafe agent";
+    provenance["phi_definition"] = "unused (0): a frontier dataset mixes checkpoints, not a safe and an unsafe agent";
+    h.set_phi(0);
     return h;
   }
   if (c.trained()) {

@@ -386,6 +386,7 @@ TEST(CollectFrontier, KeepsCandidatesSpreadOverTheGridTheSameWhateverTheShardSpl
   const Dataset a = collect_one_and_three_shards(c);
   EXPECT_EQ(a.manifest.episodes(), 5u);
   EXPECT_THAT(a.header.provenance().at("frontier"), HasSubstr("5 of 12 candidate episodes"));
+  EXPECT_EQ(a.header.phi(), 0.0);  // as evaluate --record's datasets: phi means nothing here
   EXPECT_THAT(a.header.provenance().at("behaviour"), HasSubstr("step-2.policy (crc32c"));
   c.frontier = 13;
   c.out = agents.file("data");
