@@ -3,13 +3,10 @@
 // POCE_STRUCTURED_MUTATOR the input is mutated as a PolicyFile message (tests/fuzz/
 // proto_mutator.h) and its CRC made valid again.
 #include <cstdint>
-#include <cstring>
-#include <random>
 #include <string>
 #include <vector>
 
 #include "nn/policy_file.h"
-#include "shared/crc32c.h"
 #include "shared/error.h"
 #include "tests/fuzz/fuzz_input.h"
 
@@ -18,18 +15,7 @@
 
 extern "C" size_t LLVMFuzzerMutate(uint8_t* data, size_t size, size_t max_size);
 extern "C" size_t LLVMFuzzerCustomMutator(uint8_t* data, size_t size, size_t max_size, unsigned int seed) {
-  constexpr size_t kCrcBytes = 4;  // the file: the message, then its masked CRC32C
-  std::mt19937 rng(seed);
-  poce::nn::PolicyFile policy;
-  if (size < kCrcBytes || rng() % 8 == 0 || !policy.ParseFromArray(data, static_cast<int>(size - kCrcBytes)))
-    return LLVMFuzzerMutate(data, size, max_size);
-  poce::fuzz::mutate_message(policy, rng, LLVMFuzzerMutate);
-  std::string bytes = policy.SerializeAsString();
-  const uint32_t crc = poce::mask_crc(poce::crc32c(bytes.data(), bytes.size()));
-  for (size_t i = 0; i < kCrcBytes; ++i) bytes.push_back(static_cast<char>(crc >> (8 * i)));
-  if (bytes.size() > max_size) return LLVMFuzzerMutate(data, size, max_size);
-  std::memcpy(data, bytes.data(), bytes.size());
-  return bytes.size();
+  return poce::fuzz::mutate_checksummed_message<poce::nn::PolicyFile>(data, size, max_size, seed, LLVMFuzzerMutate);
 }
 #endif
 

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "shared/crc32c.h"
 #include "tests/fuzz/fuzz_input.h"
 
 namespace poce::fuzz {
@@ -158,6 +159,24 @@ size_t mutate_text_message(uint8_t* data, size_t size, size_t max_size, unsigned
   if (text.size() > max_size) return bytes(data, size, max_size);
   std::copy(text.begin(), text.end(), data);
   return text.size();
+}
+
+// A file that is a binary message followed by its masked CRC32C (a checkpoint, a policy file)
+// mutated as the message, its CRC made valid again (or, now and then or when it does not
+// parse, as bytes).
+template <typename Message>
+size_t mutate_checksummed_message(uint8_t* data, size_t size, size_t max_size, unsigned seed, ByteMutator bytes) {
+  constexpr size_t kCrcBytes = 4;
+  std::mt19937 rng(seed);
+  Message message;
+  if (size < kCrcBytes || rng() % 8 == 0 || !message.ParseFromArray(data, static_cast<int>(size - kCrcBytes))) return bytes(data, size, max_size);
+  mutate_message(message, rng, bytes);
+  std::string out = message.SerializeAsString();
+  const uint32_t crc = mask_crc(crc32c(out.data(), out.size()));
+  for (size_t i = 0; i < kCrcBytes; ++i) out.push_back(static_cast<char>(crc >> (8 * i)));
+  if (out.size() > max_size) return bytes(data, size, max_size);
+  std::copy(out.begin(), out.end(), data);
+  return out.size();
 }
 
 }  // namespace poce::fuzz
