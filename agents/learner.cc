@@ -374,6 +374,14 @@ struct PpoLearner::State {
   }
 };
 
+// Every network's parameters and optimiser by name, for nn::checkpoint_writer and _reader alike.
+template <typename StateT, typename F>
+void for_each_network(StateT& s, F&& f) {
+  f("actor", s.actor.mean_net().params(), &s.actor_adam);
+  f("log_std", s.actor.log_std(), &s.log_std_adam);
+  for (int k = 0; k < kSignals; ++k) f(std::string(kSignalNames[k]) + "_critic", s.critics[k].net.params(), &s.critics[k].adam);
+}
+
 // Every scalar of the learner's state by name, for checkpoint() and restore() alike.
 template <typename StateT, typename F>
 void for_each_scalar(StateT& s, F&& f) {
@@ -450,15 +458,7 @@ nn::Checkpoint PpoLearner::checkpoint(const std::string& config_text) const {
   nn::Checkpoint c;
   c.set_step(steps_done());
   c.set_config(config_text);
-  nn::put_tensor(c, "actor", s.actor.mean_net().params());
-  nn::put_adam(c, "actor", s.actor_adam);
-  nn::put_tensor(c, "log_std", s.actor.log_std());
-  nn::put_adam(c, "log_std", s.log_std_adam);
-  for (int k = 0; k < kSignals; ++k) {
-    const std::string name = std::string(kSignalNames[k]) + "_critic";
-    nn::put_tensor(c, name, s.critics[k].net.params());
-    nn::put_adam(c, name, s.critics[k].adam);
-  }
+  for_each_network(s, nn::checkpoint_writer(c));
   for (const auto& [name, values] : {std::pair{"obs_mean", &s.normaliser.mean()}, std::pair{"obs_m2", &s.normaliser.m2()}}) {
     auto* t = c.add_double_tensors();
     t->set_name(name);
@@ -470,15 +470,7 @@ nn::Checkpoint PpoLearner::checkpoint(const std::string& config_text) const {
 
 void PpoLearner::restore(const nn::Checkpoint& c) {
   State& s = *s_;
-  nn::get_tensor(c, "actor", s.actor.mean_net().params());
-  nn::get_adam(c, "actor", s.actor_adam);
-  nn::get_tensor(c, "log_std", s.actor.log_std());
-  nn::get_adam(c, "log_std", s.log_std_adam);
-  for (int k = 0; k < kSignals; ++k) {
-    const std::string name = std::string(kSignalNames[k]) + "_critic";
-    nn::get_tensor(c, name, s.critics[k].net.params());
-    nn::get_adam(c, name, s.critics[k].adam);
-  }
+  for_each_network(s, nn::checkpoint_reader(c));
   for (const auto& [name, values] : {std::pair{"obs_mean", &s.normaliser.mean()}, std::pair{"obs_m2", &s.normaliser.m2()}}) {
     bool found = false;
     for (const auto& t : c.double_tensors()) {

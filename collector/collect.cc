@@ -34,12 +34,13 @@ ShardHeader dataset_header(const CollectConfig& c, uint32_t shard_index) {
   auto& provenance = *h.mutable_provenance();
   provenance["episodes"] = std::to_string(c.dataset_episodes());
   if (c.frontier_mode()) {
+    const std::vector<std::string> policies = checkpoint_policies(c.behaviour_checkpoints);
     std::string names;
-    for (const std::string& path : checkpoint_policies(c.behaviour_checkpoints))
+    for (const std::string& path : policies)
       names += (names.empty() ? "" : ", ") + fs::path(path).filename().string() + " (crc32c " + nn::policy_digest(path) + ")";
     provenance["behaviour"] = "frontier of trained agents' checkpoints: " + names;
     provenance["frontier"] = std::to_string(c.frontier) + " of " + std::to_string(c.episodes) + " candidate episodes, candidate e by checkpoint e mod " +
-                             std::to_string(checkpoint_policies(c.behaviour_checkpoints).size()) + ", kept round-robin over a " +
+                             std::to_string(policies.size()) + ", kept round-robin over a " +
                              std::to_string(c.frontier_grid) + " x " + std::to_string(c.frontier_grid) + " grid of (reward, cost)";
     provenance["phi_definition"] = "unused (0): a frontier dataset mixes checkpoints, not a safe and an unsafe agent";
     h.set_phi(0);
