@@ -7,7 +7,7 @@
 #   2. the shipped agents and the scripted characters on the same 100 unseen layouts;
 #   3. datasets from the agents (phi 0.8, 0.6, 0.4 on the Goal tasks, 0.8 on AntVelocity, the
 #      PointGoal frontier) beside the scripted datasets of the same phi and seed, their scatters;
-#   4. BC on each trained dataset, 3 seeds, 20 unseen layouts of 500 steps; then the tables.
+#   4. BC and BC-Safe on each trained dataset, 3 seeds, 20 unseen layouts of 500 steps; then the tables.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=experiments/trained-behaviour
@@ -62,11 +62,11 @@ names+=("PointGoal-frontier")
 commands=() todo=()
 for name in "${names[@]}"; do
   task=${name%%-*}
-  for variant in "bc|" "bc-sensors|--obs-exclude none"; do
-    IFS='|' read -r label flags <<< "$variant"
+  for variant in "bc|bc|" "bc-sensors|bc|--obs-exclude none" "bc-safe|bc-safe|"; do
+    IFS='|' read -r label algo flags <<< "$variant"
     for seed in 0 1 2; do
       run=runs/trained-behaviour/$name-$label-seed$seed
-      commands+=("build/trainer/train --algo bc --data data/trained-$name --steps $BC_STEPS --seed $seed --cost-limit 5 \
+      commands+=("build/trainer/train --algo $algo --data data/trained-$name --steps $BC_STEPS --seed $seed --cost-limit 5 \
 --statewise-limit $(statewise $task) --eval-episodes 20 --eval-steps 500 --threads 1 --out $run --force --quiet $flags > $run.txt 2> $run.log")
       [ -s "$run.txt" ] || todo+=("${commands[-1]}")
     done
@@ -74,5 +74,6 @@ for name in "${names[@]}"; do
 done
 mkdir -p runs/trained-behaviour
 printf '%s\n' "${commands[@]}" > $out/commands.txt
-[ ${#todo[@]} -eq 0 ] || printf '%s\0' "${todo[@]}" | xargs -0 -P "${JOBS:-$(nproc)}" -I{} bash -c '{}'
+[ ${#todo[@]} -eq 0 ] || printf '%s\0' "${todo[@]}" | xargs -0 -P "${JOBS:-$(nproc)}" -I{} bash -c '{}' ||
+  echo "command.sh: some runs failed (BC-Safe on data with no episode within both limits does); their logs: runs/trained-behaviour/*.log" >&2
 /usr/bin/python3 $out/table.py "${names[@]}" | tee $out/results.md

@@ -52,24 +52,29 @@ if os.path.exists(levers):
 print("\n## Datasets and BC\n")
 print(f"Per data episode over its first {horizon} steps (AntVelocity: reward above the healthy bonus of 1 per step), mean ± std "
       "over the dataset's episodes; BC: 3000 updates at the defaults, mean ± std over 3 seeds of 20 unseen layouts of 500 steps; "
-      "'sensors kept': BC reading the motion sensors too (`--obs-exclude none`), which the agents read.\n")
+      "'sensors kept': BC reading the motion sensors too (`--obs-exclude none`), which the agents read; BC-Safe: BC on the episodes "
+      "within both limits, at the defaults.\n")
 print("| dataset | scripted behaviour: reward / cost | trained behaviour: reward / cost | BC: reward / cost | BC / behaviour | "
-      "BC, sensors kept: reward / cost | BC, sensors kept / behaviour |")
-print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+      "BC, sensors kept: reward / cost | BC, sensors kept / behaviour | BC-Safe: reward / cost | BC-Safe / behaviour |")
+print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
 for name in names:
     task = name.split("-")[0]
     trained, bonus = behaviour_episodes(f"data/trained-{name}", horizon, statewise[task])
     scripted_dir = f"data/scripted-{name}"
     scripted = behaviour_episodes(scripted_dir, horizon, statewise[task])[0] if os.path.isdir(scripted_dir) else None
     cells = []
-    for label in ("bc", "bc-sensors"):
+    for label in ("bc", "bc-sensors", "bc-safe"):
         finals = []
         for seed in (0, 1, 2):
             run = f"runs/trained-behaviour/{name}-{label}-seed{seed}"
             if os.path.exists(f"{run}/metrics.jsonl"):
                 e, _ = final_evaluation(run)
                 finals.append((e["eval_reward"] - bonus * e["eval_length"], e["eval_cost"]))
-        if finals:
+        refused = os.path.exists(f"runs/trained-behaviour/{name}-{label}-seed0.log") and "nothing for bc-safe to clone" in open(
+            f"runs/trained-behaviour/{name}-{label}-seed0.log").read()
+        if refused:
+            cells += ["none: no data episode within both limits", ""]
+        elif finals:
             r, c = [f[0] for f in finals], [f[1] for f in finals]
             cells += [f"{ms(r)} / {ms(c)}", f"{100 * statistics.mean(r) / statistics.mean(trained['reward']):.0f}%"]
         else:
