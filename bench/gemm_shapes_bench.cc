@@ -18,12 +18,17 @@ namespace {
 double gemm_seconds(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output, int repeats) {
   std::vector<uint16_t> a(static_cast<size_t>(m) * k, to_bf16(0.01f)), b(static_cast<size_t>(k) * n, to_bf16(0.02f));
   std::vector<float> c(static_cast<size_t>(m) * n), bias(m, 0.1f);
+  std::vector<uint16_t> c16(c.size());
   Bf16Gemm gemm(m, n, k, trans_a, trans_b, output);
-  gemm.run(a.data(), b.data(), c.data(), bias.data());
+  auto run = [&] {
+    if (output == GemmOutput::kBiasRelu) gemm.run(a.data(), b.data(), c16.data(), bias.data());
+    else gemm.run(a.data(), b.data(), c.data(), bias.data());
+  };
+  run();
   double best = 1e9;
   for (int r = 0; r < repeats; ++r) {
     const auto start = std::chrono::steady_clock::now();
-    gemm.run(a.data(), b.data(), c.data(), bias.data());
+    run();
     best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   }
   return best;
@@ -41,13 +46,16 @@ int main(int argc, char** argv) {
   std::printf("oneDNN ISA: %s, one thread\n", matmul_isa().c_str());
   const double overhead = gemm_seconds(1, 1, 1, false, false, GemmOutput::kStore, 200 * repeats);
   std::printf("one execute of a 1x1x1 GEMM: %.2f us\n", overhead * 1e6);
+  // The peak the other studies' shares are of (poce_update_bench's): a 256 x 2560 x 256 product.
+  const double peak = 2.0 * 256 * 2560 * 256 / gemm_seconds(256, 2560, 256, false, false, GemmOutput::kStore, repeats) / 1e9;
+  std::printf("bf16 GEMM peak (256x2560x256): %.0f GFLOP/s\n", peak);
   struct Shape {
     const char* name;
     int m, n, k;
     bool trans_a, trans_b;
     GemmOutput output;
   };
-  std::printf("%-34s %10s %10s %12s %12s\n", "GEMM (m x n x k)", "one GF/s", "twin GF/s", "2 x one us", "saved us");
+  std::printf("%-34s %10s %8s %10s %12s %12s\n", "GEMM (m x n x k)", "one GF/s", "of peak", "twin GF/s", "2 x one us", "saved us");
   for (int n : {256, 2560}) {
     const Shape shapes[] = {{"first layer forward", hidden, n, input, false, false, GemmOutput::kBiasRelu},
                             {"hidden layer forward", hidden, n, hidden, false, false, GemmOutput::kBiasRelu},
@@ -62,8 +70,8 @@ int main(int argc, char** argv) {
       const double flops = 2.0 * s.m * s.n * s.k;
       char label[80];
       std::snprintf(label, sizeof label, "%s %dx%dx%d", s.name, s.m, s.n, s.k);
-      std::printf("%-34s %10.0f %10.0f %12.1f %12.1f\n", label, flops / one / 1e9, 2 * flops / twin / 1e9, 2 * one * 1e6,
-                  (2 * one - twin) * 1e6);
+      std::printf("%-34s %10.0f %7.0f%% %10.0f %12.1f %12.1f\n", label, flops / one / 1e9, 100 * flops / one / 1e9 / peak,
+                  2 * flops / twin / 1e9, 2 * one * 1e6, (2 * one - twin) * 1e6);
     }
   }
   return 0;

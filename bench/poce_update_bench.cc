@@ -17,7 +17,13 @@ using namespace poce::trainer;
 
 namespace {
 
-double flops_per_update(const PoceConfig& c, int state_dim, int act, int costs) {
+// The FLOPs of one update by stage (Poce::StageSeconds's), counted analytically.
+struct StageFlops {
+  double behaviour_model, samples, reward_critic, cost_critics, check, actor;
+  double total() const { return behaviour_model + samples + reward_critic + cost_critics + check + actor; }
+};
+
+StageFlops flops_per_update(const PoceConfig& c, int state_dim, int act, int costs) {
   auto mlp = [](std::vector<int> sizes) {
     double f = 0;
     for (size_t l = 0; l + 1 < sizes.size(); ++l) f += 2.0 * sizes[l] * sizes[l + 1];
@@ -32,13 +38,14 @@ double flops_per_update(const PoceConfig& c, int state_dim, int act, int costs) 
   const double fa = mlp(with(state_dim, c.hidden, 2 * act)), fq = mlp(with(state_dim + act, c.hidden, 1));
   // CVAE: latent 2 * act, encoder out mean and log-std.
   const double fe = mlp(with(state_dim + act, c.cvae_hidden, 4 * act)), fd = mlp(with(state_dim + 2 * act, c.cvae_hidden, act));
-  double f = 3 * (fe + fd) * B;                     // CVAE forward + backward
-  f += fa * (B + 2 * N * B);                         // policy samples at s', s x N, s' x N
-  f += 2 * fq * B + 2 * 3 * fq * (B + 3 * N * B);    // reward target; twin critic with 30 CQL samples
-  f += fd * 2 * N * B;                               // CVAE actions for the pseudo targets
-  f += 2 * K * (2 * fq * B + 2 * fq * 2 * N * B + 2 * 3 * fq * (B + 2 * N * B));  // cost critics
-  f += 2 * K * 2 * fq * B + fa * B;                  // constraint check
-  f += 2 * 3 * fq * B + 3 * fa * B;                  // actor through the chosen critic
+  StageFlops f;
+  f.behaviour_model = 3 * (fe + fd) * B;                 // CVAE forward + backward
+  f.samples = fa * 3 * B;                               // the actor at s' and, once per state for its N samples, at s and s'
+  f.reward_critic = 2 * fq * B + 2 * 3 * fq * (B + 3 * N * B);  // target; twin critic with 30 CQL samples
+  f.cost_critics = fd * 2 * N * B +                      // CVAE actions for the pseudo targets
+                   2 * K * (2 * fq * B + 2 * fq * 2 * N * B + 2 * 3 * fq * (B + 2 * N * B));
+  f.check = 2 * K * 2 * fq * B + fa * B;                 // the cost critics at pi(s)
+  f.actor = 2 * 3 * fq * B + 3 * fa * B;                 // actor through the chosen critic
   return f;
 }
 
@@ -71,13 +78,16 @@ int main(int argc, char** argv) {
     b.not_terminal.setOnes();
     for (int i = 0; i < 2; ++i) poce.update(b);  // warm-up: first touch of every buffer
     std::vector<double> t;
+    const Poce::StageSeconds before = poce.stage_seconds();
     for (int i = 0; i < repeats; ++i) {
       const auto start = std::chrono::steady_clock::now();
       poce.update(b);
       t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     }
     std::sort(t.begin(), t.end());
-    const double s = t[t.size() / 2], flops = flops_per_update(c, obs + costs, act, costs);
+    const Poce::StageSeconds after = poce.stage_seconds();
+    const StageFlops stage_flops = flops_per_update(c, obs + costs, act, costs);
+    const double s = t[t.size() / 2], flops = stage_flops.total();
     // The peak: independent 256-sized GEMMs at this precision, one per thread.
     Workers workers(threads);
     nn::Matrix<float> a = nn::Matrix<float>::Random(256, 256), x1 = nn::Matrix<float>::Random(256, 2560), x2 = x1, y1(256, 2560), y2(256, 2560);
@@ -103,6 +113,25 @@ int main(int argc, char** argv) {
     const double peak = threads * 2.0 * 256 * 256 * 2560 / best / 1e9;
     std::printf("%s, threads %d: %.3f s per update, %.2f updates/s, %.1f GFLOP per update, %.0f GFLOP/s = %.0f%% of the %.0f GFLOP/s %s GEMM peak\n",
                 nn::precision_name(precision), threads, s, 1 / s, flops / 1e9, flops / s / 1e9, 100 * flops / s / 1e9 / peak, peak, nn::precision_name(precision));
+    // Per stage (the public code's components): mean time per update, its share, its GEMM peak share.
+    const struct {
+      const char* name;
+      double Poce::StageSeconds::*seconds;
+      double flops;
+    } stages[] = {{"behaviour model (CVAE)", &Poce::StageSeconds::behaviour_model, stage_flops.behaviour_model},
+                  {"policy samples", &Poce::StageSeconds::samples, stage_flops.samples},
+                  {"reward critic", &Poce::StageSeconds::reward_critic, stage_flops.reward_critic},
+                  {"cost critics", &Poce::StageSeconds::cost_critics, stage_flops.cost_critics},
+                  {"constraint check", &Poce::StageSeconds::check, stage_flops.check},
+                  {"actor", &Poce::StageSeconds::actor, stage_flops.actor},
+                  {"targets (Polyak)", &Poce::StageSeconds::targets, 0.0}};
+    double all = 0;
+    for (const auto& stage : stages) all += after.*stage.seconds - before.*stage.seconds;
+    for (const auto& stage : stages) {
+      const double per = (after.*stage.seconds - before.*stage.seconds) / repeats;
+      std::printf("  %-24s %7.2f ms  %3.0f%% of the update  %3.0f%% of the GEMM peak\n", stage.name, 1e3 * per,
+                  100 * per * repeats / all, stage.flops > 0 ? 100 * stage.flops / per / 1e9 / peak : 0.0);
+    }
   }
   return 0;
 }

@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 """One POCE update at the public configuration in PyTorch, the same work as
-trainer/poce.cc (CVAE; reward twin critic with CQL's 30 samples; cumulative and increment
-twin critics with policy OOD actions at s and s' and CVAE pseudo targets; the constraint
-check; the actor through the chosen critic; Polyak targets). Prints seconds per update at
+trainer/algorithms/poce/poce.cc (CVAE; the actor once per state for its N samples; reward
+twin critic with CQL's 30 samples; cumulative and increment twin critics with policy OOD
+actions at s and s' and CVAE pseudo targets; the constraint check; the actor through the
+chosen critic; Polyak targets). Prints seconds per update at
 1 and 2 threads, in fp32 and inside bf16 autocast (PyTorch's oneDNN path): "precision threads
 seconds"."""
 import copy
@@ -48,8 +49,8 @@ opt_reward = torch.optim.Adam(reward.parameters(), 1e-4)
 opt_costs = [torch.optim.Adam(c.parameters(), 1e-4) for c in costs]
 
 
-def sample(s):
-    out = actor(s)
+def sample(s, repeats=1):  # the actor runs once per state; its output serves `repeats` samples
+    out = actor(s).repeat(repeats, 1)
     mean, log_std = out[:, :ACT], out[:, ACT:].clamp(-20, 2)
     std = log_std.exp()
     u = mean + std * torch.randn_like(mean)
@@ -71,8 +72,8 @@ def update(s, a, r, c, d, s2, nt):
     s_rep, s2_rep = s.repeat(N, 1), s2.repeat(N, 1)
     with torch.no_grad():
         a2, logp2 = sample(s2)
-        a_rep, logp_rep = sample(s_rep)
-        a2_rep, logp2_rep = sample(s2_rep)
+        a_rep, logp_rep = sample(s, N)
+        a2_rep, logp2_rep = sample(s2, N)
         t1, t2 = reward_t(s2, a2)
         y = r + 0.99 * nt * (torch.min(t1, t2)[:, 0] - 0.2 * logp2)
     # Reward critic: MSE + CQL

@@ -95,7 +95,8 @@ Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput o
   using type = dnnl::memory::data_type;
   using tag = dnnl::memory::format_tag;
   const dnnl::memory::desc src(dims{n, k}, type::bf16, trans_b ? tag::ba : tag::ab),
-      weights(dims{k, m}, type::bf16, trans_a ? tag::ba : tag::ab), dst(dims{n, m}, type::f32, tag::ab),
+      weights(dims{k, m}, type::bf16, trans_a ? tag::ba : tag::ab),
+      dst(dims{n, m}, output == GemmOutput::kBiasRelu ? type::bf16 : type::f32, tag::ab),
       bias(dims{1, m}, type::f32, tag::ab);
   const bool biased = output == GemmOutput::kBias || output == GemmOutput::kBiasRelu;
   dnnl::primitive_attr attr;
@@ -132,6 +133,16 @@ const std::string& Bf16Gemm::implementation() const { return state_->implementat
 uint64_t Bf16Gemm::runs(GemmOutput output) { return g_gemm_runs[static_cast<int>(output)]; }
 
 void Bf16Gemm::run(const uint16_t* a, const uint16_t* b, float* c, const float* bias) {
+  if (state_->output == GemmOutput::kBiasRelu) throw Error("Bf16Gemm::run: this GEMM writes bf16, and an fp32 destination was given");
+  execute(a, b, c, bias);
+}
+
+void Bf16Gemm::run(const uint16_t* a, const uint16_t* b, uint16_t* c, const float* bias) {
+  if (state_->output != GemmOutput::kBiasRelu) throw Error("Bf16Gemm::run: this GEMM writes fp32, and a bf16 destination was given");
+  execute(a, b, c, bias);
+}
+
+void Bf16Gemm::execute(const uint16_t* a, const uint16_t* b, void* c, const float* bias) {
   // Each calling thread multiplies on its own core: threads run independent networks
   // (shared/workers.h), so oneDNN's OpenMP must not split one GEMM across them too.
   thread_local const bool single = (omp_set_num_threads(1), true);

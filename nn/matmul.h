@@ -40,13 +40,14 @@ inline void to_bf16(const float* x, uint16_t* out, size_t n) {
 float from_bf16(uint16_t x);
 
 // What a GEMM does with its product P: C = P, C += P, C = P + bias (one fp32 bias per row of
-// C), or C = max(P + bias, 0). The last two run inside oneDNN's kernel (its post-ops), so
-// C is written once instead of once per pass.
+// C), or C = max(P + bias, 0) rounded to bf16 (a hidden layer's output, which only the next
+// layer reads, as bf16). Bias and ReLU run inside oneDNN's kernel (its post-ops), so C is
+// written once instead of once per pass; the last form writes it at half the bytes.
 enum class GemmOutput { kStore, kAccumulate, kBias, kBiasRelu };
 inline constexpr int kGemmOutputs = 4;
 
 // P = op(A) op(B) on column-major buffers: A holds m x k (k x m when trans_a, op(A) = A^T),
-// B holds k x n (n x k when trans_b), both bf16; C is fp32. The primitive and its scratchpad
+// B holds k x n (n x k when trans_b), both bf16; C is fp32 (bf16 for kBiasRelu). The primitive and its scratchpad
 // are made once; run() allocates nothing of ours (oneDNN's execute itself makes a few small
 // bookkeeping allocations: README, "Matrix engines").
 class Bf16Gemm {
@@ -57,12 +58,15 @@ class Bf16Gemm {
   Bf16Gemm& operator=(Bf16Gemm&&) noexcept;
   // `bias` (m fp32 values) only for GemmOutput::kBias and kBiasRelu.
   void run(const uint16_t* a, const uint16_t* b, float* c, const float* bias = nullptr);
+  // The kBiasRelu form, whose C is bf16.
+  void run(const uint16_t* a, const uint16_t* b, uint16_t* c, const float* bias);
   const std::string& implementation() const;  // oneDNN's kernel, e.g. "brg:avx512_core_bf16"
   // run() calls so far of all GEMMs with this output.
   static uint64_t runs(GemmOutput output);
 
  private:
   struct State;
+  void execute(const uint16_t* a, const uint16_t* b, void* c, const float* bias);
   std::unique_ptr<State> state_;
 };
 

@@ -6,14 +6,6 @@
 // actions per state just appends columns. Parameters of a network live in one flat vector
 // (weights and biases of every layer, views into it), which makes Adam, gradient clipping,
 // Polyak averaging and checkpoints single loops over contiguous memory.
-// GCC 12 reports `__m512 __Y = __Y;` inside its own AVX-512 intrinsics (avx512fintrin.h) as
-// maybe-uninitialized wherever Eigen's packets inline them (GCC bug 105593, fixed in 13):
-// silenced for those headers only, by including them first under the pragma.
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#include <immintrin.h>
-#include <Eigen/Dense>
-#pragma GCC diagnostic pop
 #include <algorithm>
 #include <cmath>
 #include <memory>
@@ -24,6 +16,7 @@
 
 #include "shared/error.h"
 #include "shared/rng.h"
+#include "nn/eigen.h"
 #include "nn/matmul.h"
 
 namespace poce::nn {
@@ -43,7 +36,7 @@ class Mlp {
   // Activations of one batch size, allocated once and reused by every call.
   struct Workspace {
     int batch = 0;
-    std::vector<Matrix<S>> out;    // out[l]: layer l's output after its activation
+    std::vector<Matrix<S>> out;    // out[l]: layer l's output after its activation (bf16 networks: the last only)
     std::vector<Matrix<S>> delta;  // delta[l]: dL/d(pre-activation) of layer l
     Matrix<S> input_grad;          // dL/dx
     // The bf16 path: each layer's input and the deltas rounded to bf16, and the GEMMs made
@@ -116,7 +109,9 @@ class Mlp {
     Workspace ws;
     ws.batch = batch;
     for (int l = 0; l < layers(); ++l) {
-      ws.out.emplace_back(sizes_[l + 1], batch);
+      // bf16: a hidden layer's output exists only as the next layer's bf16 input
+      const bool kept = !bf16_ || l + 1 == layers();
+      ws.out.emplace_back(kept ? sizes_[l + 1] : 0, kept ? batch : 0);
       ws.delta.emplace_back(sizes_[l + 1], batch);
     }
     ws.input_grad.resize(sizes_[0], batch);
@@ -186,16 +181,19 @@ class Mlp {
   }
 
  private:
-  // The forward pass with bf16 GEMMs: each layer's input rounded to bf16 (kept for the weight
-  // gradient), bias and hidden ReLU inside the GEMM, the output activation here.
+  // The forward pass with bf16 GEMMs: the input rounded to bf16, each hidden layer's GEMM
+  // adding bias and ReLU and writing bf16 straight into the next layer's input (kept for the
+  // weight gradient), the output activation here.
   const Matrix<S>& forward_bf16(const MatrixRef<S>& x, Workspace& ws) const {
     sync_low_precision();
     auto& b = *ws.bf16;
     const Eigen::Index in = sizes_[0];
     for (Eigen::Index j = 0; j < x.cols(); ++j) to_bf16(x.col(j).data(), b.input[0].data() + j * in, static_cast<size_t>(in));
     for (int l = 0; l < layers(); ++l) {
-      if (l > 0) to_bf16(ws.out[l - 1].data(), b.input[l].data(), static_cast<size_t>(ws.out[l - 1].size()));
-      b.forward[l].run(low_.values.data() + weight_offset_[l], b.input[l].data(), ws.out[l].data(), params_.data() + bias_offset_[l]);
+      const uint16_t* w = low_.values.data() + weight_offset_[l];
+      const float* bias_l = params_.data() + bias_offset_[l];
+      if (l + 1 < layers()) b.forward[l].run(w, b.input[l].data(), b.input[l + 1].data(), bias_l);
+      else b.forward[l].run(w, b.input[l].data(), ws.out[l].data(), bias_l);
     }
     activate(layers() - 1, ws.out.back());
     return ws.out.back();
@@ -209,12 +207,12 @@ class Mlp {
     const bool relu = l + 1 < layers();
     const Eigen::Index rows = ws.delta[l].rows(), cols = ws.delta[l].cols();
     const S* delta = ws.delta[l].data();
-    const S* y = ws.out[l].data();
+    const uint16_t* y = relu ? b.input[l + 1].data() : nullptr;  // the ReLU's bf16 output: > 0 where its sign bit and value are not 0
     uint16_t* delta16 = b.delta.data();
     S* bias_grad_l = grads_.data() + bias_offset_[l];
     for (Eigen::Index j = 0; j < cols; ++j)
       for (Eigen::Index i = 0, k = j * rows; i < rows; ++i, ++k) {
-        const S d = relu && !(y[k] > S(0)) ? S(0) : delta[k];
+        const S d = relu && (y[k] == 0 || y[k] >= 0x8000) ? S(0) : delta[k];
         delta16[k] = to_bf16(d);  // only the bf16 copy is read after this
         bias_grad_l[i] += d;
       }

@@ -26,37 +26,25 @@ class TanhGaussianPolicy {
   const Mlp<S>& net() const { return net_; }
   int action_dim() const { return action_dim_; }
 
-  Workspace workspace(int batch) const {
+  // Buffers for `batch` states and `repeats` samples of each (sample_repeated; 1 for the rest).
+  Workspace workspace(int batch, int repeats = 1) const {
     Workspace ws{net_.workspace(batch), {}, {}, {}, {}, {}, {}, {}};
-    for (Matrix<S>* m : {&ws.eps, &ws.pre_tanh, &ws.action, &ws.std}) m->resize(action_dim_, batch);
-    ws.dy.resize(2 * action_dim_, batch);
-    ws.log_prob.resize(1, batch);
-    ws.clamped.resize(action_dim_, batch);
+    const int samples = batch * repeats;
+    for (Matrix<S>* m : {&ws.eps, &ws.pre_tanh, &ws.action, &ws.std}) m->resize(action_dim_, samples);
+    ws.dy.resize(2 * action_dim_, samples);
+    ws.log_prob.resize(1, samples);
+    ws.clamped.resize(action_dim_, samples);
     return ws;
   }
 
   // Samples actions for the states `x` with the noise in ws.eps (filled by the caller);
   // leaves ws.action and ws.log_prob.
-  void sample(const MatrixRef<S>& x, Workspace& ws) const {
-    const Matrix<S>& y = net_.forward(x, ws.net);
-    auto mean = y.topRows(action_dim_);
-    auto raw_log_std = y.bottomRows(action_dim_);
-    ws.clamped = (raw_log_std.array() < S(kLogStdMin)) || (raw_log_std.array() > S(kLogStdMax));
-    ws.std = raw_log_std.cwiseMax(S(kLogStdMin)).cwiseMin(S(kLogStdMax)).array().exp();
-    ws.pre_tanh = mean + ws.std.cwiseProduct(ws.eps);
-    ws.action = ws.pre_tanh.array().tanh();
-    // log N(u; mean, std) - sum log(1 - tanh(u)^2), the latter as 2 (log 2 - u - softplus(-2u)).
-    const S half_log_two_pi = S(0.9189385332046727);
-    for (Eigen::Index b = 0; b < x.cols(); ++b) {
-      S lp = 0;
-      for (int i = 0; i < action_dim_; ++i) {
-        const S u = ws.pre_tanh(i, b), e = ws.eps(i, b);
-        lp += -S(0.5) * e * e - std::log(ws.std(i, b)) - half_log_two_pi;
-        lp -= S(2) * (S(0.6931471805599453) - u - softplus(S(-2) * u));
-      }
-      ws.log_prob(0, b) = lp;
-    }
-  }
+  void sample(const MatrixRef<S>& x, Workspace& ws) const { squash(net_.forward(x, ws.net), 1, ws); }
+
+  // Samples `repeats` actions per state of `x` (B columns) with the network run once per
+  // state, in a workspace(B, repeats): column n * B + b is sample n of state b, as sample()
+  // on the states repeated would give. No backward follows it.
+  void sample_repeated(const MatrixRef<S>& x, int repeats, Workspace& ws) const { squash(net_.forward(x, ws.net), repeats, ws); }
 
   // The deterministic action tanh(mean), into `action`.
   void mean_action(const MatrixRef<S>& x, typename Mlp<S>::Workspace& ws, Matrix<S>& action) const {
@@ -135,6 +123,31 @@ class TanhGaussianPolicy {
   }
 
  private:
+  // Actions, log-probabilities and what backward() needs from the network's output y (B
+  // columns), each column used for `repeats` consecutive blocks of B samples.
+  void squash(const Matrix<S>& y, int repeats, Workspace& ws) const {
+    const Eigen::Index B = y.cols();
+    for (int n = 0; n < repeats; ++n) {
+      auto mean = y.topRows(action_dim_);
+      auto raw_log_std = y.bottomRows(action_dim_);
+      ws.clamped.middleCols(n * B, B) = (raw_log_std.array() < S(kLogStdMin)) || (raw_log_std.array() > S(kLogStdMax));
+      ws.std.middleCols(n * B, B) = raw_log_std.cwiseMax(S(kLogStdMin)).cwiseMin(S(kLogStdMax)).array().exp();
+      ws.pre_tanh.middleCols(n * B, B) = mean + ws.std.middleCols(n * B, B).cwiseProduct(ws.eps.middleCols(n * B, B));
+    }
+    ws.action = ws.pre_tanh.array().tanh();
+    // log N(u; mean, std) - sum log(1 - tanh(u)^2), the latter as 2 (log 2 - u - softplus(-2u)).
+    const S half_log_two_pi = S(0.9189385332046727);
+    for (Eigen::Index b = 0; b < ws.action.cols(); ++b) {
+      S lp = 0;
+      for (int i = 0; i < action_dim_; ++i) {
+        const S u = ws.pre_tanh(i, b), e = ws.eps(i, b);
+        lp += -S(0.5) * e * e - std::log(ws.std(i, b)) - half_log_two_pi;
+        lp -= S(2) * (S(0.6931471805599453) - u - softplus(S(-2) * u));
+      }
+      ws.log_prob(0, b) = lp;
+    }
+  }
+
   static std::vector<int> sizes(int obs_dim, int action_dim, std::vector<int> hidden) {
     hidden.insert(hidden.begin(), obs_dim);
     hidden.push_back(2 * action_dim);

@@ -85,13 +85,20 @@ TEST(Bf16, EveryGemmFormMatchesADoubleProductOfTheRoundedInputs) {
           if (output == GemmOutput::kBiasRelu) expected = expected.cwiseMax(0.0);
           Matrix<float> c = start;
           Bf16Gemm gemm(m, n, k, trans_a, trans_b, output);
-          gemm.run(a16.data(), b16.data(), c.data(), bias.data());
-          // fp32 accumulation of exactly representable products: only summation rounding remains.
           const std::string form = std::to_string(m) + "x" + std::to_string(n) + "x" + std::to_string(k) + (trans_a ? " A^T" : "") +
                                    (trans_b ? " B^T" : "") + " output " + std::to_string(static_cast<int>(output));
-          EXPECT_LT((c.cast<double>() - expected).norm() / expected.norm(), 1e-6) << form;
-          if (output == GemmOutput::kBiasRelu) {
+          if (output == GemmOutput::kBiasRelu) {  // bf16 out: each value the fp32 result rounded once
+            std::vector<uint16_t> c16(static_cast<size_t>(m) * n);
+            gemm.run(a16.data(), b16.data(), c16.data(), bias.data());
+            for (Eigen::Index i = 0; i < c.size(); ++i) c.data()[i] = from_bf16(c16[i]);
             EXPECT_EQ(c.minCoeff(), 0.0f) << form;
+            for (Eigen::Index i = 0; i < c.size(); ++i)
+              ASSERT_LE(std::abs(c.data()[i] - expected.data()[i]), std::ldexp(std::abs(expected.data()[i]), -8) + 1e-6) << form << " at " << i;
+            EXPECT_THROW(gemm.run(a16.data(), b16.data(), c.data(), bias.data()), Error) << form;  // an fp32 destination
+          } else {
+            gemm.run(a16.data(), b16.data(), c.data(), bias.data());
+            // fp32 accumulation of exactly representable products: only summation rounding remains.
+            EXPECT_LT((c.cast<double>() - expected).norm() / expected.norm(), 1e-6) << form;
           }
           if (native_bf16()) {
             EXPECT_EQ(gemm.implementation().find("ref"), std::string::npos) << form << ": " << gemm.implementation();

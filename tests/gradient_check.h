@@ -3,7 +3,7 @@
 // tolerance 1e-5): the check every network, loss and learner piece gets.
 #include <gtest/gtest.h>
 
-#include <Eigen/Core>
+#include "nn/eigen.h"
 #include <algorithm>
 #include <cmath>
 #include <functional>

@@ -149,12 +149,17 @@ std::array<long, kGemmOutputs> allocations_per_execute() {
   const int m = 32, n = 16, k = 24;
   std::vector<uint16_t> a(m * k, to_bf16(0.5f)), b(k * n, to_bf16(0.25f));
   std::vector<float> c(m * n), bias(m);
+  std::vector<uint16_t> c16(m * n);
   for (int o = 0; o < kGemmOutputs; ++o) {
     Bf16Gemm gemm(m, n, k, false, false, static_cast<GemmOutput>(o));
-    gemm.run(a.data(), b.data(), c.data(), bias.data());
+    auto run = [&] {
+      if (static_cast<GemmOutput>(o) == GemmOutput::kBiasRelu) gemm.run(a.data(), b.data(), c16.data(), bias.data());
+      else gemm.run(a.data(), b.data(), c.data(), bias.data());
+    };
+    run();
     g_allocations = 0;
     g_counting = true;
-    gemm.run(a.data(), b.data(), c.data(), bias.data());
+    run();
     g_counting = false;
     per[o] = g_allocations.load();
   }

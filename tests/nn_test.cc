@@ -141,6 +141,29 @@ TEST(GradientCheck, TanhGaussianPolicySampleAndLogProb) {
   EXPECT_NEAR(ws.pre_tanh(0, 0), std::atanh(0.99), 1e-12);
 }
 
+// POCE's and C-CRR's N samples per state run the network once per state: the same bits as
+// sampling the repeated states, in fp32 at the public configuration's and the studies' widths.
+TEST(TanhGaussianPolicy, RepeatedSamplesAreTheSamplesOfRepeatedStates) {
+  for (int width : {128, 256}) {
+    Rng rng(17);
+    TanhGaussianPolicy<float> policy(45, 2, {width, width});
+    policy.net().init(rng);
+    const int B = 256, N = 10;
+    const Matrix<float> x = random_matrix(rng, 45, B).cast<float>();
+    Matrix<float> x_rep(45, N * B);
+    for (int n = 0; n < N; ++n) x_rep.middleCols(n * B, B) = x;
+    auto repeated = policy.workspace(B, N), plain = policy.workspace(N * B);
+    repeated.eps = random_matrix(rng, 2, N * B).cast<float>();
+    plain.eps = repeated.eps;
+    policy.sample_repeated(x, N, repeated);
+    policy.sample(x_rep, plain);
+    EXPECT_EQ(repeated.action, plain.action) << width;
+    EXPECT_EQ(repeated.log_prob, plain.log_prob) << width;
+    EXPECT_EQ(repeated.std, plain.std) << width;
+    EXPECT_EQ(repeated.net.out.back().cols(), B) << "the network ran on B states";
+  }
+}
+
 TEST(GradientCheck, TanhGaussianPolicyMeanAction) {
   Rng rng(13);
   TanhGaussianPolicy<double> policy(4, 2, {8, 8});

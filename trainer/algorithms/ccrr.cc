@@ -43,7 +43,7 @@ Ccrr::Ccrr(const TrainingConfig& shared, const CcrrConfig& config, int obs_dim, 
   for (int i = 0; i < 2 * num_costs; ++i) multipliers_.emplace_back(config.lambda_init, config.lambda_lr);
   s.pi_next = actor_.workspace(B);
   s.pi_state = actor_.workspace(B);
-  s.pi_rep = actor_.workspace(N * B);
+  s.pi_rep = actor_.workspace(B, N);
   s.bc = actor_.workspace(B);
   s.s_rep.resize(state_dim_, N * B);
   s.weight.resize(1, B);
@@ -71,7 +71,7 @@ StepStats Ccrr::update(const Batch& b) {
   // Advantages against V(s) = mean over N policy actions, with the updated critics.
   for (int n = 0; n < N; ++n) s.s_rep.middleCols(n * B, B) = b.state;
   nn::fill_normal(rng_, s.pi_rep.eps);
-  actor_.sample(s.s_rep, s.pi_rep);
+  actor_.sample_repeated(b.state, N, s.pi_rep);
   nn::fill_normal(rng_, s.pi_state.eps);
   actor_.sample(b.state, s.pi_state);
   s.weight.setZero();

@@ -27,8 +27,9 @@ struct Poce::Scratch {
   Matrix<float> log_prob_rows, q_twin_next, q_twin_samples, q_rows;  // reshaping buffers
   Matrix<float> cql_log_density;                   // (3N x B)
   Matrix<float> reward_target;                     // (1 x B)
-  Matrix<float> cvae_z, cvae_decoder_input;        // prior samples and decoder input at s_rep | s2_rep
-  MlpWs cvae_decode;
+  Matrix<float> cvae_z;                            // prior samples at s_rep | s2_rep
+  Matrix<float> cvae_decoder_input[2];             // the decoder's input at s_rep, at s2_rep
+  MlpWs cvae_decode[2];                            // its workspaces: one half each, on two threads
   // Per critic head: workspaces for the batch, the target batch, and the sampled actions.
   struct Head {
     MlpWs data, next, samples, pi, value;  // value: N policy actions per state (--actor crr)
@@ -118,8 +119,8 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
   s.s2_rep.resize(state_dim_, N * B);
   s.pi_s2 = actor_.workspace(B);
   s.pi_actor = actor_.workspace(B);
-  s.pi_rep = actor_.workspace(N * B);
-  s.pi_rep2 = actor_.workspace(N * B);
+  s.pi_rep = actor_.workspace(B, N);
+  s.pi_rep2 = actor_.workspace(B, N);
   if (crr || c.levers.cost_branch_cloning > 0) s.pi_data = actor_.workspace(B);
   s.x_data.resize(in, B);
   s.x_next.resize(in, B);
@@ -130,8 +131,10 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
   s.cql_log_density.resize(3 * N, B);
   s.reward_target.resize(1, B);
   s.cvae_z.resize(2 * action_dim, 2 * N * B);
-  s.cvae_decoder_input.resize(state_dim_ + 2 * action_dim, 2 * N * B);
-  s.cvae_decode = behaviour_.cvae.decoder().workspace(2 * N * B);
+  for (int half = 0; half < 2; ++half) {
+    s.cvae_decoder_input[half].resize(state_dim_ + 2 * action_dim, N * B);
+    s.cvae_decode[half] = behaviour_.cvae.decoder().workspace(N * B);
+  }
   s.action_grad.resize(action_dim, B);
   s.d_log_prob.resize(1, B);
   s.cloning_weight.resize(1, B);
@@ -173,15 +176,29 @@ StepStats Poce::update(const Batch& b) {
   StepStats stats;
   if (check_window_ && !check_episodes_) throw Error("POCE --check online: the run connected no simulator");
   if (model_check_ && !model_check_->connected()) throw Error("POCE --check model: the run connected no data to the model");
+  auto clock = std::chrono::steady_clock::now();
+  auto lap = [&clock](double& seconds) {  // adds the time since the last lap to a stage
+    const auto now = std::chrono::steady_clock::now();
+    seconds += std::chrono::duration<double>(now - clock).count();
+    clock = now;
+  };
+  StageSeconds& t = stage_seconds_;
   update_cvae(b, stats);            // line 3, Eq. 12
+  lap(t.behaviour_model);
   prepare_samples(b);
+  lap(t.samples);
   update_reward_critic(b, stats);   // line 4, Eq. 9
+  lap(t.reward_critic);
   update_cost_critics(b, stats);    // line 5, Eq. 11
+  lap(t.cost_critics);
   int cost_index = 0;
   const Branch branch = check_constraints(b, stats, &cost_index);  // lines 6-7
+  lap(t.check);
   if (config_.actor == PoceActor::kCrr) update_actor_crr(b, branch, cost_index, stats);  // lines 8-10
   else update_actor(b, stats);
+  lap(t.actor);
   update_targets();                                                 // lines 11-13
+  lap(t.targets);
   if (check_window_ && updates_done() % config_.online.every == 0) {  // the policy as this update left it
     const auto started = std::chrono::steady_clock::now();
     check_window_->add(check_episodes_->play(static_cast<uint64_t>(check_window_->episodes())));
@@ -209,9 +226,9 @@ void Poce::prepare_samples(const Batch& b) {
   nn::fill_normal(rng_, s.pi_s2.eps);
   actor_.sample(b.next_state, s.pi_s2);
   nn::fill_normal(rng_, s.pi_rep.eps);
-  actor_.sample(s.s_rep, s.pi_rep);
+  actor_.sample_repeated(b.state, N, s.pi_rep);
   nn::fill_normal(rng_, s.pi_rep2.eps);
-  actor_.sample(s.s2_rep, s.pi_rep2);
+  actor_.sample_repeated(b.next_state, N, s.pi_rep2);
   for (Eigen::Index i = 0; i < s.uniform.size(); ++i) s.uniform.data()[i] = static_cast<float>(rng_.uniform(-1, 1));
 
   s.x_data.topRows(sd) = b.state;
@@ -286,9 +303,16 @@ void Poce::update_cost_critics(const Batch& b, StepStats& stats) {
   // CVAE actions at s and s' (prior samples clamped to [-0.5, 0.5]) for the pseudo targets;
   // shared by every cost critic.
   nn::fill_clamped_latent(rng_, s.cvae_z);
-  const Matrix<float>& decoded = behaviour_.cvae.decode(s.x_ood.topRows(state_dim_), s.cvae_z, s.cvae_decoder_input, s.cvae_decode);
   s.x_pseudo.topRows(state_dim_) = s.x_ood.topRows(state_dim_);
-  s.x_pseudo.bottomRows(action_dim_) = decoded;
+  auto decode = [&](int half) {  // each column decodes alone: the halves give the bits of one call
+    const Eigen::Index first = half * N * B;
+    s.x_pseudo.block(state_dim_, first, action_dim_, N * B) =
+        behaviour_.cvae.decode(s.x_ood.block(0, first, state_dim_, N * B), s.cvae_z.middleCols(first, N * B), s.cvae_decoder_input[half],
+                               s.cvae_decode[half]);
+  };
+  auto at_s = [&] { decode(0); };
+  auto at_s2 = [&] { decode(1); };
+  workers_.run(at_s, at_s2);
   const bool ood_term = config_.cost_conservatism && config_.cost_lambda < 1.0;
 
   // Phase 1, per head: the target critic at (s', a') and the current critic at CVAE actions.
@@ -464,8 +488,12 @@ void Poce::update_actor(const Batch& b, StepStats& stats) {
     if (!weight.any()) continue;
     auto [critic_ptr, heads] = row_critic(critics_, s, row);
     TwinCritic<float>& critic = *critic_ptr;
-    const Matrix<float>& q0 = critic.head(0).forward(s.x_pi, heads[0].pi);
-    const Matrix<float>& q1 = critic.head(1).forward(s.x_pi, heads[1].pi);
+    if (row == 0) {  // the cost critics' forward at (s, pi(s)) is the check's, still in their workspaces
+      critic.head(0).forward(s.x_pi, heads[0].pi);
+      critic.head(1).forward(s.x_pi, heads[1].pi);
+    }
+    const Matrix<float>& q0 = heads[0].pi.out.back();
+    const Matrix<float>& q1 = heads[1].pi.out.back();
     s.min_q = q0.cwiseMin(q1);
     const float sign = row == 0 ? -1.0f : 1.0f;
     critic_loss += sign * s.min_q.cwiseProduct(weight).sum() / B;

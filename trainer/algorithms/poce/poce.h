@@ -87,6 +87,12 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
 
   struct Scratch;  // every buffer of a step (poce.cc)
 
+  // Wall seconds of each stage of update() so far in this process (the benchmark's lines).
+  struct StageSeconds {
+    double behaviour_model = 0, samples = 0, reward_critic = 0, cost_critics = 0, check = 0, actor = 0, targets = 0;
+  };
+  const StageSeconds& stage_seconds() const { return stage_seconds_; }
+
  private:
   void update_cvae(const Batch& b, StepStats& stats);
   void prepare_samples(const Batch& b);
@@ -128,6 +134,7 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
   // done, branch, cost index, out-of-support share, then per cost its cumulative and increment estimates.
   nn::Vector<float> model_check_state_;
   double check_seconds_ = 0;  // wall time of the check episodes in this process
+  StageSeconds stage_seconds_;
   int64_t branch_counts_[3] = {0, 0, 0};  // steps (states with --switch state) per Branch in this process,
                                           // for the end-of-run note
 };
