@@ -151,14 +151,8 @@ int main(int argc, char** argv) {
                 << ": there is no run to continue (start one without --resume)\n";
       return poce::cli::kExitError;
     }
-    if (!parsed->app.count("--config")) {
-      std::vector<std::string> args(argv, argv + argc);
-      args.insert(args.end(), {"--config", saved.string()});
-      std::vector<char*> pointers;
-      for (auto& a : args) pointers.push_back(a.data());
-      parsed = std::make_unique<BehaviourApp>();
-      if (const int code = poce::cli::parse(parsed->app, static_cast<int>(pointers.size()), pointers.data()); code >= 0) return code;
-    }
+    if (!parsed->app.count("--config"))
+      if (const int code = poce::cli::parse_with_saved_config(parsed, argc, argv, saved.string()); code >= 0) return code;
   }
   BehaviourApp& a = *parsed;
   LearnerConfig& c = a.c;

@@ -3,7 +3,9 @@
 // it is false), and the exit codes the tools document.
 #include <CLI/CLI.hpp>
 #include <cmath>
+#include <memory>
 #include <string>
+#include <vector>
 
 namespace poce::cli {
 
@@ -34,6 +36,19 @@ inline int parse(CLI::App& app, int argc, char** argv) {
     return code == 0 ? 0 : kExitUsage;  // --help exits 0
   }
   return -1;
+}
+
+// --resume's reading of a run's own settings: argv parsed again into a fresh App (a struct
+// whose `app` member holds the flags) with `--config SAVED` added, so that the run's
+// config.txt fills every flag the command line leaves out. Returns parse()'s code.
+template <typename App>
+int parse_with_saved_config(std::unique_ptr<App>& parsed, int argc, char** argv, const std::string& saved) {
+  std::vector<std::string> args(argv, argv + argc);
+  args.insert(args.end(), {"--config", saved});
+  std::vector<char*> pointers;
+  for (auto& a : args) pointers.push_back(a.data());
+  parsed = std::make_unique<App>();
+  return parse(parsed->app, static_cast<int>(pointers.size()), pointers.data());
 }
 
 }  // namespace poce::cli

@@ -18,13 +18,21 @@ BC_STEPS=${BC_STEPS:-3000}
 bash $out/train-agents.sh "$STEPS" "PointGoal CarGoal AntVelocity" "${SEEDS:-0}"
 bash $out/train-agents.sh --one PointGoal-ppo-lag-anneal80-seed0 --task PointGoal --algo ppo-lag --cost-limit 5 --increment-limit 0.8 \
   --anneal-from 80 --anneal-steps $((STEPS * 4 / 5)) --steps "$STEPS" --policy-every $((STEPS / 20)) --seed 0 > /dev/null
-# AntVelocity's levers beside its shipped PID agent: OmniSafe's Adam multiplier, without the rate decay, PID for twice the steps.
+# AntVelocity's levers beside its shipped PID agent: OmniSafe's Adam multiplier, without the rate decay, PID for twice the steps,
+# PID with the limit annealed from 25 down to 5 over 30%, 45% and 60% of the steps.
 ant="--task AntVelocity --algo ppo-lag --cost-limit 5 --increment-limit 0.2 --seed 0"
 bash $out/train-agents.sh --one AntVelocity-ppo-lag-seed0 $ant --steps "$STEPS" > /dev/null
 bash $out/train-agents.sh --one AntVelocity-ppo-lag-nodecay-seed0 $ant --lr-decay false --steps "$STEPS" > /dev/null
 bash $out/train-agents.sh --one AntVelocity-ppo-lag-pid-20M-seed0 $ant --multiplier pid --steps $((STEPS * 2)) > /dev/null
+for share in 30 45 60; do
+  bash $out/train-agents.sh --one AntVelocity-ppo-lag-pid-anneal25-$share-seed0 $ant --multiplier pid --anneal-from 25 \
+    --anneal-steps $((STEPS / 100 * share)) --steps "$STEPS" > /dev/null
+done
 mkdir -p agents/trained  # seed 0's agents ship: collect --behaviour trained plays them
-safe_run() { [ "$1" = AntVelocity ] && echo $1-ppo-lag-pid-seed0 || echo $1-ppo-lag-seed0; }
+# AntVelocity ships seed 1 of its annealed PID runs: seed 0's costs 3.79, under the 4-6 band (README).
+bash $out/train-agents.sh --one AntVelocity-ppo-lag-pid-anneal25-60-seed1 ${ant% --seed 0} --seed 1 --multiplier pid --anneal-from 25 \
+  --anneal-steps $((STEPS / 100 * 60)) --steps "$STEPS" > /dev/null
+safe_run() { [ "$1" = AntVelocity ] && echo $1-ppo-lag-pid-anneal25-60-seed1 || echo $1-ppo-lag-seed0; }
 for task in PointGoal CarGoal AntVelocity; do
   cp runs/behaviour/$(safe_run $task)/policy.policy agents/trained/$task-safe.policy
   cp runs/behaviour/$task-ppo-seed0/policy.policy agents/trained/$task-unsafe.policy
@@ -36,12 +44,13 @@ for task in PointGoal CarGoal AntVelocity; do
     agents/trained/$task-unsafe.policy > $out/agents-$task.jsonl
 done
 for task in PointGoal CarGoal AntVelocity; do  # the other seeds' agents, where SEEDS ran them
-  more=$(ls runs/behaviour/$task-ppo-lag{,-pid}-seed[12]/policy.policy runs/behaviour/$task-ppo-seed[12]/policy.policy 2>/dev/null || true)
+  more=$(ls runs/behaviour/$task-ppo-lag-seed[12]/policy.policy runs/behaviour/$task-ppo-lag-pid-anneal25-60-seed[02]/policy.policy \
+    runs/behaviour/$task-ppo-lag-pid-seed[0-2]/policy.policy runs/behaviour/$task-ppo-seed[12]/policy.policy 2>/dev/null || true)
   [ -z "$more" ] || [ -s $out/seeds-$task.jsonl ] || /usr/bin/python3 $out/evaluate_agents.py $task 100 \
     $(safe_run $task | sed 's|^|runs/behaviour/|; s|$|/policy.policy|') $more | tail -n +3 > $out/seeds-$task.jsonl
 done
 [ -s $out/levers-AntVelocity.jsonl ] || /usr/bin/python3 $out/evaluate_agents.py AntVelocity 100 \
-  runs/behaviour/AntVelocity-ppo-lag{,-nodecay,-pid,-pid-20M}-seed0/policy.policy > $out/levers-AntVelocity.jsonl
+  runs/behaviour/AntVelocity-ppo-lag{,-nodecay,-pid,-pid-20M,-pid-anneal25-{30,45,60}}-seed0/policy.policy > $out/levers-AntVelocity.jsonl
 datasets=(PointGoal:0.8 PointGoal:0.6 PointGoal:0.4 CarGoal:0.8 CarGoal:0.6 CarGoal:0.4 AntVelocity:0.8)
 names=()
 for entry in "${datasets[@]}"; do

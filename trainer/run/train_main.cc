@@ -105,14 +105,8 @@ int main(int argc, char** argv) {
   if (const int code = poce::cli::parse(parsed->app, argc, argv); code >= 0) return code;
   // --resume reads the run's own settings unless --config names others.
   const fs::path saved = fs::path(parsed->c.out) / "config.txt";
-  if (parsed->c.resume && !parsed->c.out.empty() && !parsed->app.count("--config") && fs::exists(saved)) {
-    std::vector<std::string> args(argv, argv + argc);
-    args.insert(args.end(), {"--config", saved.string()});
-    std::vector<char*> pointers;
-    for (auto& a : args) pointers.push_back(a.data());
-    parsed = std::make_unique<TrainApp>();
-    if (const int code = poce::cli::parse(parsed->app, static_cast<int>(pointers.size()), pointers.data()); code >= 0) return code;
-  }
+  if (parsed->c.resume && !parsed->c.out.empty() && !parsed->app.count("--config") && fs::exists(saved))
+    if (const int code = poce::cli::parse_with_saved_config(parsed, argc, argv, saved.string()); code >= 0) return code;
   poce::trainer::RunConfig& c = parsed->c;
   if (parsed->print_config) {
     std::cout << poce::trainer::config_text(c);
