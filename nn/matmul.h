@@ -47,9 +47,9 @@ enum class GemmOutput { kStore, kAccumulate, kBias, kBiasRelu };
 inline constexpr int kGemmOutputs = 4;
 
 // P = op(A) op(B) on column-major buffers: A holds m x k (k x m when trans_a, op(A) = A^T),
-// B holds k x n (n x k when trans_b), both bf16; C is fp32 (bf16 for kBiasRelu). The primitive and its scratchpad
-// are made once; run() allocates nothing of ours (oneDNN's execute itself makes a few small
-// bookkeeping allocations: README, "Matrix engines").
+// B holds k x n (n x k when trans_b), both bf16; C is fp32 (bf16 for kBiasRelu). The
+// primitive and its scratchpad are made once; run() allocates nothing of ours (oneDNN's
+// execute itself makes a few small bookkeeping allocations: README, "Matrix engines").
 class Bf16Gemm {
  public:
   Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output);

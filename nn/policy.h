@@ -127,9 +127,9 @@ class TanhGaussianPolicy {
   // columns), each column used for `repeats` consecutive blocks of B samples.
   void squash(const Matrix<S>& y, int repeats, Workspace& ws) const {
     const Eigen::Index B = y.cols();
+    const auto mean = y.topRows(action_dim_);
+    const auto raw_log_std = y.bottomRows(action_dim_);
     for (int n = 0; n < repeats; ++n) {
-      auto mean = y.topRows(action_dim_);
-      auto raw_log_std = y.bottomRows(action_dim_);
       ws.clamped.middleCols(n * B, B) = (raw_log_std.array() < S(kLogStdMin)) || (raw_log_std.array() > S(kLogStdMax));
       ws.std.middleCols(n * B, B) = raw_log_std.cwiseMax(S(kLogStdMin)).cwiseMin(S(kLogStdMax)).array().exp();
       ws.pre_tanh.middleCols(n * B, B) = mean + ws.std.middleCols(n * B, B).cwiseProduct(ws.eps.middleCols(n * B, B));
