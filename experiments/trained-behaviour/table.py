@@ -122,7 +122,7 @@ def chart(task, runs):
 
 
 for task in ("PointGoal", "CarGoal", "AntVelocity"):
-    constrained = f"{task}-ppo-lag-pid-seed*" if task == "AntVelocity" else f"{task}-ppo-lag-seed*"  # the shipped agents' settings
+    constrained = f"{task}-ppo-lag-pid-anneal25-60-seed*" if task == "AntVelocity" else f"{task}-ppo-lag-seed*"  # the shipped agents' settings
     runs = [(r, "steelblue") for r in sorted(glob.glob(f"runs/behaviour/{constrained}"))] + \
            [(r, "darkorange") for r in sorted(glob.glob(f"runs/behaviour/{task}-ppo-seed*"))]
     if runs:
