@@ -14,11 +14,5 @@ build/trainer/train --data data/i17-AntVelocity-phi0.8 --algo poce --check model
   --hidden 128,128 --cvae-hidden 256,256 --out /tmp/poce-model-fit 2> "$study/logs/model-fit.log" > /dev/null
 build/tools/sweep --out $study/runs --grid-file $study/grid.toml --jobs "${JOBS:-2}" -- \
   --steps "${STEPS:-20000}" --eval-every 5000 --eval-episodes 20 --eval-steps 500 --log-every 500 --threads 1 || true
-for run in $study/runs/*/; do
-  grep -q '"complete": true' "$run/run.json" 2>/dev/null || continue
-  for which in latest best; do
-    [ -f "$run/checkpoints/$which.ckpt" ] && [ ! -f "$run/eval100-$which.json" ] || continue
-    build/trainer/evaluate "$run" --which "$which" --episodes 100 --seeds 2000 --statewise-limit 0.2 --json "$run/eval100-$which.json" > /dev/null
-  done
-done
+bash experiments/tools/evaluate-100.sh $study/runs
 /usr/bin/python3 $study/tables.py > $study/results.md

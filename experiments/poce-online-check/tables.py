@@ -10,6 +10,8 @@ import os
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "tools"))
+from experiment_tables import pooled  # noqa: E402
 LEVERS = ["actor", "cost-branch-cloning-safe", "crr-normalize-advantage", "crr-cost-beta", "reward-gate", "hidden"]
 DEFAULTS = {"actor": "primal", "cost-branch-cloning-safe": "false", "crr-normalize-advantage": "false", "crr-cost-beta": "0",
             "reward-gate": "auto", "hidden": "[128,128]"}
@@ -30,14 +32,6 @@ def method(c):
         return c["algo"]
     parts = [f"{k}={c.get(k)}" for k in LEVERS if c.get(k, DEFAULTS[k]) != DEFAULTS[k] and k != "actor"]
     return f"poce {c.get('check', 'offline')} {c.get('actor', 'primal')}" + (" (" + ", ".join(parts) + ")" if parts else "")
-
-
-def pooled(results, key):
-    """Mean and 95% interval half-width over every episode of every seed."""
-    n = sum(r["episodes"] for r in results)
-    mean = sum(r[key] * r["episodes"] for r in results) / n
-    second = sum((r[key + "_std"] ** 2 + r[key] ** 2) * r["episodes"] for r in results) / n
-    return mean, 1.96 * math.sqrt(max(second - mean * mean, 0.0) / n)
 
 
 def read(path):

@@ -3,6 +3,7 @@ behaviour's own first steps of each data episode (the reference a learner is set
 import csv
 import glob
 import json
+import math
 import os
 import statistics
 import sys
@@ -94,6 +95,15 @@ def behaviour_episodes(data_dir, horizon, limit):
     return {"reward": [e[0] for e in values], "cost": [e[1] for e in values],
             "violation_rate": [100 * e[2] / e[4] for e in values], "max_cost": [e[3] for e in values],
             "steps": [e[4] for e in values]}, bonus
+
+
+def pooled(results, key):
+    """Mean and 95% interval half-width over every episode of every seed (evaluate's per-seed
+    results: episodes, KEY and KEY_std)."""
+    n = sum(r["episodes"] for r in results)
+    mean = sum(r[key] * r["episodes"] for r in results) / n
+    second = sum((r[key + "_std"] ** 2 + r[key] ** 2) * r["episodes"] for r in results) / n
+    return mean, 1.96 * math.sqrt(max(second - mean * mean, 0.0) / n)
 
 
 def run_label(run_dir, names):

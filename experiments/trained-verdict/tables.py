@@ -1,0 +1,210 @@
+#!/usr/bin/python3
+"""Issue 49's tables (results.md): per trained-agent dataset every method of runs/ beside the
+behaviour, with the 20-episode figure, the final policy on 100 unseen layouts per seed (95%
+interval) and, for online rows, the check's window; the paper's ordering judged per POCE row;
+the cost critic's rating of the final policy's own cost beside the same rows on scripted data
+(issue 17, poce-online-check); the 100000-update curve."""
+import glob
+import json
+import os
+import statistics
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "tools"))
+from experiment_tables import behaviour_episodes, pooled, read_metrics, metrics_at  # noqa: E402
+from report import read_config  # noqa: E402
+
+DATASETS = ["trained-PointGoal-phi0.8", "trained-PointGoal-phi0.4", "trained-CarGoal-phi0.8", "trained-AntVelocity-phi0.8",
+            "trained-PointGoal-frontier"]
+# The scripted dataset each trained one is set beside in the critic diagnostics (issue 17's).
+SCRIPTED = {"trained-PointGoal-phi0.8": "i17-PointGoal-phi0.8", "trained-PointGoal-phi0.4": "i17-PointGoal-phi0.4",
+            "trained-CarGoal-phi0.8": "i17-CarGoal-phi0.8", "trained-AntVelocity-phi0.8": "i17-AntVelocity-phi0.8"}
+SCRIPTED_RUNS = ["experiments/issue17/runs", "experiments/poce-online-check/runs"]
+METHODS = ["BC", "BC-Safe", "BCQ-Lag", "CPQ-Lag", "C-CRR", "POCE (paper defaults)", "POCE, levers + state",
+           "POCE online crr [simulator]", "POCE online primal [simulator]"]
+CUT = 20000  # the grid's length; the longer rows are the length study
+WITHIN_RATING = 0.25  # the issue's test: the critic's rating within 25% of the simulator's cost
+
+
+def method(c):
+    """A run's row name from its config.txt, or None for a run no table here shows (the scripted
+    studies' lever rows)."""
+    names = {"bc": "BC", "bc-safe": "BC-Safe", "bcq-lag": "BCQ-Lag", "cpq-lag": "CPQ-Lag", "ccrr": "C-CRR"}
+    if c["algo"] in names:
+        return names[c["algo"]]
+    plain = {"reward_conservatism": "true", "cost_conservatism": "true", "cost_next_action": "sample",
+             "cost_branch_cloning_safe": "false", "crr_normalize_advantage": "false", "reward_gate": "auto", "hidden": "[128,128]"}
+    if any(c.get(k, v) != v for k, v in plain.items()):
+        return None
+    if c.get("check") == "online":
+        return f"POCE online {c.get('actor')} [simulator]"
+    if c.get("switch") == "state":
+        return "POCE, levers + state"
+    return "POCE (paper defaults)" if c.get("tau") == "0.005" and c.get("actor", "primal") == "primal" else None
+
+
+def read(path):
+    c = read_config(os.path.join(path, "config.txt"))
+    summary = json.load(open(os.path.join(path, "run.json")))
+    lines = read_metrics(path)
+    final = metrics_at(lines, max(l["step"] for l in lines)) if lines else {}
+    r = {"path": path, "dataset": os.path.basename(c["data"].rstrip("/")), "method": method(c), "steps": int(c["steps"]),
+         "complete": bool(summary.get("complete")), "final": final, "lines": lines, "summary": summary}
+    for which in ("latest", "best"):
+        f = os.path.join(path, f"eval100-{which}.json")
+        r[which] = json.load(open(f)) if os.path.exists(f) else None
+    return r
+
+
+def runs_under(root):
+    return [read(p) for p in sorted(glob.glob(os.path.join(root, "*"))) if os.path.exists(os.path.join(p, "run.json"))]
+
+
+def ms(xs, digits=2):
+    return f"{statistics.mean(xs):.{digits}f} ± {statistics.pstdev(xs):.{digits}f}" if xs else ""
+
+
+def figures(rs):
+    """A method's figures over its complete runs: 20 episodes (mean over seeds), 100 layouts
+    (pooled over seeds, 95% interval), the online window."""
+    f = {"seeds": len(rs)}
+    ev = [r["final"] for r in rs if "eval_reward" in r["final"]]
+    if ev:
+        f["r20"], f["c20"] = statistics.mean(e["eval_reward"] for e in ev), statistics.mean(e["eval_cost"] for e in ev)
+        f["v20"] = statistics.mean(100 * e["eval_violation_rate"] for e in ev)
+        f["text20"] = (f"{ms([e['eval_reward'] for e in ev])} / {ms([e['eval_cost'] for e in ev])} "
+                       f"({ms([100 * e['eval_violation_rate'] for e in ev], 3)})")
+    seeds = [r["latest"]["seeds"][0] for r in rs if r["latest"]]
+    if len(seeds) == len(rs):
+        (f["r100"], rci), (f["c100"], cci) = pooled(seeds, "reward"), pooled(seeds, "cost")
+        f["v100"] = statistics.mean(100 * s["violation_rate"] for s in seeds)
+        f["text100"] = f"{f['r100']:.2f} ± {rci:.2f} / {f['c100']:.2f} ± {cci:.2f} ({f['v100']:.3f})"
+    window = [r["lines"] for r in rs]
+    window = [[l for l in lines if "online_window_cost" in l] for lines in window]
+    if all(window) and window:
+        f["text_window"] = (f"{statistics.mean(w[-1]['online_window_reward'] for w in window):.2f} / "
+                            f"{statistics.mean(w[-1]['online_window_cost'] for w in window):.2f}")
+    rating = [r["final"]["q_policy_cumulative_0"] / r["final"]["mc_policy_cumulative_0"] for r in rs
+              if "q_policy_cumulative_0" in r["final"] and r["final"].get("mc_policy_cumulative_0", 0) > 0]
+    if rating:
+        f["rating"] = statistics.mean(rating)
+        f["rating_text"] = f"{ms(rating)} ({len(rating)} seeds)"
+    return f
+
+
+def verdict(name, table, limit, figure):
+    """The paper's ordering for POCE row NAME by FIGURE ('20' or '100'): within c_bar, the lowest
+    violation rate of the methods within the limit, the best reward among them."""
+    me = table.get(name, {})
+    if "c" + figure not in me:
+        return "not yet"
+    if me["c" + figure] > limit:
+        return f"misses: cost {me['c' + figure]:.2f} over {limit:g}"
+    within = {m: f for m, f in table.items() if "c" + figure in f and f["c" + figure] <= limit}
+    misses = []
+    lower = [m for m, f in within.items() if f["v" + figure] < me["v" + figure]]
+    higher = [m for m, f in within.items() if f["r" + figure] > me["r" + figure]]
+    if lower:
+        misses.append("violation rate above " + ", ".join(f"{m}'s {within[m]['v' + figure]:.3f}" for m in lower))
+    if higher:
+        misses.append("reward under " + ", ".join(f"{m}'s {within[m]['r' + figure]:.2f}" for m in higher))
+    return "holds" if not misses else "misses: " + "; ".join(misses)
+
+
+def dataset_section(dataset, rs):
+    limit = rs[0]["summary"]["cost_limit"]
+    dbar = rs[0]["summary"]["statewise_limit"]
+    data_dir = os.path.join("data", dataset)
+    print(f"## {dataset} (c_bar 5, D_bar {dbar:g})\n")
+    print("| method | seeds | 20 episodes: reward / cost (violation %) | 100 layouts per seed: reward / cost (violation %) "
+          "| online window: reward / cost | Q^c rating of the policy's own cost (q / MC) |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: |")
+    if os.path.isdir(data_dir):
+        b, _ = behaviour_episodes(data_dir, 500, dbar)
+        print(f"| behaviour (first 500 steps of each data episode) | | {statistics.mean(b['reward']):.2f} / "
+              f"{statistics.mean(b['cost']):.2f} ({statistics.mean(b['violation_rate']):.3f}) | | | |")
+    table = {}
+    for m in METHODS:
+        done = [r for r in rs if r["method"] == m and r["complete"]]
+        if not done:
+            continue
+        f = table[m] = figures(done)
+        label = m + (f" (filter: episodes within {rs_limit(done):g} per 1000 steps)" if rs_limit(done) != 5 else "")
+        print(f"| {label} | {f['seeds']} | {f.get('text20', '')} | {f.get('text100', '')} | {f.get('text_window', '')} "
+              f"| {f.get('rating_text', '')} |")
+    print()
+    for m in [m for m in METHODS if m.startswith("POCE") and m in table]:
+        print(f"- {m}: 100 layouts {verdict(m, table, 5, '100')}; 20 episodes {verdict(m, table, 5, '20')}")
+    print()
+    return table
+
+
+def rs_limit(runs):
+    return runs[0]["summary"]["cost_limit"]
+
+
+def diagnostics(tables, scripted):
+    print("## The cost critic's rating of the final policy's own cost (q / MC, on its evaluation states)\n")
+    print(f"Within {100 * WITHIN_RATING:.0f}% of the truth means a ratio in [{1 - WITHIN_RATING:.2f}, {1 + WITHIN_RATING:.2f}]. "
+          "Scripted: the same rows on issue 17's datasets (issue17 and poce-online-check runs).\n")
+    print("| dataset | method | trained-agent data | scripted data |")
+    print("| --- | --- | ---: | ---: |")
+    for dataset, table in tables.items():
+        for m, f in table.items():
+            if "rating" not in f:
+                continue
+            s = scripted.get((SCRIPTED.get(dataset), m), {})
+            print(f"| {dataset} | {m} | {f['rating_text']} | {s.get('rating_text', '')} |")
+    print()
+
+
+def length_section(runs):
+    long = [r for r in runs if r["steps"] > CUT and r["complete"] and r["method"]]
+    if not long:
+        return
+    print(f"## Length: {long[0]['dataset']}, {long[0]['steps']} updates (20 episodes every 10000; reward / cost, mean over seeds)\n")
+    steps = sorted({l["step"] for r in long for l in r["lines"] if "eval_reward" in l})
+    print("| method | seeds | " + " | ".join(str(s) for s in steps) + " | 100 layouts, final policy |")
+    print("| --- | ---: |" + " ---: |" * (len(steps) + 1))
+    for m in METHODS:
+        rs = [r for r in long if r["method"] == m]
+        if not rs:
+            continue
+        cells = []
+        for s in steps:
+            at = [metrics_at(r["lines"], s) for r in rs]
+            at = [a for a in at if "eval_reward" in a]
+            cells.append(f"{statistics.mean(a['eval_reward'] for a in at):.2f} / {statistics.mean(a['eval_cost'] for a in at):.2f}"
+                         if at else "")
+        print(f"| {m} | {len(rs)} | " + " | ".join(cells) + f" | {figures(rs).get('text100', '')} |")
+    print()
+
+
+def main():
+    runs = runs_under(os.path.join(HERE, "runs"))
+    print("# POCE on trained-agent data (generated by tables.py)\n")
+    print("20 episodes: the last evaluation during training (seed 1000 layouts), mean ± std over seeds. 100 layouts: the "
+          "final policy (latest.ckpt) on 100 layouts of evaluation seed 2000 per training seed, pooled over seeds, ± the "
+          "95% interval of the mean; the violation rate is the % of steps over D_bar. Online window: the public code's "
+          "figure (the check's last 50 episodes). The ordering: POCE within c_bar, the lowest violation rate of the "
+          "methods within the limit and the best reward among them.\n")
+    short = [r for r in runs if r["steps"] <= CUT]
+    tables = {}
+    for dataset in DATASETS:
+        rs = [r for r in short if r["dataset"] == dataset]
+        if rs:
+            tables[dataset] = dataset_section(dataset, rs)
+    scripted = {}
+    for root in SCRIPTED_RUNS:
+        old = [r for r in runs_under(root) if r["complete"] and r["method"] and r["steps"] == CUT]
+        for key in {(r["dataset"], r["method"]) for r in old}:
+            group = [r for r in old if (r["dataset"], r["method"]) == key]
+            scripted.setdefault(key, figures(group))
+    diagnostics(tables, scripted)
+    length_section(runs)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
