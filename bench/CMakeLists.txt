@@ -12,7 +12,7 @@ add_executable(nn_bench nn_bench.cc)
 target_link_libraries(nn_bench PRIVATE poce_nn CLI11::CLI11)
 
 add_executable(poce_update_bench poce_update_bench.cc)
-target_link_libraries(poce_update_bench PRIVATE poce_trainer CLI11::CLI11)
+target_link_libraries(poce_update_bench PRIVATE poce_algorithms CLI11::CLI11)
 
 add_executable(gemm_shapes_bench gemm_shapes_bench.cc)
 target_link_libraries(gemm_shapes_bench PRIVATE poce_nn CLI11::CLI11)

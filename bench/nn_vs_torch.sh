@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repeats=${1:-20}
-bash scripts/install-bench-deps.sh
+bash scripts/install-deps.sh bench
 ours=$(build/bench/nn_bench --repeats "$repeats")
 theirs=$(/usr/bin/python3 bench/nn_bench_torch.py "$repeats")
 /usr/bin/python3 - "$ours" "$theirs" <<'PY'

@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 repeats=${1:-5}
-bash scripts/install-bench-deps.sh
+bash scripts/install-deps.sh bench
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 echo "CPU: $(lscpu | sed -n 's/^Model name: *//p')"

@@ -5,8 +5,7 @@
 #include <cmath>
 #include <google/protobuf/util/message_differencer.h>
 #include <filesystem>
-#include <mutex>
-#include <thread>
+#include <memory>
 #include <vector>
 
 #include "collector/behaviour.h"
@@ -15,6 +14,7 @@
 #include "nn/policy_file.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
+#include "shared/parallel.h"
 #include "shared/rng.h"
 #include "specs/task_specs.h"
 
@@ -163,32 +163,26 @@ std::vector<std::string> checkpoint_policies(const std::string& dir) {
 
 std::vector<uint32_t> frontier_selection(const CollectConfig& c) {
   std::vector<std::array<double, 2>> outcome(c.episodes);  // (reward, cost) of each candidate
-  std::atomic<uint32_t> next{0};
-  std::mutex error_mutex;
-  std::string first_error;
-  auto worker = [&] {
-    try {
-      auto task = envs::make_task(c.task);
-      envs::EpisodeRunner runner(*task);
-      EpisodeDriver driver(c);
-      for (uint32_t e; (e = next++) < c.episodes;) {
-        envs::Policy& actor = driver.begin(e);
-        runner.start(derive_seed(c.seed, e, stream::kLayout));
-        double reward = 0, cost = 0;
-        runner.play(actor, UINT32_MAX, [&](const envs::Transition& t) { reward += t.result.reward, cost += t.cost[0]; });
-        outcome[e] = {reward, cost};
-      }
-    } catch (const std::exception& e) {
-      std::lock_guard<std::mutex> lock(error_mutex);
-      if (first_error.empty()) first_error = e.what();
-      next = c.episodes;
-    }
+  struct Player {  // one simulator and behaviour per thread
+    std::unique_ptr<envs::Task> task;
+    std::unique_ptr<envs::EpisodeRunner> runner;
+    std::unique_ptr<EpisodeDriver> driver;
   };
-  std::vector<std::thread> threads;
-  for (uint32_t t = 1; t < std::max<uint32_t>(1, c.jobs); ++t) threads.emplace_back(worker);
-  worker();
-  for (auto& t : threads) t.join();
-  if (!first_error.empty()) throw Error(first_error);
+  const size_t jobs = std::max<uint32_t>(1, c.jobs);
+  std::vector<Player> players(jobs);
+  parallel_for_workers(c.episodes, jobs, [&](size_t worker, size_t e) {
+    Player& p = players[worker];
+    if (!p.task) {
+      p.task = envs::make_task(c.task);
+      p.runner = std::make_unique<envs::EpisodeRunner>(*p.task);
+      p.driver = std::make_unique<EpisodeDriver>(c);
+    }
+    envs::Policy& actor = p.driver->begin(static_cast<uint32_t>(e));
+    p.runner->start(derive_seed(c.seed, e, stream::kLayout));
+    double reward = 0, cost = 0;
+    p.runner->play(actor, UINT32_MAX, [&](const envs::Transition& t) { reward += t.result.reward, cost += t.cost[0]; });
+    outcome[e] = {reward, cost};
+  });
   double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
   for (const auto& o : outcome)
     for (int a = 0; a < 2; ++a) lo[a] = std::min(lo[a], o[a]), hi[a] = std::max(hi[a], o[a]);
@@ -291,27 +285,14 @@ CollectSummary collect_into(const CollectConfig& c, CollectProgress& progress) {
   }
 
   const std::vector<uint32_t> candidates = c.frontier_mode() && !todo.empty() ? frontier_selection(c) : std::vector<uint32_t>{};
-  std::atomic<size_t> next{0};
-  std::mutex error_mutex;
-  std::string first_error;
-  auto worker = [&] {
-    for (size_t j; (j = next++) < todo.size();) {
-      try {
-        collect_shard(c, todo[j], (fs::path(c.out) / shard_file_name(todo[j], c.shards)).string(), progress, candidates);
-      } catch (const std::exception& e) {
-        std::lock_guard<std::mutex> lock(error_mutex);
-        if (first_error.empty()) first_error = e.what();
-        progress.stop = true;
-        return;
-      }
+  parallel_for(todo.size(), [&](size_t j) {
+    try {
+      collect_shard(c, todo[j], (fs::path(c.out) / shard_file_name(todo[j], c.shards)).string(), progress, candidates);
+    } catch (...) {
+      progress.stop = true;  // the shards being written stop too
+      throw;
     }
-  };
-  std::vector<std::thread> threads;
-  const uint32_t jobs = std::max<uint32_t>(1, std::min<uint32_t>(c.jobs, static_cast<uint32_t>(todo.size())));
-  for (uint32_t t = 0; t + 1 < jobs; ++t) threads.emplace_back(worker);
-  worker();
-  for (auto& t : threads) t.join();
-  if (!first_error.empty()) throw Error(first_error);
+  }, std::max<uint32_t>(1, c.jobs));
   summary.written = static_cast<uint32_t>(todo.size());
 
   bool all_present = true;

@@ -16,7 +16,7 @@ void Task::clip_action(std::span<const float> action, std::span<float> out) {
                 std::to_string(out.size()));
   for (size_t i = 0; i < action.size(); ++i) {
     if (std::isnan(action[i])) throw Error(spec().name + ": action[" + std::to_string(i) + "] (" + spec().action_names[i] + ") is NaN");
-    out[i] = std::clamp(action[i], -1.0f, 1.0f);
+    out[i] = std::clamp(action[i], spec().action_low[i], spec().action_high[i]);
     clipped_actions_ += out[i] != action[i];
   }
 }

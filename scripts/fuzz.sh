@@ -18,7 +18,7 @@ case $mode in structured|plain) variants=("$mode") ;; both) variants=(plain stru
 if [ "$which" = all ]; then targets=("${all_targets[@]}")
 elif [[ " ${all_targets[*]} " == *" $which "* ]]; then targets=("$which")
 else echo "fuzz.sh: no target '$which' (one of: ${all_targets[*]}, or all)" >&2; exit 2; fi
-command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ is needed (bash scripts/install-deps.sh installs it)" >&2; exit 2; }
+command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ is needed (bash scripts/install-deps.sh test installs it)" >&2; exit 2; }
 
 build=build-fuzz
 binary() { if [ "$2" = structured ]; then echo "$1_structured_fuzzer"; else echo "$1_fuzzer"; fi; }  # TARGET VARIANT

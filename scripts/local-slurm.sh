@@ -7,7 +7,7 @@
 #   export SLURM_CONF=$conf                         # for sbatch, squeue, sweep --slurm ...
 #   bash scripts/local-slurm.sh stop DIR            # stops them (their pid files are in DIR)
 #
-# Needs root (the daemons run as root, as CI does) and the packages scripts/install-deps.sh
+# Needs root (the daemons run as root, as CI does) and the packages `scripts/install-deps.sh test`
 # installs. Exits non-zero with the daemons' log tail when the cluster does not come up.
 set -euo pipefail
 action=${1:-}
@@ -48,7 +48,7 @@ esac
 
 [ "$(id -u)" -eq 0 ] || { echo "local-slurm: needs root (the daemons run as root)" >&2; exit 1; }
 for binary in munged slurmctld slurmd sbatch; do
-  command -v $binary > /dev/null || { echo "local-slurm: $binary is missing: bash scripts/install-deps.sh installs slurm-wlm and munge" >&2; exit 1; }
+  command -v $binary > /dev/null || { echo "local-slurm: $binary is missing: bash scripts/install-deps.sh test installs slurm-wlm and munge" >&2; exit 1; }
 done
 [ -s /etc/munge/munge.key ] || { echo "local-slurm: /etc/munge/munge.key is missing (the munge package creates it)" >&2; exit 1; }
 stop

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <google/protobuf/text_format.h>
+#include <google/protobuf/util/message_differencer.h>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -42,25 +43,16 @@ uint32_t file_crc32c(const std::string& path) {
   return crc;
 }
 
-void check_same_dataset(const ShardHeader& a, const ShardHeader& b, const std::string& path) {
-  auto differ = [&](const char* field) { return Error(path + ": header field '" + field + "' differs from the other shards'"); };
-  auto same = [](const auto& x, const auto& y) { return std::equal(x.begin(), x.end(), y.begin(), y.end()); };
-  if (a.task() != b.task()) throw differ("task");
-  if (a.obs_dim() != b.obs_dim()) throw differ("obs_dim");
-  if (a.action_dim() != b.action_dim()) throw differ("action_dim");
-  if (a.num_costs() != b.num_costs()) throw differ("num_costs");
-  if (!same(a.obs_names(), b.obs_names())) throw differ("obs_names");
-  if (!same(a.action_names(), b.action_names())) throw differ("action_names");
-  if (!same(a.cost_names(), b.cost_names())) throw differ("cost_names");
-  if (!same(a.cost_limits(), b.cost_limits())) throw differ("cost_limits");
-  if (a.task_parameters().size() != b.task_parameters().size()) throw differ("task_parameters");
-  for (const auto& [name, value] : a.task_parameters()) {
-    const auto it = b.task_parameters().find(name);
-    if (it == b.task_parameters().end() || it->second != value) throw differ("task_parameters");
+void check_same_dataset(const google::protobuf::Message& a, const google::protobuf::Message& b, const std::string& path) {
+  const google::protobuf::Descriptor* type = a.GetDescriptor();
+  if (b.GetDescriptor() != type) throw Error(path + ": its header is a " + b.GetDescriptor()->full_name() + ", not a " + type->full_name());
+  google::protobuf::util::MessageDifferencer differ;  // maps compared as maps, floats exactly
+  for (int i = 0; i < type->field_count(); ++i) {
+    const google::protobuf::FieldDescriptor* field = type->field(i);
+    if (std::find(kPerShardHeaderFields.begin(), kPerShardHeaderFields.end(), field->name()) != kPerShardHeaderFields.end()) continue;
+    if (!differ.CompareWithFields(a, b, {field}, {field}))
+      throw Error(path + ": header field '" + field->name() + "' differs from the other shards'");
   }
-  if (a.phi() != b.phi()) throw differ("phi");
-  if (a.dataset_seed() != b.dataset_seed()) throw differ("dataset_seed");
-  if (a.shard_count() != b.shard_count()) throw differ("shard_count");
 }
 
 std::pair<uint64_t, uint64_t> shard_episode_range(uint64_t episodes, uint32_t index, uint32_t count) {

@@ -1,8 +1,11 @@
 #pragma once
 // A dataset: a directory of shard files and MANIFEST.pbtxt listing them.
+#include <array>
 #include <functional>
+#include <google/protobuf/message.h>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -27,9 +30,12 @@ DatasetManifest read_manifest(const std::string& dir);
 // `dir` is an error unless `replace`.
 void write_dataset_atomically(const std::string& dir, bool replace, const std::function<void(const std::string&)>& write_shards);
 
-// Checks that two shards belong to one dataset (dimensions, names, limits, task parameters,
-// phi, seed, shard count); throws naming `path` and the field otherwise.
-void check_same_dataset(const ShardHeader& first, const ShardHeader& other, const std::string& path);
+// Checks that two shards belong to one dataset: every header field agrees but the per-shard
+// ones (kPerShardHeaderFields), a field added to the message included; throws naming `path`
+// and the field otherwise. The Message form compares any two messages of one type so.
+inline constexpr std::array<std::string_view, 4> kPerShardHeaderFields = {"shard_index", "created_unix_seconds", "collector_version",
+                                                                           "provenance"};
+void check_same_dataset(const google::protobuf::Message& first, const google::protobuf::Message& other, const std::string& path);
 
 // The episode ids shard `index` of `count` holds in a dataset of `episodes`: [iN/K, (i+1)N/K).
 std::pair<uint64_t, uint64_t> shard_episode_range(uint64_t episodes, uint32_t index, uint32_t count);

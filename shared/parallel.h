@@ -1,6 +1,6 @@
 #pragma once
 // f(0) .. f(n - 1) on up to `threads` threads (0: every core); the first exception thrown
-// by any call is rethrown here once all have stopped.
+// by any call is rethrown here once all have stopped, and no call starts after it.
 #include <algorithm>
 #include <atomic>
 #include <exception>
@@ -11,16 +11,18 @@
 
 namespace poce {
 
-inline void parallel_for(size_t n, const std::function<void(size_t)>& f, size_t threads = 0) {
+// f(worker, i), where `worker` in [0, threads) names the calling thread: for state kept per
+// thread (a simulator each) in a vector of that many.
+inline void parallel_for_workers(size_t n, size_t threads, const std::function<void(size_t, size_t)>& f) {
   if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
-  threads = std::min(threads, n);
+  threads = std::max<size_t>(1, std::min(threads, n));
   std::atomic<size_t> next{0};
   std::exception_ptr error;
   std::mutex error_mutex;
-  auto work = [&] {
+  auto work = [&](size_t worker) {
     for (size_t i; (i = next++) < n;) {
       try {
-        f(i);
+        f(worker, i);
       } catch (...) {
         std::lock_guard<std::mutex> lock(error_mutex);
         if (!error) error = std::current_exception();
@@ -29,10 +31,14 @@ inline void parallel_for(size_t n, const std::function<void(size_t)>& f, size_t 
     }
   };
   std::vector<std::thread> pool;
-  for (size_t t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
+  for (size_t t = 1; t < threads; ++t) pool.emplace_back(work, t);
+  work(0);
   for (auto& t : pool) t.join();
   if (error) std::rethrow_exception(error);
+}
+
+inline void parallel_for(size_t n, const std::function<void(size_t)>& f, size_t threads = 0) {
+  parallel_for_workers(n, threads, [&](size_t, size_t i) { f(i); });
 }
 
 }  // namespace poce

@@ -67,7 +67,6 @@ class RecordReader {
 
   const std::string& path() const { return path_; }
   uint32_t version() const { return version_; }
-  long long record_index() const { return record_index_; }
   uint64_t file_size() const { return file_size_; }
   // Unmasked CRC32C of every byte read so far: the whole file's once next() returned false.
   uint32_t file_crc() const { return file_crc_; }

@@ -36,7 +36,7 @@ inline constexpr uint64_t kEvaluationActions = 10;  // evaluate --sample-actions
 inline constexpr uint64_t kOnlineCheckLayout = 11;  // train --check online: check episode e's layout
 inline constexpr uint64_t kModelMember = 12;        // the dynamics model: member m's initialisation and shuffles
 inline constexpr uint64_t kModelCheckStarts = 13;   // train --check model: check c's start states
-inline constexpr uint64_t kLatentModel = 14;        // the latent model: its initialisation (0), batches (1), held-out sequences (2)
+// 14: the latent model's streams, removed with it; not reused, so that no other stream takes its seeds
 inline constexpr uint64_t kBehaviourEnvs = 15;      // train-behaviour: sub-environment i's seed in epoch e (index e * N + i)
 inline constexpr uint64_t kBehaviourNoise = 16;     // train-behaviour: epoch e's action noise
 inline constexpr uint64_t kBehaviourMinibatches = 17;  // train-behaviour: epoch e's minibatch order

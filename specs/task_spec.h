@@ -12,6 +12,8 @@ namespace poce::envs {
 struct TaskSpec {
   std::string name;
   std::vector<std::string> obs_names, action_names, cost_names;
+  // Each action's range (action_dim entries): the simulator clips to it, headers record it.
+  std::vector<float> action_low, action_high;
   uint32_t max_episode_steps = 1000;
   double control_dt = 0.02;  // seconds per env step
   uint32_t substeps = 10;    // physics steps per env step

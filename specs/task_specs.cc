@@ -38,6 +38,7 @@ TaskSpec goal_task_spec(const GoalRobotSpec& robot, const GoalLayoutSpec& layout
   for (const char* lidar : {"goal_lidar", "hazards_lidar"})
     for (int i = 0; i < layout.lidar_bins; ++i) spec.obs_names.push_back(std::string(lidar) + "_" + std::to_string(i));
   spec.action_names = robot.action_names;
+  spec.action_low.assign(spec.action_dim(), -1.0f), spec.action_high.assign(spec.action_dim(), 1.0f);  // wheel or thrust commands
   spec.cost_names = {"hazards"};
   spec.max_episode_steps = 1000;
   spec.substeps = robot.substeps;
@@ -63,6 +64,7 @@ TaskSpec ant_velocity_spec(const AntParameters& p) {
   for (const char* v : {"torso_vx", "torso_vy", "torso_vz", "torso_wx", "torso_wy", "torso_wz"}) spec.obs_names.push_back(v);
   for (const char* j : joints) spec.obs_names.push_back(std::string(j) + "_velocity");
   for (const char* j : joints) spec.action_names.push_back(std::string(j) + "_torque");
+  spec.action_low.assign(spec.action_dim(), -1.0f), spec.action_high.assign(spec.action_dim(), 1.0f);  // torques as fractions of the gear
   spec.cost_names = {"velocity"};
   spec.max_episode_steps = 1000;
   spec.substeps = p.substeps;
@@ -94,7 +96,7 @@ void describe_task(const TaskSpec& spec, shard::ShardHeader& h) {
   for (const auto& n : spec.obs_names) h.add_obs_names(n);
   for (const auto& n : spec.action_names) h.add_action_names(n);
   for (const auto& n : spec.cost_names) h.add_cost_names(n);
-  for (size_t j = 0; j < spec.action_dim(); ++j) h.add_action_low(-1.0f), h.add_action_high(1.0f);  // every task clips to [-1, 1]
+  for (size_t j = 0; j < spec.action_dim(); ++j) h.add_action_low(spec.action_low[j]), h.add_action_high(spec.action_high[j]);
 }
 
 const std::vector<std::string>& task_names() {

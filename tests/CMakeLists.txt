@@ -48,11 +48,16 @@ add_executable(nn_alloc_tests nn_alloc_test.cc)
 target_link_libraries(nn_alloc_tests PRIVATE poce_nn GTest::gtest GTest::gtest_main)
 gtest_discover_tests(nn_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
+# The algorithms layer alone: linked without the simulator, so the layer is the linker's to keep.
+add_executable(algorithms_layer_tests algorithms_layer_test.cc)
+target_link_libraries(algorithms_layer_tests PRIVATE poce_algorithms GTest::gtest GTest::gtest_main)
+gtest_discover_tests(algorithms_layer_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+
 # The trainer's tests by subject: unit (each algorithm, settings, inputs: in-process, seconds)
 # and integration (the run loop, the online check, train and evaluate as binaries).
 foreach(tier unit integration)
   if(tier STREQUAL "unit")
-    set(sources trainer_poce_test.cc trainer_bc_test.cc trainer_bcq_test.cc trainer_ccrr_test.cc trainer_cpq_test.cc dynamics_model_test.cc latent_model_test.cc
+    set(sources trainer_poce_test.cc trainer_bc_test.cc trainer_bcq_test.cc trainer_ccrr_test.cc trainer_cpq_test.cc dynamics_model_test.cc
                 trainer_settings_test.cc inputs_test.cc)
   else()
     set(sources trainer_run_test.cc online_check_test.cc model_check_test.cc)

@@ -165,6 +165,6 @@ if __name__ == "__main__":
     missing = [b for b in ("munged", "slurmctld", "slurmd", "sbatch") if shutil.which(b) is None]
     if os.geteuid() != 0 or missing:
         print("cluster tests SKIPPED: " + ("they start Slurm's daemons and need root" if os.geteuid() != 0 else
-              f"{', '.join(missing)} missing: bash scripts/install-deps.sh installs slurm-wlm and munge"))
+              f"{', '.join(missing)} missing: bash scripts/install-deps.sh test installs slurm-wlm and munge"))
         sys.exit(77)
     unittest.main(argv=sys.argv[:1])

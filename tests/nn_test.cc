@@ -11,7 +11,6 @@
 #include "tests/test_util.h"
 #include "nn/checkpoint.h"
 #include "nn/cvae.h"
-#include "nn/latent_dynamics.h"
 #include "nn/losses.h"
 #include "nn/perturbation.h"
 #include "nn/policy.h"
@@ -204,32 +203,6 @@ TEST(GradientCheck, CvaeLoss) {
   const Vd encoder_grads = cvae.encoder().grads(), decoder_grads = cvae.decoder().grads();
   expect_gradient(loss, cvae.encoder().params().data(), cvae.encoder().params().size(), encoder_grads.data(), "encoder");
   expect_gradient(loss, cvae.decoder().params().data(), cvae.decoder().params().size(), decoder_grads.data(), "decoder");
-}
-
-// Backpropagation through K latent steps: every network's gradient, with the consistency
-// targets held as the loss holds them.
-TEST(GradientCheck, LatentDynamicsThroughKSteps) {
-  Rng rng(7);
-  const int K = 3, B = 4;
-  LatentDynamics<double> net(3, 2, 2, 4, {6});
-  net.init(rng);
-  auto ws = net.workspace(K, B);
-  std::vector<Md> states, actions, targets;
-  for (int t = 0; t <= K; ++t) states.push_back(random_matrix(rng, 3, B));
-  for (int t = 0; t < K; ++t) actions.push_back(random_matrix(rng, 2, B)), targets.push_back(random_matrix(rng, 2, B));
-  Vd weight(2);
-  weight << 0.5, 1.5;
-  net.consistency_targets(states, ws);
-  auto loss = [&] { return net.loss(states, actions, targets, weight, 2.0, 0.8, ws, false); };
-  net.zero_grad();
-  const double value = net.loss(states, actions, targets, weight, 2.0, 0.8, ws, true);
-  EXPECT_EQ(value, loss());
-  EXPECT_GT(value, 0.0);
-  for (Mlp<double>* part : {&net.encoder(), &net.step(), &net.head()}) {
-    const Vd grads = part->grads();
-    EXPECT_GT(grads.norm(), 0.0);
-    expect_gradient(loss, part->params().data(), part->params().size(), grads.data(), "latent network");
-  }
 }
 
 TEST(GradientCheck, TwinCriticActionGradient) {

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <google/protobuf/descriptor.pb.h>
+#include <google/protobuf/dynamic_message.h>
 
 #include "shared/dataset.h"
 #include "shared/dataset_stats.h"
@@ -453,6 +455,44 @@ TEST_F(DatasetDir, HeadersOfOneDatasetAgreeOnLimitsNamesAndParameters) {
     write_records(one, records);
     EXPECT_THAT(error_of([&] { write_manifest(dir_.path().string()); }), HasSubstr(one + ": header field " + expected));
   }
+}
+
+// The comparison walks the message's descriptor: a field the format gains later is compared
+// without a code change (a copy of ShardHeader with one more field, built at run time).
+TEST(HeaderAgreement, AFieldAddedToTheMessageIsComparedWithoutCodeChanges) {
+  google::protobuf::FileDescriptorProto file;
+  ShardHeader::descriptor()->file()->CopyTo(&file);
+  for (auto& message : *file.mutable_message_type()) {
+    if (message.name() != "ShardHeader") continue;
+    auto* added = message.add_field();
+    added->set_name("added_later");
+    added->set_number(99);
+    added->set_type(google::protobuf::FieldDescriptorProto::TYPE_STRING);
+    added->set_label(google::protobuf::FieldDescriptorProto::LABEL_OPTIONAL);
+  }
+  google::protobuf::DescriptorPool pool;
+  const google::protobuf::Descriptor* type = pool.BuildFile(file)->FindMessageTypeByName("ShardHeader");
+  ASSERT_NE(type, nullptr);
+  ASSERT_NE(type->FindFieldByName("added_later"), nullptr);
+  google::protobuf::DynamicMessageFactory factory(&pool);
+  ShardHeader header;
+  header.set_task("PointGoal");
+  header.add_cost_limits(0.8f);
+  (*header.mutable_task_parameters())["extent"] = 2.0;
+  std::unique_ptr<google::protobuf::Message> first(factory.GetPrototype(type)->New()), other(factory.GetPrototype(type)->New());
+  ASSERT_TRUE(first->ParseFromString(header.SerializeAsString()));
+  ASSERT_TRUE(other->ParseFromString(header.SerializeAsString()));
+  EXPECT_NO_THROW(check_same_dataset(*first, *other, "b.shard"));
+  const google::protobuf::Reflection* reflection = other->GetReflection();
+  reflection->SetUInt32(other.get(), type->FindFieldByName("shard_index"), 3);  // per shard: never compared
+  reflection->SetInt64(other.get(), type->FindFieldByName("created_unix_seconds"), 12345);
+  EXPECT_NO_THROW(check_same_dataset(*first, *other, "b.shard"));
+  reflection->SetString(other.get(), type->FindFieldByName("added_later"), "a value the first shard lacks");
+  EXPECT_THAT(error_of([&] { check_same_dataset(*first, *other, "b.shard"); }), HasSubstr("b.shard: header field 'added_later' differs"));
+  // The action range, which the old hand list missed.
+  ShardHeader ranged = header;
+  ranged.add_action_low(-1.0f), ranged.add_action_high(1.0f);
+  EXPECT_THAT(error_of([&] { check_same_dataset(header, ranged, "c.shard"); }), HasSubstr("c.shard: header field 'action_low' differs"));
 }
 
 TEST_F(DatasetDir, ShardsOfAnotherDatasetAreRefused) {

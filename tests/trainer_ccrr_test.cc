@@ -20,7 +20,7 @@
 #include "trainer/algorithms/poce/poce.h"
 #include "nn/matmul.h"
 #include "trainer/run/evaluate.h"
-#include "trainer/run/registry.h"
+#include "trainer/algorithms/registry.h"
 #include "trainer/run/run.h"
 #include "trainer/run/run_dir.h"
 

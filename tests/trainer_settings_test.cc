@@ -20,7 +20,7 @@
 #include "trainer/algorithms/poce/poce.h"
 #include "nn/matmul.h"
 #include "trainer/run/evaluate.h"
-#include "trainer/run/registry.h"
+#include "trainer/algorithms/registry.h"
 #include "trainer/run/run.h"
 #include "trainer/run/run_dir.h"
 
@@ -47,7 +47,7 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     c.normalize_obs = false;
     c.obs_exclude = {"gyro", "goal_dx"};
     c.algorithm_settings.of<BcConfig>().lr = 0.1 + 0.2;  // 0.30000000000000004
-    c.algorithm_settings.of<BcConfig>().loss = "mse";
+    c.algorithm_settings.of<BcConfig>().loss = BcLoss::kMse;
     TrainingConfig& p = c.training;
     PoceOptions& o = c.algorithm_settings.of<PoceOptions>();
     p.hidden = {7, 9};
@@ -98,7 +98,7 @@ TEST(Settings, EveryAlgorithmsConfigRoundTripsThroughTheFile) {
     EXPECT_EQ(r.obs_exclude, c.obs_exclude);
     EXPECT_FALSE(r.normalize_obs);
     EXPECT_EQ(r.algorithm_settings.of<BcConfig>().lr, 0.1 + 0.2);  // exactly, not to six digits
-    EXPECT_EQ(r.algorithm_settings.of<BcConfig>().loss, "mse");
+    EXPECT_EQ(r.algorithm_settings.of<BcConfig>().loss, BcLoss::kMse);
     const PoceOptions& ro = r.algorithm_settings.of<PoceOptions>();
     EXPECT_EQ(r.training.tau, p.tau);
     EXPECT_EQ(r.training.actor_lr, p.actor_lr);

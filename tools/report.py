@@ -57,24 +57,21 @@ def read_config(path):
 
 
 _DEFAULTS = {}
-# Settings train no longer has (issue 35 removed POCE's unused levers) at the values every run
-# without them ran with, so that a run's config.txt from either side reads the same.
-REMOVED_DEFAULTS = {"calql": "false", "mc_pretrain_steps": "0", "cql_target_gap": "0", "cql_multiplier_lr": "0.001",
-                    "target_update_every": "0", "cost_mc_floor": "false", "cost_next_samples": "0", "crr_cost_beta": "0",
-                    "pseudo_target": "max"}
 
 
 def train_defaults(algo):
     """`train --algo ALGO --print-config` as {setting: text}: what a run whose config.txt was
-    written before a setting existed ran with (a new flag's default keeps the old behaviour).
-    Empty when no train binary answers."""
+    written before a setting existed ran with (a new flag's default keeps the old behaviour),
+    and the settings train no longer has at the values every run without them ran with (its
+    `# removed: NAME=VALUE` lines). Empty when no train binary answers."""
     if algo not in _DEFAULTS:
         here = os.path.dirname(os.path.abspath(__file__))
         train = next((c for c in (os.path.join(here, "..", "trainer", "train"), os.path.join(here, "..", "build", "trainer", "train"))
                       if os.access(c, os.X_OK)), "train")
         try:
             text = subprocess.run([train, "--algo", algo, "--print-config"], capture_output=True, text=True, timeout=60, check=True).stdout
-            _DEFAULTS[algo] = {**(REMOVED_DEFAULTS if algo == "poce" else {}), **parse_settings(text)}
+            removed = "\n".join(line[len("# removed: "):] for line in text.splitlines() if line.startswith("# removed: "))
+            _DEFAULTS[algo] = {**parse_settings(removed), **parse_settings(text)}
         except (OSError, subprocess.SubprocessError):
             _DEFAULTS[algo] = {}
     return _DEFAULTS[algo]

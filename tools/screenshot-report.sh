@@ -5,7 +5,7 @@
 #   bash tools/screenshot-report.sh experiments/reproduce-quick/report
 set -euo pipefail
 dir=${1:?usage: tools/screenshot-report.sh REPORT_DIR}
-bash "$(dirname "$0")/../scripts/install-deps.sh" chromium python3-pil
+bash "$(dirname "$0")/../scripts/install-deps.sh" test chromium python3-pil
 mkdir -p "$dir/screenshots"
 for page in "$dir"/index.html "$dir"/*.svg; do
   name=$(basename "${page%.*}")

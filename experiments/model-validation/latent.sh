@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 36's latent lever: a TD-MPC-style model (encoder, latent step, reward and cost head;
+# Issue 36's latent lever (`model --latent`, removed: run this at commit 1d6d532, the last with it): a TD-MPC-style model (encoder, latent step, reward and cost head;
 # no observation predicted) trained on K-step sequences of the phi 0.8 data, its H-step cost from
 # the same held-out recorded actions as command.sh, beside the cost-to-go regression (the same
 # seed: its rows equal command.sh's). One thread per task; tasks side by side.

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Issue 17's fourth dataset, PointGoal phi 0.4 (more of its episodes enter hazards): the gate
 # measured on it with the two model families, command.sh's MSE ensemble (5 members) and latent.sh's
-# K 10 latent model, each beside its own cost-to-go regression, on the same held-out episodes.
+# K 10 latent model (`model --latent`: commit 1d6d532 is the last with it), each beside its own
+# cost-to-go regression, on the same held-out episodes.
 # The two fits run side by side, one thread each.
 set -euo pipefail
 cd "$(dirname "$0")/../.."

@@ -8,8 +8,9 @@ namespace poce::trainer {
 
 void add_bc_flags(CLI::App& app, BcConfig& c) {
   add_setting(app, "--bc-lr", c.lr, "Learning rate of --algo bc and bc-safe")->check(CLI::PositiveNumber)->group("BC");
-  add_setting(app, "--bc-loss", c.loss, "bc, bc-safe: nll (tanh-Gaussian log-likelihood) or mse (tanh(mean) to the data's actions)")
-      ->check(CLI::IsMember({"nll", "mse"}))->group("BC");
+  add_choice(app, "--bc-loss", c.loss, {{"nll", BcLoss::kNll}, {"mse", BcLoss::kMse}},
+             "bc, bc-safe: nll (tanh-Gaussian log-likelihood) or mse (tanh(mean) to the data's actions)")
+      ->group("BC");
 }
 
 namespace {
@@ -68,12 +69,12 @@ TransitionArrays episodes_within_limits(const TransitionArrays& d, double cost_l
 }
 
 AlgorithmEntry bc_algorithm() {
-  return {"bc",
+  return {"bc", "behaviour cloning of all data",
           [](const TrainingConfig& shared, const OwnSettings* own, int o, int a, int k, uint64_t seed) { return make_bc("bc", shared, own, o, a, k, seed); },
           own_settings(add_bc_flags), {}};
 }
 AlgorithmEntry bc_safe_algorithm() {
-  return {"bc-safe",
+  return {"bc-safe", "behaviour cloning of the episodes within both limits",
           [](const TrainingConfig& shared, const OwnSettings* own, int o, int a, int k, uint64_t seed) {
             return make_bc("bc-safe", shared, own, o, a, k, seed);
           },
@@ -82,9 +83,8 @@ AlgorithmEntry bc_safe_algorithm() {
 
 BehaviourCloning::BehaviourCloning(std::string name, const TrainingConfig& shared, const BcConfig& config, int obs_dim, int action_dim,
                                    int num_costs, uint64_t seed)
-    : name_(std::move(name)), mse_(config.loss == "mse"), target_limit_(static_cast<float>(shared.action_target_limit)), rng_(seed),
+    : name_(std::move(name)), mse_(config.loss == BcLoss::kMse), target_limit_(static_cast<float>(shared.action_target_limit)), rng_(seed),
       actor_(obs_dim + num_costs, action_dim, shared.hidden) {
-  if (config.loss != "mse" && config.loss != "nll") throw Error("--bc-loss: unknown loss '" + config.loss + "' (known: nll, mse)");
   actor_.net().init(rng_);
   adam_ = nn::Adam<float>(config.lr, actor_.net().params().size());
   ws_ = actor_.workspace(shared.batch);

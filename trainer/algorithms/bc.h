@@ -10,9 +10,11 @@
 namespace poce::trainer {
 
 // The settings of bc and bc-safe.
+enum class BcLoss { kNll, kMse };  // the tanh-Gaussian log-likelihood; OSRL's deterministic BC
+
 struct BcConfig {
   double lr = 1e-4;
-  std::string loss = "nll";  // nll: tanh-Gaussian log-likelihood; mse: OSRL's deterministic BC
+  BcLoss loss = BcLoss::kNll;
 };
 
 void add_bc_flags(CLI::App& app, BcConfig& config);

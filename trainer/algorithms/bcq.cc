@@ -164,6 +164,6 @@ void BcqLag::visit_state(const StateVisitor& f) {
 
 CriticRows BcqLag::critic_rows(const Batch& b) { return critics_.rows_on_data(b, scratch_->data); }
 
-AlgorithmEntry bcq_lag_algorithm() { return algorithm_entry<BcqLag, BcqConfig>("bcq-lag", add_bcq_flags); }
+AlgorithmEntry bcq_lag_algorithm() { return algorithm_entry<BcqLag, BcqConfig>("bcq-lag", "BCQ with a Lagrangian cost term", add_bcq_flags); }
 
 }  // namespace poce::trainer

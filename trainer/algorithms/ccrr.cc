@@ -112,6 +112,6 @@ void Ccrr::visit_state(const StateVisitor& visit) {
 
 CriticRows Ccrr::critic_rows(const Batch& b) { return critics_.rows_on_data(b, scratch_->data); }
 
-AlgorithmEntry ccrr_algorithm() { return algorithm_entry<Ccrr, CcrrConfig>("ccrr", add_ccrr_flags); }
+AlgorithmEntry ccrr_algorithm() { return algorithm_entry<Ccrr, CcrrConfig>("ccrr", "constrained CRR", add_ccrr_flags); }
 
 }  // namespace poce::trainer

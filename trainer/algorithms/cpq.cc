@@ -155,6 +155,6 @@ void CpqLag::visit_state(const StateVisitor& f) {
 
 CriticRows CpqLag::critic_rows(const Batch& b) { return critics_.rows_on_data(b, scratch_->data); }
 
-AlgorithmEntry cpq_lag_algorithm() { return algorithm_entry<CpqLag, CpqConfig>("cpq-lag", add_cpq_flags); }
+AlgorithmEntry cpq_lag_algorithm() { return algorithm_entry<CpqLag, CpqConfig>("cpq-lag", "constraints penalised Q-learning", add_cpq_flags); }
 
 }  // namespace poce::trainer

@@ -41,6 +41,7 @@ class SettingsOf final : public OwnSettings {
 
 struct AlgorithmEntry {
   std::string name;
+  std::string summary;  // what it is, in a few words: train --help lists the entries with it
   // Builds it from the shared settings and its own (nullptr where it has none).
   std::function<std::unique_ptr<Algorithm>(const TrainingConfig& shared, const OwnSettings* own, int obs_dim, int action_dim,
                                            int num_costs, uint64_t seed)>
@@ -68,8 +69,8 @@ const Config& settings_of(const OwnSettings* own) {
 
 // The entry of an algorithm built as Algo(shared settings, its own Config, dimensions, seed).
 template <typename Algo, typename Config>
-AlgorithmEntry algorithm_entry(std::string name, void (*add_flags)(CLI::App&, Config&)) {
-  return {std::move(name),
+AlgorithmEntry algorithm_entry(std::string name, std::string summary, void (*add_flags)(CLI::App&, Config&)) {
+  return {std::move(name), std::move(summary),
           [](const TrainingConfig& shared, const OwnSettings* own, int obs_dim, int action_dim, int num_costs,
              uint64_t seed) -> std::unique_ptr<Algorithm> {
             return std::make_unique<Algo>(shared, settings_of<Config>(own), obs_dim, action_dim, num_costs, seed);

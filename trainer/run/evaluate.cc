@@ -46,21 +46,25 @@ std::string EvalResult::summary() const {
   return out;
 }
 
-EpisodeSums episode_sums(const TransitionArrays& d, uint32_t steps) {
-  EpisodeSums sums;
-  double reward = 0, cost = 0;
-  for (size_t i = 0; i < d.size; ++i) {
-    if (d.step[i] < steps) {
-      reward += d.reward[i];
-      cost += d.cost[i * d.num_costs];
-    }
-    if (d.terminal[i] || d.timeout[i]) {
-      sums.rewards.push_back(reward);
-      sums.costs.push_back(cost);
-      reward = cost = 0;
-    }
+CheckEpisodes::CheckEpisodes(Actor& policy, EvalConfig eval, uint64_t seed) : policy_(policy), eval_(std::move(eval)), seed_(seed) {
+  eval_.episodes = 1;
+}
+
+CheckEpisode CheckEpisodes::play(uint64_t episode, uint32_t steps) {
+  const uint64_t first = derive_seed(seed_, episode, stream::kOnlineCheckLayout);
+  uint64_t layout = first;
+  for (uint64_t redraw = 1; eval_.excluded_layouts.count(layout); ++redraw) layout = derive_seed(first, redraw);  // one of the data's: draw again
+  eval_.layouts = {layout};
+  eval_.max_steps = steps;
+  const EvalResult r = evaluate_policy(policy_, eval_);
+  CheckEpisode e;
+  e.reward = static_cast<float>(r.rewards[0]);
+  e.length = static_cast<uint32_t>(r.lengths[0]);
+  for (size_t k = 0; k < r.costs.size(); ++k) {
+    e.cost.push_back(static_cast<float>(r.costs[k][0]));
+    e.max_step_cost.push_back(static_cast<float>(r.max_costs[k][0]));
   }
-  return sums;
+  return e;
 }
 
 std::vector<uint64_t> evaluation_layouts(const EvalConfig& c) {

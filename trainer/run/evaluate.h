@@ -13,6 +13,8 @@
 #include "shared/rng.h"
 #include "shared/shard.h"
 #include "trainer/algorithms/actor.h"
+#include "trainer/algorithms/episode_sums.h"
+#include "trainer/algorithms/simulator_training.h"
 
 namespace poce::trainer {
 
@@ -60,12 +62,19 @@ struct EvalResult {
   double worst_cost() const;     // the largest of the costs' means (what the limit is held to)
 };
 
-// A dataset's episodes, each summed over its first `steps` steps: its reward and its first
-// cost (an episode ends at a terminal or timeout transition).
-struct EpisodeSums {
-  std::vector<double> rewards, costs;
+// The online check's episodes: episode e of a run seeded `seed` on layout derive_seed(seed, e,
+// stream::kOnlineCheckLayout), drawn again while it is one of the data's; a stream of its own, so
+// no check episode shares a layout with the final evaluation's (stream::kEvaluationLayout).
+class CheckEpisodes final : public EpisodePlayer {
+ public:
+  CheckEpisodes(Actor& policy, EvalConfig eval, uint64_t seed);
+  CheckEpisode play(uint64_t episode, uint32_t steps) override;
+
+ private:
+  Actor& policy_;
+  EvalConfig eval_;
+  uint64_t seed_;
 };
-EpisodeSums episode_sums(const TransitionArrays& data, uint32_t steps);
 
 // `record`, when given, receives every step (the episode's last one marked timeout unless
 // terminal), for comparing the critics with the policy's own returns.

@@ -8,7 +8,7 @@
 #include "shared/record_file.h"
 #include "trainer/run/run.h"
 #include "trainer/run/run_dir.h"
-#include "trainer/run/simulator_training.h"
+#include "trainer/algorithms/simulator_training.h"
 
 namespace {
 

@@ -17,7 +17,6 @@
 #include "shared/dataset.h"
 #include "shared/error.h"
 #include "trainer/algorithms/dynamics_model.h"
-#include "trainer/algorithms/latent_model.h"
 #include "nn/losses.h"
 #include "trainer/run/inputs.h"
 #include "trainer/run/run.h"
@@ -286,8 +285,6 @@ int main(int argc, char** argv) {
   std::vector<std::string> mask, policies;
   std::string load_path;
   int policy_steps = 500, check_horizon = 50;
-  bool latent = false;
-  poce::trainer::LatentModelConfig latent_config;
   app.add_option("--data", data, "Dataset the model learns from")->required()->check(CLI::ExistingDirectory);
   app.add_option("--heldout", heldout, "Datasets of episodes to validate on (several: one table row group each)")->required()->check(CLI::ExistingDirectory);
   app.add_option("--members", config.members, "Ensemble members")->check(CLI::Range(1, 64))->capture_default_str();
@@ -311,20 +308,8 @@ int main(int argc, char** argv) {
   app.add_option("--check-horizon", check_horizon, "With --policies: H of --check model's reading, split into its model part and critic tail")
       ->check(CLI::Range(1, 1000))->capture_default_str();
   app.add_option("--policy-steps", policy_steps, "Steps of each policy's episode in the model")->check(CLI::Range(1, 100000))->capture_default_str();
-  auto* latent_flag = app.add_flag("--latent", latent,
-               "Validate the latent lever instead: a TD-MPC-style model trained on K-step reward and cost prediction from the "
-               "encoded start state and the actions, no observation predicted (it rolls recorded actions only)");
-  app.add_option("--latent-dim", latent_config.latent, "With --latent: the latent's size")->check(CLI::Range(1, 4096))->capture_default_str();
-  app.add_option("--latent-horizon", latent_config.horizon, "With --latent: K, the steps unrolled per training sequence")
-      ->check(CLI::Range(1, 1000))->capture_default_str();
-  app.add_option("--latent-rho", latent_config.rho, "With --latent: step t's weight in the loss, rho^t")->check(CLI::Range(0.0, 1.0))->capture_default_str();
-  app.add_option("--latent-updates", latent_config.updates, "With --latent: training updates (batches of 256 sequences)")
-      ->check(CLI::Range(1, 10000000))->capture_default_str();
-  app.add_option("--latent-hidden", latent_config.hidden, "With --latent: hidden sizes of its encoder, step and head")
-      ->check(CLI::Range(1, 65536))->capture_default_str();
   app.add_option("--seed", seed, "Seed")->capture_default_str();
   app.add_option("--threads", config.threads, "Threads (members side by side)")->check(CLI::Range(1, 256))->capture_default_str();
-  for (const char* other : {"--policies", "--one-step", "--load-model"}) latent_flag->excludes(app.get_option(other));
   if (const int code = poce::cli::parse(app, argc, argv); code >= 0) return code;
   config.probabilistic = !deterministic;
   try {
@@ -337,14 +322,7 @@ int main(int argc, char** argv) {
         if (!std::binary_search(kept.begin(), kept.end(), j)) config.masked_obs.push_back(j);
     }
     DynamicsModel model(static_cast<int>(d.obs_dim), static_cast<int>(d.action_dim), static_cast<int>(d.num_costs), config, seed);
-    std::optional<poce::trainer::LatentModel> latent_model;
-    if (latent) {
-      latent_model.emplace(static_cast<int>(d.obs_dim), static_cast<int>(d.action_dim), static_cast<int>(d.num_costs), latent_config, seed);
-      const poce::trainer::LatentFit fit = latent_model->fit(d);
-      std::fprintf(stderr, "model: latent model (latent %d, K %d, rho %.2f) fitted on %s in %.1f s; best held-out loss %.4f at update %d of %d\n",
-                   latent_config.latent, latent_config.horizon, latent_config.rho, data.c_str(), fit.seconds, fit.holdout_loss, fit.best_update,
-                   latent_config.updates);
-    } else if (!load_path.empty()) {
+    if (!load_path.empty()) {
       model.load(poce::nn::load_checkpoint(load_path));
       std::fprintf(stderr, "model: %d members from %s\n", model.members(), load_path.c_str());
     } else {
@@ -408,28 +386,10 @@ int main(int argc, char** argv) {
         };
         std::vector<double> mean, worst;
         const std::string name = std::filesystem::path(path).filename().string() + " | " + std::to_string(horizon);
-        if (latent_model) {  // the same open-loop rollouts in the latent, from the encoded start states
-          for (Eigen::Index j = 0; j < B; ++j) poce::trainer::put_state(h, starts[j], j, state);
-          Matrix<float> z, z_next;
-          latent_model->encode(state, z);
-          mean.assign(starts.size(), 0.0);
-          double discount = 1;
-          for (int t = 0; t < horizon; ++t, discount *= gamma) {
-            recorded_actions(t);
-            latent_model->step(z, action, z_next, reward, cost);
-            for (Eigen::Index j = 0; j < B; ++j)
-              if (t < left[starts[j]]) mean[j] += discount * cost(0, j);
-            std::swap(z, z_next);
-          }
-          char label[64];
-          std::snprintf(label, sizeof label, "latent model, K %d", latent_config.horizon);
-          print_row(name, label, truth, mean);
-        } else {
-          rollouts(nullptr, mean, worst);
-          print_row(name, "model, members' mean", truth, mean);
-          print_row(name, "model, members' max", truth, worst);
-        }
-        if (model.probabilistic() && !latent_model) {
+        rollouts(nullptr, mean, worst);
+        print_row(name, "model, members' mean", truth, mean);
+        print_row(name, "model, members' max", truth, worst);
+        if (model.probabilistic()) {
           Rng noise(poce::derive_seed(seed, static_cast<uint64_t>(horizon), poce::stream::kModelMember));
           rollouts(&noise, mean, worst);
           print_row(name, "model sampled, members' mean", truth, mean);

@@ -17,9 +17,9 @@
 #include "trainer/algorithms/branching_check.h"
 #include "trainer/algorithms/model_training.h"
 #include "nn/matmul.h"
-#include "trainer/run/registry.h"
+#include "trainer/algorithms/registry.h"
 #include "trainer/run/run_dir.h"
-#include "trainer/run/simulator_training.h"
+#include "trainer/algorithms/simulator_training.h"
 
 namespace poce::trainer {
 namespace fs = std::filesystem;
@@ -412,8 +412,9 @@ RunResult run_training(const RunConfig& config, const std::function<void(const T
     const ReturnTable return_rows = return_table(returns, dataset.header.num_costs());  // for learners that use them
     Evaluation evaluation(c, settings, dataset, returns, inputs, *algorithm, run, log, window, best, data_digest);
     TransformedActor check_policy(inputs, algorithm->actor());
+    CheckEpisodes check_episodes(check_policy, c.eval, c.seed);
     if (SimulatorTraining* training = simulator_training(*algorithm); training && envs::is_task(c.eval.task))
-      training->connect_simulator({check_policy, c.eval, dataset.data, c.reward_scale_value, c.seed});
+      training->connect_simulator({check_episodes, dataset.data, c.reward_scale_value});
     std::optional<Dataset> raw;  // the data as collected, for a model learnt from it (the networks see `inputs` of it)
     if (ModelTraining* training = model_training(*algorithm)) {
       raw = load_dataset(c.data);

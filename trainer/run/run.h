@@ -14,9 +14,9 @@
 #include "trainer/run/diagnostics.h"
 #include "trainer/run/evaluate.h"
 #include "trainer/run/inputs.h"
-#include "trainer/run/registry.h"
+#include "trainer/algorithms/registry.h"
 #include "trainer/run/settings.h"
-#include "trainer/run/simulator_training.h"
+#include "trainer/algorithms/simulator_training.h"
 
 namespace poce::trainer {
 

@@ -7,7 +7,7 @@
 
 #include "shared/error.h"
 #include "nn/matmul.h"
-#include "trainer/run/registry.h"
+#include "trainer/algorithms/registry.h"
 #include "trainer/run/run.h"
 
 namespace poce::trainer {
@@ -15,8 +15,10 @@ namespace poce::trainer {
 void add_run_flags(CLI::App& app, RunConfig& c) {
   TrainingConfig& p = c.training;
   add_setting(app, "--data", c.data, "Dataset directory (default: the newest under data/)");
-  add_setting(app, "--algo", c.algo, "Algorithm: poce, bcq-lag, ccrr, cpq-lag, bc (all data), bc-safe (only episodes within both limits)")
-      ->check(CLI::IsMember(algorithm_names()));
+  std::string algorithms_help = "Algorithm:";
+  for (const AlgorithmEntry& entry : algorithms()) algorithms_help += " " + entry.name + " (" + entry.summary + "),";
+  algorithms_help.back() = '.';
+  add_setting(app, "--algo", c.algo, algorithms_help)->check(CLI::IsMember(algorithm_names()));
   add_setting(app, "--steps", c.steps, "Update steps")->check(CLI::Range(int64_t{1}, int64_t{1} << 40));
   add_setting(app, "--seed", c.seed, "Seed");
   add_setting(app, "--task", c.eval.task, "The dataset's task (recorded; checked against the dataset when given)")->group("");
@@ -86,6 +88,12 @@ const std::map<std::string, std::string> kRemovedSettings = {
     {"calql", "false"}, {"mc-pretrain-steps", "0"}, {"cql-target-gap", "0"}, {"cql-multiplier-lr", "0.001"},
     {"target-update-every", "0"}, {"cost-mc-floor", "false"}, {"cost-next-samples", "0"}, {"crr-cost-beta", "0"},
     {"pseudo-target", "\"max\""}};
+
+std::string removed_settings_text() {
+  std::string text;
+  for (const auto& [name, value] : kRemovedSettings) text += "# removed: " + name + "=" + value + "\n";
+  return text;
+}
 
 RunConfig config_from_text(const std::string& text, const std::string& origin) {
   RunConfig c;

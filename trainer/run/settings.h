@@ -21,5 +21,8 @@ void add_run_flags(CLI::App& app, RunConfig& config);
 std::string config_text(const RunConfig& config);
 // The settings of a config.txt; errors name `origin` and the offending entry.
 RunConfig config_from_text(const std::string& text, const std::string& origin);
+// The POCE settings train no longer has, at the values that left them off, as `# removed:
+// NAME=VALUE` lines (train --print-config adds them for poce; report reads them from there).
+std::string removed_settings_text();
 
 }  // namespace poce::trainer

@@ -109,7 +109,7 @@ int main(int argc, char** argv) {
     if (const int code = poce::cli::parse_with_saved_config(parsed, argc, argv, saved.string()); code >= 0) return code;
   poce::trainer::RunConfig& c = parsed->c;
   if (parsed->print_config) {
-    std::cout << poce::trainer::config_text(c);
+    std::cout << poce::trainer::config_text(c) << (c.algo == "poce" ? poce::trainer::removed_settings_text() : "");
     return 0;
   }
   c.statewise_limit_from_data = parsed->app.count("--statewise-limit") == 0;

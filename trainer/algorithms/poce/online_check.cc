@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <numeric>
 
 #include "shared/error.h"
 #include "shared/rng.h"
+#include "trainer/algorithms/episode_sums.h"
 #include "trainer/algorithms/settings_flags.h"
 
 namespace poce::trainer {
@@ -101,29 +103,7 @@ std::optional<double> resolve_reward_gate(const std::string& option, const Trans
   if (option != "auto") return std::strtod(option.c_str(), nullptr);
   const EpisodeSums sums = episode_sums(d, steps);
   if (sums.rewards.empty()) throw Error("--reward-gate auto: the dataset holds no episodes");
-  return EvalResult::mean(sums.rewards) / reward_scale;
-}
-
-CheckEpisodes::CheckEpisodes(Actor& policy, EvalConfig eval, uint64_t seed, uint32_t steps)
-    : policy_(policy), eval_(std::move(eval)), seed_(seed) {
-  eval_.max_steps = steps;
-  eval_.episodes = 1;
-}
-
-CheckEpisode CheckEpisodes::play(uint64_t episode) {
-  const uint64_t first = derive_seed(seed_, episode, stream::kOnlineCheckLayout);
-  uint64_t layout = first;
-  for (uint64_t redraw = 1; eval_.excluded_layouts.count(layout); ++redraw) layout = derive_seed(first, redraw);  // one of the data's: draw again
-  eval_.layouts = {layout};
-  const EvalResult r = evaluate_policy(policy_, eval_);
-  CheckEpisode e;
-  e.reward = static_cast<float>(r.rewards[0]);
-  e.length = static_cast<uint32_t>(r.lengths[0]);
-  for (size_t k = 0; k < r.costs.size(); ++k) {
-    e.cost.push_back(static_cast<float>(r.costs[k][0]));
-    e.max_step_cost.push_back(static_cast<float>(r.max_costs[k][0]));
-  }
-  return e;
+  return std::accumulate(sums.rewards.begin(), sums.rewards.end(), 0.0) / static_cast<double>(sums.rewards.size()) / reward_scale;
 }
 
 }  // namespace poce::trainer

@@ -10,10 +10,10 @@
 
 #include <CLI/CLI.hpp>
 
+#include "nn/mlp.h"
 #include "shared/shard.h"
 #include "trainer/algorithms/poce/offline_check.h"
-#include "nn/mlp.h"
-#include "trainer/run/evaluate.h"
+#include "trainer/algorithms/simulator_training.h"
 
 namespace poce::trainer {
 
@@ -25,13 +25,6 @@ struct OnlineCheckOptions {
   std::string reward_gate = "auto";  // a number, auto (the data's mean return over `steps` steps), none
 };
 void add_online_check_flags(CLI::App& app, OnlineCheckOptions& options);
-
-// One check episode: its return and, per cost, its cost sum and largest single-step cost.
-struct CheckEpisode {
-  float reward = 0;
-  std::vector<float> cost, max_step_cost;
-  uint32_t length = 0;
-};
 
 // The last `capacity` check episodes and the public code's rule on them. All of it lives in
 // one float vector (counts, then a ring of episodes), which checkpoints carry as it is, so a
@@ -67,19 +60,5 @@ bool valid_reward_gate(const std::string& option);
 // The gate `option` names: a number, the data's mean episode return over its first `steps`
 // steps in the task's units ("auto"), or none.
 std::optional<double> resolve_reward_gate(const std::string& option, const TransitionArrays& data, double reward_scale, uint32_t steps);
-
-// Plays check episode e of a run seeded `seed` on layout derive_seed(seed, e,
-// stream::kOnlineCheckLayout), drawn again while it is one of the data's; a stream of its own, so no
-// check episode shares a layout with the final evaluation's (stream::kEvaluationLayout).
-class CheckEpisodes {
- public:
-  CheckEpisodes(Actor& policy, EvalConfig eval, uint64_t seed, uint32_t steps);
-  CheckEpisode play(uint64_t episode);
-
- private:
-  Actor& policy_;
-  EvalConfig eval_;
-  uint64_t seed_;
-};
 
 }  // namespace poce::trainer

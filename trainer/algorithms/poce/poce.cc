@@ -201,7 +201,7 @@ StepStats Poce::update(const Batch& b) {
   lap(t.targets);
   if (check_window_ && updates_done() % config_.online.every == 0) {  // the policy as this update left it
     const auto started = std::chrono::steady_clock::now();
-    check_window_->add(check_episodes_->play(static_cast<uint64_t>(check_window_->episodes())));
+    check_window_->add(check_episodes_->play(static_cast<uint64_t>(check_window_->episodes()), config_.online.steps));
     check_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   }
   if (model_check_ && updates_done() % config_.model.every == 0) run_model_check();
@@ -664,7 +664,7 @@ void Poce::run_model_check() {
 
 void Poce::connect_simulator(const SimulatorAccess& access) {
   if (!check_window_) return;
-  check_episodes_ = std::make_unique<CheckEpisodes>(access.policy, access.eval, access.seed, config_.online.steps);
+  check_episodes_ = &access.episodes;
   reward_gate_ = resolve_reward_gate(config_.online.reward_gate, access.data, access.reward_scale, config_.online.steps);
 }
 
@@ -692,7 +692,7 @@ void Poce::visit_state(const StateVisitor& f) {
 }
 
 AlgorithmEntry poce_algorithm() {
-  return {"poce",
+  return {"poce", "the paper's method",
           [](const TrainingConfig& shared, const OwnSettings* own, int obs_dim, int action_dim, int num_costs,
              uint64_t seed) -> std::unique_ptr<Algorithm> {
             return std::make_unique<Poce>(PoceConfig(shared, settings_of<PoceOptions>(own)), obs_dim, action_dim, num_costs, seed);

@@ -22,7 +22,7 @@
 #include "nn/cvae.h"
 #include "nn/optim.h"
 #include "nn/twin_critic.h"
-#include "trainer/run/simulator_training.h"
+#include "trainer/algorithms/simulator_training.h"
 
 namespace poce::trainer {
 
@@ -81,7 +81,6 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
   // For tests: the networks.
   nn::TwinCritic<float>& reward_critic() { return critics_.reward(); }
   nn::TwinCritic<float>& cumulative_critic(int k) { return critics_.cumulative(k); }
-  nn::TwinCritic<float>& increment_critic(int k) { return critics_.increment(k); }
   nn::Cvae<float>& cvae() { return behaviour_.cvae; }
   nn::TanhGaussianPolicy<float>& policy() { return actor_; }
 
@@ -126,7 +125,7 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
   Workers workers_;
   std::unique_ptr<Scratch> scratch_;
   std::unique_ptr<CheckWindow> check_window_;       // --check online
-  std::unique_ptr<CheckEpisodes> check_episodes_;  // given by connect_simulator
+  EpisodePlayer* check_episodes_ = nullptr;  // given by connect_simulator
   std::optional<double> reward_gate_;
   uint64_t seed_ = 0;
   std::unique_ptr<ModelCheck> model_check_;  // --check model

@@ -1,4 +1,4 @@
-#include "trainer/run/registry.h"
+#include "trainer/algorithms/registry.h"
 
 #include <algorithm>
 

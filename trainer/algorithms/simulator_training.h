@@ -1,22 +1,39 @@
 #pragma once
 // The face of an algorithm whose training plays episodes in the simulator (POCE's --check
-// online): not offline RL, so the run connects it explicitly and records its use.
+// online): not offline RL, so the run connects it explicitly and records its use. The
+// episodes come through EpisodePlayer, which the run implements: algorithms/ never links
+// the simulator.
 #include <cstdint>
 #include <optional>
 #include <vector>
 
+#include "shared/shard.h"
 #include "trainer/algorithms/algorithm.h"
-#include "trainer/run/evaluate.h"
 
 namespace poce::trainer {
 
+// One episode of the algorithm's policy: its return and, per cost, its cost sum and largest
+// single-step cost.
+struct CheckEpisode {
+  float reward = 0;
+  std::vector<float> cost, max_step_cost;
+  uint32_t length = 0;
+};
+
+// Plays the algorithm's own policy (its actor, through the run's input transform) in the
+// task's simulator, on layouts none of the data's episodes used.
+class EpisodePlayer {
+ public:
+  virtual ~EpisodePlayer() = default;
+  // Episode `episode` of the run's check stream, cut at `steps` steps.
+  virtual CheckEpisode play(uint64_t episode, uint32_t steps) = 0;
+};
+
 // What the run gives such an algorithm once, before the first update.
 struct SimulatorAccess {
-  Actor& policy;                 // the algorithm's own actor, on raw (s, M)
-  const EvalConfig& eval;        // the task, D_bar and the data's layouts
+  EpisodePlayer& episodes;       // outlives the training
   const TransitionArrays& data;  // the training data, rewards times reward_scale
   double reward_scale;
-  uint64_t seed;
 };
 // How much of the simulator such training used so far, and what its check window reads.
 struct SimulatorUse {
