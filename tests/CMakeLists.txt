@@ -71,6 +71,12 @@ foreach(tier unit integration)
   gtest_discover_tests(trainer_${tier}_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${tier})
 endforeach()
 
+# One damaged corpus through the C++ and the Python reader: they reject the same files.
+add_executable(reader_corpus reader_corpus.cc)
+target_link_libraries(reader_corpus PRIVATE poce_shared)
+add_test(NAME reader_corpus_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/reader_corpus_test.py $<TARGET_FILE:reader_corpus>
+         $<TARGET_FILE:shards>)
+set_tests_properties(reader_corpus_py PROPERTIES LABELS integration)
 add_test(NAME report_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_test.py)
 add_test(NAME sweep_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/sweep_test.py)
 # Issue 37 on a live local Slurm cluster; skipped (exit 77, said in its output) without root or the packages.
