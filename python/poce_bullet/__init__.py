@@ -1,8 +1,9 @@
-"""POCE-Bullet from Python: the shard reader (numpy and protobuf alone) and, where the
+"""POCE-Bullet from Python: the shard reader and writer (numpy and protobuf alone) and, where the
 project's CMake built the _core extension beside it, the batched safety tasks."""
 import importlib
 
 from .shards import COLUMNS, ShardError, digest, load_dataset, load_shard, read_dataset
+from .writer import write_dataset
 
 __version__ = "0.1.0"
 _ENV_NAMES = ("make", "VectorEnv", "BehaviourPolicy", "Box", "evaluate", "evaluation_layouts", "dataset_layouts")
