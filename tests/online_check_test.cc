@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -179,6 +180,60 @@ TEST_F(OnlineRun, ClearErrorsWithoutASimulatorOrWithThePerStateSwitch) {
     EXPECT_EQ(bad.exit_code, 2) << mode;
     EXPECT_THAT(bad.text, HasSubstr(std::string(mode).substr(0, std::string(mode).find(' ')))) << mode;
   }
+}
+
+// Episodes of a fixed cost, for an online check without the simulator (EpisodePlayer).
+class FixedEpisodes final : public EpisodePlayer {
+ public:
+  explicit FixedEpisodes(float cost) : cost_(cost) {}
+  CheckEpisode play(uint64_t, uint32_t steps) override { return episode(10, {cost_, 0}, {0.1f, 0}, steps); }
+
+ private:
+  float cost_;
+};
+
+// --check-limit-scale moves every reading of the limits together: the online window's (episodes
+// of cost 3: within c_bar 5, over half of it), and ConstraintLimits' every check, the
+// best-checkpoint rule and what run.json records.
+TEST(ConstraintLimits, EveryCheckAndTheBestRuleFollowTheScale) {
+  for (const double scale : {1.0, 0.5}) {
+    PoceConfig c = small_config();
+    c.check = ConstraintCheck::kOnline;
+    c.online.every = 1;
+    c.online.window = 1;
+    c.online.reward_gate = "none";
+    c.offline.limit_scale = scale;
+    Poce poce(c, 8, 2, 2, 1);
+    FixedEpisodes episodes(3.0f);
+    TransitionArrays none;
+    poce.connect_simulator({episodes, none, 1.0});
+    Batch b(32, 8, 2, 2);
+    b.state.setZero(), b.next_state.setZero(), b.action.setZero(), b.reward.setZero(), b.cost.setZero(), b.increment.setZero();
+    b.not_terminal.setOnes();
+    poce.update(b);
+    const StepStats stats = poce.update(b);
+    EXPECT_EQ(stats.at("branch_cumulative_cost"), scale < 1 ? 1.0 : 0.0) << scale;
+    EXPECT_EQ(poce.simulator_use().window_holds, scale == 1.0) << scale;
+    const ConstraintLimits limits = c.limits(poce.check_limit_scale());
+    EXPECT_DOUBLE_EQ(limits.online_cumulative(), 5 * scale);
+    EXPECT_DOUBLE_EQ(limits.offline_cumulative(), 5 * scale);
+    EXPECT_NEAR(limits.model_cumulative(), scale * 5 * (1 - std::pow(0.99, 500)) / (0.01 * 500), 1e-12);
+    EXPECT_DOUBLE_EQ(limits.check_statewise(), 0.8 * scale);
+    EXPECT_DOUBLE_EQ(limits.best_checkpoint_cost(), 5 * scale);
+  }
+}
+
+TEST_F(OnlineRun, RunJsonRecordsTheLimitsAsTheChecksReadThem) {
+  RunConfig c = config("scaled", 10);
+  c.algorithm_settings.of<PoceOptions>().check = ConstraintCheck::kOffline;
+  c.algorithm_settings.of<PoceOptions>().offline.limit_scale = 0.5;
+  c.training.per_step_threshold = true;
+  run_training(c);
+  const std::string summary = testing::read_bytes(dir_.file("scaled/run.json"));
+  for (const char* expected : {"\"check_scale\": 0.5", "\"critic_cost_limit\": 0.99343", "\"offline_cumulative\": 0.496715",
+                               "\"online_cumulative\": 2.5", "\"model_cumulative\": 0.496715", "\"check_statewise\": 0.4",
+                               "\"best_checkpoint_cost\": 2.5"})
+    EXPECT_THAT(summary, HasSubstr(expected));
 }
 
 // A two-cost synthetic dataset (obs 8, action 2) in DIR/data.

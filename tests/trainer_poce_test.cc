@@ -250,7 +250,7 @@ TEST(ConstraintCheck, AggregatesByMaxMeanOrQuantile) {
   EXPECT_EQ(aggregate(values, c.offline), 9.0);
   c.per_step_threshold = true;
   c.threshold_horizon = 500;
-  EXPECT_NEAR(c.cumulative_threshold(), 5.0 * (1 - std::pow(0.99, 500)) / (0.01 * 500), 1e-9);
+  EXPECT_NEAR(c.limits().critic_cost_limit(), 5.0 * (1 - std::pow(0.99, 500)) / (0.01 * 500), 1e-9);
 }
 
 TEST_F(TinyData, TargetsMoveOnlyByPolyakAveraging) {

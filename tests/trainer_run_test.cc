@@ -338,7 +338,7 @@ TEST(Evaluate, TracesTheCriticsAlongTheEpisodes) {
     const bool last = i % 20 == 19;
     EXPECT_NEAR(rows[i][5], rows[i][3] + (last ? 0.0 : gamma * rows[i + 1][5]), 1e-4) << i;
     EXPECT_NEAR(rows[i][9], rows[i][2] + (last ? 0.0 : gamma * rows[i + 1][9]), 1e-4) << i;
-    const double threshold = loaded.config.training.cumulative_threshold(), d_bar = loaded.config.training.statewise_limit;
+    const double threshold = loaded.config.training.limits().critic_cost_limit(), d_bar = loaded.config.training.limits().statewise_limit;
     EXPECT_EQ(rows[i][10] == 0, rows[i][4] <= threshold && rows[i][6] <= d_bar) << i;
   }
   const std::string bc = dir.file("bc");

@@ -105,7 +105,7 @@ def read_run(path):
     task = facts.get("task") or config.get("task") or dataset
     config = {**train_defaults(config.get("algo", "?")), **config}
     return {"path": path, "config": config, "summary": summary, "algo": config.get("algo", "?"), "dataset": dataset, "task": task,
-            "phi": phi, "seed": config.get("seed", "?"), "cost_limit": float(config.get("cost_limit", "nan")),
+            "phi": phi, "seed": config.get("seed", "?"), "cost_limit": float(summary.get("cost_limit", config.get("cost_limit", "nan"))),
             "dbar": float(config.get("statewise_limit", "nan")), "evals": evals}
 
 

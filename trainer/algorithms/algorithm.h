@@ -40,6 +40,9 @@ class Algorithm {
   using StateVisitor = std::function<void(const std::string& name, nn::Vector<float>& values, nn::Adam<float>* adam)>;
   virtual void visit_state(const StateVisitor& visit) = 0;
   virtual Rng& rng() = 0;
+  // The factor on the limits its checks read (POCE's --check-limit-scale): the run resolves
+  // the run's ConstraintLimits with it, for the best-checkpoint rule and run.json too.
+  virtual double check_limit_scale() const { return 1.0; }
   void save(nn::Checkpoint& checkpoint) const;
   void load(const nn::Checkpoint& checkpoint);
 };

@@ -22,7 +22,8 @@ std::unique_ptr<Algorithm> make_bc(const std::string& name, const TrainingConfig
 
 // BC-Safe's data: the episodes within both limits.
 TransitionArrays safe_episodes(const TrainingConfig& shared, const TransitionArrays& data) {
-  TransitionArrays kept = episodes_within_limits(data, shared.cost_limit, shared.statewise_limit);
+  const ConstraintLimits limits = shared.limits();
+  TransitionArrays kept = episodes_within_limits(data, limits.cost_limit, limits.statewise_limit);
   if (kept.size == 0) throw Error("no episode is within --cost-limit and --statewise-limit, nothing for bc-safe to clone");
   return kept;
 }

@@ -131,7 +131,7 @@ StepStats BcqLag::update(const Batch& b) {
       continue;
     }
     const bool increment = CriticSet::is_increment(c);
-    const double limit = increment ? shared_.statewise_limit : shared_.cumulative_threshold();
+    const double limit = increment ? shared_.limits().statewise_limit : shared_.limits().critic_cost_limit();
     const double excess = 0.5 * (critic.q(0, s.pi[c]).mean() + critic.q(1, s.pi[c]).mean()) - limit;
     const double lambda = pids_[c - 1].update(excess);
     stats[std::string(increment ? "lambda_increment_" : "lambda_cumulative_") + std::to_string(CriticSet::cost_of(c))] = lambda;

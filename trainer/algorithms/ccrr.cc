@@ -85,7 +85,7 @@ StepStats Ccrr::update(const Batch& b) {
     if (c > 0) {  // the constraint value at the policy's actions drives the multiplier
       critics_[c].forward(b.state, s.pi_state.action, s.pi[c]);
       const bool increment = CriticSet::is_increment(c);
-      const double limit = increment ? shared_.statewise_limit : shared_.cumulative_threshold();
+      const double limit = increment ? shared_.limits().statewise_limit : shared_.limits().critic_cost_limit();
       const double value = s.pi[c].min_q.mean();
       update_multiplier(c - 1, value, limit);
       stats[std::string(increment ? "lambda_increment_" : "lambda_cumulative_") + std::to_string(CriticSet::cost_of(c))] = multiplier(c - 1);

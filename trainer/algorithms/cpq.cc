@@ -68,7 +68,7 @@ void CpqLag::quantile_mask(const Matrix<float>& values, double q, Matrix<float>&
 StepStats CpqLag::update(const Batch& b) {
   Scratch& s = *scratch_;
   const int B = shared_.batch, critics = 1 + 2 * num_costs_;
-  const float threshold = static_cast<float>(shared_.cumulative_threshold()), gamma = static_cast<float>(shared_.gamma);
+  const float threshold = static_cast<float>(shared_.limits().critic_cost_limit()), gamma = static_cast<float>(shared_.gamma);
   StepStats stats;
   // The behaviour model, for the out-of-distribution test.
   stats["cvae_loss"] = behaviour_.update(b, static_cast<float>(shared_.kl_weight), rng_).total;
@@ -129,7 +129,7 @@ StepStats CpqLag::update(const Batch& b) {
     actor_loss += c == 0 ? -(s.safe_pi.array() * critic.q(0, s.pi[c]).array()).mean() : lambda * critic.q(0, s.pi[c]).mean();
     if (c > 0) {  // lambda_D rises while the increment value at the policy's actions is above D_bar
       const double value = s.pi[c].min_q.mean();
-      lambda_[k].update(value, shared_.statewise_limit);
+      lambda_[k].update(value, shared_.limits().statewise_limit);
       stats["lambda_increment_" + std::to_string(k)] = lambda_[k].value();
     }
   }

@@ -2,8 +2,9 @@
 // What every algorithm's training shares: the networks' sizes and learning rates, the batch,
 // the discount, the Polyak rate, the cost limits and the threads. Defaults: the public POCE
 // code's configuration (README, "POCE"), the paper's where the two disagree.
-#include <cmath>
 #include <vector>
+
+#include "trainer/algorithms/constraint_limits.h"
 
 namespace poce::trainer {
 
@@ -23,12 +24,9 @@ struct TrainingConfig {
   int threshold_horizon = 500;
   int threads = 1;
 
-  // The limit a discounted cumulative cost critic is compared with (every method's Q^c).
-  double cumulative_threshold() const { return per_step_threshold ? per_episode_threshold() : cost_limit; }
-  // c_bar per T-step episode on the discounted scale: c_bar (1 - g^T) / ((1 - g) T).
-  double per_episode_threshold() const {
-    const double g = gamma, T = threshold_horizon;
-    return cost_limit * (1 - std::pow(g, T)) / ((1 - g) * T);
+  // The run's limits (the one place they are resolved); `check_scale`: POCE's --check-limit-scale.
+  ConstraintLimits limits(double check_scale = 1.0) const {
+    return {cost_limit, statewise_limit, check_scale, gamma, threshold_horizon, per_step_threshold};
   }
 };
 

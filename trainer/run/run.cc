@@ -227,8 +227,8 @@ class Evaluation {
   // `settings`: config_text(c), stored in every checkpoint.
   Evaluation(const RunConfig& c, std::string settings, const Dataset& dataset, const std::map<std::string, std::vector<float>>& returns,
              const InputTransform& inputs, Algorithm& algorithm, const RunDir& run, MetricsLog& log, const StatsWindow& window,
-             const BestCheckpoint& best, uint32_t data_digest)
-      : c_(c), settings_(std::move(settings)), header_(dataset.header), data_digest_(data_digest), inputs_(inputs), algorithm_(algorithm),
+             const BestCheckpoint& best, uint32_t data_digest, const ConstraintLimits& limits)
+      : c_(c), limits_(limits), settings_(std::move(settings)), header_(dataset.header), data_digest_(data_digest), inputs_(inputs), algorithm_(algorithm),
         actor_(inputs, algorithm.actor()), run_(run), log_(log), window_(window), best_(best),
         returns_(returns),
         diagnostic_(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(header_.action_dim()), static_cast<int>(header_.num_costs())),
@@ -304,7 +304,7 @@ class Evaluation {
     }
     fields.emplace_back("eval_episodes", static_cast<double>(e.rewards.size()));
     log_.write(step, fields);
-    if (!simulator_use_of(algorithm_) && best_.improves(reward, e.worst_cost(), c_.training.cost_limit)) save("best", step);
+    if (!simulator_use_of(algorithm_) && best_.improves(reward, e.worst_cost(), limits_.best_checkpoint_cost())) save("best", step);
   }
 
   // Where training checks online, the policy an oscillating switch last left within the limit:
@@ -330,6 +330,7 @@ class Evaluation {
   }
 
   const RunConfig& c_;
+  const ConstraintLimits limits_;  // the run's, resolved once
   const std::string settings_;
   const ShardHeader& header_;
   const uint32_t data_digest_;  // recorded in every checkpoint: --resume checks it (dataset_digest)
@@ -367,8 +368,6 @@ RunResult run_training(const RunConfig& config, const std::function<void(const T
   Dataset dataset = load_training_data(c, summary, trained_reward_scale(from));
   summary.algo = c.algo;
   summary.own_settings = own_setting_names(c.algo);
-  summary.cost_limit = c.training.cost_limit;
-  summary.statewise_limit = c.training.statewise_limit;
   summary.steps_goal = c.steps;
   const uint32_t data_digest = summary.dataset_digest = dataset_digest(dataset.data);
   if (from) check_starting_point(c, *from, dataset.header, data_digest);
@@ -377,6 +376,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(const T
   const InputTransform inputs = prepare_inputs(c, dataset, trained_inputs ? &*trained_inputs : nullptr);
   auto algorithm = make_algorithm(c, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()),
                                   static_cast<int>(dataset.header.num_costs()));
+  summary.limits = c.training.limits(algorithm->check_limit_scale());
   StatsWindow window;
   BestCheckpoint best;
   int64_t start = 0;
@@ -410,7 +410,7 @@ RunResult run_training(const RunConfig& config, const std::function<void(const T
     MetricsLog log(run.metrics(), start);
     const auto returns = monte_carlo_returns(dataset.data, c.training.gamma);
     const ReturnTable return_rows = return_table(returns, dataset.header.num_costs());  // for learners that use them
-    Evaluation evaluation(c, settings, dataset, returns, inputs, *algorithm, run, log, window, best, data_digest);
+    Evaluation evaluation(c, settings, dataset, returns, inputs, *algorithm, run, log, window, best, data_digest, summary.limits);
     TransformedActor check_policy(inputs, algorithm->actor());
     CheckEpisodes check_episodes(check_policy, c.eval, c.seed);
     if (SimulatorTraining* training = simulator_training(*algorithm); training && envs::is_task(c.eval.task))

@@ -21,7 +21,12 @@ std::string RunSummary::json() const {
   auto q = [](const std::string& text) { return "\"" + text + "\""; };  // names and tasks need no escaping
   return "{\"algo\": " + q(algo) + ", \"own_settings\": [" + names + "], \"steps\": " + std::to_string(steps) +
          ", \"steps_goal\": " + std::to_string(steps_goal) + ", \"complete\": " + (complete ? "true" : "false") +
-         ", \"cost_limit\": " + json_number(cost_limit) + ", \"statewise_limit\": " + json_number(statewise_limit) + ", \"reward_scale\": " + exact_number(reward_scale) +
+         ", \"cost_limit\": " + json_number(limits.cost_limit) + ", \"statewise_limit\": " + json_number(limits.statewise_limit) +
+         ", \"reward_scale\": " + exact_number(reward_scale) +
+         ",\n \"limits\": {\"check_scale\": " + json_number(limits.check_scale) + ", \"critic_cost_limit\": " + json_number(limits.critic_cost_limit()) +
+         ", \"offline_cumulative\": " + json_number(limits.offline_cumulative()) + ", \"online_cumulative\": " + json_number(limits.online_cumulative()) +
+         ", \"model_cumulative\": " + json_number(limits.model_cumulative()) + ", \"check_statewise\": " + json_number(limits.check_statewise()) +
+         ", \"best_checkpoint_cost\": " + json_number(limits.best_checkpoint_cost()) + "}" +
          (simulator_steps >= 0 ? ", \"simulator_steps_in_training\": " + std::to_string(simulator_steps) : std::string()) +
          ",\n \"dataset\": {\"task\": " + q(task) + ", \"phi\": " + json_number(phi) + ", \"seed\": " + std::to_string(dataset_seed) +
          ", \"episodes\": " + std::to_string(episodes) + ", \"transitions\": " + std::to_string(transitions) + ", \"digest\": " + std::to_string(dataset_digest) +

@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "trainer/algorithms/constraint_limits.h"
 #include "nn/checkpoint.h"
 #include "shared/metrics_log.h"
 
@@ -32,7 +33,8 @@ struct RunDir {
 struct RunSummary {
   std::string algo, task;
   std::vector<std::string> own_settings;
-  double phi = 0, statewise_limit = 0, cost_limit = 0;
+  double phi = 0;
+  ConstraintLimits limits;  // as the run's checks and rules read them
   uint64_t dataset_seed = 0, episodes = 0, transitions = 0;
   uint32_t dataset_digest = 0;  // dataset_digest(): what --resume checks the data against
   uint32_t eval_steps = 0;

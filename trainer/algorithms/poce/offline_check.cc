@@ -21,8 +21,8 @@ void add_offline_check_flags(CLI::App& app, OfflineCheckOptions& o) {
              "gradient follows the branch its own Q^c, Q^D pick)")->group(group);
   add_setting(app, "--crpo-tolerance", o.tolerance, "eta: violated only above limit + eta")->check(CLI::NonNegativeNumber)->group(group);
   add_setting(app, "--check-limit-scale", o.limit_scale,
-              "The check's limits (c_bar's threshold, D_bar) times this: below 1 allows for cost critics that underrate the "
-              "policy's own cost")
+              "Every check's limits (offline, online, model: c_bar's reading and D_bar) and best.ckpt's times this: below 1 "
+              "allows for cost critics that underrate the policy's own cost (run.json records each limit as read)")
       ->check(CLI::PositiveNumber)->group(group);
 }
 

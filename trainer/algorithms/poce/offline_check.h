@@ -25,8 +25,7 @@ struct OfflineCheckOptions {
   CheckAggregation aggregation = CheckAggregation::kMax;  // over the batch's states (paper: max)
   double quantile = 0.9;     // for CheckAggregation::kQuantile
   double tolerance = 0.0;    // eta: a constraint counts as violated above limit + eta
-  double limit_scale = 1.0;  // the limits times this: < 1 allows for cost critics that underrate
-                             // the policy's own cost
+  double limit_scale = 1.0;  // every check's limits times this (ConstraintLimits::check_scale)
   PrimalSwitch primal_switch = PrimalSwitch::kBatch;  // one branch per update (paper), or per state
 };
 

@@ -87,7 +87,7 @@ void add_poce_flags(CLI::App& app, PoceOptions& p) {
 }
 
 Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint64_t seed)
-    : config_(c), obs_dim_(obs_dim), action_dim_(action_dim), num_costs_(num_costs), state_dim_(obs_dim + num_costs),
+    : config_(c), limits_(c.limits(c.offline.limit_scale)), obs_dim_(obs_dim), action_dim_(action_dim), num_costs_(num_costs), state_dim_(obs_dim + num_costs),
       rng_(seed), actor_(state_dim_, action_dim, c.hidden), behaviour_(state_dim_, action_dim, c.cvae_hidden, c.cvae_lr, c.batch),
       alpha_(c.alpha, c.levers.alpha_lr > 0 ? c.levers.alpha_lr : 1.0), workers_(c.threads), scratch_(std::make_unique<Scratch>()) {
   if (c.batch < 1 || c.samples < 1) throw Error("--batch and --samples must be positive");
@@ -438,7 +438,7 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
   const double cumulative_limit = check_limit(0), increment_limit = check_limit(1);
   Branch branch;  // the critics' values above stay in the log as diagnostics of the other checks too
   if (check_window_) {
-    branch = check_window_->branch(config_.cost_limit, config_.statewise_limit, config_.online.tolerance, reward_gate_, cost_index);
+    branch = check_window_->branch(limits_.online_cumulative(), limits_.check_statewise(), config_.online.tolerance, reward_gate_, cost_index);
   } else if (model_check_) {
     const nn::Vector<float>& m = model_check_state_;
     branch = static_cast<Branch>(static_cast<int>(m[1]));
@@ -606,10 +606,10 @@ std::string Poce::end_of_run_note(std::optional<double> evaluated_cost) const {
                                             : "--check-aggregation, --per-step-threshold, --crpo-tolerance, --check-limit-scale";
   if (total > 0 && branch_counts_[0] == 0)
     return "the check sent the actor to a cost critic in all " + std::to_string(total) + unit + ": it never saw the reward (see " + levers + ")";
-  if (total == 0 || branch_counts_[0] != total || !evaluated_cost || !(*evaluated_cost > config_.cost_limit)) return {};
+  if (total == 0 || branch_counts_[0] != total || !evaluated_cost || !(*evaluated_cost > limits_.cost_limit)) return {};
   char text[160];
   std::snprintf(text, sizeof text, "the check kept the reward branch in all %lld%s while the final evaluation's cost %.2f is over c_bar %g",
-                static_cast<long long>(total), unit.c_str(), *evaluated_cost, config_.cost_limit);
+                static_cast<long long>(total), unit.c_str(), *evaluated_cost, limits_.cost_limit);
   if (check_window_) return text + std::string(": the online window stayed within the limit (see " + levers + ")");
   if (model_check_) return text + std::string(": the learnt model predicts less cost than the policy pays (see " + levers + ")");
   return text + std::string(": the cost critics rate the policy's own cost below what it pays (README, Known limits; see " + levers + ")");
@@ -649,7 +649,7 @@ void Poce::run_model_check() {
   nn::Vector<float>& m = model_check_state_;
   const ModelEstimate e = model_check_->estimate(seed_, static_cast<uint64_t>(m[0]), values);
   int cost_index = 0;
-  const Branch branch = choose_branch(e.cumulative, e.increment, config_.per_episode_threshold(), config_.statewise_limit,
+  const Branch branch = choose_branch(e.cumulative, e.increment, limits_.model_cumulative(), limits_.check_statewise(),
                                       config_.offline.tolerance, &cost_index);
   m[0] += 1;
   m[1] = static_cast<float>(static_cast<int>(branch));
@@ -675,7 +675,7 @@ SimulatorUse Poce::simulator_use() const {
   use.steps = check_window_->simulator_steps();
   use.window_reward = check_window_->mean_reward();
   for (int k = 0; k < num_costs_; ++k) use.window_cost.push_back(check_window_->mean_cost(k));
-  use.window_holds = check_window_->holds(config_.cost_limit, config_.online.tolerance);
+  use.window_holds = check_window_->holds(limits_.online_cumulative(), config_.online.tolerance);
   use.seconds = check_seconds_;
   return use;
 }

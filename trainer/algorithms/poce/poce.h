@@ -74,6 +74,7 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
   std::string end_of_run_note(std::optional<double> evaluated_cost) const override;
   bool uses_simulator() const override { return check_window_ != nullptr; }
   void connect_simulator(const SimulatorAccess& access) override;
+  double check_limit_scale() const override { return config_.offline.limit_scale; }
   SimulatorUse simulator_use() const override;
   bool uses_model() const override { return model_check_ != nullptr; }
   void connect_model(const ModelAccess& access) override;
@@ -108,6 +109,7 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
   int64_t updates_done() { return critics_.adam(CriticSet::kReward, 0).step; }  // the reward critic steps every update
 
   PoceConfig config_;
+  ConstraintLimits limits_;  // config_'s, with --check-limit-scale
   int obs_dim_, action_dim_, num_costs_, state_dim_;
   Rng rng_;
   nn::TanhGaussianPolicy<float> actor_;
@@ -115,10 +117,8 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
   CriticSet critics_;  // reward, then per cost its cumulative and increment critics
   // The j-th cost critic (cumulative k = j / 2 for even j, its increment critic for odd j).
   nn::TwinCritic<float>& cost_critic(int j) { return *critics_.critics[CriticSet::cost_index(j)]; }
-  // The check's limit on the j-th cost critic: c_bar's threshold or D_bar, times --check-limit-scale.
-  double check_limit(int j) const {
-    return config_.offline.limit_scale * (j % 2 ? config_.statewise_limit : config_.cumulative_threshold());
-  }
+  // The offline check's limit on the j-th cost critic (c_bar's reading or D_bar, scaled).
+  double check_limit(int j) const { return j % 2 ? limits_.check_statewise() : limits_.offline_cumulative(); }
   BehaviourModel behaviour_;
   nn::Adam<float> actor_adam_;
   LearntMultiplier alpha_;  // the entropy weight; a constant unless alpha_lr > 0
