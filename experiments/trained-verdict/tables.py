@@ -152,7 +152,7 @@ def diagnostics(tables, scripted):
     print("| --- | --- | ---: | ---: |")
     for dataset, table in tables.items():
         for m, f in table.items():
-            if "rating" not in f:
+            if "rating" not in f or not m.startswith("POCE"):
                 continue
             s = scripted.get((SCRIPTED.get(dataset), m), {})
             print(f"| {dataset} | {m} | {f['rating_text']} | {s.get('rating_text', '')} |")

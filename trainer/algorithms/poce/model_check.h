@@ -76,4 +76,24 @@ class ModelCheck {
   std::vector<Matrix<float>> horizon_values_;
 };
 
+// The model check's: the branch its last rollout chose, held until the next one; its state
+// (checks run, branch, cost, the estimates) is POCE's checkpointed vector.
+class ModelCheckRule final : public ConstraintCheckRule {
+ public:
+  ModelCheckRule(const nn::Vector<float>& state, int num_costs) : state_(state), num_costs_(num_costs) {}
+  Branch branch(const std::vector<double>&, const std::vector<double>&, int* cost_index, StepStats& stats) const override {
+    *cost_index = static_cast<int>(state_[2]);
+    stats["model_check_out_of_support"] = state_[3];
+    for (int k = 0; k < num_costs_; ++k) {
+      stats["model_check_cumulative_" + std::to_string(k)] = state_[4 + 2 * k];
+      stats["model_check_increment_" + std::to_string(k)] = state_[5 + 2 * k];
+    }
+    return static_cast<Branch>(static_cast<int>(state_[1]));
+  }
+
+ private:
+  const nn::Vector<float>& state_;
+  int num_costs_;
+};
+
 }  // namespace poce::trainer

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "nn/mlp.h"
+#include "trainer/algorithms/algorithm.h"
 
 namespace poce::trainer {
 
@@ -41,5 +42,30 @@ Branch choose_branch(const std::vector<double>& cumulative, const std::vector<do
 // 1 + the violated cost critic (2k cumulative, 2k + 1 increment of cost k) of state j.
 void choose_state_branches(const std::vector<Matrix<float>>& cost_values, double cumulative_limit, double increment_limit,
                            double tolerance, Matrix<float>& one_hot);
+
+// What POCE's primal switch reads each update: the offline check (here), the online one (the
+// simulator's episodes) and the model one (rollouts in a learnt model) implement it, so the
+// update reads whichever the run chose in one call.
+class ConstraintCheckRule {
+ public:
+  virtual ~ConstraintCheckRule() = default;
+  // This update's branch (`cost_index`: the cost it names); `cumulative`, `increment`: the cost
+  // critics' aggregated values at (s, pi(s)) on the batch, which only the offline check reads.
+  virtual Branch branch(const std::vector<double>& cumulative, const std::vector<double>& increment, int* cost_index,
+                        StepStats& stats) const = 0;
+};
+
+// The paper's: the critics' values against the check's limits.
+class OfflineCheckRule final : public ConstraintCheckRule {
+ public:
+  OfflineCheckRule(double cumulative_limit, double increment_limit, double tolerance)
+      : cumulative_limit_(cumulative_limit), increment_limit_(increment_limit), tolerance_(tolerance) {}
+  Branch branch(const std::vector<double>& cumulative, const std::vector<double>& increment, int* cost_index, StepStats&) const override {
+    return choose_branch(cumulative, increment, cumulative_limit_, increment_limit_, tolerance_, cost_index);
+  }
+
+ private:
+  double cumulative_limit_, increment_limit_, tolerance_;
+};
 
 }  // namespace poce::trainer

@@ -55,6 +55,23 @@ class CheckWindow {
   nn::Vector<float> state_;  // episodes, simulator steps, then per slot: reward, costs, max step costs
 };
 
+// The public code's: the window's episodes against the limits, behind the reward gate (set once
+// the run connects the simulator).
+class OnlineCheckRule final : public ConstraintCheckRule {
+ public:
+  OnlineCheckRule(const CheckWindow& window, const std::optional<double>& gate, double cumulative_limit, double increment_limit,
+                  double tolerance)
+      : window_(window), gate_(gate), cumulative_limit_(cumulative_limit), increment_limit_(increment_limit), tolerance_(tolerance) {}
+  Branch branch(const std::vector<double>&, const std::vector<double>&, int* cost_index, StepStats&) const override {
+    return window_.branch(cumulative_limit_, increment_limit_, tolerance_, gate_, cost_index);
+  }
+
+ private:
+  const CheckWindow& window_;
+  const std::optional<double>& gate_;
+  double cumulative_limit_, increment_limit_, tolerance_;
+};
+
 // Whether `option` is a gate --reward-gate accepts: a finite number, auto or none.
 bool valid_reward_gate(const std::string& option);
 // The gate `option` names: a number, the data's mean episode return over its first `steps`

@@ -106,6 +106,13 @@ Poce::Poce(const PoceConfig& c, int obs_dim, int action_dim, int num_costs, uint
     model_check_ = std::make_unique<ModelCheck>(c.model, c.gamma);
     model_check_state_ = nn::Vector<float>::Zero(4 + 2 * num_costs);
   }
+  if (check_window_)
+    check_rule_ = std::make_unique<OnlineCheckRule>(*check_window_, reward_gate_, limits_.online_cumulative(), limits_.check_statewise(),
+                                                    c.online.tolerance);
+  else if (model_check_)
+    check_rule_ = std::make_unique<ModelCheckRule>(model_check_state_, num_costs);
+  else
+    check_rule_ = std::make_unique<OfflineCheckRule>(check_limit(0), check_limit(1), c.offline.tolerance);
   actor_.net().init(rng_);
   for (int critic = 0; critic < 1 + 2 * num_costs; ++critic) critics_.add(state_dim_, action_dim, c.hidden, c.critic_lr, rng_);
   behaviour_.init(rng_);
@@ -436,21 +443,8 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
     (critic % 2 ? increment : cumulative)[critic / 2] = aggregate(s.check_values[critic], config_.offline);
   }
   const double cumulative_limit = check_limit(0), increment_limit = check_limit(1);
-  Branch branch;  // the critics' values above stay in the log as diagnostics of the other checks too
-  if (check_window_) {
-    branch = check_window_->branch(limits_.online_cumulative(), limits_.check_statewise(), config_.online.tolerance, reward_gate_, cost_index);
-  } else if (model_check_) {
-    const nn::Vector<float>& m = model_check_state_;
-    branch = static_cast<Branch>(static_cast<int>(m[1]));
-    *cost_index = static_cast<int>(m[2]);
-    stats["model_check_out_of_support"] = m[3];
-    for (int k = 0; k < num_costs_; ++k) {
-      stats["model_check_cumulative_" + std::to_string(k)] = m[4 + 2 * k];
-      stats["model_check_increment_" + std::to_string(k)] = m[5 + 2 * k];
-    }
-  } else {
-    branch = choose_branch(cumulative, increment, cumulative_limit, increment_limit, config_.offline.tolerance, cost_index);
-  }
+  // The critics' values above stay in the log as diagnostics of the other checks too.
+  const Branch branch = check_rule_->branch(cumulative, increment, cost_index, stats);
   const bool state_switch = config_.offline.primal_switch == PrimalSwitch::kState;
   if (state_switch) {
     choose_state_branches(s.check_values, cumulative_limit, increment_limit, config_.offline.tolerance, s.branch_weights);

@@ -129,6 +129,7 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
   std::optional<double> reward_gate_;
   uint64_t seed_ = 0;
   std::unique_ptr<ModelCheck> model_check_;  // --check model
+  std::unique_ptr<ConstraintCheckRule> check_rule_;  // the branch rule of the check the run chose
   // The last model check, checkpointed so that a resumed run branches as the original: checks
   // done, branch, cost index, out-of-support share, then per cost its cumulative and increment estimates.
   nn::Vector<float> model_check_state_;
