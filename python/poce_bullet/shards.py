@@ -137,8 +137,10 @@ def check_transitions(path, h, a, blocks, footer, episode_range=None):
         if np.issubdtype(dtype, np.floating) and not np.all(np.isfinite(a[name])):
             bad = ~np.isfinite(a[name].reshape(len(a["reward"]), -1))
             raise ShardError(f"{path}: field '{name}' row {_first(bad.any(axis=1))} is not finite")
-    for name, low, high in (("cost", 0.0, 1.0),) + ((("action", np.array(h.action_low, np.float32), np.array(h.action_high, np.float32)),)
-                                                    if len(h.action_low) else ()):
+    ranges = [("cost", 0.0, 1.0)]
+    if len(h.action_low):
+        ranges.append(("action", np.array(h.action_low, np.float32), np.array(h.action_high, np.float32)))
+    for name, low, high in ranges:
         outside = ((a[name] < low) | (a[name] > high)).any(axis=1)
         if outside.any():
             r = _first(outside)

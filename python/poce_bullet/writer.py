@@ -63,9 +63,8 @@ def _columns(arrays, num_costs):
         if values.shape != expected:
             raise ShardError(f"{name}: shape {values.shape}, expected {expected}")
         return values
-    action = np.asarray(arrays.get("actions", np.zeros((0,))), dtype=np.float32)
-    if action.ndim != 2 or len(action) != n:
-        raise ShardError(f"actions: shape {action.shape}, expected ({n}, action_dim)")
+    action_dim = np.shape(arrays["actions"])[1] if np.ndim(arrays.get("actions")) == 2 else 1  # (N,): one action
+    action = column("actions", np.float32, action_dim)
     cols = {"obs": obs, "action": action, "reward": column("rewards", np.float32), "cost": column("costs", np.float32, num_costs),
             "terminal": column("terminals", np.bool_), "timeout": column("timeouts", np.bool_)}
     ends = cols["terminal"] | cols["timeout"]
