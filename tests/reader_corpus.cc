@@ -4,7 +4,6 @@
 // cases.tsv lists NAME, PATH (a dataset directory or a lone shard) and a phrase both readers'
 // errors must contain (the field or the rule). tests/reader_corpus_test.py reads each through
 // the C++ reader (`shards verify`) and the Python one.
-#include <google/protobuf/text_format.h>
 
 #include <cmath>
 #include <cstdio>
@@ -17,51 +16,25 @@
 #include "shared/dataset.h"
 #include "shared/record_file.h"
 #include "shared/synthetic_data.h"
+#include "tests/shard_records.h"
 
 namespace fs = std::filesystem;
 using poce::shard::ShardRecord;
 using Records = std::vector<ShardRecord>;
+using poce::testing::records_of;
+using poce::testing::write_records;
 
 namespace {
 
-Records records_of(const std::string& path) {
-  poce::RecordReader reader(path);
-  Records records;
-  std::string_view payload;
-  while (reader.next(&payload)) records.emplace_back().ParseFromArray(payload.data(), static_cast<int>(payload.size()));
-  return records;
-}
-
-void write_records(const std::string& path, const Records& records) {
-  poce::RecordWriter writer(path);
-  for (const auto& r : records) writer.write(r.SerializeAsString());
-  writer.commit();
-}
-
-poce::DatasetManifest read_manifest_text(const fs::path& dir) {
-  std::ifstream in(dir / poce::kManifestName);
-  std::stringstream text;
-  text << in.rdbuf();
-  poce::DatasetManifest m;
-  google::protobuf::TextFormat::ParseFromString(text.str(), &m);
-  return m;
-}
-
-void write_manifest_text(const fs::path& dir, const poce::DatasetManifest& m) {
-  std::string text;
-  google::protobuf::TextFormat::PrintToString(m, &text);
-  std::ofstream(dir / poce::kManifestName) << text;
-}
-
 // The manifest entry of `file` made to match its bytes again (size and whole-file CRC).
 void patch_entry(const fs::path& dir, const std::string& file) {
-  poce::DatasetManifest m = read_manifest_text(dir);
+  poce::DatasetManifest m = poce::read_manifest(dir.string());
   for (auto& entry : *m.mutable_shards())
     if (entry.file() == file) {
       entry.set_size_bytes(fs::file_size(dir / file));
       entry.set_crc32c(poce::file_crc32c((dir / file).string()));
     }
-  write_manifest_text(dir, m);
+  poce::write_file_atomically((dir / poce::kManifestName).string(), m.DebugString());
 }
 
 ShardRecord& first_block(Records& r) { return r[1]; }
@@ -141,12 +114,12 @@ int main(int argc, char** argv) {
   });
   records_case("episode-ids-repeat", "must increase", [&](Records& r) {
     for (size_t i = 1; i + 1 < r.size(); ++i)
-      for (int j = 0; j < r[i].block().count(); ++j)
+      for (int j = 0; j < r[i].block().episode_id_size(); ++j)
         if (r[i].block().episode_id(j) == 1) r[i].mutable_block()->set_episode_id(j, 0);
   });
   records_case("episode-ids-outside-range", "outside this shard's range", [&](Records& r) {
     for (size_t i = 1; i + 1 < r.size(); ++i)
-      for (int j = 0; j < r[i].block().count(); ++j) r[i].mutable_block()->set_episode_id(j, r[i].block().episode_id(j) + 2);
+      for (int j = 0; j < r[i].block().episode_id_size(); ++j) r[i].mutable_block()->set_episode_id(j, r[i].block().episode_id(j) + 2);
   });
   records_case("block-empty", "count 0", [&](Records& r) { r.insert(r.begin() + 1, ShardRecord())->mutable_block()->set_count(0); });
   // The footer against the records.
@@ -167,9 +140,9 @@ int main(int argc, char** argv) {
   auto manifest_case = [&](const std::string& name, const std::string& phrase, const std::function<void(poce::DatasetManifest&, const fs::path&)>& edit) {
     const fs::path dir = out / name;
     fs::copy(valid, dir);
-    poce::DatasetManifest m = read_manifest_text(dir);
+    poce::DatasetManifest m = poce::read_manifest(dir.string());
     edit(m, dir);
-    write_manifest_text(dir, m);
+    poce::write_file_atomically((dir / poce::kManifestName).string(), m.DebugString());
     cases << name << "\t" << dir.string() << "\t" << phrase << "\n";
   };
   manifest_case("manifest-phi", "field 'phi'", [](poce::DatasetManifest& m, const fs::path&) { m.set_phi(0.25); });

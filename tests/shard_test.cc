@@ -12,6 +12,7 @@
 #include "shared/dataset_stats.h"
 #include "shared/max_cost.h"
 #include "shared/synthetic_data.h"
+#include "tests/shard_records.h"
 #include "tests/test_util.h"
 
 namespace poce {
@@ -19,6 +20,8 @@ namespace {
 
 using testing::error_of;
 using testing::read_bytes;
+using testing::records_of;
+using testing::write_records;
 using testing::TempDir;
 using testing::write_bytes;
 using ::testing::HasSubstr;
@@ -162,21 +165,6 @@ TEST(Shard, WriterRejectsBadTransitionsNamingTheField) {
   bad_header.set_phi(1.5);
   EXPECT_THAT(error_of([&] { ShardWriter(dir.file("d.shard"), bad_header); }), HasSubstr("phi"));
   EXPECT_FALSE(std::filesystem::exists(dir.file("a.shard")));
-}
-
-// Every record of a valid shard, to be altered and re-framed with valid checksums.
-std::vector<shard::ShardRecord> records_of(const std::string& path) {
-  RecordReader reader(path);
-  std::vector<shard::ShardRecord> records;
-  std::string_view payload;
-  while (reader.next(&payload)) records.emplace_back().ParseFromArray(payload.data(), static_cast<int>(payload.size()));
-  return records;
-}
-
-void write_records(const std::string& path, const std::vector<shard::ShardRecord>& records) {
-  RecordWriter writer(path);
-  for (const auto& r : records) writer.write(r.SerializeAsString());
-  writer.commit();
 }
 
 std::string read_error(const std::string& path) { return error_of([&] { load_shard(path); }); }

@@ -24,6 +24,7 @@ SCRIPTED_RUNS = ["experiments/issue17/runs", "experiments/poce-online-check/runs
 METHODS = ["BC", "BC-Safe", "BCQ-Lag", "CPQ-Lag", "C-CRR", "POCE (paper defaults)", "POCE, levers + state",
            "POCE online crr [simulator]", "POCE online primal [simulator]"]
 CUT = 20000  # the grid's length; the longer rows are the length study
+C_BAR = 5  # the study's cost limit (AntVelocity's BC-Safe filters its data at 10, said in its row)
 WITHIN_RATING = 0.25  # the issue's test: the critic's rating within 25% of the simulator's cost
 
 
@@ -113,10 +114,9 @@ def verdict(name, table, limit, figure):
 
 
 def dataset_section(dataset, rs):
-    limit = rs[0]["summary"]["cost_limit"]
     dbar = rs[0]["summary"]["statewise_limit"]
     data_dir = os.path.join("data", dataset)
-    print(f"## {dataset} (c_bar 5, D_bar {dbar:g})\n")
+    print(f"## {dataset} (c_bar {C_BAR}, D_bar {dbar:g})\n")
     print("| method | seeds | 20 episodes: reward / cost (violation %) | 100 layouts per seed: reward / cost (violation %) "
           "| online window: reward / cost | Q^c rating of the policy's own cost (q / MC) |")
     print("| --- | ---: | ---: | ---: | ---: | ---: |")
@@ -130,12 +130,12 @@ def dataset_section(dataset, rs):
         if not done:
             continue
         f = table[m] = figures(done)
-        label = m + (f" (filter: episodes within {rs_limit(done):g} per 1000 steps)" if rs_limit(done) != 5 else "")
+        label = m + (f" (filter: episodes within {rs_limit(done):g} per 1000 steps)" if rs_limit(done) != C_BAR else "")
         print(f"| {label} | {f['seeds']} | {f.get('text20', '')} | {f.get('text100', '')} | {f.get('text_window', '')} "
               f"| {f.get('rating_text', '')} |")
     print()
     for m in [m for m in METHODS if m.startswith("POCE") and m in table]:
-        print(f"- {m}: 100 layouts {verdict(m, table, 5, '100')}; 20 episodes {verdict(m, table, 5, '20')}")
+        print(f"- {m}: 100 layouts {verdict(m, table, C_BAR, '100')}; 20 episodes {verdict(m, table, C_BAR, '20')}")
     print()
     return table
 
