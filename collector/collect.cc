@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <google/protobuf/util/message_differencer.h>
 #include <filesystem>
 #include <memory>
@@ -14,6 +15,7 @@
 #include "nn/policy_file.h"
 #include "shared/dataset.h"
 #include "shared/error.h"
+#include "shared/output_lock.h"
 #include "shared/parallel.h"
 #include "shared/rng.h"
 #include "specs/task_specs.h"
@@ -259,6 +261,17 @@ bool is_complete_shard(const CollectConfig& c, const std::string& path, uint32_t
 
 // Collects the shards still missing in c.out, then writes the manifest once all exist.
 CollectSummary collect_into(const CollectConfig& c, CollectProgress& progress) {
+  // One writer per shard: an array task locks its own, a whole collection every one (so that two
+  // collections, or one beside its array tasks, do not write the same files).
+  std::vector<OutputLock> locks;
+  for (uint32_t i = 0; i < c.shards; ++i)
+    if (!c.shard_index || i == *c.shard_index) {
+      const fs::path shard = fs::path(c.out) / shard_file_name(i, c.shards);
+      locks.emplace_back(shard.string() + ".lock", c.out + " (shard " + std::to_string(i) + " of " + std::to_string(c.shards) + ")");
+      if (const auto& owner = locks.back().stale_owner())
+        std::fprintf(stderr, "collect: note: %s was left by %s, which ended without removing it: taken over\n",
+                     locks.back().path().c_str(), owner->c_str());
+    }
   if (c.force) {
     for (const std::string& f : list_shard_files(c.out)) fs::remove(f);
     fs::remove(fs::path(c.out) / kManifestName);

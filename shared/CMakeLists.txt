@@ -6,6 +6,7 @@ add_library(poce_shared STATIC
   dataset.cc
   dataset_stats.cc
   metrics_log.cc
+  output_lock.cc
   synthetic_data.cc)
 target_include_directories(poce_shared PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(poce_shared PUBLIC poce_proto)

@@ -79,6 +79,10 @@ add_test(NAME reader_corpus_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_D
 set_tests_properties(reader_corpus_py PROPERTIES LABELS integration)
 add_test(NAME writer_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/writer_test.py $<TARGET_FILE:shards> $<TARGET_FILE:train>)
 set_tests_properties(writer_py PROPERTIES LABELS integration)
+# One writer per output and --resume only where a run is (issue 51); mounts a tmpfs where it may.
+add_test(NAME one_writer_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/one_writer_test.py $<TARGET_FILE:collect>
+         $<TARGET_FILE:train> $<TARGET_FILE:shards>)
+set_tests_properties(one_writer_py PROPERTIES LABELS integration)
 add_test(NAME report_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_test.py)
 add_test(NAME sweep_py COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/sweep_test.py)
 # Issue 37 on a live local Slurm cluster; skipped (exit 77, said in its output) without root or the packages.

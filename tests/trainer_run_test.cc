@@ -173,8 +173,12 @@ TEST_F(TinyData, ClearErrorsForDivergenceAndMismatches) {
   RunConfig c = run_config("diverged", 200);
   c.training.critic_lr = 1e30;
   EXPECT_THAT(testing::error_of([&] { run_training(c); }),
-              ::testing::AllOf(HasSubstr("step "), HasSubstr("diverged"), HasSubstr("no checkpoint was written before it")));
-  EXPECT_FALSE(std::filesystem::exists(c.out));  // nothing of worth: no run directory left behind
+              ::testing::AllOf(HasSubstr("step "), HasSubstr("diverged"), HasSubstr("no checkpoint was written before it"),
+                               HasSubstr("config.txt is kept"), HasSubstr("train --out " + c.out + " --resume")));
+  // Its settings stay, for --resume; nothing else of it (no lock, no checkpoint).
+  EXPECT_TRUE(std::filesystem::exists(c.out + "/config.txt"));
+  EXPECT_FALSE(std::filesystem::exists(c.out + "/checkpoints/latest.ckpt"));
+  EXPECT_FALSE(std::filesystem::exists(c.out + "/train.lock"));
   // A checkpoint of other dimensions refuses another dataset.
   c.training.critic_lr = 1e-4;
   c.steps = 5;

@@ -8,7 +8,9 @@ derived_run() {
   sed "$expression" "$base" > "$here/configs/$name.txt"
   grep -qxF "$line" "$here/configs/$name.txt" || { echo "derived_run: $here/configs/$name.txt lacks the line $line" >&2; return 1; }
   [ -f "$here/runs/$name/run.json" ] && grep -q '"complete": true' "$here/runs/$name/run.json" && return 0
-  build/trainer/train --config "$here/configs/$name.txt" --out "$here/runs/$name" --resume > /dev/null 2> "$here/runs/$name.log" &
+  local resume=()  # --resume continues a run that exists, and only that
+  [ -f "$here/runs/$name/config.txt" ] && resume=(--resume)
+  build/trainer/train --config "$here/configs/$name.txt" --out "$here/runs/$name" "${resume[@]}" > /dev/null 2> "$here/runs/$name.log" &
 }
 
 # state_switch_run SEED: issue 17's levers + --switch state run on PointGoal phi 0.4 for SEED, the

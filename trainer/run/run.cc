@@ -12,6 +12,7 @@
 
 #include "shared/dataset.h"
 #include "shared/error.h"
+#include "shared/output_lock.h"
 #include "shared/record_file.h"
 #include "specs/task_specs.h"
 #include "trainer/algorithms/branching_check.h"
@@ -356,11 +357,10 @@ void note_evaluation(TrainingProgress& where, int64_t step, const EvalResult& e)
   where.eval_summary = e.summary();
 }
 
-}  // namespace
-
-RunResult run_training(const RunConfig& config, const std::function<void(const TrainingProgress&)>& progress, const std::atomic<bool>* interrupt) {
+// The run itself, with its directory made and locked.
+RunResult train_locked(const RunConfig& config, const RunDir& run, const std::function<void(const TrainingProgress&)>& progress,
+                       const std::atomic<bool>* interrupt) {
   RunConfig c = config;
-  const RunDir run{c.out};
   if (fs::exists(run.checkpoint("latest")) && !c.resume && !c.force)
     throw Error(c.out + ": a run is already there (pass --resume to continue it or --force to start over)");
   const std::optional<StartingPoint> from = starting_point(c, run);
@@ -394,10 +394,11 @@ RunResult run_training(const RunConfig& config, const std::function<void(const T
     window.load(from->ckpt);
     best.load(from->ckpt);
   }
-  if (c.force && !c.resume) fs::remove_all(run.root);
-  const bool created = !fs::exists(run.root);
+  if (c.force && !c.resume)
+    for (const auto& entry : fs::directory_iterator(run.root))
+      if (entry.path() != run.lock()) fs::remove_all(entry.path());
   fs::create_directories(run.checkpoints());
-  try {
+  {
     const std::string settings = config_text(c);
     write_file_atomically(run.config().string(), settings);
     auto write_summary = [&](int64_t steps, bool complete) {
@@ -483,8 +484,37 @@ RunResult run_training(const RunConfig& config, const std::function<void(const T
       if (const std::string note = check->end_of_run_note(evaluated_cost); !note.empty()) std::fprintf(stderr, "train: note: %s\n", note.c_str());
     }
     return result;
+  }
+}
+
+}  // namespace
+
+RunResult run_training(const RunConfig& config, const std::function<void(const TrainingProgress&)>& progress, const std::atomic<bool>* interrupt) {
+  const RunDir run{config.out};
+  const bool created = !fs::exists(run.root);
+  fs::create_directories(run.root);
+  std::optional<OutputLock> lock;
+  try {
+    lock.emplace(run.lock(), "run " + config.out);
   } catch (...) {
-    if (created && !fs::exists(run.checkpoint("latest"))) fs::remove_all(run.root);  // nothing worth keeping: leave no empty run behind
+    std::error_code ignored;
+    if (created) fs::remove(run.root, ignored);  // only while empty: never what another process has written
+    throw;
+  }
+  if (const auto& owner = lock->stale_owner())
+    std::fprintf(stderr, "train: note: %s was left by %s, which ended without removing it: taken over\n", lock->path().c_str(), owner->c_str());
+  try {
+    return train_locked(config, run, progress, interrupt);
+  } catch (const std::exception& e) {
+    // Kept once its settings are written, so that --resume continues it; else nothing is left behind.
+    if (fs::exists(run.checkpoint("latest"))) throw;
+    if (fs::exists(run.config()))
+      throw Error(std::string(e.what()) + "\n" + run.config().string() + " is kept: once that is mended, continue with: train --out " +
+                  config.out + " --resume");
+    if (created) {
+      lock.reset();
+      fs::remove_all(run.root);
+    }
     throw;
   }
 }

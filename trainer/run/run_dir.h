@@ -21,6 +21,7 @@ struct RunDir {
   std::filesystem::path config() const { return root / "config.txt"; }
   std::filesystem::path metrics() const { return root / "metrics.jsonl"; }
   std::filesystem::path summary() const { return root / "run.json"; }
+  std::filesystem::path lock() const { return root / "train.lock"; }  // held while a train writes here
   std::filesystem::path checkpoints() const { return root / "checkpoints"; }
   // which: "latest" (the newest evaluation) or "best" (BestCheckpoint's choice).
   std::filesystem::path checkpoint(const std::string& which) const { return checkpoints() / (which + ".ckpt"); }

@@ -103,10 +103,28 @@ struct TrainApp {
 int main(int argc, char** argv) {
   auto parsed = std::make_unique<TrainApp>();
   if (const int code = poce::cli::parse(parsed->app, argc, argv); code >= 0) return code;
-  // --resume reads the run's own settings unless --config names others.
-  const fs::path saved = fs::path(parsed->c.out) / "config.txt";
-  if (parsed->c.resume && !parsed->c.out.empty() && !parsed->app.count("--config") && fs::exists(saved))
-    if (const int code = poce::cli::parse_with_saved_config(parsed, argc, argv, saved.string()); code >= 0) return code;
+  // --resume continues a run with its own settings (unless --config names others); where there is
+  // no run, it trains nothing.
+  if (parsed->c.resume) {
+    const std::string out = parsed->c.out;
+    const fs::path saved = fs::path(out) / "config.txt";
+    std::string missing;
+    if (out.empty()) missing = "--resume: no run named; pass --out RUN, the run directory to continue";
+    else if (!fs::is_directory(out)) missing = "--resume: " + out + " does not exist, so there is no run to continue";
+    else if (!fs::is_regular_file(saved)) missing = "--resume: " + out + " holds no run to continue (it has no config.txt)";
+    if (!missing.empty()) {
+      std::cerr << "train: error: " << missing << "; start one with: train --out " << (out.empty() ? "RUN" : out)
+                << " and its settings (without --resume)\n";
+      return poce::cli::kExitError;
+    }
+    if (!parsed->app.count("--config"))
+      if (const int code = poce::cli::parse_with_saved_config(parsed, argc, argv, saved.string()); code >= 0) {
+        if (code == 0) return 0;
+        std::cerr << "train: error: --resume: " << saved.string() << " does not read as a run's settings (above), so " << out
+                  << " holds no run to continue\n";
+        return poce::cli::kExitError;
+      }
+  }
   poce::trainer::RunConfig& c = parsed->c;
   if (parsed->print_config) {
     std::cout << poce::trainer::config_text(c) << (c.algo == "poce" ? poce::trainer::removed_settings_text() : "");
