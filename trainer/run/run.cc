@@ -145,7 +145,7 @@ struct StartingPoint {
 std::optional<StartingPoint> starting_point(const RunConfig& c, const RunDir& run) {
   const std::string latest = run.checkpoint("latest").string();
   if (c.resume && fs::exists(latest)) return StartingPoint{nn::load_checkpoint(latest), latest, true};
-  if (c.resume) std::fprintf(stderr, "train: %s has no checkpoint yet: starting from step 0\n", c.out.c_str());
+  if (c.resume) std::fprintf(stderr, "train: %s has no checkpoint yet: starting from step 0 with its config.txt\n", c.out.c_str());
   if (c.init_from.empty()) return std::nullopt;
   const std::string path = fs::is_directory(c.init_from) ? RunDir{c.init_from}.checkpoint("latest").string() : c.init_from;
   if (!fs::is_regular_file(path)) throw Error("--init-from " + c.init_from + ": no checkpoint at " + path);
