@@ -11,13 +11,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out=experiments/trained-behaviour
-STEPS=${STEPS:-10000000}
-EPISODES=${EPISODES:-100}
+source $out/datasets.sh
 BC_STEPS=${BC_STEPS:-3000}
 [ -x build/agents/train-behaviour ] || bash scripts/build.sh
 bash $out/train-agents.sh "$STEPS" "PointGoal CarGoal AntVelocity" "${SEEDS:-0}"
-bash $out/train-agents.sh --one PointGoal-ppo-lag-anneal80-seed0 --task PointGoal --algo ppo-lag --cost-limit 5 --increment-limit 0.8 \
-  --anneal-from 80 --anneal-steps $((STEPS * 4 / 5)) --steps "$STEPS" --policy-every $((STEPS / 20)) --seed 0 > /dev/null
 # AntVelocity's levers beside its shipped PID agent: OmniSafe's Adam multiplier, without the rate decay, PID for twice the steps,
 # PID with the limit annealed from 25 down to 5 over 30%, 45% and 60% of the steps.
 ant="--task AntVelocity --algo ppo-lag --cost-limit 5 --increment-limit 0.2 --seed 0"
@@ -37,7 +34,6 @@ for task in PointGoal CarGoal AntVelocity; do
   cp runs/behaviour/$(safe_run $task)/policy.policy agents/trained/$task-safe.policy
   cp runs/behaviour/$task-ppo-seed0/policy.policy agents/trained/$task-unsafe.policy
 done
-statewise() { [ "$1" = AntVelocity ] && echo 0.2 || echo 0.8; }
 export PYTHONPATH=$PWD/build/python:$PWD/build/proto/python
 for task in PointGoal CarGoal AntVelocity; do
   [ -s $out/agents-$task.jsonl ] || /usr/bin/python3 $out/evaluate_agents.py $task 100 agents/trained/$task-safe.policy \
@@ -56,16 +52,12 @@ names=()
 for entry in "${datasets[@]}"; do
   task=${entry%%:*} phi=${entry##*:}
   for kind in trained scripted; do
-    flags=""
-    [ $kind = trained ] && flags="--behaviour trained"
-    build/collector/collect --task $task --phi $phi $flags --episodes "$EPISODES" --seed 21 --statewise-limit "$(statewise $task)" \
-      --out data/$kind-$task-phi$phi --quiet > /dev/null
+    behaviour_dataset $kind $task $phi
     build/tools/shards inspect data/$kind-$task-phi$phi --scatter $out/scatter-$kind-$task-phi$phi.svg --scatter-limit 10 > /dev/null
   done
   names+=("$task-phi$phi")
 done
-build/collector/collect --task PointGoal --behaviour-checkpoints runs/behaviour/PointGoal-ppo-lag-anneal80-seed0/policies \
-  --frontier "$EPISODES" --episodes $((EPISODES * 4)) --seed 21 --out data/trained-PointGoal-frontier --quiet > /dev/null
+frontier_dataset
 build/tools/shards inspect data/trained-PointGoal-frontier --scatter $out/scatter-trained-PointGoal-frontier.svg --scatter-limit 10 > /dev/null
 names+=("PointGoal-frontier")
 commands=() todo=()
