@@ -398,93 +398,91 @@ RunResult train_locked(const RunConfig& config, const RunDir& run, const std::fu
     for (const auto& entry : fs::directory_iterator(run.root))
       if (entry.path() != run.lock()) fs::remove_all(entry.path());
   fs::create_directories(run.checkpoints());
-  {
-    const std::string settings = config_text(c);
-    write_file_atomically(run.config().string(), settings);
-    auto write_summary = [&](int64_t steps, bool complete) {
-      summary.steps = steps;
-      summary.complete = complete;
-      if (const auto use = simulator_use_of(*algorithm)) summary.simulator_steps = use->steps;
-      write_file_atomically(run.summary().string(), summary.json());
+  const std::string settings = config_text(c);
+  write_file_atomically(run.config().string(), settings);
+  auto write_summary = [&](int64_t steps, bool complete) {
+    summary.steps = steps;
+    summary.complete = complete;
+    if (const auto use = simulator_use_of(*algorithm)) summary.simulator_steps = use->steps;
+    write_file_atomically(run.summary().string(), summary.json());
+  };
+  write_summary(start, false);
+  MetricsLog log(run.metrics(), start);
+  const auto returns = monte_carlo_returns(dataset.data, c.training.gamma);
+  const ReturnTable return_rows = return_table(returns, dataset.header.num_costs());  // for learners that use them
+  Evaluation evaluation(c, settings, dataset, returns, inputs, *algorithm, run, log, window, best, data_digest, summary.limits);
+  TransformedActor check_policy(inputs, algorithm->actor());
+  CheckEpisodes check_episodes(check_policy, c.eval, c.seed);
+  if (SimulatorTraining* training = simulator_training(*algorithm); training && envs::is_task(c.eval.task))
+    training->connect_simulator({check_episodes, dataset.data, c.reward_scale_value});
+  std::optional<Dataset> raw;  // the data as collected, for a model learnt from it (the networks see `inputs` of it)
+  if (ModelTraining* training = model_training(*algorithm)) {
+    raw = load_dataset(c.data);
+    auto encode = [&inputs](const Matrix<float>& raw_state, Matrix<float>& net_state) {
+      const Eigen::Index O = inputs.obs_dim, K = inputs.num_costs, kept = inputs.kept_obs_dim();
+      net_state.resize(kept + K, raw_state.cols());
+      for (Eigen::Index j = 0; j < raw_state.cols(); ++j) {
+        inputs.apply(raw_state.col(j).data(), net_state.col(j).data());
+        net_state.col(j).tail(K) = raw_state.col(j).segment(O, K);
+      }
     };
-    write_summary(start, false);
-    MetricsLog log(run.metrics(), start);
-    const auto returns = monte_carlo_returns(dataset.data, c.training.gamma);
-    const ReturnTable return_rows = return_table(returns, dataset.header.num_costs());  // for learners that use them
-    Evaluation evaluation(c, settings, dataset, returns, inputs, *algorithm, run, log, window, best, data_digest, summary.limits);
-    TransformedActor check_policy(inputs, algorithm->actor());
-    CheckEpisodes check_episodes(check_policy, c.eval, c.seed);
-    if (SimulatorTraining* training = simulator_training(*algorithm); training && envs::is_task(c.eval.task))
-      training->connect_simulator({check_episodes, dataset.data, c.reward_scale_value});
-    std::optional<Dataset> raw;  // the data as collected, for a model learnt from it (the networks see `inputs` of it)
-    if (ModelTraining* training = model_training(*algorithm)) {
-      raw = load_dataset(c.data);
-      auto encode = [&inputs](const Matrix<float>& raw_state, Matrix<float>& net_state) {
-        const Eigen::Index O = inputs.obs_dim, K = inputs.num_costs, kept = inputs.kept_obs_dim();
-        net_state.resize(kept + K, raw_state.cols());
-        for (Eigen::Index j = 0; j < raw_state.cols(); ++j) {
-          inputs.apply(raw_state.col(j).data(), net_state.col(j).data());
-          net_state.col(j).tail(K) = raw_state.col(j).segment(O, K);
-        }
-      };
-      training->connect_model({check_policy, raw->data, c.data, encode, c.training.threads});
-    }
-    auto simulator_fields = [&](MetricsLog::Fields fields) {  // the check window's figures on every metrics line
-      const auto use = simulator_use_of(*algorithm);
-      if (!use) return fields;
-      fields.insert(fields.end(), {{"online_check_episodes", double(use->episodes)}, {"simulator_steps", double(use->steps)},
-                                   {"online_window_reward", use->window_reward}});
-      for (size_t k = 0; k < use->window_cost.size(); ++k) fields.emplace_back("online_window_cost" + (k ? "_" + std::to_string(k) : ""), use->window_cost[k]);
-      fields.emplace_back("online_window_holds", use->window_holds ? 1.0 : 0.0);
-      return fields;
-    };
-    Batch batch(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()), static_cast<int>(dataset.header.num_costs()));
-    RunResult result;
-    TrainingProgress where;
-    where.steps = c.steps;
-    const auto started = std::chrono::steady_clock::now();
-    for (int64_t step = start; step < c.steps; ++step) {
-      Rng batch_rng(derive_seed(c.seed, static_cast<uint64_t>(step), stream::kBatch));  // step-indexed: resumption is exact
-      batch.sample(dataset.data, batch_rng, nullptr, &return_rows);
-      window.add(step, algorithm->update(batch), run);
-      const int64_t done = step + 1;
-      if (done % c.log_every == 0 || done == c.steps) {
-        where.latest = simulator_fields(window.take_means());
-        log.write(done, where.latest);
-      }
-      const bool evaluating = c.eval_every > 0 && done % c.eval_every == 0 && done < c.steps;
-      if (evaluating) {
-        evaluation.at(done, result);
-        if (result.evaluated) note_evaluation(where, done, result.final_eval);
-      }
-      where.evaluated = evaluating && result.evaluated;
-      const bool stopping = done < c.steps && interrupt && interrupt->load();  // at the last step: finish instead
-      const bool scheduled = c.checkpoint_every > 0 && done % c.checkpoint_every == 0;
-      if (!evaluating && done < c.steps && (stopping || scheduled)) evaluation.checkpoint(done, scheduled);
-      if (stopping) {
-        write_summary(done, false);
-        result.steps_done = done;
-        result.interrupted = true;
-        return result;
-      }
-      if (progress) {
-        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-        where.step = done;
-        where.rate = (done - start) / std::max(seconds, 1e-9);
-        progress(where);
-      }
-    }
-    evaluation.at(c.steps, result);
-    write_summary(c.steps, true);
-    result.steps_done = c.steps;
-    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-    result.simulator_use = simulator_use_of(*algorithm);
-    if (const auto* check = dynamic_cast<const BranchingCheck*>(algorithm.get())) {
-      const std::optional<double> evaluated_cost = result.evaluated ? std::optional(result.final_eval.worst_cost()) : std::nullopt;
-      if (const std::string note = check->end_of_run_note(evaluated_cost); !note.empty()) std::fprintf(stderr, "train: note: %s\n", note.c_str());
-    }
-    return result;
+    training->connect_model({check_policy, raw->data, c.data, encode, c.training.threads});
   }
+  auto simulator_fields = [&](MetricsLog::Fields fields) {  // the check window's figures on every metrics line
+    const auto use = simulator_use_of(*algorithm);
+    if (!use) return fields;
+    fields.insert(fields.end(), {{"online_check_episodes", double(use->episodes)}, {"simulator_steps", double(use->steps)},
+                                 {"online_window_reward", use->window_reward}});
+    for (size_t k = 0; k < use->window_cost.size(); ++k) fields.emplace_back("online_window_cost" + (k ? "_" + std::to_string(k) : ""), use->window_cost[k]);
+    fields.emplace_back("online_window_holds", use->window_holds ? 1.0 : 0.0);
+    return fields;
+  };
+  Batch batch(c.training.batch, inputs.kept_obs_dim(), static_cast<int>(dataset.header.action_dim()), static_cast<int>(dataset.header.num_costs()));
+  RunResult result;
+  TrainingProgress where;
+  where.steps = c.steps;
+  const auto started = std::chrono::steady_clock::now();
+  for (int64_t step = start; step < c.steps; ++step) {
+    Rng batch_rng(derive_seed(c.seed, static_cast<uint64_t>(step), stream::kBatch));  // step-indexed: resumption is exact
+    batch.sample(dataset.data, batch_rng, nullptr, &return_rows);
+    window.add(step, algorithm->update(batch), run);
+    const int64_t done = step + 1;
+    if (done % c.log_every == 0 || done == c.steps) {
+      where.latest = simulator_fields(window.take_means());
+      log.write(done, where.latest);
+    }
+    const bool evaluating = c.eval_every > 0 && done % c.eval_every == 0 && done < c.steps;
+    if (evaluating) {
+      evaluation.at(done, result);
+      if (result.evaluated) note_evaluation(where, done, result.final_eval);
+    }
+    where.evaluated = evaluating && result.evaluated;
+    const bool stopping = done < c.steps && interrupt && interrupt->load();  // at the last step: finish instead
+    const bool scheduled = c.checkpoint_every > 0 && done % c.checkpoint_every == 0;
+    if (!evaluating && done < c.steps && (stopping || scheduled)) evaluation.checkpoint(done, scheduled);
+    if (stopping) {
+      write_summary(done, false);
+      result.steps_done = done;
+      result.interrupted = true;
+      return result;
+    }
+    if (progress) {
+      const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      where.step = done;
+      where.rate = (done - start) / std::max(seconds, 1e-9);
+      progress(where);
+    }
+  }
+  evaluation.at(c.steps, result);
+  write_summary(c.steps, true);
+  result.steps_done = c.steps;
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  result.simulator_use = simulator_use_of(*algorithm);
+  if (const auto* check = dynamic_cast<const BranchingCheck*>(algorithm.get())) {
+    const std::optional<double> evaluated_cost = result.evaluated ? std::optional(result.final_eval.worst_cost()) : std::nullopt;
+    if (const std::string note = check->end_of_run_note(evaluated_cost); !note.empty()) std::fprintf(stderr, "train: note: %s\n", note.c_str());
+  }
+  return result;
 }
 
 }  // namespace
