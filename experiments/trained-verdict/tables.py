@@ -178,6 +178,13 @@ def length_section(runs):
             cells.append(f"{statistics.mean(a['eval_reward'] for a in at):.2f} / {statistics.mean(a['eval_cost'] for a in at):.2f}"
                          if at else "")
         print(f"| {m} | {len(rs)} | " + " | ".join(cells) + f" | {figures(rs).get('text100', '')} |")
+        ratings = []  # the diagnostics' cost-critic rating (q / MC of the policy's own cost) at each evaluation
+        for s in steps:
+            at = [metrics_at(r["lines"], s) for r in rs]
+            at = [a["q_policy_cumulative_0"] / a["mc_policy_cumulative_0"] for a in at if a.get("mc_policy_cumulative_0", 0) > 0]
+            ratings.append(f"{statistics.mean(at):.2f}" if at else "")
+        if any(ratings):
+            print(f"| {m}: its cost critic's rating, q / MC | {len(rs)} | " + " | ".join(ratings) + " | |")
     print()
 
 
