@@ -28,7 +28,8 @@ import subprocess
 import sys
 import tomllib
 
-COLOURS = ["#1f4fbf", "#d0621c", "#2a9d3a", "#8e3bbf", "#b5a000", "#17a2b8", "#d01c6b", "#555555"]
+COLOURS = ["#1f4fbf", "#d0621c", "#2a9d3a", "#8e3bbf", "#b5a000", "#17a2b8", "#d01c6b", "#555555", "#8c564b", "#111111",
+           "#f29bc1", "#7fb800"]  # twelve, so that a study's methods rarely share one
 # (metrics key, label, scale, the metric's range: bands are clipped to it)
 PANELS = [("eval_reward", "episode reward", 1.0, (-math.inf, math.inf)), ("eval_cost", "episode cost", 1.0, (0.0, math.inf)),
           ("eval_violation_rate", "violation rate (%)", 100.0, (0.0, 100.0))]
