@@ -61,9 +61,9 @@ int main(int argc, char** argv) {
                             {"hidden layer forward", hidden, n, hidden, false, false, GemmOutput::kBiasRelu},
                             {"hidden weight gradient", hidden, hidden, n, false, true, GemmOutput::kAccumulate},
                             {"hidden input gradient", hidden, n, hidden, true, false, GemmOutput::kStore},
-                            {"output layer forward", 1, n, hidden, false, false, GemmOutput::kBias},
-                            {"output weight gradient", 1, hidden, n, false, true, GemmOutput::kAccumulate},
-                            {"output input gradient", hidden, n, 1, true, false, GemmOutput::kStore}};
+                            // a one-output layer's forward, as nn/mlp.h multiplies it: transposed (y^T = X^T w^T)
+                            {"output layer forward", n, 1, hidden, true, false, GemmOutput::kStore},
+                            {"output weight gradient", 1, hidden, n, false, true, GemmOutput::kAccumulate}};
     for (const Shape& s : shapes) {
       const double one = gemm_seconds(s.m, s.n, s.k, s.trans_a, s.trans_b, s.output, repeats);
       const double twin = gemm_seconds(2 * s.m, s.n, s.k, s.trans_a, s.trans_b, s.output, repeats);

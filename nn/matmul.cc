@@ -3,7 +3,6 @@
 #include <omp.h>
 
 #include <atomic>
-#include <cstring>
 #include <string>
 #include <dnnl.hpp>
 #include <vector>
@@ -68,13 +67,6 @@ Precision parse_precision(const std::string& flag) {
 const char* precision_name(Precision p) { return p == Precision::kBf16 ? "bf16" : "fp32"; }
 void set_default_precision(Precision p) { g_precision = p; }
 Precision default_precision() { return g_precision; }
-
-float from_bf16(uint16_t x) {
-  const uint32_t bits = static_cast<uint32_t>(x) << 16;
-  float f;
-  std::memcpy(&f, &bits, sizeof f);
-  return f;
-}
 
 struct Bf16Gemm::State {
   dnnl::matmul primitive;

@@ -44,6 +44,7 @@ class Mlp {
     struct LowPrecision {
       std::vector<std::vector<uint16_t>> input;
       std::vector<uint16_t> delta;
+      std::vector<uint16_t> output_delta;  // a one-output network's top delta, read by the layer below
       std::vector<Bf16Gemm> forward, weight_grad, input_grad;
     };
     std::shared_ptr<LowPrecision> bf16;
@@ -56,7 +57,8 @@ class Mlp {
       : sizes_(std::move(sizes)),
         output_(output),
         hidden_(hidden),
-        bf16_(std::is_same_v<S, float> && default_precision() == Precision::kBf16 && hidden == Activation::kRelu) {
+        bf16_(std::is_same_v<S, float> && default_precision() == Precision::kBf16 && hidden == Activation::kRelu),
+        one_output_(bf16_ && sizes_.size() >= 2 && sizes_.back() == 1) {
     if (sizes_.size() < 2) throw Error("an MLP needs at least an input and an output size");
     size_t total = 0;
     for (size_t l = 0; l + 1 < sizes_.size(); ++l) {
@@ -123,12 +125,15 @@ class Mlp {
         const int in = sizes_[l], out = sizes_[l + 1];
         widest = std::max(widest, out);
         b.input.emplace_back(static_cast<size_t>(in) * batch);
-        const GemmOutput forward = l + 1 < layers() ? GemmOutput::kBiasRelu : GemmOutput::kBias;
-        b.forward.emplace_back(out, batch, in, false, false, forward);                // Y = W X + b
+        // A one-row forward as oneDNN's N = 1 runs on one lane of sixteen; transposed, y^T = X^T w^T,
+        // it vectorises over the batch: the same bits, twice as fast (the bias added after it).
+        if (one_output_ && l + 1 == layers()) b.forward.emplace_back(batch, 1, in, true, false, GemmOutput::kStore);
+        else b.forward.emplace_back(out, batch, in, false, false, l + 1 < layers() ? GemmOutput::kBiasRelu : GemmOutput::kBias);  // Y = W X + b
         b.weight_grad.emplace_back(out, in, batch, false, true, GemmOutput::kAccumulate);  // dW += delta X^T
-        b.input_grad.emplace_back(in, batch, out, true, false, GemmOutput::kStore);        // dX = W^T delta
+        b.input_grad.emplace_back(in, batch, out, true, false, GemmOutput::kStore);  // dX = W^T delta
       }
       b.delta.resize(static_cast<size_t>(widest) * batch);
+      if (one_output_) b.output_delta.resize(batch);
     }
     return ws;
   }
@@ -192,8 +197,14 @@ class Mlp {
     for (int l = 0; l < layers(); ++l) {
       const uint16_t* w = low_.values.data() + weight_offset_[l];
       const float* bias_l = params_.data() + bias_offset_[l];
-      if (l + 1 < layers()) b.forward[l].run(w, b.input[l].data(), b.input[l + 1].data(), bias_l);
-      else b.forward[l].run(w, b.input[l].data(), ws.out[l].data(), bias_l);
+      if (l + 1 < layers()) {
+        b.forward[l].run(w, b.input[l].data(), b.input[l + 1].data(), bias_l);
+      } else if (one_output_) {
+        b.forward[l].run(b.input[l].data(), w, ws.out[l].data());
+        ws.out[l].array() += *bias_l;  // the one fp32 add oneDNN's bias post-op makes
+      } else {
+        b.forward[l].run(w, b.input[l].data(), ws.out[l].data(), bias_l);
+      }
     }
     activate(layers() - 1, ws.out.back());
     return ws.out.back();
@@ -201,25 +212,39 @@ class Mlp {
   // Layer l's backward with bf16 GEMMs. One pass over delta[l] applies the ReLU mask of a
   // hidden layer (the top layer's derivative is already in), rounds it to bf16 and sums the
   // bias gradient; then the weight gradient from the bf16 input saved by forward, and the
-  // delta (or dL/dx) below it.
+  // delta (or dL/dx) below it. Under a one-output top layer that delta is an outer product
+  // w^T delta, formed in the pass itself: the same exact products its k = 1 GEMM wrote.
   void backward_bf16(int l, Workspace& ws, bool input_grad) {
     auto& b = *ws.bf16;
-    const bool relu = l + 1 < layers();
+    const int last = layers() - 1;
+    const bool relu = l < last, top = one_output_ && l == last, below_top = one_output_ && l + 1 == last;
     const Eigen::Index rows = ws.delta[l].rows(), cols = ws.delta[l].cols();
     const S* delta = ws.delta[l].data();
     const uint16_t* y = relu ? b.input[l + 1].data() : nullptr;  // the ReLU's bf16 output: > 0 where its sign bit and value are not 0
-    uint16_t* delta16 = b.delta.data();
+    uint16_t* delta16 = top ? b.output_delta.data() : b.delta.data();
     S* bias_grad_l = grads_.data() + bias_offset_[l];
-    for (Eigen::Index j = 0; j < cols; ++j)
-      for (Eigen::Index i = 0, k = j * rows; i < rows; ++i, ++k) {
-        const S d = relu && (y[k] == 0 || y[k] >= 0x8000) ? S(0) : delta[k];
-        delta16[k] = to_bf16(d);  // only the bf16 copy is read after this
-        bias_grad_l[i] += d;
+    if (below_top) {
+      const uint16_t* w_top = low_.values.data() + weight_offset_[last];
+      for (Eigen::Index j = 0; j < cols; ++j) {
+        const S d_top = from_bf16(b.output_delta[j]);
+        for (Eigen::Index i = 0, k = j * rows; i < rows; ++i, ++k) {
+          const S d = y[k] == 0 || y[k] >= 0x8000 ? S(0) : from_bf16(w_top[i]) * d_top;
+          delta16[k] = to_bf16(d);
+          bias_grad_l[i] += d;
+        }
       }
+    } else {
+      for (Eigen::Index j = 0; j < cols; ++j)
+        for (Eigen::Index i = 0, k = j * rows; i < rows; ++i, ++k) {
+          const S d = relu && (y[k] == 0 || y[k] >= 0x8000) ? S(0) : delta[k];
+          delta16[k] = to_bf16(d);  // only the bf16 copy is read after this
+          bias_grad_l[i] += d;
+        }
+    }
     b.weight_grad[l].run(delta16, b.input[l].data(), weight_grad(l).data());
     const uint16_t* w = low_.values.data() + weight_offset_[l];
-    if (l > 0) b.input_grad[l].run(w, delta16, ws.delta[l - 1].data());
-    else if (input_grad) b.input_grad[0].run(w, delta16, ws.input_grad.data());
+    if (l > 0 && !top) b.input_grad[l].run(w, delta16, ws.delta[l - 1].data());
+    else if (l == 0 && input_grad) b.input_grad[0].run(w, delta16, ws.input_grad.data());
   }
   // Rounds the weights to bf16 once after each change (an optimiser step, a Polyak update,
   // a load), not per use; a lock because one network may run forward on several threads.
@@ -273,6 +298,7 @@ class Mlp {
   std::vector<size_t> weight_offset_, bias_offset_;
   Vector<S> params_, grads_;
   bool bf16_;
+  bool one_output_;  // bf16 with one output (every critic): the top forward transposed, its input gradient fused below
   mutable LowPrecisionWeights low_;
 };
 

@@ -67,7 +67,7 @@ TEST(Bf16, ThePrecisionFlagSaysWhatThisCpuLacks) {
 TEST(Bf16, EveryGemmFormMatchesADoubleProductOfTheRoundedInputs) {
   POCE_SKIP_WITHOUT_BF16();
   Rng rng(2);
-  for (auto [m, n, k] : {std::array{37, 19, 53}, std::array{256, 96, 64}, std::array{1, 96, 64}, std::array{64, 15, 96}})
+  for (auto [m, n, k] : {std::array{37, 19, 53}, std::array{256, 96, 64}, std::array{1, 96, 64}, std::array{96, 1, 64}, std::array{64, 15, 96}})
     for (bool trans_a : {false, true})
       for (bool trans_b : {false, true})
         for (GemmOutput output : {GemmOutput::kStore, GemmOutput::kAccumulate, GemmOutput::kBias, GemmOutput::kBiasRelu}) {
@@ -108,6 +108,54 @@ TEST(Bf16, EveryGemmFormMatchesADoubleProductOfTheRoundedInputs) {
   std::vector<uint16_t> a(16, to_bf16(1.0f));
   std::vector<float> c(16);
   EXPECT_THROW(biased.run(a.data(), a.data(), c.data()), Error);
+}
+
+// A one-output network (every critic) multiplies its top layer transposed and forms the delta
+// below it in its masking pass, not by a GEMM: each is still the product of the bf16 operands.
+TEST(Bf16, OneOutputNetworksAreProductsOfTheirBf16Operands) {
+  POCE_SKIP_WITHOUT_BF16();
+  Rng rng(5);
+  Bf16Scope scope;
+  const auto doubles = [](const uint16_t* v, int rows, int cols) {
+    Matrix<double> m(rows, cols);
+    for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = from_bf16(v[i]);
+    return m;
+  };
+  const auto rounded = [](const Matrix<double>& m) {
+    Matrix<double> r = m;
+    for (Eigen::Index i = 0; i < r.size(); ++i) r.data()[i] = from_bf16(to_bf16(static_cast<float>(r.data()[i])));
+    return r;
+  };
+  const auto close = [](const Matrix<double>& got, const Matrix<double>& expected) { return (got - expected).norm() / expected.norm(); };
+  for (const std::vector<int>& sizes : {std::vector<int>{10, 32, 48, 1}, std::vector<int>{10, 48, 1}, std::vector<int>{10, 1}}) {
+    Mlp<float> net(sizes);
+    net.init(rng);
+    const Mlp<float>& weights = net;  // the const view leaves the bf16 copy current
+    const int batch = 300, top = net.layers() - 1;
+    auto ws = net.workspace(batch);
+    const Matrix<float> x = random(rng, 10, batch), dy = random(rng, 1, batch);
+    const Matrix<double> y = net.forward(x, ws).cast<double>();
+    net.zero_grad();
+    net.backward(x, dy, ws, true);
+    const std::string shape = std::to_string(sizes.size() - 1) + " layers";
+    const Matrix<double> h = doubles(ws.bf16->input[top].data(), sizes[top], batch), d = rounded(dy.cast<double>());
+    const Matrix<double> w = rounded(weights.weight(top).cast<double>());
+    EXPECT_LT(close(y, (w * h).array() + weights.bias(top)[0]), 1e-6) << shape;
+    EXPECT_LT(close(net.weight_grad(top).cast<double>(), d * h.transpose()), 1e-6) << shape;
+    EXPECT_NEAR(net.bias_grad(top)[0], dy.cast<double>().sum(), 1e-5) << shape;
+    if (top == 0) {
+      EXPECT_LT(close(ws.input_grad.cast<double>(), w.transpose() * d), 1e-6) << shape;
+      continue;
+    }
+    // The layer below: the ReLU mask of its output h times the exact products w^T d.
+    const Matrix<double> below = (h.array() > 0).select(w.transpose() * d, 0.0);
+    const Matrix<double> below_input = doubles(ws.bf16->input[top - 1].data(), sizes[top - 1], batch);
+    EXPECT_LT(close(net.bias_grad(top - 1).cast<double>(), below.rowwise().sum()), 1e-6) << shape;
+    EXPECT_LT(close(net.weight_grad(top - 1).cast<double>(), rounded(below) * below_input.transpose()), 1e-6) << shape;
+    if (top == 1) {
+      EXPECT_LT(close(ws.input_grad.cast<double>(), rounded(weights.weight(0).cast<double>()).transpose() * rounded(below)), 1e-6) << shape;
+    }
+  }
 }
 
 TEST(Bf16, LayersAndLossesStayWithinBf16OfFp32) {
