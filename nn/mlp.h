@@ -193,7 +193,11 @@ class Mlp {
     sync_low_precision();
     auto& b = *ws.bf16;
     const Eigen::Index in = sizes_[0];
-    for (Eigen::Index j = 0; j < x.cols(); ++j) to_bf16(x.col(j).data(), b.input[0].data() + j * in, static_cast<size_t>(in));
+    if (x.outerStride() == in) {  // contiguous: one pass, so that no column ends in a scalar tail
+      to_bf16(x.data(), b.input[0].data(), static_cast<size_t>(x.size()));
+    } else {
+      for (Eigen::Index j = 0; j < x.cols(); ++j) to_bf16(x.col(j).data(), b.input[0].data() + j * in, static_cast<size_t>(in));
+    }
     for (int l = 0; l < layers(); ++l) {
       const uint16_t* w = low_.values.data() + weight_offset_[l];
       const float* bias_l = params_.data() + bias_offset_[l];
