@@ -16,6 +16,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import tomllib
 
 STAY = 200  # steps in a hazard that make an episode a stay (of 500)
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
@@ -25,13 +26,14 @@ from poce_bullet.shards import read_dataset  # noqa: E402
 
 def trace(run_dir):
     """Per episode: cost, hazard steps, and the sums of Q^c and of its Monte-Carlo target at hazard steps."""
-    config = dict(line.strip().split("=", 1) for line in open(os.path.join(run_dir, "config.txt")) if "=" in line and not line.startswith("#"))
-    critics = config["algo"].strip('"') not in ("bc", "bc-safe")
+    with open(os.path.join(run_dir, "config.txt"), "rb") as f:
+        config = tomllib.load(f)  # train writes its settings as TOML
+    critics = config["algo"] not in ("bc", "bc-safe")
     episodes = {}
     with tempfile.TemporaryDirectory() as tmp:
         out = os.path.join(tmp, "trace.csv" if critics else "steps")
         subprocess.run([os.path.join(ROOT, "build/trainer/evaluate"), run_dir, "--which", "latest", "--episodes", "100", "--seeds", "2000",
-                        "--statewise-limit", config["statewise-limit"], "--trace" if critics else "--record", out, "--quiet"],
+                        "--statewise-limit", str(config["statewise-limit"]), "--trace" if critics else "--record", out, "--quiet"],
                        check=True, stdout=subprocess.DEVNULL)
         if critics:
             with open(out) as f:
