@@ -2,8 +2,8 @@
 # Issue 49's experiment: collects the trained-agent datasets where missing (experiments/trained-behaviour's
 # recipe, datasets.sh there: the shipped agents, 100 episodes, seed 21, and the frontier), runs the sweep of grid.toml (141 runs,
 # bf16, one thread each), evaluates every finished run's final policy and best.ckpt on 100 unseen
-# layouts, and writes the tables, Fig. 2 per dataset and the
-# 100000-update curve (report-length). The sweep resumes: re-run to continue.
+# layouts, and writes the tables, Fig. 2 per dataset and the 100000-update curve (report-length).
+# The sweep resumes: re-run to continue.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 study=experiments/trained-verdict
