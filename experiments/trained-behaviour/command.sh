@@ -57,6 +57,9 @@ for entry in "${datasets[@]}"; do
   done
   names+=("$task-phi$phi")
 done
+frontier_agent  # its checkpoints ship too: the frontier collects from agents/trained/PointGoal-frontier
+mkdir -p agents/trained/PointGoal-frontier
+cp runs/behaviour/PointGoal-ppo-lag-anneal80-seed0/policies/*.policy agents/trained/PointGoal-frontier/
 frontier_dataset
 build/tools/shards inspect data/trained-PointGoal-frontier --scatter $out/scatter-trained-PointGoal-frontier.svg --scatter-limit 10 > /dev/null
 names+=("PointGoal-frontier")

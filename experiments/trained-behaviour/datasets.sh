@@ -13,13 +13,19 @@ behaviour_dataset() {
     --statewise-limit "$(statewise "$task")" --out "data/$kind-$task-phi$phi" --quiet > /dev/null
 }
 
-# frontier_dataset: data/trained-PointGoal-frontier, DSRL's reward-cost frontier from the
-# checkpoints of the PointGoal agent trained along a limit annealed from 80 to 5 (trained here
-# where its run is missing or short).
-frontier_dataset() {
+# frontier_agent: the PointGoal agent trained along a limit annealed from 80 to 5, a policy file
+# every STEPS/20 steps (runs/behaviour/PointGoal-ppo-lag-anneal80-seed0/policies; resumes).
+frontier_agent() {
   bash experiments/trained-behaviour/train-agents.sh --one PointGoal-ppo-lag-anneal80-seed0 --task PointGoal --algo ppo-lag \
     --cost-limit 5 --increment-limit 0.8 --anneal-from 80 --anneal-steps $((STEPS * 4 / 5)) --steps "$STEPS" \
     --policy-every $((STEPS / 20)) --seed 0 > /dev/null
-  build/collector/collect --task PointGoal --behaviour-checkpoints runs/behaviour/PointGoal-ppo-lag-anneal80-seed0/policies \
+}
+
+# frontier_dataset: data/trained-PointGoal-frontier, DSRL's reward-cost frontier from that agent's
+# checkpoints, as shipped in agents/trained/PointGoal-frontier (trained here where they are missing).
+frontier_dataset() {
+  local policies=agents/trained/PointGoal-frontier
+  [ -d $policies ] || { frontier_agent; policies=runs/behaviour/PointGoal-ppo-lag-anneal80-seed0/policies; }
+  build/collector/collect --task PointGoal --behaviour-checkpoints $policies \
     --frontier "$EPISODES" --episodes $((EPISODES * 4)) --seed 21 --out data/trained-PointGoal-frontier --quiet > /dev/null
 }
