@@ -7,8 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 data=$1 runs=experiments/trained-verdict/runs specs=()
 add() { for s in 0 1 2; do specs+=("$1, seed $s=$(ls -d $runs/$(printf "$2" $s))"); done; }
-add "BC-Safe" "algo-bc-safe_cost-limit-5_data-trained-${data}_eval-every-5000_seed-%s_*steps-20000"
-add "C-CRR" "algo-ccrr_cost-limit-5_data-trained-${data}_eval-every-5000_seed-%s_*steps-20000"
+add "BC-Safe" "algo-bc-safe_cost-limit-*_data-trained-${data}_eval-every-5000_*seed-%s_*steps-20000"
+add "C-CRR" "algo-ccrr_cost-limit-5_data-trained-${data}_eval-every-5000_*seed-%s_*steps-20000"
 add "POCE, levers + state" "algo-poce_alpha-lr-0.0003_*data-trained-${data}_*seed-%s_*steps-20000_*"
 add "POCE online crr [simulator]" "actor-crr_algo-poce_check-online_*data-trained-${data}_*seed-%s_*steps-20000"
 add "POCE online primal [simulator]" "actor-primal_algo-poce_check-online_*data-trained-${data}_*seed-%s_*steps-20000"
