@@ -21,6 +21,7 @@ namespace poce::trainer {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 CheckEpisode episode(float reward, std::vector<float> cost, std::vector<float> max_step_cost, uint32_t length = 500) {
   return {reward, std::move(cost), std::move(max_step_cost), length};
@@ -221,6 +222,38 @@ TEST(ConstraintLimits, EveryCheckAndTheBestRuleFollowTheScale) {
     EXPECT_DOUBLE_EQ(limits.check_statewise(), 0.8 * scale);
     EXPECT_DOUBLE_EQ(limits.best_checkpoint_cost(), 5 * scale);
   }
+}
+
+// The end-of-run note names what kept the reward branch: a window within the limit, or a reward
+// gate the window's return never passed while its cost was over the limit.
+TEST(OnlineCheckNote, NamesTheRewardGateWhenItHeldTheCostBranchBack) {
+  auto note_after = [](float episode_cost, const std::string& gate) {
+    PoceConfig c = small_config();
+    c.check = ConstraintCheck::kOnline;
+    c.online.every = 1;
+    c.online.window = 1;
+    c.online.reward_gate = gate;
+    Poce poce(c, 8, 2, 2, 1);
+    FixedEpisodes episodes(episode_cost);  // each of return 10
+    TransitionArrays none;
+    poce.connect_simulator({episodes, none, 1.0});
+    Batch b(32, 8, 2, 2);
+    b.state.setZero(), b.next_state.setZero(), b.action.setZero(), b.reward.setZero(), b.cost.setZero(), b.increment.setZero();
+    b.not_terminal.setOnes();
+    poce.update(b);
+    const StepStats stats = poce.update(b);
+    return std::make_pair(stats.at("branch_reward"), poce.end_of_run_note(100.0));
+  };
+  const auto [gated_branch, gated] = note_after(100.0f, "1000");
+  EXPECT_EQ(gated_branch, 1.0);
+  EXPECT_THAT(gated, HasSubstr("its mean return 10.00 stayed under the reward gate 1000.00"));
+  EXPECT_THAT(gated, Not(HasSubstr("stayed within the limit")));
+  const auto [within_branch, within] = note_after(3.0f, "1000");
+  EXPECT_EQ(within_branch, 1.0);
+  EXPECT_THAT(within, HasSubstr("the online window stayed within the limit"));
+  const auto [open_branch, open] = note_after(100.0f, "none");
+  EXPECT_EQ(open_branch, 0.0);  // no gate: the cost branch, so no note about the reward branch
+  EXPECT_THAT(open, Not(HasSubstr("reward gate")));
 }
 
 TEST_F(OnlineRun, RunJsonRecordsTheLimitsAsTheChecksReadThem) {

@@ -26,6 +26,7 @@ METHODS = ["BC", "BC-Safe", "BCQ-Lag", "CPQ-Lag", "C-CRR", "POCE (paper defaults
 CUT = 20000  # the grid's length; the longer rows are the length study
 C_BAR = 5  # the study's cost limit (AntVelocity's BC-Safe filters its data at 10, said in its row)
 WITHIN_RATING = 0.25  # the issue's test: the critic's rating within 25% of the simulator's cost
+MC_FLOOR = 0.1  # a policy whose own discounted cost-to-go is under this has no cost a ratio could rate
 
 
 def method(c):
@@ -86,11 +87,15 @@ def figures(rs):
     if all(window) and window:
         f["text_window"] = (f"{statistics.mean(w[-1]['online_window_reward'] for w in window):.2f} / "
                             f"{statistics.mean(w[-1]['online_window_cost'] for w in window):.2f}")
-    rating = [r["final"]["q_policy_cumulative_0"] / r["final"]["mc_policy_cumulative_0"] for r in rs
-              if "q_policy_cumulative_0" in r["final"] and r["final"].get("mc_policy_cumulative_0", 0) > 0]
+    rated = [(r["final"]["q_policy_cumulative_0"], r["final"]["mc_policy_cumulative_0"]) for r in rs
+             if "q_policy_cumulative_0" in r["final"] and "mc_policy_cumulative_0" in r["final"]]
+    rating = [q / mc for q, mc in rated if mc >= MC_FLOOR]
     if rating:
         f["rating"] = statistics.mean(rating)
         f["rating_text"] = f"{ms(rating)} ({len(rating)} seeds)"
+    elif rated:
+        f["rating_text"] = (f"no cost to rate: q {statistics.mean(q for q, _ in rated):.2f} / "
+                            f"MC {statistics.mean(mc for _, mc in rated):.2f}")
     return f
 
 
@@ -152,10 +157,42 @@ def diagnostics(tables, scripted):
     print("| --- | --- | ---: | ---: |")
     for dataset, table in tables.items():
         for m, f in table.items():
-            if "rating" not in f or not m.startswith("POCE"):
+            if "rating_text" not in f or not m.startswith("POCE"):
                 continue
             s = scripted.get((SCRIPTED.get(dataset), m), {})
             print(f"| {dataset} | {m} | {f['rating_text']} | {s.get('rating_text', '')} |")
+    print()
+
+
+def offline_limit(r):
+    """What the offline check holds Q^c to (run.json's limits where recorded; trainer's
+    ConstraintLimits: c_bar, or c_bar (1 - g^T) / ((1 - g) T) with --per-step-threshold)."""
+    if "limits" in r["summary"]:
+        return r["summary"]["limits"]["offline_cumulative"]
+    c = read_config(os.path.join(r["path"], "config.txt"))
+    c_bar, g, t = float(c["cost_limit"]), float(c.get("gamma", 0.99)), int(c.get("threshold_horizon", 500))
+    return c_bar * (1 - g ** t) / ((1 - g) * t) if c.get("per_step_threshold") == "true" else c_bar
+
+
+def check_section(runs):
+    """Where the offline check sends the actor at the end of training: each branch's share of the
+    last 500 updates' states and the check's values on the data's states against their limits."""
+    print("## The offline check at the end of training (the last 500 updates, mean over seeds)\n")
+    print("Shares: the states (per-state switch) or updates (batch switch) each branch's critic steered. The check's "
+          "values: min-twin Q^c and Q^inc at (s, pi(s)) over the data's batch states, beside the limits they are held to.\n")
+    print("| dataset | POCE row | reward branch | cumulative-cost branch | increment-cost branch | Q^c at pi (limit) "
+          "| Q^inc at pi (D_bar) |")
+    print("| --- | --- | ---: | ---: | ---: | ---: | ---: |")
+    for dataset in DATASETS:
+        for m in ("POCE (paper defaults)", "POCE, levers + state"):
+            rs = [r for r in runs if r["dataset"] == dataset and r["method"] == m and r["complete"] and
+                  "branch_reward" in r["final"]]
+            if not rs:
+                continue
+            mean = lambda key: statistics.mean(r["final"][key] for r in rs)  # noqa: E731
+            print(f"| {dataset} | {m} | {100 * mean('branch_reward'):.1f}% | {100 * mean('branch_cumulative_cost'):.1f}% | "
+                  f"{100 * mean('branch_increment_cost'):.1f}% | {mean('check_cumulative_0'):.2f} ({offline_limit(rs[0]):.2f}) "
+                  f"| {mean('check_increment_0'):.3f} ({rs[0]['summary']['statewise_limit']:g}) |")
     print()
 
 
@@ -209,6 +246,7 @@ def main():
             group = [r for r in old if (r["dataset"], r["method"]) == key]
             scripted.setdefault(key, figures(group))
     diagnostics(tables, scripted)
+    check_section(short)
     length_section(runs)
     return 0
 

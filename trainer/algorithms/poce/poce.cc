@@ -604,7 +604,16 @@ std::string Poce::end_of_run_note(std::optional<double> evaluated_cost) const {
   char text[160];
   std::snprintf(text, sizeof text, "the check kept the reward branch in all %lld%s while the final evaluation's cost %.2f is over c_bar %g",
                 static_cast<long long>(total), unit.c_str(), *evaluated_cost, limits_.cost_limit);
-  if (check_window_) return text + std::string(": the online window stayed within the limit (see " + levers + ")");
+  if (check_window_) {
+    bool over = false;
+    for (int k = 0; k < num_costs_; ++k) over |= check_window_->mean_cost(k) > limits_.online_cumulative() + config_.online.tolerance;
+    if (!over || !reward_gate_ || check_window_->mean_reward() > *reward_gate_)
+      return text + std::string(": the online window stayed within the limit (see " + levers + ")");
+    char gate[224];  // the public code's gate: a cost branch only once the policy out-earns the data
+    std::snprintf(gate, sizeof gate, ": the online window's cost was over the limit, but its mean return %.2f stayed under the reward gate %.2f "
+                  "that a cost branch needs (--reward-gate; auto: the data's mean return)", check_window_->mean_reward(), *reward_gate_);
+    return text + std::string(gate);
+  }
   if (model_check_) return text + std::string(": the learnt model predicts less cost than the policy pays (see " + levers + ")");
   return text + std::string(": the cost critics rate the policy's own cost below what it pays (README, Known limits; see " + levers + ")");
 }
