@@ -126,8 +126,9 @@ def dataset_section(dataset, rs):
           "| online window: reward / cost | Q^c rating of the policy's own cost (q / MC) |")
     print("| --- | ---: | ---: | ---: | ---: | ---: |")
     if os.path.isdir(data_dir):
-        b, _ = behaviour_episodes(data_dir, 500, dbar)
-        print(f"| behaviour (first 500 steps of each data episode) | | {statistics.mean(b['reward']):.2f} / "
+        b, bonus = behaviour_episodes(data_dir, 500, dbar)
+        reward = statistics.mean(r + bonus * n for r, n in zip(b["reward"], b["steps"]))  # with the healthy bonus, as evaluations count it
+        print(f"| behaviour (first 500 steps of each data episode) | | {reward:.2f} / "
               f"{statistics.mean(b['cost']):.2f} ({statistics.mean(b['violation_rate']):.3f}) | | | |")
     table = {}
     for m in METHODS:
