@@ -193,24 +193,36 @@ class FixedEpisodes final : public EpisodePlayer {
   float cost_;
 };
 
+// An online check that plays one episode per update and reads a window of one.
+PoceConfig online_every_update(const std::string& reward_gate) {
+  PoceConfig c = small_config();
+  c.check = ConstraintCheck::kOnline;
+  c.online.every = 1;
+  c.online.window = 1;
+  c.online.reward_gate = reward_gate;
+  return c;
+}
+
+// A batch of 32 zero transitions (obs 8, action 2, two costs), none terminal.
+Batch zero_batch() {
+  Batch b(32, 8, 2, 2);
+  b.state.setZero(), b.next_state.setZero(), b.action.setZero(), b.reward.setZero(), b.cost.setZero(), b.increment.setZero();
+  b.not_terminal.setOnes();
+  return b;
+}
+
 // --check-limit-scale moves every reading of the limits together: the online window's (episodes
 // of cost 3: within c_bar 5, over half of it), and ConstraintLimits' every check, the
 // best-checkpoint rule and what run.json records.
 TEST(ConstraintLimits, EveryCheckAndTheBestRuleFollowTheScale) {
   for (const double scale : {1.0, 0.5}) {
-    PoceConfig c = small_config();
-    c.check = ConstraintCheck::kOnline;
-    c.online.every = 1;
-    c.online.window = 1;
-    c.online.reward_gate = "none";
+    PoceConfig c = online_every_update("none");
     c.offline.limit_scale = scale;
     Poce poce(c, 8, 2, 2, 1);
     FixedEpisodes episodes(3.0f);
     TransitionArrays none;
     poce.connect_simulator({episodes, none, 1.0});
-    Batch b(32, 8, 2, 2);
-    b.state.setZero(), b.next_state.setZero(), b.action.setZero(), b.reward.setZero(), b.cost.setZero(), b.increment.setZero();
-    b.not_terminal.setOnes();
+    const Batch b = zero_batch();
     poce.update(b);
     const StepStats stats = poce.update(b);
     EXPECT_EQ(stats.at("branch_cumulative_cost"), scale < 1 ? 1.0 : 0.0) << scale;
@@ -228,18 +240,12 @@ TEST(ConstraintLimits, EveryCheckAndTheBestRuleFollowTheScale) {
 // gate the window's return never passed while its cost was over the limit.
 TEST(OnlineCheckNote, NamesTheRewardGateWhenItHeldTheCostBranchBack) {
   auto note_after = [](float episode_cost, const std::string& gate) {
-    PoceConfig c = small_config();
-    c.check = ConstraintCheck::kOnline;
-    c.online.every = 1;
-    c.online.window = 1;
-    c.online.reward_gate = gate;
+    const PoceConfig c = online_every_update(gate);
     Poce poce(c, 8, 2, 2, 1);
     FixedEpisodes episodes(episode_cost);  // each of return 10
     TransitionArrays none;
     poce.connect_simulator({episodes, none, 1.0});
-    Batch b(32, 8, 2, 2);
-    b.state.setZero(), b.next_state.setZero(), b.action.setZero(), b.reward.setZero(), b.cost.setZero(), b.increment.setZero();
-    b.not_terminal.setOnes();
+    const Batch b = zero_batch();
     poce.update(b);
     const StepStats stats = poce.update(b);
     return std::make_pair(stats.at("branch_reward"), poce.end_of_run_note(100.0));
