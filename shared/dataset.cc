@@ -181,10 +181,13 @@ std::vector<std::string> manifest_paths(const std::string& dir, const DatasetMan
     if (file.empty() || file == "." || file == ".." || file.find('/') != std::string::npos)
       throw Error(manifest_path + ": entry " + std::to_string(paths.size()) + " names file '" + file + "', not a file in " + dir);
     const std::string path = (fs::path(dir) / file).string();
-    if (!fs::is_regular_file(path)) throw Error(manifest_path + ": lists " + file + ", which does not exist (or is not a file)");
-    if (fs::file_size(path) != entry.size_bytes())
-      throw Error(path + ": " + std::to_string(fs::file_size(path)) + " bytes, the manifest says " +
-                  std::to_string(entry.size_bytes()));
+    std::error_code error;  // a name the system refuses (too long, say) is the manifest's fault, not an escaped filesystem_error
+    const bool regular = fs::is_regular_file(path, error);
+    const uintmax_t size = regular ? fs::file_size(path, error) : 0;
+    if (!regular || error)
+      throw Error(manifest_path + ": lists " + file + ", which does not exist (or is not a file" + (error ? ": " + error.message() : "") + ")");
+    if (size != entry.size_bytes())
+      throw Error(path + ": " + std::to_string(size) + " bytes, the manifest says " + std::to_string(entry.size_bytes()));
     paths.push_back(path);
   }
   for (const std::string& path : list_shard_files(dir))

@@ -34,21 +34,33 @@ std::string import_error(const fs::path& input, interop::Format format, const te
   return testing::error_of([&] { interop::import_dataset(options); });
 }
 
+// verify_path's error on a small dataset whose manifest entry ENTRY names FILE.
+std::string verify_error_with_entry_file(int entry, const std::string& file) {
+  testing::TempDir dir;
+  SyntheticDataSpec spec;
+  spec.episodes = 4;
+  spec.episode_length = 10;
+  DatasetManifest manifest = write_synthetic_dataset(spec, dir.path());
+  manifest.mutable_shards(entry)->set_file(file);
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(manifest, &text);
+  std::ofstream(dir.file(kManifestName)) << text;
+  return testing::error_of([&] { verify_path(dir.path()); });
+}
+
 // A manifest entry with no file name named the dataset directory itself, whose size threw a
 // std::filesystem_error out of every reader.
 TEST(FuzzFindings, AManifestEntryMustNameAFileInTheDataset) {
-  for (const std::string name : {"", ".", "..", "../elsewhere.shard", "/etc/passwd"}) {
-    testing::TempDir dir;
-    SyntheticDataSpec spec;
-    spec.episodes = 4;
-    spec.episode_length = 10;
-    DatasetManifest manifest = write_synthetic_dataset(spec, dir.path());
-    manifest.mutable_shards(1)->set_file(name);
-    std::string text;
-    google::protobuf::TextFormat::PrintToString(manifest, &text);
-    std::ofstream(dir.file(kManifestName)) << text;
-    EXPECT_THAT(testing::error_of([&] { verify_path(dir.path()); }), HasSubstr("entry 1 names file '" + name + "', not a file in"));
-  }
+  for (const std::string name : {"", ".", "..", "../elsewhere.shard", "/etc/passwd"})
+    EXPECT_THAT(verify_error_with_entry_file(1, name), HasSubstr("entry 1 names file '" + name + "', not a file in"));
+}
+
+// A manifest entry naming a file longer than the system's NAME_MAX threw a std::filesystem_error
+// ("File name too long") out of verify_path, and std::terminate ended the fuzzer.
+TEST(FuzzFindings, AManifestEntryTooLongForTheFileSystemIsAClearError) {
+  const std::string name(300, 'x');
+  EXPECT_THAT(verify_error_with_entry_file(0, name),
+              HasSubstr(kManifestName + std::string(": lists ") + name + ", which does not exist (or is not a file: File name too long)"));
 }
 
 // A checkpoint whose obs_dim was -inf (or 1e30, or 2.5) sized networks by it: undefined
