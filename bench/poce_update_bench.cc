@@ -55,16 +55,18 @@ int main(int argc, char** argv) {
   CLI::App app{"POCE update rate at the public configuration"};
   int repeats = 5;
   std::vector<std::string> precisions{"fp32", "bf16"};
-  std::vector<int> hidden{256, 256, 256}, cvae_hidden{750, 750};
+  std::vector<int> hidden{256, 256, 256}, cvae_hidden{750, 750}, thread_counts{1, 2};
   app.add_option("--repeats", repeats, "Timed updates (median)")->capture_default_str();
   app.add_option("--precision", precisions, "Matrix precisions to time: fp32, bf16, auto")->delimiter(',')->capture_default_str();
   app.add_option("--hidden", hidden, "Hidden sizes of actor and critics")->delimiter(',')->capture_default_str();
   app.add_option("--cvae-hidden", cvae_hidden, "Hidden sizes of the CVAE")->delimiter(',')->capture_default_str();
+  app.add_option("--threads", thread_counts, "Thread counts to time (one profile per count: perf record --threads 1)")
+      ->delimiter(',')->check(CLI::Range(1, 256))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   std::printf("oneDNN ISA: %s (native bf16: %s)\n", nn::matmul_isa().c_str(), nn::native_bf16() ? "yes" : "no");
   const int obs = 44, act = 2, costs = 1;
   for (const std::string& flag : precisions)
-  for (int threads : {1, 2}) {
+  for (int threads : thread_counts) {
     const nn::Precision precision = nn::parse_precision(flag);
     nn::set_default_precision(precision);
     PoceConfig c;
@@ -118,8 +120,7 @@ int main(int argc, char** argv) {
       const char* name;
       double Poce::StageSeconds::*seconds;
       double flops;
-    } stages[] = {{"behaviour model (CVAE)", &Poce::StageSeconds::behaviour_model, stage_flops.behaviour_model},
-                  {"policy samples", &Poce::StageSeconds::samples, stage_flops.samples},
+    } stages[] = {{"CVAE and policy samples", &Poce::StageSeconds::behaviour_model_and_samples, stage_flops.behaviour_model + stage_flops.samples},
                   {"reward critic", &Poce::StageSeconds::reward_critic, stage_flops.reward_critic},
                   {"cost critics", &Poce::StageSeconds::cost_critics, stage_flops.cost_critics},
                   {"constraint check", &Poce::StageSeconds::check, stage_flops.check},

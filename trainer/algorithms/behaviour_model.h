@@ -29,7 +29,12 @@ struct BehaviourModel {
   };
   // One step on the batch's (s, a): noise from `rng`, the ELBO's gradient, both Adams.
   Loss update(const Batch& b, float kl_weight, Rng& rng) {
-    nn::fill_normal(rng, ws.eps);
+    draw_noise(rng);
+    return step(b, kl_weight);
+  }
+  // update() in two parts, so that the step can run beside other work once the draws are made.
+  void draw_noise(Rng& rng) { nn::fill_normal(rng, ws.eps); }
+  Loss step(const Batch& b, float kl_weight) {
     cvae.encoder().zero_grad();
     cvae.decoder().zero_grad();
     Loss loss;

@@ -190,10 +190,8 @@ StepStats Poce::update(const Batch& b) {
     clock = now;
   };
   StageSeconds& t = stage_seconds_;
-  update_cvae(b, stats);            // line 3, Eq. 12
-  lap(t.behaviour_model);
-  prepare_samples(b);
-  lap(t.samples);
+  update_cvae_and_samples(b, stats);  // line 3, Eq. 12, and the policy samples every loss reads
+  lap(t.behaviour_model_and_samples);
   update_reward_critic(b, stats);   // line 4, Eq. 9
   lap(t.reward_critic);
   update_cost_critics(b, stats);    // line 5, Eq. 11
@@ -215,14 +213,27 @@ StepStats Poce::update(const Batch& b) {
   return stats;
 }
 
-void Poce::update_cvae(const Batch& b, StepStats& stats) {
-  const BehaviourModel::Loss loss = behaviour_.update(b, static_cast<float>(config_.kl_weight), rng_);
+// The CVAE step and the policy samples side by side: every random draw first, in one order
+// (the CVAE's noise, then the samples'), so that the two share no state and give the bits of
+// running one after the other.
+void Poce::update_cvae_and_samples(const Batch& b, StepStats& stats) {
+  Scratch& s = *scratch_;
+  behaviour_.draw_noise(rng_);
+  nn::fill_normal(rng_, s.pi_s2.eps);
+  nn::fill_normal(rng_, s.pi_rep.eps);
+  nn::fill_normal(rng_, s.pi_rep2.eps);
+  for (Eigen::Index i = 0; i < s.uniform.size(); ++i) s.uniform.data()[i] = static_cast<float>(rng_.uniform(-1, 1));
+  BehaviourModel::Loss loss;
+  auto cvae = [&] { loss = behaviour_.step(b, static_cast<float>(config_.kl_weight)); };
+  auto samples = [&] { prepare_samples(b); };
+  workers_.run(cvae, samples);
   stats["cvae_loss"] = loss.total;
   stats["cvae_reconstruction"] = loss.reconstruction;
   stats["cvae_kl"] = loss.kl;
 }
 
-// Policy samples at s, s' and their repetitions, CVAE actions, and every stacked critic input.
+// Policy samples at s, s' and their repetitions (their noise already drawn), and every stacked
+// critic input.
 void Poce::prepare_samples(const Batch& b) {
   Scratch& s = *scratch_;
   const int B = s.B, N = s.N, sd = state_dim_, ad = action_dim_;
@@ -230,13 +241,9 @@ void Poce::prepare_samples(const Batch& b) {
     s.s_rep.middleCols(n * B, B) = b.state;
     s.s2_rep.middleCols(n * B, B) = b.next_state;
   }
-  nn::fill_normal(rng_, s.pi_s2.eps);
   actor_.sample(b.next_state, s.pi_s2);
-  nn::fill_normal(rng_, s.pi_rep.eps);
   actor_.sample_repeated(b.state, N, s.pi_rep);
-  nn::fill_normal(rng_, s.pi_rep2.eps);
   actor_.sample_repeated(b.next_state, N, s.pi_rep2);
-  for (Eigen::Index i = 0; i < s.uniform.size(); ++i) s.uniform.data()[i] = static_cast<float>(rng_.uniform(-1, 1));
 
   s.x_data.topRows(sd) = b.state;
   s.x_data.bottomRows(ad) = b.action;

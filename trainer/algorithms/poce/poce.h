@@ -89,12 +89,12 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
 
   // Wall seconds of each stage of update() so far in this process (the benchmark's lines).
   struct StageSeconds {
-    double behaviour_model = 0, samples = 0, reward_critic = 0, cost_critics = 0, check = 0, actor = 0, targets = 0;
+    double behaviour_model_and_samples = 0, reward_critic = 0, cost_critics = 0, check = 0, actor = 0, targets = 0;  // the first two side by side
   };
   const StageSeconds& stage_seconds() const { return stage_seconds_; }
 
  private:
-  void update_cvae(const Batch& b, StepStats& stats);
+  void update_cvae_and_samples(const Batch& b, StepStats& stats);
   void prepare_samples(const Batch& b);
   void update_reward_critic(const Batch& b, StepStats& stats);
   void update_cost_critics(const Batch& b, StepStats& stats);
