@@ -444,9 +444,11 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
   std::vector<double> cumulative(num_costs_), increment(num_costs_);
   for (int critic = 0; critic < 2 * num_costs_; ++critic) {
     auto& c = cost_critic(critic);
-    const Matrix<float>& q0 = c.head(0).forward(s.x_pi, s.cost_heads[2 * critic].pi);
-    const Matrix<float>& q1 = c.head(1).forward(s.x_pi, s.cost_heads[2 * critic + 1].pi);
-    s.check_values[critic] = q0.cwiseMin(q1);
+    Scratch::Head &head0 = s.cost_heads[2 * critic], &head1 = s.cost_heads[2 * critic + 1];
+    auto forward0 = [&] { c.head(0).forward(s.x_pi, head0.pi); };
+    auto forward1 = [&] { c.head(1).forward(s.x_pi, head1.pi); };
+    workers_.run(forward0, forward1);
+    s.check_values[critic] = head0.pi.out.back().cwiseMin(head1.pi.out.back());
     (critic % 2 ? increment : cumulative)[critic / 2] = aggregate(s.check_values[critic], config_.offline);
   }
   const double cumulative_limit = check_limit(0), increment_limit = check_limit(1);
@@ -487,18 +489,20 @@ void Poce::update_actor(const Batch& b, StepStats& stats) {
   for (int row = 0; row < 1 + 2 * num_costs_; ++row) {
     const auto weight = s.branch_weights.row(row);
     if (!weight.any()) continue;
-    auto [critic_ptr, heads] = row_critic(critics_, s, row);
-    TwinCritic<float>& critic = *critic_ptr;
+    const auto found = row_critic(critics_, s, row);  // named, not a structured binding: the lambdas below capture them
+    TwinCritic<float>& critic = *found.first;
+    Scratch::Head* heads = found.second;
     if (row == 0) {  // the cost critics' forward at (s, pi(s)) is the check's, still in their workspaces
-      critic.head(0).forward(s.x_pi, heads[0].pi);
-      critic.head(1).forward(s.x_pi, heads[1].pi);
+      auto forward0 = [&] { critic.head(0).forward(s.x_pi, heads[0].pi); };
+      auto forward1 = [&] { critic.head(1).forward(s.x_pi, heads[1].pi); };
+      workers_.run(forward0, forward1);
     }
     const Matrix<float>& q0 = heads[0].pi.out.back();
     const Matrix<float>& q1 = heads[1].pi.out.back();
     s.min_q = q0.cwiseMin(q1);
     const float sign = row == 0 ? -1.0f : 1.0f;
     critic_loss += sign * s.min_q.cwiseProduct(weight).sum() / B;
-    for (int h = 0; h < 2; ++h) {
+    auto backward = [&](int h) {
       Matrix<float>& dq = heads[h].grad_data;
       dq.resize(1, B);
       for (int j = 0; j < B; ++j) {
@@ -506,8 +510,11 @@ void Poce::update_actor(const Batch& b, StepStats& stats) {
         dq(0, j) = chosen ? sign * weight(j) / B : 0.0f;
       }
       critic.head(h).backward(s.x_pi, dq, heads[h].pi, true);
-      s.action_grad += heads[h].pi.input_grad.bottomRows(action_dim_);
-    }
+    };
+    auto backward0 = [&] { backward(0); };
+    auto backward1 = [&] { backward(1); };
+    workers_.run(backward0, backward1);
+    for (int h = 0; h < 2; ++h) s.action_grad += heads[h].pi.input_grad.bottomRows(action_dim_);  // in head order, as one thread adds
   }
   actor_.net().zero_grad();
   actor_.backward(b.state, s.action_grad, s.d_log_prob, s.pi_actor);
