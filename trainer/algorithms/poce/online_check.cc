@@ -83,11 +83,10 @@ Branch CheckWindow::branch(double cost_limit, double statewise_limit, double tol
   return branch;
 }
 
-bool CheckWindow::holds(double cost_limit, double tolerance) const {
-  if (!full()) return false;
+bool CheckWindow::over(double cost_limit, double tolerance) const {
   for (int k = 0; k < num_costs_; ++k)
-    if (mean_cost(k) > cost_limit + tolerance) return false;
-  return true;
+    if (mean_cost(k) > cost_limit + tolerance) return true;
+  return false;
 }
 
 bool valid_reward_gate(const std::string& option) {

@@ -45,8 +45,10 @@ class CheckWindow {
   // cost whose largest step cost in the latest episode exceeds statewise_limit, if the gate
   // holds; else the reward branch.
   Branch branch(double cost_limit, double statewise_limit, double tolerance, std::optional<double> gate, int* cost_index) const;
+  // Some cost's window mean exceeds cost_limit + tolerance (full window or not).
+  bool over(double cost_limit, double tolerance) const;
   // A full window whose every mean cost is within cost_limit + tolerance.
-  bool holds(double cost_limit, double tolerance) const;
+  bool holds(double cost_limit, double tolerance) const { return full() && !over(cost_limit, tolerance); }
   nn::Vector<float>& state() { return state_; }
 
  private:

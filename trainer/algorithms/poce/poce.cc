@@ -433,6 +433,13 @@ std::pair<TwinCritic<float>*, Poce::Scratch::Head*> row_critic(CriticSet& critic
   return {j % 2 ? &critics.increment(j / 2) : &critics.cumulative(j / 2), &s.cost_heads[2 * j]};
 }
 
+// Both heads of `critic` at x into heads[0].pi and heads[1].pi, side by side on the workers.
+void forward_heads(Workers& workers, TwinCritic<float>& critic, const Matrix<float>& x, Poce::Scratch::Head* heads) {
+  auto forward0 = [&] { critic.head(0).forward(x, heads[0].pi); };
+  auto forward1 = [&] { critic.head(1).forward(x, heads[1].pi); };
+  workers.run(forward0, forward1);
+}
+
 }  // namespace
 
 Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index) {
@@ -443,12 +450,9 @@ Branch Poce::check_constraints(const Batch& b, StepStats& stats, int* cost_index
   s.x_pi.bottomRows(action_dim_) = s.pi_actor.action;
   std::vector<double> cumulative(num_costs_), increment(num_costs_);
   for (int critic = 0; critic < 2 * num_costs_; ++critic) {
-    auto& c = cost_critic(critic);
-    Scratch::Head &head0 = s.cost_heads[2 * critic], &head1 = s.cost_heads[2 * critic + 1];
-    auto forward0 = [&] { c.head(0).forward(s.x_pi, head0.pi); };
-    auto forward1 = [&] { c.head(1).forward(s.x_pi, head1.pi); };
-    workers_.run(forward0, forward1);
-    s.check_values[critic] = head0.pi.out.back().cwiseMin(head1.pi.out.back());
+    Scratch::Head* heads = &s.cost_heads[2 * critic];
+    forward_heads(workers_, cost_critic(critic), s.x_pi, heads);
+    s.check_values[critic] = heads[0].pi.out.back().cwiseMin(heads[1].pi.out.back());
     (critic % 2 ? increment : cumulative)[critic / 2] = aggregate(s.check_values[critic], config_.offline);
   }
   const double cumulative_limit = check_limit(0), increment_limit = check_limit(1);
@@ -492,11 +496,7 @@ void Poce::update_actor(const Batch& b, StepStats& stats) {
     const auto found = row_critic(critics_, s, row);  // named, not a structured binding: the lambdas below capture them
     TwinCritic<float>& critic = *found.first;
     Scratch::Head* heads = found.second;
-    if (row == 0) {  // the cost critics' forward at (s, pi(s)) is the check's, still in their workspaces
-      auto forward0 = [&] { critic.head(0).forward(s.x_pi, heads[0].pi); };
-      auto forward1 = [&] { critic.head(1).forward(s.x_pi, heads[1].pi); };
-      workers_.run(forward0, forward1);
-    }
+    if (row == 0) forward_heads(workers_, critic, s.x_pi, heads);  // the cost critics' forward at (s, pi(s)) is the check's, still in their workspaces
     const Matrix<float>& q0 = heads[0].pi.out.back();
     const Matrix<float>& q1 = heads[1].pi.out.back();
     s.min_q = q0.cwiseMin(q1);
@@ -619,9 +619,8 @@ std::string Poce::end_of_run_note(std::optional<double> evaluated_cost) const {
   std::snprintf(text, sizeof text, "the check kept the reward branch in all %lld%s while the final evaluation's cost %.2f is over c_bar %g",
                 static_cast<long long>(total), unit.c_str(), *evaluated_cost, limits_.cost_limit);
   if (check_window_) {
-    bool over = false;
-    for (int k = 0; k < num_costs_; ++k) over |= check_window_->mean_cost(k) > limits_.online_cumulative() + config_.online.tolerance;
-    if (!over || !reward_gate_ || check_window_->mean_reward() > *reward_gate_)
+    if (!check_window_->over(limits_.online_cumulative(), config_.online.tolerance) || !reward_gate_ ||
+        check_window_->mean_reward() > *reward_gate_)
       return text + std::string(": the online window stayed within the limit (see " + levers + ")");
     char gate[224];  // the public code's gate: a cost branch only once the policy out-earns the data
     std::snprintf(gate, sizeof gate, ": the online window's cost was over the limit, but its mean return %.2f stayed under the reward gate %.2f "
