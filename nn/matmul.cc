@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <atomic>
+#include <cstring>
 #include <string>
 #include <dnnl.hpp>
 #include <vector>
@@ -18,6 +19,14 @@ std::atomic<uint64_t> g_gemm_runs[kGemmOutputs];
 dnnl::engine& cpu_engine() {
   static dnnl::engine engine(dnnl::engine::kind::cpu, 0);
   return engine;
+}
+
+// Each calling thread multiplies on its own core: threads run independent networks
+// (shared/workers.h), so oneDNN's OpenMP must not split their work across the cores too
+// (nor start a team that then spins on the other core).
+void one_omp_thread_here() {
+  thread_local const bool single = (omp_set_num_threads(1), true);
+  (void)single;
 }
 
 }  // namespace
@@ -68,6 +77,66 @@ const char* precision_name(Precision p) { return p == Precision::kBf16 ? "bf16" 
 void set_default_precision(Precision p) { g_precision = p; }
 Precision default_precision() { return g_precision; }
 
+namespace {
+using dims = dnnl::memory::dims;
+using type = dnnl::memory::data_type;
+using tag = dnnl::memory::format_tag;
+
+// Column-major C = op(A) op(B) is row-major C^T = op(B)^T op(A)^T: A is oneDNN's k x m weights.
+dnnl::memory::desc plain_weights(int m, int k, bool trans_a) { return {dims{k, m}, type::bf16, trans_a ? tag::ba : tag::ab}; }
+
+std::atomic<uint64_t> g_packs{0};
+thread_local bool t_inside_onednn = false;
+
+// Runs a primitive through oneDNN's C call (the C++ one builds an argument map per call),
+// flagged for the allocation tests: what oneDNN allocates inside is its own.
+void execute(const dnnl::primitive& primitive, const dnnl::stream& stream, int count, const dnnl_exec_arg_t* args, const char* what) {
+  t_inside_onednn = true;
+  const dnnl_status_t status = dnnl_primitive_execute(primitive.get(), stream.get(), count, args);
+  t_inside_onednn = false;
+  if (status != dnnl_success) throw Error(std::string("oneDNN ") + what + " failed (status " + std::to_string(static_cast<int>(status)) + ")");
+}
+
+}  // namespace
+
+bool inside_onednn_execute() { return t_inside_onednn; }
+
+struct PackedOperand::State {
+  dnnl::memory plain, packed;
+  dnnl::reorder reorder;
+  dnnl::stream stream;
+  dnnl_exec_arg_t args[2];
+  State(const dnnl::memory::desc& plain_desc, const dnnl::memory::desc& packed_desc)
+      : plain(plain_desc, cpu_engine(), nullptr),
+        packed((one_omp_thread_here(), packed_desc), cpu_engine()),  // oneDNN zeroes a blocked layout's padding in parallel
+        reorder(plain, packed),
+        stream(cpu_engine()),
+        args{{DNNL_ARG_FROM, plain.get()}, {DNNL_ARG_TO, packed.get()}} {}
+};
+
+PackedOperand::PackedOperand(int m, int k, bool trans_a) {
+  // The layout oneDNN's matmul picks for these weights when free to (any batch: the same one)
+  const dnnl::memory::desc src(dims{256, k}, type::bf16, tag::ab), weights(dims{k, m}, type::bf16, tag::any), dst(dims{256, m}, type::f32, tag::ab);
+  const dnnl::matmul::primitive_desc pd(dnnl::matmul::desc(src, weights, dst), cpu_engine());
+  state_ = std::make_unique<State>(plain_weights(m, k, trans_a), pd.weights_desc());
+}
+PackedOperand::~PackedOperand() = default;
+PackedOperand::PackedOperand(const PackedOperand& other)
+    : state_(std::make_unique<State>(other.state_->plain.get_desc(), other.state_->packed.get_desc())) {}
+PackedOperand& PackedOperand::operator=(const PackedOperand& other) { return *this = PackedOperand(other); }
+PackedOperand::PackedOperand(PackedOperand&&) noexcept = default;
+PackedOperand& PackedOperand::operator=(PackedOperand&&) noexcept = default;
+
+void PackedOperand::pack(const uint16_t* a) {
+  one_omp_thread_here();
+  State& s = *state_;
+  ++g_packs;
+  s.plain.set_data_handle(const_cast<uint16_t*>(a));
+  execute(s.reorder, s.stream, 2, s.args, "reorder");
+}
+const uint16_t* PackedOperand::data() const { return static_cast<const uint16_t*>(state_->packed.get_data_handle()); }
+uint64_t PackedOperand::packs() { return g_packs; }
+
 struct Bf16Gemm::State {
   dnnl::matmul primitive;
   dnnl::memory src, weights, dst, scratchpad, bias;
@@ -76,20 +145,19 @@ struct Bf16Gemm::State {
   dnnl::stream stream;
   dnnl_exec_arg_t args[5];
   int arg_count = 4;
+  bool packed_a = false;
 };
 
-Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output) : state_(std::make_unique<State>()) {
+Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output, const PackedOperand* packed)
+    : state_(std::make_unique<State>()) {
   // Column-major C = op(A) op(B) is row-major C^T = op(B)^T op(A)^T: the destination is a
   // plain row-major ("ab") matrix, the layout oneDNN's fast kernels write, and a transposed
   // operand is only a transposed ("ba") source or weights, which they read as fast. C's row
   // bias is then a bias per column of C^T, broadcast over its rows.
-  using dims = dnnl::memory::dims;
-  using type = dnnl::memory::data_type;
-  using tag = dnnl::memory::format_tag;
-  const dnnl::memory::desc src(dims{n, k}, type::bf16, trans_b ? tag::ba : tag::ab),
-      weights(dims{k, m}, type::bf16, trans_a ? tag::ba : tag::ab),
+  const dnnl::memory::desc src(dims{n, k}, type::bf16, trans_b ? tag::ba : tag::ab), plain = plain_weights(m, k, trans_a),
       dst(dims{n, m}, output == GemmOutput::kBiasRelu ? type::bf16 : type::f32, tag::ab),
       bias(dims{1, m}, type::f32, tag::ab);
+  if (packed != nullptr && packed->state_->plain.get_desc() != plain) throw Error("Bf16Gemm: the packed A has another shape");
   const bool biased = output == GemmOutput::kBias || output == GemmOutput::kBiasRelu;
   dnnl::primitive_attr attr;
   attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);
@@ -97,9 +165,21 @@ Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput o
   if (output == GemmOutput::kAccumulate) ops.append_sum(1.0f);
   if (output == GemmOutput::kBiasRelu) ops.append_eltwise(1.0f, dnnl::algorithm::eltwise_relu, 0.0f, 0.0f);
   attr.set_post_ops(ops);
-  const dnnl::matmul::desc desc = biased ? dnnl::matmul::desc(src, weights, bias, dst) : dnnl::matmul::desc(src, weights, dst);
-  const dnnl::matmul::primitive_desc pd(desc, attr, cpu_engine());
+  const auto make = [&](const dnnl::memory::desc& weights) {
+    const dnnl::matmul::desc desc = biased ? dnnl::matmul::desc(src, weights, bias, dst) : dnnl::matmul::desc(src, weights, dst);
+    return dnnl::matmul::primitive_desc(desc, attr, cpu_engine());
+  };
   State& s = *state_;
+  dnnl::matmul::primitive_desc pd;
+  if (packed != nullptr) {
+    try {
+      pd = make(packed->state_->packed.get_desc());
+      s.packed_a = true;
+    } catch (const dnnl::error&) {  // no kernel of this form reads that layout: the plain A then
+    }
+  }
+  if (!s.packed_a) pd = make(plain);
+  const dnnl::memory::desc weights = pd.weights_desc();
   s.primitive = dnnl::matmul(pd);
   s.src = dnnl::memory(src, cpu_engine(), nullptr);
   s.weights = dnnl::memory(weights, cpu_engine(), nullptr);
@@ -122,6 +202,7 @@ Bf16Gemm::~Bf16Gemm() = default;
 Bf16Gemm::Bf16Gemm(Bf16Gemm&&) noexcept = default;
 Bf16Gemm& Bf16Gemm::operator=(Bf16Gemm&&) noexcept = default;
 const std::string& Bf16Gemm::implementation() const { return state_->implementation; }
+bool Bf16Gemm::reads_packed() const { return state_->packed_a; }
 uint64_t Bf16Gemm::runs(GemmOutput output) { return g_gemm_runs[static_cast<int>(output)]; }
 
 void Bf16Gemm::run(const uint16_t* a, const uint16_t* b, float* c, const float* bias) {
@@ -135,10 +216,7 @@ void Bf16Gemm::run(const uint16_t* a, const uint16_t* b, uint16_t* c, const floa
 }
 
 void Bf16Gemm::execute(const uint16_t* a, const uint16_t* b, void* c, const float* bias) {
-  // Each calling thread multiplies on its own core: threads run independent networks
-  // (shared/workers.h), so oneDNN's OpenMP must not split one GEMM across them too.
-  thread_local const bool single = (omp_set_num_threads(1), true);
-  (void)single;
+  one_omp_thread_here();
   State& s = *state_;
   ++g_gemm_runs[static_cast<int>(s.output)];
   s.src.set_data_handle(const_cast<uint16_t*>(b));
@@ -148,8 +226,7 @@ void Bf16Gemm::execute(const uint16_t* a, const uint16_t* b, void* c, const floa
     if (bias == nullptr) throw Error("Bf16Gemm::run: this GEMM adds a bias, and none was given");
     s.bias.set_data_handle(const_cast<float*>(bias));
   }
-  const dnnl_status_t status = dnnl_primitive_execute(s.primitive.get(), s.stream.get(), s.arg_count, s.args);
-  if (status != dnnl_success) throw Error("oneDNN matmul failed (status " + std::to_string(static_cast<int>(status)) + ")");
+  poce::nn::execute(s.primitive, s.stream, s.arg_count, s.args, "matmul");
 }
 
 }  // namespace poce::nn

@@ -39,6 +39,7 @@ inline void to_bf16(const float* x, uint16_t* out, size_t n) {
 }
 inline float from_bf16(uint16_t x) { return std::bit_cast<float>(static_cast<uint32_t>(x) << 16); }
 
+
 // What a GEMM does with its product P: C = P, C += P, C = P + bias (one fp32 bias per row of
 // C), or C = max(P + bias, 0) rounded to bf16 (a hidden layer's output, which only the next
 // layer reads, as bf16). Bias and ReLU run inside oneDNN's kernel (its post-ops), so C is
@@ -46,13 +47,38 @@ inline float from_bf16(uint16_t x) { return std::bit_cast<float>(static_cast<uin
 enum class GemmOutput { kStore, kAccumulate, kBias, kBiasRelu };
 inline constexpr int kGemmOutputs = 4;
 
+// A GEMM's A operand (a weight matrix that many GEMMs multiply between two changes) in the
+// blocked layout oneDNN's kernels read, so that its operand copy runs once per change instead
+// of in every GEMM. The layout depends on A's shape only, not on the batch.
+class PackedOperand {
+ public:
+  PackedOperand(int m, int k, bool trans_a);  // A as Bf16Gemm takes it: m x k (k x m when trans_a)
+  ~PackedOperand();
+  PackedOperand(const PackedOperand& other);  // the same layout, a buffer of its own
+  PackedOperand& operator=(const PackedOperand& other);
+  PackedOperand(PackedOperand&&) noexcept;
+  PackedOperand& operator=(PackedOperand&&) noexcept;
+  void pack(const uint16_t* a);  // from A's plain column-major bf16 values
+  const uint16_t* data() const;  // what a Bf16Gemm that reads_packed() takes as A
+  static uint64_t packs();  // pack() calls so far of all packed operands
+
+ private:
+  friend class Bf16Gemm;
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+// Whether this thread is inside a oneDNN execute (the allocation tests count what is ours).
+bool inside_onednn_execute();
+
 // P = op(A) op(B) on column-major buffers: A holds m x k (k x m when trans_a, op(A) = A^T),
 // B holds k x n (n x k when trans_b), both bf16; C is fp32 (bf16 for kBiasRelu). The
 // primitive and its scratchpad are made once; run() allocates nothing of ours (oneDNN's
 // execute itself makes a few small bookkeeping allocations: README, "Matrix engines").
 class Bf16Gemm {
  public:
-  Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output);
+  // With `packed` (of A's shape), A comes in its layout where reads_packed(): a PackedOperand's data().
+  Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output, const PackedOperand* packed = nullptr);
   ~Bf16Gemm();
   Bf16Gemm(Bf16Gemm&&) noexcept;
   Bf16Gemm& operator=(Bf16Gemm&&) noexcept;
@@ -61,6 +87,7 @@ class Bf16Gemm {
   // The kBiasRelu form, whose C is bf16.
   void run(const uint16_t* a, const uint16_t* b, uint16_t* c, const float* bias);
   const std::string& implementation() const;  // oneDNN's kernel, e.g. "brg:avx512_core_bf16"
+  bool reads_packed() const;  // false where no kernel of this form reads the packed layout: A plain
   // run() calls so far of all GEMMs with this output.
   static uint64_t runs(GemmOutput output);
 

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -43,9 +44,13 @@ class Mlp {
     // for this batch size.
     struct LowPrecision {
       std::vector<std::vector<uint16_t>> input;
-      std::vector<uint16_t> delta;
+      std::vector<uint16_t> delta[2];      // layer l's bf16 delta in delta[l % 2]: the layer below's is made while l's is read
       std::vector<uint16_t> output_delta;  // a one-output network's top delta, read by the layer below
       std::vector<Bf16Gemm> forward, weight_grad, input_grad;
+      // Above the first layer, dX = W^T delta runs a block of columns at a time (the last
+      // block in input_grad_tail), each masked while it is still in cache.
+      std::vector<int> block;
+      std::vector<std::optional<Bf16Gemm>> input_grad_tail;
     };
     std::shared_ptr<LowPrecision> bf16;
   };
@@ -69,7 +74,14 @@ class Mlp {
     }
     params_ = Vector<S>::Zero(total);
     grads_ = Vector<S>::Zero(total);
-    if (bf16_) low_.values.resize(total);
+    if (bf16_) {
+      low_.values.resize(total);
+      for (int l = 0; l < layers(); ++l) {
+        if (one_output_ && l + 1 == layers()) break;  // its forward multiplies the batch as A; no input gradient
+        low_.forward.emplace_back(sizes_[l + 1], sizes_[l], false);
+        low_.input_grad.emplace_back(sizes_[l], sizes_[l + 1], true);
+      }
+    }
   }
 
   // PyTorch's nn.Linear default: weights and biases uniform in +-1/sqrt(fan_in).
@@ -127,12 +139,19 @@ class Mlp {
         b.input.emplace_back(static_cast<size_t>(in) * batch);
         // A one-row forward as oneDNN's N = 1 runs on one lane of sixteen; transposed, y^T = X^T w^T,
         // it vectorises over the batch: the same bits, twice as fast (the bias added after it).
-        if (one_output_ && l + 1 == layers()) b.forward.emplace_back(batch, 1, in, true, false, GemmOutput::kStore);
-        else b.forward.emplace_back(out, batch, in, false, false, l + 1 < layers() ? GemmOutput::kBiasRelu : GemmOutput::kBias);  // Y = W X + b
+        const bool packed = !(one_output_ && l + 1 == layers());
+        if (!packed) b.forward.emplace_back(batch, 1, in, true, false, GemmOutput::kStore);
+        else b.forward.emplace_back(out, batch, in, false, false, l + 1 < layers() ? GemmOutput::kBiasRelu : GemmOutput::kBias, &low_.forward[l]);  // Y = W X + b
         b.weight_grad.emplace_back(out, in, batch, false, true, GemmOutput::kAccumulate);  // dW += delta X^T
-        b.input_grad.emplace_back(in, batch, out, true, false, GemmOutput::kStore);  // dX = W^T delta
+        // dX = W^T delta; its fp32 blocks of about 128 KiB stay in L2 for the mask pass that reads them
+        const int block = l == 0 ? batch : std::clamp(kBlockFloats / in / 16 * 16, 16, batch), tail = batch % block;
+        b.block.push_back(block);
+        const PackedOperand* w_t = packed ? &low_.input_grad[l] : nullptr;
+        b.input_grad.emplace_back(in, block, out, true, false, GemmOutput::kStore, w_t);
+        b.input_grad_tail.emplace_back();
+        if (tail > 0) b.input_grad_tail.back().emplace(in, tail, out, true, false, GemmOutput::kStore, w_t);
       }
-      b.delta.resize(static_cast<size_t>(widest) * batch);
+      for (auto& delta : b.delta) delta.resize(static_cast<size_t>(widest) * batch);
       if (one_output_) b.output_delta.resize(batch);
     }
     return ws;
@@ -161,6 +180,10 @@ class Mlp {
     derivative(last, ws.out[last], ws.delta[last]);
     if constexpr (std::is_same_v<S, float>) {
       if (bf16_) {
+        if (!low_.input_grad_packed) {  // only now: a target network never runs backward
+          for (size_t l = 0; l < low_.input_grad.size(); ++l) low_.input_grad[l].pack(low_.values.data() + weight_offset_[l]);
+          low_.input_grad_packed = true;
+        }
         for (int l = last; l >= 0; --l) backward_bf16(l, ws, input_grad);
         return;
       }
@@ -201,6 +224,7 @@ class Mlp {
     for (int l = 0; l < layers(); ++l) {
       const uint16_t* w = low_.values.data() + weight_offset_[l];
       const float* bias_l = params_.data() + bias_offset_[l];
+      if (b.forward[l].reads_packed()) w = low_.forward[l].data();
       if (l + 1 < layers()) {
         b.forward[l].run(w, b.input[l].data(), b.input[l + 1].data(), bias_l);
       } else if (one_output_) {
@@ -213,62 +237,87 @@ class Mlp {
     activate(layers() - 1, ws.out.back());
     return ws.out.back();
   }
-  // Layer l's backward with bf16 GEMMs. One pass over delta[l] applies the ReLU mask of a
-  // hidden layer (the top layer's derivative is already in), rounds it to bf16 and sums the
-  // bias gradient; then the weight gradient from the bf16 input saved by forward, and the
-  // delta (or dL/dx) below it. Under a one-output top layer that delta is an outer product
-  // w^T delta, formed in the pass itself: the same exact products its k = 1 GEMM wrote.
+  // Layer l's backward with bf16 GEMMs: the weight gradient from the bf16 input saved by
+  // forward and l's bf16 delta, then the delta (or dL/dx) below, each block of its columns
+  // masked (mask_round_sum) as soon as it is written. Only the top layer's delta, and the one
+  // below a one-output top (an outer product w^T delta, formed in the pass: the same exact
+  // products its k = 1 GEMM wrote), have no GEMM above them that masks them.
   void backward_bf16(int l, Workspace& ws, bool input_grad) {
     auto& b = *ws.bf16;
     const int last = layers() - 1;
+    const bool top = one_output_ && l == last;
+    if (l == last || (one_output_ && l + 1 == last)) mask_round_sum(l, ws, 0, ws.batch);
+    const uint16_t* delta16 = top ? b.output_delta.data() : b.delta[l % 2].data();
+    b.weight_grad[l].run(delta16, b.input[l].data(), weight_grad(l).data());
+    const uint16_t* w = low_.values.data() + weight_offset_[l];
+    if (l > 0 && !top) {
+      const int block = b.block[l], rows = sizes_[l], out = sizes_[l + 1];
+      for (int j = 0; j < ws.batch; j += block) {
+        Bf16Gemm& gemm = j + block <= ws.batch ? b.input_grad[l] : *b.input_grad_tail[l];
+        gemm.run(gemm.reads_packed() ? low_.input_grad[l].data() : w, delta16 + static_cast<size_t>(j) * out, ws.delta[l - 1].data() + static_cast<size_t>(j) * rows);
+        mask_round_sum(l - 1, ws, j, std::min(j + block, ws.batch));
+      }
+    } else if (l == 0 && input_grad) {
+      b.input_grad[0].run(b.input_grad[0].reads_packed() ? low_.input_grad[0].data() : w, delta16, ws.input_grad.data());
+    }
+  }
+  // One pass over columns [begin, end) of delta[l]: a hidden layer's ReLU mask (the top
+  // layer's derivative is already in), the bf16 copy the GEMMs read, the bias gradient.
+  void mask_round_sum(int l, Workspace& ws, Eigen::Index begin, Eigen::Index end) {
+    auto& b = *ws.bf16;
+    const int last = layers() - 1;
     const bool relu = l < last, top = one_output_ && l == last, below_top = one_output_ && l + 1 == last;
-    const Eigen::Index rows = ws.delta[l].rows(), cols = ws.delta[l].cols();
+    const Eigen::Index rows = ws.delta[l].rows();
     const S* delta = ws.delta[l].data();
-    const uint16_t* y = relu ? b.input[l + 1].data() : nullptr;  // the ReLU's bf16 output: > 0 where its sign bit and value are not 0
-    uint16_t* delta16 = top ? b.output_delta.data() : b.delta.data();
+    // the ReLU's bf16 output, read as int16: > 0 where its sign bit and value are not 0
+    const int16_t* y = relu ? reinterpret_cast<const int16_t*>(b.input[l + 1].data()) : nullptr;
+    uint16_t* delta16 = top ? b.output_delta.data() : b.delta[l % 2].data();
     S* bias_grad_l = grads_.data() + bias_offset_[l];
     if (below_top) {
       const uint16_t* w_top = low_.values.data() + weight_offset_[last];
-      for (Eigen::Index j = 0; j < cols; ++j) {
+      for (Eigen::Index j = begin; j < end; ++j) {
         const S d_top = from_bf16(b.output_delta[j]);
         for (Eigen::Index i = 0, k = j * rows; i < rows; ++i, ++k) {
-          const S d = y[k] == 0 || y[k] >= 0x8000 ? S(0) : from_bf16(w_top[i]) * d_top;
+          const S d = y[k] > 0 ? from_bf16(w_top[i]) * d_top : S(0);
           delta16[k] = to_bf16(d);
           bias_grad_l[i] += d;
         }
       }
     } else {
-      for (Eigen::Index j = 0; j < cols; ++j)
+      for (Eigen::Index j = begin; j < end; ++j)
         for (Eigen::Index i = 0, k = j * rows; i < rows; ++i, ++k) {
-          const S d = relu && (y[k] == 0 || y[k] >= 0x8000) ? S(0) : delta[k];
+          const S d = !relu || y[k] > 0 ? delta[k] : S(0);
           delta16[k] = to_bf16(d);  // only the bf16 copy is read after this
           bias_grad_l[i] += d;
         }
     }
-    b.weight_grad[l].run(delta16, b.input[l].data(), weight_grad(l).data());
-    const uint16_t* w = low_.values.data() + weight_offset_[l];
-    if (l > 0 && !top) b.input_grad[l].run(w, delta16, ws.delta[l - 1].data());
-    else if (l == 0 && input_grad) b.input_grad[0].run(w, delta16, ws.input_grad.data());
   }
-  // Rounds the weights to bf16 once after each change (an optimiser step, a Polyak update,
-  // a load), not per use; a lock because one network may run forward on several threads.
+  // Rounds the weights to bf16 (and packs them for the forward GEMMs; backward packs its own
+  // on first use) once after each change (an optimiser step, a Polyak update, a load), not
+  // per use; a lock because one network may run forward on several threads.
   void sync_low_precision() const {
     std::lock_guard<std::mutex> hold(low_.lock);
     if (!low_.stale) return;
     for (int l = 0; l < layers(); ++l)
       for (size_t i = weight_offset_[l]; i < bias_offset_[l]; ++i) low_.values[i] = to_bf16(static_cast<float>(params_[i]));
+    for (size_t l = 0; l < low_.forward.size(); ++l) low_.forward[l].pack(low_.values.data() + weight_offset_[l]);
     low_.stale = false;
+    low_.input_grad_packed = false;
   }
 
-  // The weights in bf16 at params_'s offsets; copies get a lock of their own.
+  // The weights in bf16 at params_'s offsets, and packed as the forward's W and the input
+  // gradient's W^T (every layer but a one-output top); copies get a lock of their own.
   struct LowPrecisionWeights {
     std::vector<uint16_t> values;
-    bool stale = true;
+    std::vector<PackedOperand> forward, input_grad;
+    bool stale = true, input_grad_packed = false;
     std::mutex lock;
     LowPrecisionWeights() = default;
-    LowPrecisionWeights(const LowPrecisionWeights& o) : values(o.values) {}
+    LowPrecisionWeights(const LowPrecisionWeights& o) : values(o.values), forward(o.forward), input_grad(o.input_grad) {}
     LowPrecisionWeights& operator=(const LowPrecisionWeights& o) {
       values = o.values;
+      forward = o.forward;
+      input_grad = o.input_grad;
       stale = true;
       return *this;
     }
@@ -296,6 +345,8 @@ class Mlp {
       throw Error("MLP input is " + std::to_string(x.rows()) + " x " + std::to_string(x.cols()) +
                                   ", expected " + std::to_string(inputs()) + " x " + std::to_string(ws.batch));
   }
+
+  static constexpr int kBlockFloats = 65536;  // a block of dX's columns: 128 KiB of fp32
 
   std::vector<int> sizes_;
   Activation output_, hidden_;

@@ -83,13 +83,20 @@ TEST(Bf16, EveryGemmFormMatchesADoubleProductOfTheRoundedInputs) {
           if (output == GemmOutput::kAccumulate) expected += start.cast<double>();
           if (output == GemmOutput::kBias || output == GemmOutput::kBiasRelu) expected.colwise() += bias.col(0).cast<double>();
           if (output == GemmOutput::kBiasRelu) expected = expected.cwiseMax(0.0);
-          Matrix<float> c = start;
+          Matrix<float> c = start, c_packed = start;
           Bf16Gemm gemm(m, n, k, trans_a, trans_b, output);
+          // A packed once in oneDNN's layout gives the same bits as A read plain
+          PackedOperand packed(m, k, trans_a);
+          packed.pack(a16.data());
+          Bf16Gemm packed_gemm(m, n, k, trans_a, trans_b, output, &packed);
+          const uint16_t* a_packed = packed_gemm.reads_packed() ? packed.data() : a16.data();
           const std::string form = std::to_string(m) + "x" + std::to_string(n) + "x" + std::to_string(k) + (trans_a ? " A^T" : "") +
                                    (trans_b ? " B^T" : "") + " output " + std::to_string(static_cast<int>(output));
           if (output == GemmOutput::kBiasRelu) {  // bf16 out: each value the fp32 result rounded once
-            std::vector<uint16_t> c16(static_cast<size_t>(m) * n);
+            std::vector<uint16_t> c16(static_cast<size_t>(m) * n), c16_packed(c16.size());
             gemm.run(a16.data(), b16.data(), c16.data(), bias.data());
+            packed_gemm.run(a_packed, b16.data(), c16_packed.data(), bias.data());
+            EXPECT_EQ(c16, c16_packed) << form;
             for (Eigen::Index i = 0; i < c.size(); ++i) c.data()[i] = from_bf16(c16[i]);
             EXPECT_EQ(c.minCoeff(), 0.0f) << form;
             for (Eigen::Index i = 0; i < c.size(); ++i)
@@ -97,17 +104,79 @@ TEST(Bf16, EveryGemmFormMatchesADoubleProductOfTheRoundedInputs) {
             EXPECT_THROW(gemm.run(a16.data(), b16.data(), c.data(), bias.data()), Error) << form;  // an fp32 destination
           } else {
             gemm.run(a16.data(), b16.data(), c.data(), bias.data());
+            packed_gemm.run(a_packed, b16.data(), c_packed.data(), bias.data());
+            EXPECT_EQ(c, c_packed) << form;
             // fp32 accumulation of exactly representable products: only summation rounding remains.
             EXPECT_LT((c.cast<double>() - expected).norm() / expected.norm(), 1e-6) << form;
           }
           if (native_bf16()) {
             EXPECT_EQ(gemm.implementation().find("ref"), std::string::npos) << form << ": " << gemm.implementation();
+            EXPECT_TRUE(packed_gemm.reads_packed() || m == 1) << form;  // oneDNN keeps a one-column A plain
           }
         }
   Bf16Gemm biased(4, 4, 4, false, false, GemmOutput::kBias);
   std::vector<uint16_t> a(16, to_bf16(1.0f));
   std::vector<float> c(16);
   EXPECT_THROW(biased.run(a.data(), a.data(), c.data()), Error);
+}
+
+// A copy of a packed operand packs into a buffer of its own (a target network and its
+// critic hold different weights).
+TEST(Bf16, APackedOperandsCopyHasItsOwnValues) {
+  POCE_SKIP_WITHOUT_BF16();
+  std::vector<uint16_t> ones(64 * 32, to_bf16(1.0f)), twos(ones.size(), to_bf16(2.0f)), b(32 * 8, to_bf16(1.0f));
+  PackedOperand original(64, 32, false);
+  original.pack(ones.data());
+  PackedOperand copy = original;
+  copy.pack(twos.data());
+  Bf16Gemm gemm(64, 8, 32, false, false, GemmOutput::kStore, &original);
+  std::vector<float> c(64 * 8);
+  gemm.run(gemm.reads_packed() ? original.data() : ones.data(), b.data(), c.data());
+  EXPECT_EQ(c.front(), 32.0f);
+  gemm.run(gemm.reads_packed() ? copy.data() : twos.data(), b.data(), c.data());
+  EXPECT_EQ(c.back(), 64.0f);
+  EXPECT_THROW(Bf16Gemm(32, 8, 64, false, false, GemmOutput::kStore, &original), Error);  // another shape
+}
+
+// The backward's input gradients run a block of columns at a time, each masked as it is
+// written, with the weights packed: at a batch that leaves a ragged last block, every layer's
+// gradients are still the products of their bf16 operands.
+TEST(Bf16, BlockwiseInputGradientsAreTheWholeBatchsProducts) {
+  POCE_SKIP_WITHOUT_BF16();
+  Rng rng(6);
+  Bf16Scope scope;
+  const std::vector<int> sizes{10, 128, 96, 3};
+  const int batch = 700;  // blocks of 512 columns under the 128-wide layer, 672 under the 96-wide one
+  Mlp<float> net(sizes);
+  net.init(rng);
+  const Mlp<float>& weights = net;
+  auto ws = net.workspace(batch);
+  const auto as_double = [](const uint16_t* v, int rows, int cols) {
+    Matrix<double> m(rows, cols);
+    for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = from_bf16(v[i]);
+    return m;
+  };
+  const auto rounded = [](const Matrix<double>& m) {
+    Matrix<double> r = m;
+    for (Eigen::Index i = 0; i < r.size(); ++i) r.data()[i] = from_bf16(to_bf16(static_cast<float>(r.data()[i])));
+    return r;
+  };
+  const auto close = [](const Matrix<double>& got, const Matrix<double>& expected) { return (got - expected).norm() / expected.norm(); };
+  const Matrix<float> x = random(rng, 10, batch), dy = random(rng, 3, batch);
+  net.forward(x, ws);
+  net.zero_grad();
+  net.backward(x, dy, ws, true);
+  if (native_bf16())
+    for (int l = 0; l < net.layers(); ++l) EXPECT_TRUE(ws.bf16->forward[l].reads_packed() && ws.bf16->input_grad[l].reads_packed()) << l;
+  Matrix<double> delta = dy.cast<double>();  // the top layer's: no output activation
+  for (int l = net.layers() - 1; l >= 0; --l) {
+    const Matrix<double> input = as_double(ws.bf16->input[l].data(), sizes[l], batch), w = rounded(weights.weight(l).cast<double>());
+    EXPECT_LT(close(net.bias_grad(l).cast<double>(), delta.rowwise().sum()), 1e-5) << "layer " << l;
+    EXPECT_LT(close(net.weight_grad(l).cast<double>(), rounded(delta) * input.transpose()), 1e-4) << "layer " << l;
+    const Matrix<double> below = w.transpose() * rounded(delta);
+    if (l == 0) EXPECT_LT(close(ws.input_grad.cast<double>(), below), 1e-5);
+    else delta = (input.array() > 0).select(below, 0.0);  // input: layer l - 1's ReLU output
+  }
 }
 
 // A one-output network (every critic) multiplies its top layer transposed and forms the delta

@@ -1,10 +1,10 @@
 // A critic and an actor update of POCE's shape allocate nothing once their buffers exist:
-// every malloc of the process is counted while the steps run.
+// every malloc of the process is counted while the steps run (apart: those inside oneDNN's
+// execute, its own per-call bookkeeping, which no user-side setting avoids).
 #include <gtest/gtest.h>
 
 #include <array>
 #include <atomic>
-#include <sstream>
 #include <string>
 #include <vector>
 #include <cstdlib>
@@ -19,7 +19,10 @@
 
 namespace {
 std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
+std::atomic<long> g_allocations{0}, g_onednn_allocations{0};
+void count() {
+  if (g_counting) ++(poce::nn::inside_onednn_execute() ? g_onednn_allocations : g_allocations);
+}
 }  // namespace
 
 extern "C" {
@@ -27,15 +30,15 @@ void* __libc_malloc(size_t);
 void* __libc_calloc(size_t, size_t);
 void* __libc_realloc(void*, size_t);
 void* malloc(size_t n) {
-  if (g_counting) ++g_allocations;
+  count();
   return __libc_malloc(n);
 }
 void* calloc(size_t n, size_t size) {
-  if (g_counting) ++g_allocations;
+  count();
   return __libc_calloc(n, size);
 }
 void* realloc(void* p, size_t n) {
-  if (g_counting) ++g_allocations;
+  count();
   return __libc_realloc(p, n);
 }
 }
@@ -111,17 +114,20 @@ struct Steps {
 };
 
 // Allocations during three critic and actor steps after a warm-up (thread pools, first-use
-// buffers), and the bf16 GEMMs run meanwhile, by output form.
+// buffers), and the bf16 GEMMs and weight packs run meanwhile.
 struct Counted {
-  long allocations = 0;
+  long allocations = 0, onednn_allocations = 0;
   std::array<long, kGemmOutputs> gemms{};
+  long packs = 0;
 };
 Counted allocations_in_steps(Steps& steps) {
   steps.critic_step();
   steps.actor_step();
   std::array<uint64_t, kGemmOutputs> runs{};
   for (int o = 0; o < kGemmOutputs; ++o) runs[o] = Bf16Gemm::runs(static_cast<GemmOutput>(o));
+  const uint64_t packs = PackedOperand::packs();
   g_allocations = 0;
+  g_onednn_allocations = 0;
   g_counting = true;
   for (int i = 0; i < 3; ++i) {
     steps.critic_step();
@@ -130,7 +136,9 @@ Counted allocations_in_steps(Steps& steps) {
   g_counting = false;
   Counted c;
   c.allocations = g_allocations.load();
+  c.onednn_allocations = g_onednn_allocations.load();
   for (int o = 0; o < kGemmOutputs; ++o) c.gemms[o] = static_cast<long>(Bf16Gemm::runs(static_cast<GemmOutput>(o)) - runs[o]);
+  c.packs = static_cast<long>(PackedOperand::packs() - packs);
   return c;
 }
 
@@ -141,49 +149,18 @@ TEST(NoAllocation, CriticAndActorStepsAllocateNothing) {
   }
 }
 
-// Allocations of one warm run() of a GEMM of each output form: oneDNN 2.6's execute makes a
-// fixed number of small blocks per call (its argument map and per-call context), which no
-// user-side setting avoids.
-std::array<long, kGemmOutputs> allocations_per_execute() {
-  std::array<long, kGemmOutputs> per{};
-  const int m = 32, n = 16, k = 24;
-  std::vector<uint16_t> a(m * k, to_bf16(0.5f)), b(k * n, to_bf16(0.25f));
-  std::vector<float> c(m * n), bias(m);
-  std::vector<uint16_t> c16(m * n);
-  for (int o = 0; o < kGemmOutputs; ++o) {
-    Bf16Gemm gemm(m, n, k, false, false, static_cast<GemmOutput>(o));
-    auto run = [&] {
-      if (static_cast<GemmOutput>(o) == GemmOutput::kBiasRelu) gemm.run(a.data(), b.data(), c16.data(), bias.data());
-      else gemm.run(a.data(), b.data(), c.data(), bias.data());
-    };
-    run();
-    g_allocations = 0;
-    g_counting = true;
-    run();
-    g_counting = false;
-    per[o] = g_allocations.load();
-  }
-  return per;
-}
-
-// The bf16 path: nothing of ours allocates. The steps allocate exactly what oneDNN's execute
-// allocates for the GEMMs they ran, no block more.
+// The bf16 path: nothing of ours allocates, only oneDNN inside the GEMMs and packs it ran.
 TEST(NoAllocation, Bf16StepsAllocateOnlyInsideOneDnnsExecute) {
   POCE_SKIP_WITHOUT_BF16();
   set_default_precision(Precision::kBf16);
-  const std::array<long, kGemmOutputs> per_execute = allocations_per_execute();
   for (int threads : {1, 2}) {
     Steps steps(threads);
     ASSERT_TRUE(steps.actor.net().bf16());
     const Counted c = allocations_in_steps(steps);
-    long inside_onednn = 0;
-    std::ostringstream forms;
-    for (int o = 0; o < kGemmOutputs; ++o) {
-      EXPECT_GT(c.gemms[o], 0) << "output form " << o;
-      inside_onednn += c.gemms[o] * per_execute[o];
-      forms << " " << c.gemms[o] << " x " << per_execute[o];
-    }
-    EXPECT_EQ(c.allocations, inside_onednn) << threads << " threads; GEMMs x allocations per execute:" << forms.str();
+    for (int o = 0; o < kGemmOutputs; ++o) EXPECT_GT(c.gemms[o], 0) << "output form " << o;
+    EXPECT_GT(c.packs, 0);  // the weights packed after each optimiser step
+    EXPECT_EQ(c.allocations, 0) << threads << " threads";
+    EXPECT_GT(c.onednn_allocations, 0) << "the counter tells oneDNN's own apart";
   }
   set_default_precision(Precision::kFp32);
 }
