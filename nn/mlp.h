@@ -143,7 +143,7 @@ class Mlp {
         if (!packed) b.forward.emplace_back(batch, 1, in, true, false, GemmOutput::kStore);
         else b.forward.emplace_back(out, batch, in, false, false, l + 1 < layers() ? GemmOutput::kBiasRelu : GemmOutput::kBias, &low_.forward[l]);  // Y = W X + b
         b.weight_grad.emplace_back(out, in, batch, false, true, GemmOutput::kAccumulate);  // dW += delta X^T
-        // dX = W^T delta; its fp32 blocks of about 128 KiB stay in L2 for the mask pass that reads them
+        // dX = W^T delta; its fp32 blocks of about 256 KiB stay in L2 for the mask pass that reads them
         const int block = l == 0 ? batch : std::clamp(kBlockFloats / in / 16 * 16, 16, batch), tail = batch % block;
         b.block.push_back(block);
         const PackedOperand* w_t = packed ? &low_.input_grad[l] : nullptr;
@@ -346,7 +346,7 @@ class Mlp {
                                   ", expected " + std::to_string(inputs()) + " x " + std::to_string(ws.batch));
   }
 
-  static constexpr int kBlockFloats = 65536;  // a block of dX's columns: 128 KiB of fp32
+  static constexpr int kBlockFloats = 65536;  // a block of dX's columns: 256 KiB of fp32
 
   std::vector<int> sizes_;
   Activation output_, hidden_;
