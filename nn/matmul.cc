@@ -3,7 +3,6 @@
 #include <omp.h>
 
 #include <atomic>
-#include <cstring>
 #include <string>
 #include <dnnl.hpp>
 #include <vector>

@@ -39,7 +39,6 @@ inline void to_bf16(const float* x, uint16_t* out, size_t n) {
 }
 inline float from_bf16(uint16_t x) { return std::bit_cast<float>(static_cast<uint32_t>(x) << 16); }
 
-
 // What a GEMM does with its product P: C = P, C += P, C = P + bias (one fp32 bias per row of
 // C), or C = max(P + bias, 0) rounded to bf16 (a hidden layer's output, which only the next
 // layer reads, as bf16). Bias and ReLU run inside oneDNN's kernel (its post-ops), so C is
