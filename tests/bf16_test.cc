@@ -29,6 +29,20 @@ Matrix<float> random(Rng& rng, int rows, int cols) {
 
 double relative_error(const Matrix<float>& a, const Matrix<float>& b) { return (a - b).norm() / b.norm(); }
 
+// bf16 values as doubles (a column-major rows x cols matrix).
+Matrix<double> doubles(const uint16_t* v, int rows, int cols) {
+  Matrix<double> m(rows, cols);
+  for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = from_bf16(v[i]);
+  return m;
+}
+// Each value rounded to bf16 once, as the GEMMs read it.
+Matrix<double> rounded(const Matrix<double>& m) {
+  Matrix<double> r = m;
+  for (Eigen::Index i = 0; i < r.size(); ++i) r.data()[i] = from_bf16(to_bf16(static_cast<float>(r.data()[i])));
+  return r;
+}
+double close(const Matrix<double>& got, const Matrix<double>& expected) { return (got - expected).norm() / expected.norm(); }
+
 // Networks built inside the scope multiply in bf16.
 struct Bf16Scope {
   Bf16Scope() { set_default_precision(Precision::kBf16); }
@@ -151,17 +165,6 @@ TEST(Bf16, BlockwiseInputGradientsAreTheWholeBatchsProducts) {
   net.init(rng);
   const Mlp<float>& weights = net;
   auto ws = net.workspace(batch);
-  const auto as_double = [](const uint16_t* v, int rows, int cols) {
-    Matrix<double> m(rows, cols);
-    for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = from_bf16(v[i]);
-    return m;
-  };
-  const auto rounded = [](const Matrix<double>& m) {
-    Matrix<double> r = m;
-    for (Eigen::Index i = 0; i < r.size(); ++i) r.data()[i] = from_bf16(to_bf16(static_cast<float>(r.data()[i])));
-    return r;
-  };
-  const auto close = [](const Matrix<double>& got, const Matrix<double>& expected) { return (got - expected).norm() / expected.norm(); };
   const Matrix<float> x = random(rng, 10, batch), dy = random(rng, 3, batch);
   net.forward(x, ws);
   net.zero_grad();
@@ -170,12 +173,15 @@ TEST(Bf16, BlockwiseInputGradientsAreTheWholeBatchsProducts) {
     for (int l = 0; l < net.layers(); ++l) EXPECT_TRUE(ws.bf16->forward[l].reads_packed() && ws.bf16->input_grad[l].reads_packed()) << l;
   Matrix<double> delta = dy.cast<double>();  // the top layer's: no output activation
   for (int l = net.layers() - 1; l >= 0; --l) {
-    const Matrix<double> input = as_double(ws.bf16->input[l].data(), sizes[l], batch), w = rounded(weights.weight(l).cast<double>());
+    const Matrix<double> input = doubles(ws.bf16->input[l].data(), sizes[l], batch), w = rounded(weights.weight(l).cast<double>());
     EXPECT_LT(close(net.bias_grad(l).cast<double>(), delta.rowwise().sum()), 1e-5) << "layer " << l;
     EXPECT_LT(close(net.weight_grad(l).cast<double>(), rounded(delta) * input.transpose()), 1e-4) << "layer " << l;
     const Matrix<double> below = w.transpose() * rounded(delta);
-    if (l == 0) EXPECT_LT(close(ws.input_grad.cast<double>(), below), 1e-5);
-    else delta = (input.array() > 0).select(below, 0.0);  // input: layer l - 1's ReLU output
+    if (l == 0) {
+      EXPECT_LT(close(ws.input_grad.cast<double>(), below), 1e-5);
+    } else {
+      delta = (input.array() > 0).select(below, 0.0);  // input: layer l - 1's ReLU output
+    }
   }
 }
 
@@ -185,17 +191,6 @@ TEST(Bf16, OneOutputNetworksAreProductsOfTheirBf16Operands) {
   POCE_SKIP_WITHOUT_BF16();
   Rng rng(5);
   Bf16Scope scope;
-  const auto doubles = [](const uint16_t* v, int rows, int cols) {
-    Matrix<double> m(rows, cols);
-    for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = from_bf16(v[i]);
-    return m;
-  };
-  const auto rounded = [](const Matrix<double>& m) {
-    Matrix<double> r = m;
-    for (Eigen::Index i = 0; i < r.size(); ++i) r.data()[i] = from_bf16(to_bf16(static_cast<float>(r.data()[i])));
-    return r;
-  };
-  const auto close = [](const Matrix<double>& got, const Matrix<double>& expected) { return (got - expected).norm() / expected.norm(); };
   for (const std::vector<int>& sizes : {std::vector<int>{10, 32, 48, 1}, std::vector<int>{10, 48, 1}, std::vector<int>{10, 1}}) {
     Mlp<float> net(sizes);
     net.init(rng);
