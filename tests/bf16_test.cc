@@ -169,8 +169,9 @@ TEST(Bf16, BlockwiseInputGradientsAreTheWholeBatchsProducts) {
   net.forward(x, ws);
   net.zero_grad();
   net.backward(x, dy, ws, true);
-  if (native_bf16())
+  if (native_bf16()) {
     for (int l = 0; l < net.layers(); ++l) EXPECT_TRUE(ws.bf16->forward[l].reads_packed() && ws.bf16->input_grad[l].reads_packed()) << l;
+  }
   Matrix<double> delta = dy.cast<double>();  // the top layer's: no output activation
   for (int l = net.layers() - 1; l >= 0; --l) {
     const Matrix<double> input = doubles(ws.bf16->input[l].data(), sizes[l], batch), w = rounded(weights.weight(l).cast<double>());
