@@ -47,9 +47,8 @@ class Mlp {
       std::vector<uint16_t> delta[2];      // layer l's bf16 delta in delta[l % 2]: the layer below's is made while l's is read
       std::vector<uint16_t> output_delta;  // a one-output network's top delta, read by the layer below
       std::vector<Bf16Gemm> forward, weight_grad, input_grad;
-      // Above the first layer, dX = W^T delta runs a block of columns at a time (the last
-      // block in input_grad_tail), each masked while it is still in cache.
-      std::vector<int> block;
+      // Above the first layer, dX = W^T delta runs input_grad_block() columns at a time (the
+      // last block in input_grad_tail), each masked while it is still in cache.
       std::vector<std::optional<Bf16Gemm>> input_grad_tail;
     };
     std::shared_ptr<LowPrecision> bf16;
@@ -81,6 +80,7 @@ class Mlp {
         low_.forward.emplace_back(sizes_[l + 1], sizes_[l], false);
         low_.input_grad.emplace_back(sizes_[l], sizes_[l + 1], true);
       }
+      low_.input_grad_current.assign(low_.input_grad.size(), false);
     }
   }
 
@@ -143,9 +143,7 @@ class Mlp {
         if (!packed) b.forward.emplace_back(batch, 1, in, true, false, GemmOutput::kStore);
         else b.forward.emplace_back(out, batch, in, false, false, l + 1 < layers() ? GemmOutput::kBiasRelu : GemmOutput::kBias, &low_.forward[l]);  // Y = W X + b
         b.weight_grad.emplace_back(out, in, batch, false, true, GemmOutput::kAccumulate);  // dW += delta X^T
-        // dX = W^T delta; its fp32 blocks of about 256 KiB stay in L2 for the mask pass that reads them
-        const int block = l == 0 ? batch : std::clamp(kBlockFloats / in / 16 * 16, 16, batch), tail = batch % block;
-        b.block.push_back(block);
+        const int block = input_grad_block(l, batch), tail = batch % block;  // dX = W^T delta
         const PackedOperand* w_t = packed ? &low_.input_grad[l] : nullptr;
         b.input_grad.emplace_back(in, block, out, true, false, GemmOutput::kStore, w_t);
         b.input_grad_tail.emplace_back();
@@ -180,10 +178,6 @@ class Mlp {
     derivative(last, ws.out[last], ws.delta[last]);
     if constexpr (std::is_same_v<S, float>) {
       if (bf16_) {
-        if (!low_.input_grad_packed) {  // only now: a target network never runs backward
-          for (size_t l = 0; l < low_.input_grad.size(); ++l) low_.input_grad[l].pack(low_.values.data() + weight_offset_[l]);
-          low_.input_grad_packed = true;
-        }
         for (int l = last; l >= 0; --l) backward_bf16(l, ws, input_grad);
         return;
       }
@@ -224,7 +218,7 @@ class Mlp {
     for (int l = 0; l < layers(); ++l) {
       const uint16_t* w = low_.values.data() + weight_offset_[l];
       const float* bias_l = params_.data() + bias_offset_[l];
-      if (b.forward[l].reads_packed()) w = low_.forward[l].data();
+      if (b.forward[l].reads_packed()) w = low_.forward[l].data();  // packed by sync_low_precision
       if (l + 1 < layers()) {
         b.forward[l].run(w, b.input[l].data(), b.input[l + 1].data(), bias_l);
       } else if (one_output_) {
@@ -249,17 +243,30 @@ class Mlp {
     if (l == last || (one_output_ && l + 1 == last)) mask_round_sum(l, ws, 0, ws.batch);
     const uint16_t* delta16 = top ? b.output_delta.data() : b.delta[l % 2].data();
     b.weight_grad[l].run(delta16, b.input[l].data(), weight_grad(l).data());
-    const uint16_t* w = low_.values.data() + weight_offset_[l];
     if (l > 0 && !top) {
-      const int block = b.block[l], rows = sizes_[l], out = sizes_[l + 1];
+      const int block = input_grad_block(l, ws.batch), rows = sizes_[l], out = sizes_[l + 1];
       for (int j = 0; j < ws.batch; j += block) {
         Bf16Gemm& gemm = j + block <= ws.batch ? b.input_grad[l] : *b.input_grad_tail[l];
-        gemm.run(gemm.reads_packed() ? low_.input_grad[l].data() : w, delta16 + static_cast<size_t>(j) * out, ws.delta[l - 1].data() + static_cast<size_t>(j) * rows);
+        gemm.run(input_grad_weights(l, gemm), delta16 + static_cast<size_t>(j) * out, ws.delta[l - 1].data() + static_cast<size_t>(j) * rows);
         mask_round_sum(l - 1, ws, j, std::min(j + block, ws.batch));
       }
     } else if (l == 0 && input_grad) {
-      b.input_grad[0].run(b.input_grad[0].reads_packed() ? low_.input_grad[0].data() : w, delta16, ws.input_grad.data());
+      b.input_grad[0].run(input_grad_weights(0, b.input_grad[0]), delta16, ws.input_grad.data());
     }
+  }
+  // Columns per block of layer l's input gradient: about 256 KiB of its fp32 output, which
+  // stays in L2 for the mask pass that reads it (the first layer's, which no pass reads, whole).
+  int input_grad_block(int l, int batch) const { return l == 0 ? batch : std::clamp(kBlockFloats / sizes_[l] / 16 * 16, 16, batch); }
+  // The W^T that `gemm` (layer l's input gradient) reads: plain, or packed on its first use
+  // since the weights changed (a target network, never run backward, packs none).
+  const uint16_t* input_grad_weights(int l, const Bf16Gemm& gemm) {
+    const uint16_t* plain = low_.values.data() + weight_offset_[l];
+    if (!gemm.reads_packed()) return plain;
+    if (!low_.input_grad_current[l]) {
+      low_.input_grad[l].pack(plain);
+      low_.input_grad_current[l] = true;
+    }
+    return low_.input_grad[l].data();
   }
   // One pass over columns [begin, end) of delta[l]: a hidden layer's ReLU mask (the top
   // layer's derivative is already in), the bf16 copy the GEMMs read, the bias gradient.
@@ -292,8 +299,8 @@ class Mlp {
         }
     }
   }
-  // Rounds the weights to bf16 (and packs them for the forward GEMMs; backward packs its own
-  // on first use) once after each change (an optimiser step, a Polyak update, a load), not
+  // Rounds the weights to bf16 (and packs them for the forward GEMMs; input_grad_weights packs
+  // the backward's on first use) once after each change (an optimiser step, a Polyak update, a load), not
   // per use; a lock because one network may run forward on several threads.
   void sync_low_precision() const {
     std::lock_guard<std::mutex> hold(low_.lock);
@@ -302,7 +309,7 @@ class Mlp {
       for (size_t i = weight_offset_[l]; i < bias_offset_[l]; ++i) low_.values[i] = to_bf16(static_cast<float>(params_[i]));
     for (size_t l = 0; l < low_.forward.size(); ++l) low_.forward[l].pack(low_.values.data() + weight_offset_[l]);
     low_.stale = false;
-    low_.input_grad_packed = false;
+    std::fill(low_.input_grad_current.begin(), low_.input_grad_current.end(), false);
   }
 
   // The weights in bf16 at params_'s offsets, and packed as the forward's W and the input
@@ -310,14 +317,17 @@ class Mlp {
   struct LowPrecisionWeights {
     std::vector<uint16_t> values;
     std::vector<PackedOperand> forward, input_grad;
-    bool stale = true, input_grad_packed = false;
+    std::vector<bool> input_grad_current;  // per layer: input_grad[l] holds the current weights
+    bool stale = true;
     std::mutex lock;
     LowPrecisionWeights() = default;
-    LowPrecisionWeights(const LowPrecisionWeights& o) : values(o.values), forward(o.forward), input_grad(o.input_grad) {}
+    LowPrecisionWeights(const LowPrecisionWeights& o)
+        : values(o.values), forward(o.forward), input_grad(o.input_grad), input_grad_current(o.input_grad.size(), false) {}
     LowPrecisionWeights& operator=(const LowPrecisionWeights& o) {
       values = o.values;
       forward = o.forward;
       input_grad = o.input_grad;
+      input_grad_current.assign(input_grad.size(), false);
       stale = true;
       return *this;
     }

@@ -89,7 +89,7 @@ class Poce final : public Algorithm, public BranchingCheck, public SimulatorTrai
 
   // Wall seconds of each stage of update() so far in this process (the benchmark's lines).
   struct StageSeconds {
-    double behaviour_model_and_samples = 0, reward_critic = 0, cost_critics = 0, check = 0, actor = 0, targets = 0;  // the first two side by side
+    double behaviour_model_and_samples = 0, reward_critic = 0, cost_critics = 0, check = 0, actor = 0, targets = 0;  // the CVAE step and the samples run side by side
   };
   const StageSeconds& stage_seconds() const { return stage_seconds_; }
 
