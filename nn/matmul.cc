@@ -7,6 +7,7 @@
 #include <dnnl.hpp>
 #include <vector>
 
+#include "nn/bf16_kernels.h"
 #include "shared/error.h"
 
 namespace poce::nn {
@@ -60,6 +61,24 @@ bool bf16_available() {
   }();
   return available;
 }
+
+namespace kernels {
+namespace {
+std::atomic<int> g_kernels{-1};  // -1: not set, available()
+}  // namespace
+bool available() {
+  static const bool avx512_bf16_without_amx = dnnl::get_effective_cpu_isa() == dnnl::cpu_isa::avx512_core_bf16;
+  return avx512_bf16_without_amx;
+}
+bool enabled() {
+  const int set = g_kernels;
+  return set < 0 ? available() : set == 1;
+}
+void set_enabled(bool on) {
+  if (on && !available()) throw Error("bf16 kernels: this CPU's oneDNN ISA is " + matmul_isa() + ", not avx512_core_bf16");
+  g_kernels = on ? 1 : 0;
+}
+}  // namespace kernels
 
 Precision parse_precision(const std::string& flag) {
   if (flag == "fp32") return Precision::kFp32;

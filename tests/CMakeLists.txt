@@ -40,7 +40,7 @@ target_compile_definitions(train_behaviour_tests PRIVATE POCE_TRAIN_BEHAVIOUR_BI
 add_dependencies(train_behaviour_tests train-behaviour collect)
 gtest_discover_tests(train_behaviour_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration)
 
-add_executable(nn_tests nn_test.cc bf16_test.cc)
+add_executable(nn_tests nn_test.cc bf16_test.cc bf16_kernels_test.cc)
 target_link_libraries(nn_tests PRIVATE poce_nn GTest::gtest GTest::gmock GTest::gtest_main)
 gtest_discover_tests(nn_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
 
