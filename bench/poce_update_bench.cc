@@ -10,6 +10,7 @@
 
 #include "shared/workers.h"
 #include "trainer/algorithms/poce/poce.h"
+#include "nn/bf16_kernels.h"
 #include "nn/matmul.h"
 
 using namespace poce;
@@ -56,18 +57,28 @@ int main(int argc, char** argv) {
   int repeats = 5;
   std::vector<std::string> precisions{"fp32", "bf16"};
   std::vector<int> hidden{256, 256, 256}, cvae_hidden{750, 750}, thread_counts{1, 2};
+  std::vector<std::string> engines{nn::kernels::available() ? "ours" : "onednn"};
   app.add_option("--repeats", repeats, "Timed updates (median)")->capture_default_str();
   app.add_option("--precision", precisions, "Matrix precisions to time: fp32, bf16, auto")->delimiter(',')->capture_default_str();
   app.add_option("--hidden", hidden, "Hidden sizes of actor and critics")->delimiter(',')->capture_default_str();
   app.add_option("--cvae-hidden", cvae_hidden, "Hidden sizes of the CVAE")->delimiter(',')->capture_default_str();
   app.add_option("--threads", thread_counts, "Thread counts to time (one profile per count: perf record --threads 1)")
       ->delimiter(',')->check(CLI::Range(1, 256))->capture_default_str();
+  app.add_option("--engines", engines, "bf16 matrix engines to time: onednn, ours (nn/bf16_kernels.h, where the CPU runs them)")
+      ->delimiter(',')->check(CLI::IsMember({"onednn", "ours"}))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  if (std::count(engines.begin(), engines.end(), "ours") > 0 && !nn::kernels::available()) {
+    std::fprintf(stderr, "--engines ours: our bf16 kernels do not run on this CPU (oneDNN ISA %s)\n", nn::matmul_isa().c_str());
+    return 2;
+  }
   std::printf("oneDNN ISA: %s (native bf16: %s)\n", nn::matmul_isa().c_str(), nn::native_bf16() ? "yes" : "no");
   const int obs = 44, act = 2, costs = 1;
   for (const std::string& flag : precisions)
+  for (const std::string& engine : engines)
   for (int threads : thread_counts) {
     const nn::Precision precision = nn::parse_precision(flag);
+    if (precision == nn::Precision::kFp32 && engine != engines.front()) continue;  // one fp32 engine
+    nn::kernels::set_enabled(engine == "ours");
     nn::set_default_precision(precision);
     PoceConfig c;
     c.threads = threads;
@@ -113,6 +124,7 @@ int main(int argc, char** argv) {
       best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     }
     const double peak = threads * 2.0 * 256 * 256 * 2560 / best / 1e9;
+    if (precision == nn::Precision::kBf16) std::printf("[%s] ", engine == "ours" ? "our kernels" : "oneDNN");
     std::printf("%s, threads %d: %.3f s per update, %.2f updates/s, %.1f GFLOP per update, %.0f GFLOP/s = %.0f%% of the %.0f GFLOP/s %s GEMM peak\n",
                 nn::precision_name(precision), threads, s, 1 / s, flops / 1e9, flops / s / 1e9, 100 * flops / s / 1e9 / peak, peak, nn::precision_name(precision));
     // Per stage (the public code's components): mean time per update, its share, its GEMM peak share.

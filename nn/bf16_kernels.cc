@@ -13,8 +13,12 @@ namespace {
 // oneDNN's chunks of a reduction, in pairs: 512 long (1024 in products whose k is over 1024)
 constexpr int kChunkPairs = 256;
 inline int chunk_pairs(int k) { return k > 1024 ? 2 * kChunkPairs : kChunkPairs; }
-constexpr int kRowBlocks = 4;     // a tile is up to 4 x 16 rows ...
-constexpr int kCols = 6;          // ... by up to 6 columns: 24 accumulators of the 32 registers
+// A product's tile: up to 4 x 16 rows by 6 columns, 24 accumulators of the 32 registers; a
+// weight gradient's, whose A streams from L2, 2 x 16 rows by 12 (half the A loads).
+constexpr int kRowBlocks = 4, kCols = 6, kGradRowBlocks = 2, kGradCols = 12;
+
+// The tile's accumulators stay in registers only if its epilogue is inlined into it.
+#define POCE_INLINE __attribute__((always_inline))
 
 inline int min(int a, int b) { return a < b ? a : b; }
 inline __mmask16 row_mask(int rows_left) { return rows_left >= 16 ? __mmask16(0xffff) : static_cast<__mmask16>((1u << rows_left) - 1); }
@@ -34,17 +38,18 @@ inline __m512 widen_bf16(__m256i x) { return _mm512_castsi512_ps(_mm512_slli_epi
 
 // acc[i][c] = the sum over pairs p in [p0, p1), in order, of A's pair p of rows 16 i.. 16 i + 15
 // (a[p * a_step + 32 i]) times B's pair (p, c) (b[p * b_step + c * b_col]).
-template <int MB, int NB>
-inline void dot_tile(const uint16_t* a, size_t a_step, const uint16_t* b, size_t b_step, size_t b_col, int p0, int p1, __m512 (&acc)[MB][NB]) {
+template <int MB, int NB, int KP = 0>
+[[gnu::always_inline]] inline void dot_tile(const uint16_t* a, size_t a_step, const uint16_t* b, size_t b_step, size_t b_col, int p0, int p1, __m512 (&acc)[MB][NB]) {
+  if constexpr (KP > 0) p1 = p0 + KP;
 #pragma GCC unroll 4
   for (int i = 0; i < MB; ++i)
-#pragma GCC unroll 6
+#pragma GCC unroll 12
     for (int c = 0; c < NB; ++c) acc[i][c] = _mm512_setzero_ps();
   for (int p = p0; p < p1; ++p) {
     __m512bh a_pair[MB];
 #pragma GCC unroll 4
     for (int i = 0; i < MB; ++i) a_pair[i] = (__m512bh)_mm512_loadu_si512(a + p * a_step + 32 * i);
-#pragma GCC unroll 6
+#pragma GCC unroll 12
     for (int c = 0; c < NB; ++c) {
       int32_t pair;
       std::memcpy(&pair, b + p * b_step + c * b_col, sizeof pair);
@@ -56,13 +61,23 @@ inline void dot_tile(const uint16_t* a, size_t a_step, const uint16_t* b, size_t
 }
 
 // A tile's sums over all kpairs pairs as oneDNN forms them: each chunk from zero, the chunks
-// added in order; then store(i, c, sum) for each.
-template <int MB, int NB, class Store>
-inline void chunked_tile(const uint16_t* a, size_t a_step, const uint16_t* b, size_t b_step, size_t b_col, int kpairs, int chunk, Store&& store) {
+// added in order; then finish(acc) with them.
+template <int MB, int NB, class Finish>
+[[gnu::always_inline]] inline void chunked_tile(const uint16_t* a, size_t a_step, const uint16_t* b, size_t b_step, size_t b_col, int kpairs, int chunk,
+                                                Finish&& finish) {
   __m512 acc[MB][NB];
-  if (kpairs <= chunk) {
+  if (kpairs == 24 || kpairs == 64) {  // the networks' commonest reductions (inputs near 47, 128 hidden) with a known trip count
+    if (kpairs == 24) dot_tile<MB, NB, 24>(a, a_step, b, b_step, b_col, 0, kpairs, acc);
+    else dot_tile<MB, NB, 64>(a, a_step, b, b_step, b_col, 0, kpairs, acc);
+    finish(acc);
+    return;
+  }
+  if (kpairs <= chunk) {  // its own finish: joined with the path below, the sums would go through memory
     dot_tile<MB, NB>(a, a_step, b, b_step, b_col, 0, kpairs, acc);
-  } else {
+    finish(acc);
+    return;
+  }
+  {
     alignas(64) float total[MB][NB][16];
     for (int p0 = 0; p0 < kpairs; p0 += chunk) {
       const int p1 = min(p0 + chunk, kpairs);
@@ -75,55 +90,71 @@ inline void chunked_tile(const uint16_t* a, size_t a_step, const uint16_t* b, si
         }
     }
   }
-#pragma GCC unroll 6
-  for (int c = 0; c < NB; ++c)
-#pragma GCC unroll 4
-    for (int i = 0; i < MB; ++i) store(i, c, acc[i][c]);
+  finish(acc);
 }
 
-// body.template operator()<MB, NB>() for 1 <= mb <= kRowBlocks, 1 <= nb <= kCols.
-template <class Body>
-inline void dispatch(int mb, int nb, Body&& body) {
-#define POCE_TILE(M, N) \
-  case (M) * 8 + (N): body.template operator()<M, N>(); break;
-#define POCE_TILES(M) POCE_TILE(M, 1) POCE_TILE(M, 2) POCE_TILE(M, 3) POCE_TILE(M, 4) POCE_TILE(M, 5) POCE_TILE(M, 6)
-  switch (mb * 8 + nb) { POCE_TILES(1) POCE_TILES(2) POCE_TILES(3) POCE_TILES(4) }
-#undef POCE_TILES
-#undef POCE_TILE
-}
-
-// Rows [r0, r1) of columns [j0, j0 + nb) (j0 even) of a column-major bf16 matrix, into pairs.
-void interleave(const uint16_t* columns, int ld, int rows, int r0, int r1, int j0, int nb, uint16_t* pairs) {
-  alignas(64) static constexpr uint16_t kOrder[32] = {0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23,
-                                                      8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31};
-  const __m512i order = _mm512_load_si512(kOrder);
-  const size_t row_pad = static_cast<size_t>(pad16(rows));
-  for (int c = 0; c < nb; c += 2) {
-    const uint16_t* left = columns + static_cast<size_t>(j0 + c) * ld;
-    const uint16_t* right = c + 1 < nb ? left + ld : nullptr;
-    uint16_t* out = pairs + (static_cast<size_t>(j0 + c) / 2 * row_pad) * 2;
-    for (int r = r0; r < r1; r += 16) {
-      const __mmask16 mask = row_mask(rows - r);
-      const __m256i lo = _mm256_maskz_loadu_epi16(mask, left + r);
-      const __m256i hi = right ? _mm256_maskz_loadu_epi16(mask, right + r) : _mm256_setzero_si256();
-      _mm512_storeu_si512(out + 2 * r, _mm512_permutexvar_epi16(order, _mm512_inserti64x4(_mm512_castsi256_si512(lo), hi, 1)));
-    }
+// body.template operator()<MB, NB>() for the given 1 <= mb <= MaxMB, 1 <= nb <= MaxNB.
+template <int MB, int NB, int MaxNB, class Body>
+inline void dispatch_cols(int nb, Body& body) {
+  if constexpr (NB <= MaxNB) {
+    if (nb == NB) body.template operator()<MB, NB>();
+    else dispatch_cols<MB, NB + 1, MaxNB>(nb, body);
   }
 }
+template <int MB, int MaxMB, int MaxNB, class Body>
+inline void dispatch_rows(int mb, int nb, Body& body) {
+  if constexpr (MB <= MaxMB) {
+    if (mb == MB) dispatch_cols<MB, 1, MaxNB>(nb, body);
+    else dispatch_rows<MB + 1, MaxMB, MaxNB>(mb, nb, body);
+  }
+}
+template <int MaxMB, int MaxNB, class Body>
+inline void dispatch(int mb, int nb, Body&& body) {
+  dispatch_rows<1, MaxMB, MaxNB>(mb, nb, body);
+}
 
-// C = A B over column tiles of B, A packed (m x k), B's columns at b (leading dimension ldb):
-// store(j, r, sum) for the 16 rows from r of column j; done(j0, nb, r0, r1) after each tile.
-template <class Store, class Done>
-void product(const uint16_t* a, int m, int k, const uint16_t* b, int ldb, int n, Store&& store, Done&& done) {
+// Rows r .. r + 15 of a column-major matrix: whole vectors where all 16 exist, masked at its end.
+struct Rows {
+  int r;
+  bool whole;
+  __mmask16 mask;
+  Rows(int r, int rows) : r(r), whole(r + 16 <= rows), mask(row_mask(rows - r)) {}
+  __m512 load(const float* column) const { return whole ? _mm512_loadu_ps(column + r) : _mm512_maskz_loadu_ps(mask, column + r); }
+  __m256i load(const uint16_t* column) const {
+    return whole ? _mm256_loadu_si256(reinterpret_cast<const __m256i*>(column + r)) : _mm256_maskz_loadu_epi16(mask, column + r);
+  }
+  void store(float* column, __m512 v) const {
+    if (whole) _mm512_storeu_ps(column + r, v);
+    else _mm512_mask_storeu_ps(column + r, mask, v);
+  }
+  void store(uint16_t* column, __m256i v) const {
+    if (whole) _mm256_storeu_si256(reinterpret_cast<__m256i*>(column + r), v);
+    else _mm256_mask_storeu_epi16(column + r, mask, v);
+  }
+};
+
+// Two columns' 16 bf16 rows, side by side in one vector ([left | right]) or apart, interleaved
+// as the pairs layout holds them.
+inline __m512i interleave_halves(__m512i both) {
+  alignas(64) static constexpr uint16_t kOrder[32] = {0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23,
+                                                      8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31};
+  return _mm512_permutexvar_epi16(_mm512_load_si512(kOrder), both);
+}
+inline __m512i interleaved(__m256i left, __m256i right) { return interleave_halves(_mm512_inserti64x4(_mm512_castsi256_si512(left), right, 1)); }
+// Where rows r.. of columns j and j + 1 (j even) go in the pairs layout (rows padded to row_pad).
+inline uint16_t* pairs_at(uint16_t* pairs, size_t row_pad, int j, int r) { return pairs + (static_cast<size_t>(j / 2) * row_pad + r) * 2; }
+
+// C = A B over tiles of B's columns, A packed (m x k), B's columns at b (leading dimension
+// ldb): finish.template operator()<MB, NB>(j0, r0, acc) with the sums of rows r0.. of columns j0...
+template <class Finish>
+void product(const uint16_t* a, int m, int k, const uint16_t* b, int ldb, int n, const Finish finish) {
   const int kpairs = (k + 1) / 2, blocks = pad16(m) / 16;
   const size_t a_step = 2 * static_cast<size_t>(pad16(m));
   auto tile = [&](int blk, int j0) {
-    const int mb = min(kRowBlocks, blocks - blk), nb = min(kCols, n - j0);
-    dispatch(mb, nb, [&]<int MB, int NB>() {
+    dispatch<kRowBlocks, kCols>(min(kRowBlocks, blocks - blk), min(kCols, n - j0), [&]<int MB, int NB>() POCE_INLINE {
       chunked_tile<MB, NB>(a + 32 * blk, a_step, b + static_cast<size_t>(j0) * ldb, 2, ldb, kpairs, chunk_pairs(k),
-                           [&](int i, int c, __m512 sum) { store(j0 + c, 16 * (blk + i), sum); });
+                           [&](__m512 (&acc)[MB][NB]) POCE_INLINE { finish.template operator()<MB, NB>(j0, 16 * blk, acc); });
     });
-    done(j0, nb, 16 * blk, min(16 * (blk + mb), m));
   };
   // A in L2: every row tile per column tile (B's columns read once); else a row tile at a time.
   if (packed_size(m, k) * 2 <= (512u << 10)) {
@@ -135,70 +166,131 @@ void product(const uint16_t* a, int m, int k, const uint16_t* b, int ldb, int n,
   }
 }
 
-void no_pairs(int, int, int, int) {}
-
 }  // namespace
 
 void pack(const uint16_t* w, int rows, int cols, bool transpose, uint16_t* packed) {
   const int m = transpose ? cols : rows, k = transpose ? rows : cols;
-  std::memset(packed, 0, packed_size(m, k) * sizeof(uint16_t));
+  if (!transpose) {  // W's columns, two at a time, are already the pairs
+    for (int j = 0; j < cols; j += 2)
+      for (int r = 0; r < rows; r += 16) {
+        const Rows at(r, rows);
+        const uint16_t* left = w + static_cast<size_t>(j) * rows;
+        _mm512_storeu_si512(pairs_at(packed, pad16(rows), j, r), interleaved(at.load(left), j + 1 < cols ? at.load(left + rows) : _mm256_setzero_si256()));
+      }
+    return;
+  }
+  // W^T's pair (i, p) is W's column i's elements 2p and 2p + 1: one 32-bit word
   const size_t row_pad = static_cast<size_t>(pad16(m));
-  for (int kk = 0; kk < k; ++kk)
-    for (int i = 0; i < m; ++i) {
-      const size_t from = transpose ? static_cast<size_t>(i) * rows + kk : static_cast<size_t>(kk) * rows + i;
-      packed[(kk / 2 * row_pad + i) * 2 + (kk & 1)] = w[from];
-    }
+  for (int i = 0; i < m; ++i) {
+    const uint16_t* column = w + static_cast<size_t>(i) * rows;
+    for (int p = 0; p < k / 2; ++p) std::memcpy(packed + (p * row_pad + i) * 2, column + 2 * p, 4);
+    if (k % 2 == 1) packed[(k / 2 * row_pad + i) * 2] = column[k - 1];
+  }
 }
 
 void round_input(const float* x, int rows, int ldx, int n, uint16_t* columns, int ld, uint16_t* pairs) {
-  for (int j = 0; j < n; ++j)
+  for (int j = 0; j < n; j += 2) {
+    const bool right = j + 1 < n;
     for (int r = 0; r < rows; r += 16) {
-      const __mmask16 mask = row_mask(rows - r);
-      _mm256_mask_storeu_epi16(columns + static_cast<size_t>(j) * ld + r, mask,
-                               round_bf16(_mm512_maskz_loadu_ps(mask, x + static_cast<size_t>(j) * ldx + r)));
+      const Rows at(r, rows);
+      const float* from = x + static_cast<size_t>(j) * ldx;
+      uint16_t* to = columns + static_cast<size_t>(j) * ld;
+      const __m256i left_bf16 = round_bf16(at.load(from)), right_bf16 = right ? round_bf16(at.load(from + ldx)) : _mm256_setzero_si256();
+      at.store(to, left_bf16);
+      if (right) at.store(to + ld, right_bf16);
+      _mm512_storeu_si512(pairs_at(pairs, pad16(rows), j, r), interleaved(left_bf16, right_bf16));
     }
-  for (int j0 = 0; j0 < n; j0 += 2) interleave(columns, ld, rows, 0, rows, j0, min(2, n - j0), pairs);
+  }
 }
 
 void forward_relu(const uint16_t* w, int m, int k, const uint16_t* x, int ldx, int n, const float* bias, uint16_t* y, int ldy, uint16_t* y_pairs) {
-  product(
-      w, m, k, x, ldx, n,
-      [&](int j, int r, __m512 sum) {
-        const __mmask16 mask = row_mask(m - r);
-        const __m512 out = _mm512_max_ps(_mm512_add_ps(sum, _mm512_maskz_loadu_ps(mask, bias + r)), _mm512_setzero_ps());
-        _mm256_mask_storeu_epi16(y + static_cast<size_t>(j) * ldy + r, mask, convert_bf16(out));
-      },
-      [&](int j0, int nb, int r0, int r1) { interleave(y, ldy, m, r0, r1, j0, nb, y_pairs); });
+  const size_t pad = pad16(m);
+  product(w, m, k, x, ldx, n, [=]<int MB, int NB>(int j0, int r0, __m512 (&acc)[MB][NB]) POCE_INLINE {
+    // Locals, not the closure's members: a vector store may alias anything, and the members would be reloaded after each.
+    const int rows = m, ld = ldy;
+    const size_t row_pad = pad;
+    const float* const b_rows = bias;
+    uint16_t *const out = y, *const out_pairs = y_pairs;
+#pragma GCC unroll 4
+    for (int i = 0; i < MB; ++i) {
+      const Rows at(r0 + 16 * i, rows);
+      const __m512 b = at.load(b_rows), zero = _mm512_setzero_ps();
+#pragma GCC unroll 3
+      for (int c = 0; c < NB; c += 2) {
+        // both columns converted by one VCVTNE2PS2BF16 (the same rounding as VCVTNEPS2BF16): [left | right]
+        const __m512 left = _mm512_max_ps(_mm512_add_ps(acc[i][c], b), zero);
+        const __m512 right = c + 1 < NB ? _mm512_max_ps(_mm512_add_ps(acc[i][c + 1], b), zero) : zero;
+        const __m512i both = (__m512i)_mm512_cvtne2ps_pbh(right, left);
+        uint16_t* column = out + static_cast<size_t>(j0 + c) * ld;
+        at.store(column, _mm512_castsi512_si256(both));
+        if (c + 1 < NB) at.store(column + ld, _mm512_extracti64x4_epi64(both, 1));
+        _mm512_storeu_si512(pairs_at(out_pairs, row_pad, j0 + c, at.r), interleave_halves(both));
+      }
+    }
+  });
 }
 
 void forward_bias(const uint16_t* w, int m, int k, const uint16_t* x, int ldx, int n, const float* bias, float* y) {
-  product(
-      w, m, k, x, ldx, n,
-      [&](int j, int r, __m512 sum) {
-        const __mmask16 mask = row_mask(m - r);
-        _mm512_mask_storeu_ps(y + static_cast<size_t>(j) * m + r, mask, _mm512_add_ps(sum, _mm512_maskz_loadu_ps(mask, bias + r)));
-      },
-      no_pairs);
+  product(w, m, k, x, ldx, n, [=]<int MB, int NB>(int j0, int r0, __m512 (&acc)[MB][NB]) POCE_INLINE {
+    const int rows = m;  // locals, as in forward_relu
+    const float* const b_rows = bias;
+    float* const out = y;
+    for (int i = 0; i < MB; ++i) {
+      const Rows at(r0 + 16 * i, rows);
+      const __m512 b = at.load(b_rows);
+      for (int c = 0; c < NB; ++c) at.store(out + static_cast<size_t>(j0 + c) * rows, _mm512_add_ps(acc[i][c], b));
+    }
+  });
 }
 
 void input_grad_masked(const uint16_t* w_t, int m, int k, const uint16_t* delta, int ld_delta, int n, const uint16_t* y, int ldy,
                        uint16_t* d, int ldd, uint16_t* d_pairs, float* bias_grad) {
-  product(
-      w_t, m, k, delta, ld_delta, n,
-      [&](int j, int r, __m512 sum) {
-        const __mmask16 mask = row_mask(m - r);
-        const __m256i y_bits = _mm256_maskz_loadu_epi16(mask, y + static_cast<size_t>(j) * ldy + r);
-        const __m512 masked = _mm512_maskz_mov_ps(_mm256_mask_cmpgt_epi16_mask(mask, y_bits, _mm256_setzero_si256()), sum);
-        _mm256_mask_storeu_epi16(d + static_cast<size_t>(j) * ldd + r, mask, round_bf16(masked));
-        _mm512_mask_storeu_ps(bias_grad + r, mask, _mm512_add_ps(_mm512_maskz_loadu_ps(mask, bias_grad + r), masked));
-      },
-      [&](int j0, int nb, int r0, int r1) { interleave(d, ldd, m, r0, r1, j0, nb, d_pairs); });
+  const size_t pad = pad16(m);
+  product(w_t, m, k, delta, ld_delta, n, [=]<int MB, int NB>(int j0, int r0, __m512 (&acc)[MB][NB]) POCE_INLINE {
+    const int rows = m, ld_y = ldy, ld = ldd;  // locals, as in forward_relu
+    const size_t row_pad = pad;
+    const uint16_t* const relu_out = y;
+    uint16_t *const out = d, *const out_pairs = d_pairs;
+    float* const sums = bias_grad;
+#pragma GCC unroll 4
+    for (int i = 0; i < MB; ++i) {
+      const Rows at(r0 + 16 * i, rows);
+      __m512 sum = at.load(sums);
+      // the ReLU's bf16 output, read as int16: > 0 where its sign bit and value are not 0
+      auto masked = [&](int c) POCE_INLINE {
+        return _mm512_maskz_mov_ps(_mm256_mask_cmpgt_epi16_mask(at.mask, at.load(relu_out + static_cast<size_t>(j0 + c) * ld_y), _mm256_setzero_si256()),
+                                   acc[i][c]);
+      };
+#pragma GCC unroll 3
+      for (int c = 0; c < NB; c += 2) {
+        const __m512 left = masked(c);
+        sum = _mm512_add_ps(sum, left);
+        __m256i right_bf16 = _mm256_setzero_si256();
+        const __m256i left_bf16 = round_bf16(left);
+        uint16_t* column = out + static_cast<size_t>(j0 + c) * ld;
+        at.store(column, left_bf16);
+        if (c + 1 < NB) {
+          const __m512 right = masked(c + 1);
+          sum = _mm512_add_ps(sum, right);
+          right_bf16 = round_bf16(right);
+          at.store(column + ld, right_bf16);
+        }
+        _mm512_storeu_si512(pairs_at(out_pairs, row_pad, j0 + c, at.r), interleaved(left_bf16, right_bf16));
+      }
+      at.store(sums, sum);
+    }
+  });
 }
 
 void input_grad(const uint16_t* w_t, int m, int k, const uint16_t* delta, int ld_delta, int n, float* dx) {
-  product(
-      w_t, m, k, delta, ld_delta, n,
-      [&](int j, int r, __m512 sum) { _mm512_mask_storeu_ps(dx + static_cast<size_t>(j) * m + r, row_mask(m - r), sum); }, no_pairs);
+  product(w_t, m, k, delta, ld_delta, n, [=]<int MB, int NB>(int j0, int r0, __m512 (&acc)[MB][NB]) POCE_INLINE {
+    const int rows = m;  // locals, as in forward_relu
+    float* const out = dx;
+    for (int i = 0; i < MB; ++i) {
+      const Rows at(r0 + 16 * i, rows);
+      for (int c = 0; c < NB; ++c) at.store(out + static_cast<size_t>(j0 + c) * rows, acc[i][c]);
+    }
+  });
 }
 
 void weight_grad(const uint16_t* a, int m, const uint16_t* b, size_t b_step, int cols, int n, float* c, int ldc, float* scratch) {
@@ -208,9 +300,9 @@ void weight_grad(const uint16_t* a, int m, const uint16_t* b, size_t b_step, int
   for (int p0 = 0; p0 < kpairs; p0 += kChunkPairs) {
     const int p1 = min(p0 + kChunkPairs, kpairs);
     const bool first = p0 == 0, last = p1 == kpairs;
-    for (int blk = 0; blk < blocks; blk += kRowBlocks)
-      for (int c0 = 0; c0 < cols; c0 += kCols) {
-        dispatch(min(kRowBlocks, blocks - blk), min(kCols, cols - c0), [&]<int MB, int NB>() {
+    for (int blk = 0; blk < blocks; blk += kGradRowBlocks)
+      for (int c0 = 0; c0 < cols; c0 += kGradCols) {
+        dispatch<kGradRowBlocks, kGradCols>(min(kGradRowBlocks, blocks - blk), min(kGradCols, cols - c0), [&]<int MB, int NB>() POCE_INLINE {
           __m512 acc[MB][NB];
           dot_tile<MB, NB>(a + 32 * blk, a_step, b + 2 * static_cast<size_t>(c0), b_step, 2, p0, p1, acc);
           for (int t = 0; t < NB; ++t)
@@ -223,9 +315,9 @@ void weight_grad(const uint16_t* a, int m, const uint16_t* b, size_t b_step, int
                 continue;
               }
               if (!first) sum = _mm512_add_ps(_mm512_loadu_ps(kept), sum);
-              const __mmask16 mask = row_mask(m - r);
-              float* out = c + static_cast<size_t>(col) * ldc + r;
-              _mm512_mask_storeu_ps(out, mask, _mm512_add_ps(_mm512_maskz_loadu_ps(mask, out), sum));
+              const Rows at(r, m);
+              float* out = c + static_cast<size_t>(col) * ldc;
+              at.store(out, _mm512_add_ps(at.load(out), sum));
             }
         });
       }
@@ -234,23 +326,41 @@ void weight_grad(const uint16_t* a, int m, const uint16_t* b, size_t b_step, int
 
 void outer_masked(const uint16_t* w_top, int rows, const uint16_t* d_top, int n, const uint16_t* y, int ldy, uint16_t* d, int ldd,
                   uint16_t* d_pairs, float* bias_grad) {
-  for (int r = 0; r < rows; r += 16) {
-    const __mmask16 mask = row_mask(rows - r);
-    const __m512 w = widen_bf16(_mm256_maskz_loadu_epi16(mask, w_top + r));
-    __m512 sum = _mm512_maskz_loadu_ps(mask, bias_grad + r);
-    for (int j = 0; j < n; ++j) {
-      const __m256i y_bits = _mm256_maskz_loadu_epi16(mask, y + static_cast<size_t>(j) * ldy + r);
-      const __mmask16 positive = _mm256_mask_cmpgt_epi16_mask(mask, y_bits, _mm256_setzero_si256());
-      const uint32_t top_bits = static_cast<uint32_t>(d_top[j]) << 16;
-      float top;
-      std::memcpy(&top, &top_bits, sizeof top);
-      const __m512 product = _mm512_maskz_mul_ps(positive, w, _mm512_set1_ps(top));
-      _mm256_mask_storeu_epi16(d + static_cast<size_t>(j) * ldd + r, mask, round_bf16(product));
-      sum = _mm512_add_ps(sum, product);
+  auto widen = [](uint16_t v) {
+    const uint32_t bits = static_cast<uint32_t>(v) << 16;
+    float f;
+    std::memcpy(&f, &bits, sizeof f);
+    return _mm512_set1_ps(f);
+  };
+  const size_t row_pad = pad16(rows);
+  // Two columns at a time down all rows (the bias sums in memory, in column order), so that y
+  // and the outputs stream once.
+  for (int j = 0; j < n; j += 2) {
+    const bool right = j + 1 < n;
+    const __m512 top_left = widen(d_top[j]), top_right = right ? widen(d_top[j + 1]) : _mm512_setzero_ps();
+    for (int r = 0; r < rows; r += 16) {
+      const Rows at(r, rows);
+      const __m512 w = widen_bf16(at.load(w_top));
+      // the exact product w d_top where the ReLU's output is > 0
+      auto product = [&](int column, __m512 top) {
+        const __mmask16 positive = _mm256_mask_cmpgt_epi16_mask(at.mask, at.load(y + static_cast<size_t>(column) * ldy), _mm256_setzero_si256());
+        return _mm512_maskz_mul_ps(positive, w, top);
+      };
+      const __m512 left = product(j, top_left);
+      __m512 sum = _mm512_add_ps(at.load(bias_grad), left);
+      const __m256i left_bf16 = round_bf16(left);
+      __m256i right_bf16 = _mm256_setzero_si256();
+      at.store(d + static_cast<size_t>(j) * ldd, left_bf16);
+      if (right) {
+        const __m512 right_value = product(j + 1, top_right);
+        sum = _mm512_add_ps(sum, right_value);
+        right_bf16 = round_bf16(right_value);
+        at.store(d + static_cast<size_t>(j + 1) * ldd, right_bf16);
+      }
+      at.store(bias_grad, sum);
+      _mm512_storeu_si512(pairs_at(d_pairs, row_pad, j, r), interleaved(left_bf16, right_bf16));
     }
-    _mm512_mask_storeu_ps(bias_grad + r, mask, sum);
   }
-  for (int j0 = 0; j0 < n; j0 += 2) interleave(d, ldd, rows, 0, rows, j0, min(2, n - j0), d_pairs);
 }
 
 }  // namespace poce::nn::kernels

@@ -124,15 +124,24 @@ struct PackedOperand::State {
   dnnl::reorder reorder;
   dnnl::stream stream;
   dnnl_exec_arg_t args[2];
+  std::vector<uint16_t> ours;  // our kernels' layout: packed by kernels::pack, no oneDNN objects
+  int rows = 0, cols = 0;
+  bool transpose = false;
   State(const dnnl::memory::desc& plain_desc, const dnnl::memory::desc& packed_desc)
       : plain(plain_desc, cpu_engine(), nullptr),
         packed((one_omp_thread_here(), packed_desc), cpu_engine()),  // oneDNN zeroes a blocked layout's padding in parallel
         reorder(plain, packed),
         stream(cpu_engine()),
         args{{DNNL_ARG_FROM, plain.get()}, {DNNL_ARG_TO, packed.get()}} {}
+  State(int rows, int cols, bool transpose)
+      : ours(kernels::packed_size(transpose ? cols : rows, transpose ? rows : cols)), rows(rows), cols(cols), transpose(transpose) {}
 };
 
-PackedOperand::PackedOperand(int m, int k, bool trans_a) {
+PackedOperand::PackedOperand(int m, int k, bool trans_a, bool ours) {
+  if (ours) {  // A = W (m x k), or W^T for a k x m W
+    state_ = std::make_unique<State>(trans_a ? k : m, trans_a ? m : k, trans_a);
+    return;
+  }
   // The layout oneDNN's matmul picks for these weights when free to (any batch: the same one)
   const dnnl::memory::desc src(dims{256, k}, type::bf16, tag::ab), weights(dims{k, m}, type::bf16, tag::any), dst(dims{256, m}, type::f32, tag::ab);
   const dnnl::matmul::primitive_desc pd(dnnl::matmul::desc(src, weights, dst), cpu_engine());
@@ -140,19 +149,26 @@ PackedOperand::PackedOperand(int m, int k, bool trans_a) {
 }
 PackedOperand::~PackedOperand() = default;
 PackedOperand::PackedOperand(const PackedOperand& other)
-    : state_(std::make_unique<State>(other.state_->plain.get_desc(), other.state_->packed.get_desc())) {}
+    : state_(other.state_->ours.empty() ? std::make_unique<State>(other.state_->plain.get_desc(), other.state_->packed.get_desc())
+                                        : std::make_unique<State>(other.state_->rows, other.state_->cols, other.state_->transpose)) {}
 PackedOperand& PackedOperand::operator=(const PackedOperand& other) { return *this = PackedOperand(other); }
 PackedOperand::PackedOperand(PackedOperand&&) noexcept = default;
 PackedOperand& PackedOperand::operator=(PackedOperand&&) noexcept = default;
 
 void PackedOperand::pack(const uint16_t* a) {
-  one_omp_thread_here();
   State& s = *state_;
   ++g_packs;
+  if (!s.ours.empty()) {
+    kernels::pack(a, s.rows, s.cols, s.transpose, s.ours.data());
+    return;
+  }
+  one_omp_thread_here();
   s.plain.set_data_handle(const_cast<uint16_t*>(a));
   execute(s.reorder, s.stream, 2, s.args, "reorder");
 }
-const uint16_t* PackedOperand::data() const { return static_cast<const uint16_t*>(state_->packed.get_data_handle()); }
+const uint16_t* PackedOperand::data() const {
+  return state_->ours.empty() ? static_cast<const uint16_t*>(state_->packed.get_data_handle()) : state_->ours.data();
+}
 uint64_t PackedOperand::packs() { return g_packs; }
 
 struct Bf16Gemm::State {
@@ -175,7 +191,8 @@ Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput o
   const dnnl::memory::desc src(dims{n, k}, type::bf16, trans_b ? tag::ba : tag::ab), plain = plain_weights(m, k, trans_a),
       dst(dims{n, m}, output == GemmOutput::kBiasRelu ? type::bf16 : type::f32, tag::ab),
       bias(dims{1, m}, type::f32, tag::ab);
-  if (packed != nullptr && packed->state_->plain.get_desc() != plain) throw Error("Bf16Gemm: the packed A has another shape");
+  if (packed != nullptr && (!packed->state_->ours.empty() || packed->state_->plain.get_desc() != plain))
+    throw Error("Bf16Gemm: the packed A has another shape or our kernels' layout");
   const bool biased = output == GemmOutput::kBias || output == GemmOutput::kBiasRelu;
   dnnl::primitive_attr attr;
   attr.set_scratchpad_mode(dnnl::scratchpad_mode::user);

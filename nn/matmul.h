@@ -48,10 +48,11 @@ inline constexpr int kGemmOutputs = 4;
 
 // A GEMM's A operand (a weight matrix that many GEMMs multiply between two changes) in the
 // blocked layout oneDNN's kernels read, so that its operand copy runs once per change instead
-// of in every GEMM. The layout depends on A's shape only, not on the batch.
+// of in every GEMM; or, `ours`, in the packed layout of our kernels (nn/bf16_kernels.h). The
+// layout depends on A's shape only, not on the batch.
 class PackedOperand {
  public:
-  PackedOperand(int m, int k, bool trans_a);  // A as Bf16Gemm takes it: m x k (k x m when trans_a)
+  PackedOperand(int m, int k, bool trans_a, bool ours = false);  // A as Bf16Gemm takes it: m x k (k x m when trans_a)
   ~PackedOperand();
   PackedOperand(const PackedOperand& other);  // the same layout, a buffer of its own
   PackedOperand& operator=(const PackedOperand& other);

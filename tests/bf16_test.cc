@@ -5,13 +5,16 @@
 
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <optional>
 
 #include "shared/error.h"
 #include "tests/test_util.h"
 #include "shared/rng.h"
 #include "nn/cvae.h"
 #include "nn/losses.h"
+#include "nn/bf16_kernels.h"
 #include "nn/matmul.h"
 #include "nn/policy.h"
 #include "nn/twin_critic.h"
@@ -48,6 +51,13 @@ struct Bf16Scope {
   Bf16Scope() { set_default_precision(Precision::kBf16); }
   ~Bf16Scope() { set_default_precision(Precision::kFp32); }
 };
+// ... on oneDNN's GEMMs, or on our kernels (nn/bf16_kernels.h).
+struct KernelsScope {
+  explicit KernelsScope(bool ours) { kernels::set_enabled(ours); }
+  ~KernelsScope() { kernels::set_enabled(kernels::available()); }
+};
+// The engines a bf16 network multiplies on here: oneDNN's, and ours where the CPU runs them.
+std::vector<bool> engines() { return kernels::available() ? std::vector<bool>{false, true} : std::vector<bool>{false}; }
 
 TEST(Bf16, RoundsToNearestEven) {
   EXPECT_EQ(to_bf16(1.0f), 0x3f80);
@@ -157,9 +167,11 @@ TEST(Bf16, APackedOperandsCopyHasItsOwnValues) {
 // gradients are still the products of their bf16 operands.
 TEST(Bf16, BlockwiseInputGradientsAreTheWholeBatchsProducts) {
   POCE_SKIP_WITHOUT_BF16();
+  for (bool ours : engines()) {
+  KernelsScope engine(ours);
   Rng rng(6);
   Bf16Scope scope;
-  const std::vector<int> sizes{10, 128, 96, 3};
+  const std::vector<int> sizes{10, 128, 96, 3};  // even widths: each layer's bf16 input has no padding row
   const int batch = 700;  // blocks of 512 columns under the 128-wide layer, 672 under the 96-wide one
   Mlp<float> net(sizes);
   net.init(rng);
@@ -169,7 +181,8 @@ TEST(Bf16, BlockwiseInputGradientsAreTheWholeBatchsProducts) {
   net.forward(x, ws);
   net.zero_grad();
   net.backward(x, dy, ws, true);
-  if (native_bf16()) {
+  ASSERT_EQ(net.own_kernels(), ours);
+  if (native_bf16() && !ours) {
     for (int l = 0; l < net.layers(); ++l) EXPECT_TRUE(ws.bf16->forward[l].reads_packed() && ws.bf16->input_grad[l].reads_packed()) << l;
   }
   Matrix<double> delta = dy.cast<double>();  // the top layer's: no output activation
@@ -184,12 +197,15 @@ TEST(Bf16, BlockwiseInputGradientsAreTheWholeBatchsProducts) {
       delta = (input.array() > 0).select(below, 0.0);  // input: layer l - 1's ReLU output
     }
   }
+  }
 }
 
 // A one-output network (every critic) multiplies its top layer transposed and forms the delta
 // below it in its masking pass, not by a GEMM: each is still the product of the bf16 operands.
 TEST(Bf16, OneOutputNetworksAreProductsOfTheirBf16Operands) {
   POCE_SKIP_WITHOUT_BF16();
+  for (bool ours : engines()) {
+  KernelsScope engine(ours);
   Rng rng(5);
   Bf16Scope scope;
   for (const std::vector<int>& sizes : {std::vector<int>{10, 32, 48, 1}, std::vector<int>{10, 48, 1}, std::vector<int>{10, 1}}) {
@@ -220,6 +236,50 @@ TEST(Bf16, OneOutputNetworksAreProductsOfTheirBf16Operands) {
     if (top == 1) {
       EXPECT_LT(close(ws.input_grad.cast<double>(), rounded(weights.weight(0).cast<double>()).transpose() * rounded(below)), 1e-6) << shape;
     }
+  }
+  }
+}
+
+// Our kernels give a network oneDNN's bits: the forward, every parameter gradient and the
+// input gradient, for critics (one output, odd inputs), a multi-output net with a tanh top, a
+// CVAE-wide one (reductions of 750, past one chunk), at batches with ragged tiles and weight
+// gradients over several 512-long chunks.
+TEST(Bf16, OurKernelsGiveOneDnnsBitsForWholeNetworks) {
+  POCE_SKIP_WITHOUT_BF16();
+  if (!kernels::available()) GTEST_SKIP() << "our kernels do not run on " << matmul_isa();
+  Bf16Scope scope;
+  struct Case {
+    std::vector<int> sizes;
+    Activation output;
+    int batch;
+  };
+  for (const Case& c : {Case{{47, 128, 128, 1}, Activation::kNone, 1100}, Case{{10, 128, 96, 3}, Activation::kNone, 257},
+                        Case{{33, 64, 64, 7}, Activation::kTanh, 600}, Case{{12, 750, 750, 5}, Activation::kNone, 37}, Case{{47, 256, 1}, Activation::kNone, 1}}) {
+    Rng rng(11);
+    std::optional<Mlp<float>> nets[2];
+    for (int ours = 0; ours < 2; ++ours) {
+      KernelsScope engine(ours == 1);
+      nets[ours].emplace(c.sizes, c.output);
+      ASSERT_EQ(nets[ours]->own_kernels(), ours == 1);
+    }
+    nets[0]->init(rng);
+    nets[1]->params() = nets[0]->params();
+    const Matrix<float> x = random(rng, c.sizes.front(), c.batch), dy = random(rng, c.sizes.back(), c.batch);
+    Matrix<float> y[2], dx[2];
+    Vector<float> grads[2];
+    for (int ours = 0; ours < 2; ++ours) {
+      auto ws = nets[ours]->workspace(c.batch);
+      y[ours] = nets[ours]->forward(x, ws);
+      nets[ours]->zero_grad();
+      nets[ours]->backward(x, dy, ws, true);
+      grads[ours] = nets[ours]->grads();
+      dx[ours] = ws.input_grad;
+    }
+    const std::string shape = std::to_string(c.sizes.front()) + "-" + std::to_string(c.sizes[1]) + "-..-" + std::to_string(c.sizes.back()) + " at " + std::to_string(c.batch);
+    auto same = [](const auto& a, const auto& b) { return a.size() == b.size() && std::memcmp(a.data(), b.data(), sizeof(float) * a.size()) == 0; };
+    EXPECT_TRUE(same(y[0], y[1])) << shape;
+    EXPECT_TRUE(same(grads[0], grads[1])) << shape;
+    EXPECT_TRUE(same(dx[0], dx[1])) << shape;
   }
 }
 

@@ -11,6 +11,7 @@
 
 #include "nn/losses.h"
 #include "tests/test_util.h"
+#include "nn/bf16_kernels.h"
 #include "nn/matmul.h"
 #include "nn/optim.h"
 #include "nn/policy.h"
@@ -149,19 +150,31 @@ TEST(NoAllocation, CriticAndActorStepsAllocateNothing) {
   }
 }
 
-// The bf16 path: nothing of ours allocates, only oneDNN inside the GEMMs and packs it ran.
+// The bf16 path: nothing of ours allocates, only oneDNN inside the GEMMs and packs it ran; on
+// oneDNN's GEMMs in every form, and where the CPU runs them on our kernels, which leave oneDNN
+// only a one-output top's forward.
 TEST(NoAllocation, Bf16StepsAllocateOnlyInsideOneDnnsExecute) {
   POCE_SKIP_WITHOUT_BF16();
   set_default_precision(Precision::kBf16);
-  for (int threads : {1, 2}) {
-    Steps steps(threads);
-    ASSERT_TRUE(steps.actor.net().bf16());
-    const Counted c = allocations_in_steps(steps);
-    for (int o = 0; o < kGemmOutputs; ++o) EXPECT_GT(c.gemms[o], 0) << "output form " << o;
-    EXPECT_GT(c.packs, 0);  // the weights packed after each optimiser step
-    EXPECT_EQ(c.allocations, 0) << threads << " threads";
-    EXPECT_GT(c.onednn_allocations, 0) << "the counter tells oneDNN's own apart";
+  std::vector<bool> engines = {false};
+  if (kernels::available()) engines.push_back(true);
+  for (bool ours : engines) {
+    kernels::set_enabled(ours);
+    for (int threads : {1, 2}) {
+      Steps steps(threads);
+      ASSERT_TRUE(steps.actor.net().bf16());
+      ASSERT_EQ(steps.actor.net().own_kernels(), ours);
+      const Counted c = allocations_in_steps(steps);
+      for (int o = 0; o < kGemmOutputs; ++o) {
+        if (!ours || o == static_cast<int>(GemmOutput::kStore)) EXPECT_GT(c.gemms[o], 0) << "output form " << o;
+        else EXPECT_EQ(c.gemms[o], 0) << "output form " << o << " on our kernels";
+      }
+      EXPECT_GT(c.packs, 0);  // the weights packed after each optimiser step
+      EXPECT_EQ(c.allocations, 0) << threads << " threads, our kernels " << ours;
+      EXPECT_GT(c.onednn_allocations, 0) << "the counter tells oneDNN's own apart";
+    }
   }
+  kernels::set_enabled(kernels::available());
   set_default_precision(Precision::kFp32);
 }
 
