@@ -166,6 +166,49 @@ void product(const uint16_t* a, int m, int k, const uint16_t* b, int ldb, int n,
   }
 }
 
+// Columns [j0, j0 + count) of a column-major bf16 matrix (j0 even) in the pairs layout, from
+// its first column pair: a weight gradient's chunk of the batch, in L2 while its tiles read it.
+void interleave_chunk(const uint16_t* columns, int rows, int ld, int j0, int count, uint16_t* pairs) {
+  const size_t row_pad = pad16(rows);
+  for (int j = 0; j < count; j += 2) {
+    const uint16_t* left = columns + static_cast<size_t>(j0 + j) * ld;
+    for (int r = 0; r < rows; r += 16) {
+      const Rows at(r, rows);
+      _mm512_storeu_si512(pairs_at(pairs, row_pad, j, r), interleaved(at.load(left), j + 1 < count ? at.load(left + ld) : _mm256_setzero_si256()));
+    }
+  }
+}
+
+// C (m x cols, leading dimension ldc) += one chunk (`pairs` pairs) of A B^T: A in pairs (a_step
+// per pair), B's pair (q, c) at b[q * b_step + 2 c]; sums (pad16(m) x cols) holds the chunks'
+// sum until the last, which adds it to C as oneDNN does.
+void accumulate_chunk(const uint16_t* a, int m, size_t a_step, const uint16_t* b, size_t b_step, int cols, int pairs, bool first, bool last, float* c,
+                      int ldc, float* sums) {
+  const int blocks = pad16(m) / 16, row_pad = pad16(m);
+  for (int blk = 0; blk < blocks; blk += kGradRowBlocks)
+    for (int c0 = 0; c0 < cols; c0 += kGradCols) {
+      dispatch<kGradRowBlocks, kGradCols>(min(kGradRowBlocks, blocks - blk), min(kGradCols, cols - c0), [&]<int MB, int NB>() POCE_INLINE {
+        __m512 acc[MB][NB];
+        if (pairs == kChunkPairs) dot_tile<MB, NB, kChunkPairs>(a + 32 * blk, a_step, b + 2 * static_cast<size_t>(c0), b_step, 2, 0, pairs, acc);
+        else dot_tile<MB, NB>(a + 32 * blk, a_step, b + 2 * static_cast<size_t>(c0), b_step, 2, 0, pairs, acc);
+        for (int t = 0; t < NB; ++t)
+          for (int i = 0; i < MB; ++i) {
+            const int r = 16 * (blk + i), col = c0 + t;
+            float* kept = sums + static_cast<size_t>(col) * row_pad + r;
+            __m512 sum = acc[i][t];
+            if (!last) {
+              _mm512_storeu_ps(kept, first ? sum : _mm512_add_ps(_mm512_loadu_ps(kept), sum));
+              continue;
+            }
+            if (!first) sum = _mm512_add_ps(_mm512_loadu_ps(kept), sum);
+            const Rows at(r, m);
+            float* out = c + static_cast<size_t>(col) * ldc;
+            at.store(out, _mm512_add_ps(at.load(out), sum));
+          }
+      });
+    }
+}
+
 }  // namespace
 
 void pack(const uint16_t* w, int rows, int cols, bool transpose, uint16_t* packed) {
@@ -188,7 +231,7 @@ void pack(const uint16_t* w, int rows, int cols, bool transpose, uint16_t* packe
   }
 }
 
-void round_input(const float* x, int rows, int ldx, int n, uint16_t* columns, int ld, uint16_t* pairs) {
+void round_fp32(const float* x, int rows, int ldx, int n, uint16_t* columns, int ld, uint16_t* pairs) {
   for (int j = 0; j < n; j += 2) {
     const bool right = j + 1 < n;
     for (int r = 0; r < rows; r += 16) {
@@ -201,46 +244,6 @@ void round_input(const float* x, int rows, int ldx, int n, uint16_t* columns, in
       _mm512_storeu_si512(pairs_at(pairs, pad16(rows), j, r), interleaved(left_bf16, right_bf16));
     }
   }
-}
-
-void forward_relu(const uint16_t* w, int m, int k, const uint16_t* x, int ldx, int n, const float* bias, uint16_t* y, int ldy, uint16_t* y_pairs) {
-  const size_t pad = pad16(m);
-  product(w, m, k, x, ldx, n, [=]<int MB, int NB>(int j0, int r0, __m512 (&acc)[MB][NB]) POCE_INLINE {
-    // Locals, not the closure's members: a vector store may alias anything, and the members would be reloaded after each.
-    const int rows = m, ld = ldy;
-    const size_t row_pad = pad;
-    const float* const b_rows = bias;
-    uint16_t *const out = y, *const out_pairs = y_pairs;
-#pragma GCC unroll 4
-    for (int i = 0; i < MB; ++i) {
-      const Rows at(r0 + 16 * i, rows);
-      const __m512 b = at.load(b_rows), zero = _mm512_setzero_ps();
-#pragma GCC unroll 3
-      for (int c = 0; c < NB; c += 2) {
-        // both columns converted by one VCVTNE2PS2BF16 (the same rounding as VCVTNEPS2BF16): [left | right]
-        const __m512 left = _mm512_max_ps(_mm512_add_ps(acc[i][c], b), zero);
-        const __m512 right = c + 1 < NB ? _mm512_max_ps(_mm512_add_ps(acc[i][c + 1], b), zero) : zero;
-        const __m512i both = (__m512i)_mm512_cvtne2ps_pbh(right, left);
-        uint16_t* column = out + static_cast<size_t>(j0 + c) * ld;
-        at.store(column, _mm512_castsi512_si256(both));
-        if (c + 1 < NB) at.store(column + ld, _mm512_extracti64x4_epi64(both, 1));
-        _mm512_storeu_si512(pairs_at(out_pairs, row_pad, j0 + c, at.r), interleave_halves(both));
-      }
-    }
-  });
-}
-
-void forward_bias(const uint16_t* w, int m, int k, const uint16_t* x, int ldx, int n, const float* bias, float* y) {
-  product(w, m, k, x, ldx, n, [=]<int MB, int NB>(int j0, int r0, __m512 (&acc)[MB][NB]) POCE_INLINE {
-    const int rows = m;  // locals, as in forward_relu
-    const float* const b_rows = bias;
-    float* const out = y;
-    for (int i = 0; i < MB; ++i) {
-      const Rows at(r0 + 16 * i, rows);
-      const __m512 b = at.load(b_rows);
-      for (int c = 0; c < NB; ++c) at.store(out + static_cast<size_t>(j0 + c) * rows, _mm512_add_ps(acc[i][c], b));
-    }
-  });
 }
 
 void input_grad_masked(const uint16_t* w_t, int m, int k, const uint16_t* delta, int ld_delta, int n, const uint16_t* y, int ldy,
@@ -293,34 +296,32 @@ void input_grad(const uint16_t* w_t, int m, int k, const uint16_t* delta, int ld
   });
 }
 
-void weight_grad(const uint16_t* a, int m, const uint16_t* b, size_t b_step, int cols, int n, float* c, int ldc, float* scratch) {
-  const int kpairs = (n + 1) / 2, blocks = pad16(m) / 16, row_pad = pad16(m);
-  const size_t a_step = 2 * static_cast<size_t>(row_pad);
-  // Chunk by chunk (both operands' chunk stays in L2), each tile's chunk sum kept in scratch.
+size_t weight_grad_scratch(int out, int in) {
+  const size_t sums = static_cast<size_t>(pad16(out)) * in;
+  return static_cast<size_t>(pad16(in)) * kChunkPairs + (sums > static_cast<size_t>(pad16(in)) ? sums : pad16(in));
+}
+
+void weight_grad(const uint16_t* delta_pairs, int out, const uint16_t* x, int ldx, int in, int n, float* dw, float* scratch) {
+  uint16_t* x_pairs = reinterpret_cast<uint16_t*>(scratch);
+  float* sums = scratch + static_cast<size_t>(pad16(in)) * kChunkPairs;
+  const int kpairs = (n + 1) / 2;
+  const size_t a_step = 2 * static_cast<size_t>(pad16(out)), b_step = 2 * static_cast<size_t>(pad16(in));
   for (int p0 = 0; p0 < kpairs; p0 += kChunkPairs) {
     const int p1 = min(p0 + kChunkPairs, kpairs);
-    const bool first = p0 == 0, last = p1 == kpairs;
-    for (int blk = 0; blk < blocks; blk += kGradRowBlocks)
-      for (int c0 = 0; c0 < cols; c0 += kGradCols) {
-        dispatch<kGradRowBlocks, kGradCols>(min(kGradRowBlocks, blocks - blk), min(kGradCols, cols - c0), [&]<int MB, int NB>() POCE_INLINE {
-          __m512 acc[MB][NB];
-          dot_tile<MB, NB>(a + 32 * blk, a_step, b + 2 * static_cast<size_t>(c0), b_step, 2, p0, p1, acc);
-          for (int t = 0; t < NB; ++t)
-            for (int i = 0; i < MB; ++i) {
-              const int r = 16 * (blk + i), col = c0 + t;
-              float* kept = scratch + static_cast<size_t>(col) * row_pad + r;
-              __m512 sum = acc[i][t];
-              if (!last) {
-                _mm512_storeu_ps(kept, first ? sum : _mm512_add_ps(_mm512_loadu_ps(kept), sum));
-                continue;
-              }
-              if (!first) sum = _mm512_add_ps(_mm512_loadu_ps(kept), sum);
-              const Rows at(r, m);
-              float* out = c + static_cast<size_t>(col) * ldc;
-              at.store(out, _mm512_add_ps(at.load(out), sum));
-            }
-        });
-      }
+    interleave_chunk(x, in, ldx, 2 * p0, min(2 * kChunkPairs, n - 2 * p0), x_pairs);
+    accumulate_chunk(delta_pairs + p0 * a_step, out, a_step, x_pairs, b_step, in, p1 - p0, p0 == 0, p1 == kpairs, dw, out, sums);
+  }
+}
+
+void weight_grad_one_output(const uint16_t* x, int ldx, int in, const uint16_t* d, int n, float* dw, float* scratch) {
+  uint16_t* x_pairs = reinterpret_cast<uint16_t*>(scratch);
+  float* sums = scratch + static_cast<size_t>(pad16(in)) * kChunkPairs;
+  const int kpairs = (n + 1) / 2;
+  const size_t a_step = 2 * static_cast<size_t>(pad16(in));
+  for (int p0 = 0; p0 < kpairs; p0 += kChunkPairs) {
+    const int p1 = min(p0 + kChunkPairs, kpairs);
+    interleave_chunk(x, in, ldx, 2 * p0, min(2 * kChunkPairs, n - 2 * p0), x_pairs);
+    accumulate_chunk(x_pairs, in, a_step, d + 2 * static_cast<size_t>(p0), 2, 1, p1 - p0, p0 == 0, p1 == kpairs, dw, in, sums);
   }
 }
 

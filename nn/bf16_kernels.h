@@ -1,8 +1,9 @@
 #pragma once
-// The bf16 networks' products in kernels of our own (AVX-512 BF16), with the passes between
-// them done in their stores: bias and ReLU, rounding to bf16, the backward's ReLU mask and
-// bias sum, and the interleaved copy the weight gradient reads. On a CPU whose oneDNN ISA is
-// avx512_core_bf16 they replace oneDNN's brgemm and give its bits: each output is the sum, in
+// The bf16 networks' backward products in kernels of our own (AVX-512 BF16), with the passes
+// around them done in their loads and stores: the ReLU mask, rounding and bias sum of each
+// delta, and the interleaving the weight gradient's reduction over the batch reads (oneDNN
+// copies both operands of that product first). On a CPU whose oneDNN ISA is avx512_core_bf16
+// they replace oneDNN's brgemm and give its bits: each output is the sum, in
 // order, of from-zero dot products over 512-long chunks of the reduction (1024-long in a
 // forward or input gradient whose reduction is longer than 1024), two products at a time
 // (VDPBF16PS), which is what oneDNN 2.6 computes there (tests/bf16_kernels_test.cc).
@@ -39,12 +40,8 @@ inline size_t packed_size(int m, int k) { return static_cast<size_t>(even(k)) * 
 void pack(const uint16_t* w, int rows, int cols, bool transpose, uint16_t* packed);
 // x (rows x n fp32, leading dimension ldx) rounded to bf16 as to_bf16 does, into columns
 // (leading dimension ld) and pairs.
-void round_input(const float* x, int rows, int ldx, int n, uint16_t* columns, int ld, uint16_t* pairs);
+void round_fp32(const float* x, int rows, int ldx, int n, uint16_t* columns, int ld, uint16_t* pairs);
 
-// Y = max(W X + b, 0) in bf16, into columns (ldy) and pairs. w: packed W (m x k); x: columns.
-void forward_relu(const uint16_t* w, int m, int k, const uint16_t* x, int ldx, int n, const float* bias, uint16_t* y, int ldy, uint16_t* y_pairs);
-// Y = W X + b in fp32 (leading dimension m).
-void forward_bias(const uint16_t* w, int m, int k, const uint16_t* x, int ldx, int n, const float* bias, float* y);
 // The delta below: D = (W^T delta) where y > 0, else 0, in bf16 (rounded as to_bf16) into
 // columns (ldd) and pairs, bias_grad (m) += D's rows summed in column order. w_t: packed W^T
 // (m x k: m = the layer's inputs); delta: columns (ld_delta); y: the ReLU's bf16 output (ldy).
@@ -52,11 +49,14 @@ void input_grad_masked(const uint16_t* w_t, int m, int k, const uint16_t* delta,
                        uint16_t* d, int ldd, uint16_t* d_pairs, float* bias_grad);
 // dX = W^T delta in fp32 (leading dimension m).
 void input_grad(const uint16_t* w_t, int m, int k, const uint16_t* delta, int ld_delta, int n, float* dx);
-// C (m x cols, leading dimension ldc) += A B^T over the n columns of both: a in pairs (m
-// rows), b's pair (q, c) at b[q * b_step + 2 c] (pairs of a `cols`-row matrix: b_step =
-// 2 pad16(cols); a row vector with an even length: cols = 1, b_step = 2). scratch: m x cols
-// floats, used where n > 512.
-void weight_grad(const uint16_t* a, int m, const uint16_t* b, size_t b_step, int cols, int n, float* c, int ldc, float* scratch);
+// dW (out x in, leading dimension out) += delta X^T over n columns: delta in pairs (out rows),
+// x in columns (leading dimension ldx), interleaved a 512-column chunk at a time into scratch
+// (weight_grad_scratch(out, in) floats).
+void weight_grad(const uint16_t* delta_pairs, int out, const uint16_t* x, int ldx, int in, int n, float* dw, float* scratch);
+// A one-output top's dw (1 x in) += d X^T, X's pairs the rows of the product: d holds n bf16,
+// zero-padded to an even length; scratch: weight_grad_scratch(1, in) floats.
+void weight_grad_one_output(const uint16_t* x, int ldx, int in, const uint16_t* d, int n, float* dw, float* scratch);
+size_t weight_grad_scratch(int out, int in);
 // The delta below a one-output top: D = w_top^T d_top where y > 0 (exact products rounded as
 // to_bf16), into columns (ldd) and pairs; bias_grad (rows) += D's rows in column order.
 void outer_masked(const uint16_t* w_top, int rows, const uint16_t* d_top, int n, const uint16_t* y, int ldy, uint16_t* d, int ldd,

@@ -182,15 +182,19 @@ struct Bf16Gemm::State {
   bool packed_a = false;
 };
 
-Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output, const PackedOperand* packed)
+Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output, const PackedOperand* packed, int ldb, int ldc)
     : state_(std::make_unique<State>()) {
   // Column-major C = op(A) op(B) is row-major C^T = op(B)^T op(A)^T: the destination is a
   // plain row-major ("ab") matrix, the layout oneDNN's fast kernels write, and a transposed
   // operand is only a transposed ("ba") source or weights, which they read as fast. C's row
   // bias is then a bias per column of C^T, broadcast over its rows.
-  const dnnl::memory::desc src(dims{n, k}, type::bf16, trans_b ? tag::ba : tag::ab), plain = plain_weights(m, k, trans_a),
-      dst(dims{n, m}, output == GemmOutput::kBiasRelu ? type::bf16 : type::f32, tag::ab),
-      bias(dims{1, m}, type::f32, tag::ab);
+  if ((ldb != 0 && (trans_b || ldb < k)) || (ldc != 0 && ldc < m)) throw Error("Bf16Gemm: a leading dimension below its matrix's rows");
+  const type c_type = output == GemmOutput::kBiasRelu ? type::bf16 : type::f32;
+  const dnnl::memory::desc src = ldb != 0 ? dnnl::memory::desc(dims{n, k}, type::bf16, dims{ldb, 1})
+                                          : dnnl::memory::desc(dims{n, k}, type::bf16, trans_b ? tag::ba : tag::ab),
+                           plain = plain_weights(m, k, trans_a),
+                           dst = ldc != 0 ? dnnl::memory::desc(dims{n, m}, c_type, dims{ldc, 1}) : dnnl::memory::desc(dims{n, m}, c_type, tag::ab),
+                           bias(dims{1, m}, type::f32, tag::ab);
   if (packed != nullptr && (!packed->state_->ours.empty() || packed->state_->plain.get_desc() != plain))
     throw Error("Bf16Gemm: the packed A has another shape or our kernels' layout");
   const bool biased = output == GemmOutput::kBias || output == GemmOutput::kBiasRelu;

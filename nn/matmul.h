@@ -78,7 +78,8 @@ bool inside_onednn_execute();
 class Bf16Gemm {
  public:
   // With `packed` (of A's shape), A comes in its layout where reads_packed(): a PackedOperand's data().
-  Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output, const PackedOperand* packed = nullptr);
+  // ldb, ldc: B's and C's leading dimensions where not k and m (B not transposed).
+  Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output, const PackedOperand* packed = nullptr, int ldb = 0, int ldc = 0);
   ~Bf16Gemm();
   Bf16Gemm(Bf16Gemm&&) noexcept;
   Bf16Gemm& operator=(Bf16Gemm&&) noexcept;

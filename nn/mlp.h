@@ -42,19 +42,18 @@ class Mlp {
     std::vector<Matrix<S>> delta;  // delta[l]: dL/d(pre-activation) of layer l
     Matrix<S> input_grad;          // dL/dx
     // The bf16 path: each layer's input and the deltas rounded to bf16, and the GEMMs made
-    // for this batch size. With our kernels (nn/bf16_kernels.h) the inputs and deltas are in
-    // its columns layout (leading dimension even(rows)) and also in its pairs layout, which the
-    // weight gradient reads, and the only GEMM is oneDNN's for a one-output top's forward.
+    // for this batch size. With our kernels (nn/bf16_kernels.h) for the backward, the deltas
+    // are in its columns layout (leading dimension even(rows)) and its pairs layout, and
+    // oneDNN's GEMMs are the forward's only.
     struct LowPrecision {
-      std::vector<std::vector<uint16_t>> input, input_pairs;
+      std::vector<std::vector<uint16_t>> input;
       std::vector<uint16_t> delta[2], delta_pairs[2];  // layer l's bf16 delta in [l % 2]: the layer below's is made while l's is read
       std::vector<uint16_t> output_delta;  // a one-output network's top delta, read by the layer below
-      std::vector<float> scratch;          // our weight gradients' chunk sums
+      std::vector<float> scratch;          // our weight gradients' chunks
       std::vector<Bf16Gemm> forward, weight_grad, input_grad;
       // Above the first layer, dX = W^T delta runs input_grad_block() columns at a time (the
       // last block in input_grad_tail), each masked while it is still in cache.
       std::vector<std::optional<Bf16Gemm>> input_grad_tail;
-      std::optional<Bf16Gemm> top_forward;  // our kernels: a one-output top's forward (oneDNN's)
     };
     std::shared_ptr<LowPrecision> bf16;
   };
@@ -68,8 +67,7 @@ class Mlp {
         hidden_(hidden),
         bf16_(std::is_same_v<S, float> && default_precision() == Precision::kBf16 && hidden == Activation::kRelu),
         one_output_(bf16_ && sizes_.size() >= 2 && sizes_.back() == 1),
-        // a one-output top as oneDNN multiplies it: above a hidden layer of an even width (no padding row)
-        kernels_(bf16_ && kernels::enabled() && (!one_output_ || (sizes_.size() > 2 && sizes_[sizes_.size() - 2] % 2 == 0))) {
+        kernels_(bf16_ && kernels::enabled() && (!one_output_ || sizes_.size() > 2)) {  // (a one-output top above a hidden layer)
     if (sizes_.size() < 2) throw Error("an MLP needs at least an input and an output size");
     size_t total = 0;
     for (size_t l = 0; l + 1 < sizes_.size(); ++l) {
@@ -84,7 +82,7 @@ class Mlp {
       low_.values.resize(total);
       for (int l = 0; l < layers(); ++l) {
         if (one_output_ && l + 1 == layers()) break;  // its forward multiplies the batch as A; no input gradient
-        low_.forward.emplace_back(sizes_[l + 1], sizes_[l], false, kernels_);
+        low_.forward.emplace_back(sizes_[l + 1], sizes_[l], false);
         low_.input_grad.emplace_back(sizes_[l], sizes_[l + 1], true, kernels_);
       }
       low_.input_grad_current.assign(low_.input_grad.size(), false);
@@ -137,31 +135,11 @@ class Mlp {
       ws.delta.emplace_back(sizes_[l + 1], batch);
     }
     ws.input_grad.resize(sizes_[0], batch);
-    if (kernels_) {
+    if (bf16_) {
       ws.bf16 = std::make_shared<typename Workspace::LowPrecision>();
       auto& b = *ws.bf16;
       int widest = 0;
       size_t scratch = 0;
-      for (int l = 0; l < layers(); ++l) {
-        const int in = sizes_[l], out = sizes_[l + 1];
-        widest = std::max(widest, out);
-        b.input.emplace_back(static_cast<size_t>(kernels::even(in)) * batch);
-        b.input_pairs.emplace_back(kernels::pairs_size(in, batch));
-        scratch = std::max(scratch, static_cast<size_t>(kernels::pad16(out)) * in + kernels::pad16(in));
-      }
-      for (int i = 0; i < 2; ++i) {
-        b.delta[i].resize(static_cast<size_t>(kernels::even(widest)) * batch);
-        b.delta_pairs[i].resize(kernels::pairs_size(widest, batch));
-      }
-      b.scratch.resize(scratch);
-      if (one_output_) {
-        b.output_delta.resize(kernels::even(batch));
-        b.top_forward.emplace(batch, 1, sizes_[layers() - 1], true, false, GemmOutput::kStore);
-      }
-    } else if (bf16_) {
-      ws.bf16 = std::make_shared<typename Workspace::LowPrecision>();
-      auto& b = *ws.bf16;
-      int widest = 0;
       for (int l = 0; l < layers(); ++l) {
         const int in = sizes_[l], out = sizes_[l + 1];
         widest = std::max(widest, out);
@@ -171,6 +149,10 @@ class Mlp {
         const bool packed = !(one_output_ && l + 1 == layers());
         if (!packed) b.forward.emplace_back(batch, 1, in, true, false, GemmOutput::kStore);
         else b.forward.emplace_back(out, batch, in, false, false, l + 1 < layers() ? GemmOutput::kBiasRelu : GemmOutput::kBias, &low_.forward[l]);  // Y = W X + b
+        if (kernels_) {
+          scratch = std::max(scratch, kernels::weight_grad_scratch(out, in));
+          continue;
+        }
         b.weight_grad.emplace_back(out, in, batch, false, true, GemmOutput::kAccumulate);  // dW += delta X^T
         const int block = input_grad_block(l, batch), tail = batch % block;  // dX = W^T delta
         const PackedOperand* w_t = packed ? &low_.input_grad[l] : nullptr;
@@ -178,8 +160,13 @@ class Mlp {
         b.input_grad_tail.emplace_back();
         if (tail > 0) b.input_grad_tail.back().emplace(in, tail, out, true, false, GemmOutput::kStore, w_t);
       }
-      for (auto& delta : b.delta) delta.resize(static_cast<size_t>(widest) * batch);
-      if (one_output_) b.output_delta.resize(batch);
+      // our kernels: the deltas in columns with an even leading dimension, and in pairs
+      const int delta_rows = kernels_ ? kernels::even(widest) : widest;
+      for (auto& delta : b.delta) delta.resize(static_cast<size_t>(delta_rows) * batch);
+      if (kernels_)
+        for (auto& pairs : b.delta_pairs) pairs.resize(kernels::pairs_size(widest, batch));
+      b.scratch.resize(scratch);
+      if (one_output_) b.output_delta.resize(kernels_ ? kernels::even(batch) : batch);
     }
     return ws;
   }
@@ -237,7 +224,6 @@ class Mlp {
   // weight gradient), the output activation here.
   const Matrix<S>& forward_bf16(const MatrixRef<S>& x, Workspace& ws) const {
     sync_low_precision();
-    if (kernels_) return forward_kernels(x, ws);
     auto& b = *ws.bf16;
     const Eigen::Index in = sizes_[0];
     if (x.outerStride() == in) {  // contiguous: one pass, so that no column ends in a scalar tail
@@ -285,32 +271,10 @@ class Mlp {
       b.input_grad[0].run(input_grad_weights(0, b.input_grad[0]), delta16, ws.input_grad.data());
     }
   }
-  // The forward with our kernels: the same products and bits, each layer's bf16 output also
-  // interleaved for its weight gradient.
-  const Matrix<S>& forward_kernels(const MatrixRef<S>& x, Workspace& ws) const {
-    auto& b = *ws.bf16;
-    const int batch = ws.batch;
-    kernels::round_input(x.data(), sizes_[0], static_cast<int>(x.outerStride()), batch, b.input[0].data(), kernels::even(sizes_[0]),
-                         b.input_pairs[0].data());
-    for (int l = 0; l < layers(); ++l) {
-      const int in = sizes_[l], out = sizes_[l + 1];
-      const float* bias_l = params_.data() + bias_offset_[l];
-      if (l + 1 < layers()) {
-        kernels::forward_relu(low_.forward[l].data(), out, in, b.input[l].data(), kernels::even(in), batch, bias_l, b.input[l + 1].data(),
-                              kernels::even(out), b.input_pairs[l + 1].data());
-      } else if (one_output_) {
-        b.top_forward->run(b.input[l].data(), low_.values.data() + weight_offset_[l], ws.out[l].data());
-        ws.out[l].array() += *bias_l;
-      } else {
-        kernels::forward_bias(low_.forward[l].data(), out, in, b.input[l].data(), kernels::even(in), batch, bias_l, ws.out[l].data());
-      }
-    }
-    activate(layers() - 1, ws.out.back());
-    return ws.out.back();
-  }
   // Layer l's backward with our kernels: the top's delta rounded (a one-output top's, and the
-  // layer below's outer product, by mask_round_sum and outer_masked), the weight gradient, and
-  // the delta below with its mask, rounding and bias sum in the product's stores.
+  // layer below's outer product, by mask_round_sum and outer_masked), the weight gradient (its
+  // input interleaved a chunk at a time), and the delta below with its mask, rounding and bias
+  // sum in the product's stores.
   void backward_kernels(int l, Workspace& ws, bool input_grad) {
     auto& b = *ws.bf16;
     const int last = layers() - 1, batch = ws.batch, in = sizes_[l], out = sizes_[l + 1];
@@ -318,22 +282,21 @@ class Mlp {
     float* bias_grad_below = l > 0 ? grads_.data() + bias_offset_[l - 1] : nullptr;
     if (top) {
       mask_round_sum(l, ws, 0, batch);
-      kernels::weight_grad(b.input_pairs[l].data(), in, b.output_delta.data(), 2, 1, batch, weight_grad(l).data(), in, b.scratch.data());
+      kernels::weight_grad_one_output(b.input[l].data(), in, in, b.output_delta.data(), batch, weight_grad(l).data(), b.scratch.data());
       if (l > 0)
-        kernels::outer_masked(low_.values.data() + weight_offset_[l], in, b.output_delta.data(), batch, b.input[l].data(), kernels::even(in),
+        kernels::outer_masked(low_.values.data() + weight_offset_[l], in, b.output_delta.data(), batch, b.input[l].data(), in,
                               b.delta[(l - 1) % 2].data(), kernels::even(in), b.delta_pairs[(l - 1) % 2].data(), bias_grad_below);
       return;
     }
     const uint16_t *delta = b.delta[l % 2].data(), *delta_pairs = b.delta_pairs[l % 2].data();
     if (l == last) {  // the output's delta (its derivative already in), rounded, and its bias gradient
-      kernels::round_input(ws.delta[l].data(), out, out, batch, b.delta[l % 2].data(), kernels::even(out), b.delta_pairs[l % 2].data());
+      kernels::round_fp32(ws.delta[l].data(), out, out, batch, b.delta[l % 2].data(), kernels::even(out), b.delta_pairs[l % 2].data());
       Eigen::Map<Vector<S>> bias_grad_l(grads_.data() + bias_offset_[l], out);
       for (int j = 0; j < batch; ++j) bias_grad_l += ws.delta[l].col(j);
     }
-    kernels::weight_grad(delta_pairs, out, b.input_pairs[l].data(), 2 * static_cast<size_t>(kernels::pad16(in)), in, batch, weight_grad(l).data(), out,
-                         b.scratch.data());
+    kernels::weight_grad(delta_pairs, out, b.input[l].data(), in, in, batch, weight_grad(l).data(), b.scratch.data());
     if (l > 0) {
-      kernels::input_grad_masked(packed_input_grad_weights(l), in, out, delta, kernels::even(out), batch, b.input[l].data(), kernels::even(in),
+      kernels::input_grad_masked(packed_input_grad_weights(l), in, out, delta, kernels::even(out), batch, b.input[l].data(), in,
                                  b.delta[(l - 1) % 2].data(), kernels::even(in), b.delta_pairs[(l - 1) % 2].data(), bias_grad_below);
     } else if (input_grad) {
       kernels::input_grad(packed_input_grad_weights(0), in, out, delta, kernels::even(out), batch, ws.input_grad.data());

@@ -64,29 +64,6 @@ struct Shape {
 // where oneDNN's chunks are 1024 long, 2100 = 1024 + 1024 + 52.
 const Shape kShapes[] = {{3, 7, 47}, {47, 257, 128}, {128, 1, 47}, {200, 13, 2100}, {16, 12, 2}, {130, 64, 601}};
 
-TEST(Bf16Kernels, ForwardsAreOneDnnsBiasReluAndBiasGemms) {
-  POCE_SKIP_WITHOUT_KERNELS();
-  Rng rng(3);
-  for (const Shape& s : kShapes) {
-    const auto w = random_bf16(rng, static_cast<size_t>(s.m) * s.k, 0.2), x = random_bf16(rng, static_cast<size_t>(s.k) * s.n, 1.0);
-    const auto bias = random_floats(rng, s.m, 0.3);
-    const auto w_packed = packed(w, s.m, s.k, false);
-    const int ldx = kernels::even(s.k), ldy = kernels::even(s.m);
-    const auto x_columns = columns(x, s.k, s.n, ldx);
-    std::vector<uint16_t> relu_onednn(static_cast<size_t>(s.m) * s.n);
-    Bf16Gemm(s.m, s.n, s.k, false, false, GemmOutput::kBiasRelu).run(w.data(), x.data(), relu_onednn.data(), bias.data());
-    std::vector<uint16_t> relu(static_cast<size_t>(ldy) * s.n, 0), relu_pairs(kernels::pairs_size(s.m, s.n), 0);
-    kernels::forward_relu(w_packed.data(), s.m, s.k, x_columns.data(), ldx, s.n, bias.data(), relu.data(), ldy, relu_pairs.data());
-    EXPECT_EQ(first_difference(relu, columns(relu_onednn, s.m, s.n, ldy)), -1) << s.m << "x" << s.n << "x" << s.k;
-    EXPECT_EQ(first_difference(relu_pairs, pairs(relu, s.m, s.n, ldy)), -1) << s.m << "x" << s.n << "x" << s.k;
-
-    std::vector<float> biased_onednn(static_cast<size_t>(s.m) * s.n), biased(biased_onednn.size());
-    Bf16Gemm(s.m, s.n, s.k, false, false, GemmOutput::kBias).run(w.data(), x.data(), biased_onednn.data(), bias.data());
-    kernels::forward_bias(w_packed.data(), s.m, s.k, x_columns.data(), ldx, s.n, bias.data(), biased.data());
-    EXPECT_EQ(first_difference(biased, biased_onednn), -1) << s.m << "x" << s.n << "x" << s.k;
-  }
-}
-
 // dX = W^T delta, alone (fp32) and with the layer below's ReLU mask, rounding and bias sum,
 // as oneDNN's product and then Mlp's pass over it formed them.
 TEST(Bf16Kernels, InputGradientsAreOneDnnsProductsAndTheMaskPass) {
@@ -120,8 +97,8 @@ TEST(Bf16Kernels, InputGradientsAreOneDnnsProductsAndTheMaskPass) {
   }
 }
 
-// dW += delta X^T over a batch: one chunk, several, an odd batch; and a one-row delta (a
-// one-output top) with X as the vector operand.
+// dW += delta X^T over a batch (X's columns interleaved a chunk at a time): one chunk, several,
+// an odd batch, odd inputs; and a one-row delta (a one-output top) with X as the vector operand.
 TEST(Bf16Kernels, WeightGradientsAreOneDnnsAccumulatingGemms) {
   POCE_SKIP_WITHOUT_KERNELS();
   Rng rng(5);
@@ -129,23 +106,24 @@ TEST(Bf16Kernels, WeightGradientsAreOneDnnsAccumulatingGemms) {
     const int out = s.m, in = s.n, n = s.k;
     const auto delta = random_bf16(rng, static_cast<size_t>(out) * n, 1.0), x = random_bf16(rng, static_cast<size_t>(in) * n, 1.0);
     const auto dw_start = random_floats(rng, static_cast<size_t>(out) * in, 0.1);
-    std::vector<float> dw_onednn = dw_start, dw = dw_start, scratch(static_cast<size_t>(kernels::pad16(std::max(out, in))) * std::max(out, in));
+    std::vector<float> dw_onednn = dw_start, dw = dw_start;
     Bf16Gemm(out, in, n, false, true, GemmOutput::kAccumulate).run(delta.data(), x.data(), dw_onednn.data());
-    const auto x_pairs = pairs(x, in, n, in);
-    if (out == 1) {  // dw^T += X delta^T: X's pairs the rows, the delta's pairs (an even-length row) broadcast
+    const int ldx = kernels::even(in);
+    const auto x_columns = columns(x, in, n, ldx);
+    std::vector<float> scratch(kernels::weight_grad_scratch(out, in));
+    if (out == 1) {  // dw^T += X d^T: X's pairs the rows, d (an even-length row) broadcast
       std::vector<uint16_t> delta_even(kernels::even(n), 0);
       std::copy(delta.begin(), delta.end(), delta_even.begin());
-      kernels::weight_grad(x_pairs.data(), in, delta_even.data(), 2, 1, n, dw.data(), in, scratch.data());
+      kernels::weight_grad_one_output(x_columns.data(), ldx, in, delta_even.data(), n, dw.data(), scratch.data());
     } else {
-      const auto delta_pairs = pairs(delta, out, n, out);
-      kernels::weight_grad(delta_pairs.data(), out, x_pairs.data(), 2 * static_cast<size_t>(kernels::pad16(in)), in, n, dw.data(), out, scratch.data());
+      kernels::weight_grad(pairs(delta, out, n, out).data(), out, x_columns.data(), ldx, in, n, dw.data(), scratch.data());
     }
     EXPECT_EQ(first_difference(dw, dw_onednn), -1) << out << "x" << in << "x" << n;
   }
 }
 
-// The small passes: the input rounded as to_bf16, and a one-output top's delta below.
-TEST(Bf16Kernels, InputRoundingAndTheOneOutputDeltaAreThePasses) {
+// The small passes: an output's delta rounded as to_bf16, and a one-output top's delta below.
+TEST(Bf16Kernels, RoundingAndTheOneOutputDeltaAreThePasses) {
   POCE_SKIP_WITHOUT_KERNELS();
   Rng rng(6);
   for (const Shape& s : kShapes) {
@@ -154,7 +132,7 @@ TEST(Bf16Kernels, InputRoundingAndTheOneOutputDeltaAreThePasses) {
     std::vector<uint16_t> expected(static_cast<size_t>(ld) * n, 0), got(expected.size(), 0), got_pairs(kernels::pairs_size(rows, n), 0);
     for (int j = 0; j < n; ++j)
       for (int i = 0; i < rows; ++i) expected[static_cast<size_t>(j) * ld + i] = to_bf16(x[static_cast<size_t>(j) * ldx + i]);
-    kernels::round_input(x.data(), rows, ldx, n, got.data(), ld, got_pairs.data());
+    kernels::round_fp32(x.data(), rows, ldx, n, got.data(), ld, got_pairs.data());
     EXPECT_EQ(first_difference(got, expected), -1) << rows << "x" << n;
     EXPECT_EQ(first_difference(got_pairs, pairs(expected, rows, n, ld)), -1) << rows << "x" << n;
 

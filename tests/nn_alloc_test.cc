@@ -151,8 +151,7 @@ TEST(NoAllocation, CriticAndActorStepsAllocateNothing) {
 }
 
 // The bf16 path: nothing of ours allocates, only oneDNN inside the GEMMs and packs it ran; on
-// oneDNN's GEMMs in every form, and where the CPU runs them on our kernels, which leave oneDNN
-// only a one-output top's forward.
+// oneDNN's GEMMs in every form, and where the CPU runs it, with our kernels for the backward.
 TEST(NoAllocation, Bf16StepsAllocateOnlyInsideOneDnnsExecute) {
   POCE_SKIP_WITHOUT_BF16();
   set_default_precision(Precision::kBf16);
@@ -166,7 +165,8 @@ TEST(NoAllocation, Bf16StepsAllocateOnlyInsideOneDnnsExecute) {
       ASSERT_EQ(steps.actor.net().own_kernels(), ours);
       const Counted c = allocations_in_steps(steps);
       for (int o = 0; o < kGemmOutputs; ++o) {
-        if (!ours || o == static_cast<int>(GemmOutput::kStore)) EXPECT_GT(c.gemms[o], 0) << "output form " << o;
+        // our kernels leave oneDNN the forward's forms, and no weight gradient (kAccumulate)
+        if (!ours || o != static_cast<int>(GemmOutput::kAccumulate)) EXPECT_GT(c.gemms[o], 0) << "output form " << o;
         else EXPECT_EQ(c.gemms[o], 0) << "output form " << o << " on our kernels";
       }
       EXPECT_GT(c.packs, 0);  // the weights packed after each optimiser step

@@ -37,6 +37,7 @@ for i in "${!runs[@]}"; do
   digest() { cat "$work/$1-$i/metrics.jsonl" "$work/$1-$i"/checkpoints/*.ckpt 2>/dev/null | sha256sum | cut -c1-12; }
   a=$(digest before) b=$(digest after)
   verdict=same; [ "$a" = "$b" ] || { verdict=DIFFERENT; status=1; }
+  [ -s "$work/before-$i/metrics.jsonl" ] && [ -s "$work/after-$i/metrics.jsonl" ] || { verdict=FAILED; status=1; }
   echo "$verdict $a $b :${runs[$i]#"$quick"}"
 done
 exit $status
