@@ -13,8 +13,8 @@ namespace {
 // oneDNN's chunks of a reduction, in pairs: 512 long (1024 in products whose k is over 1024)
 constexpr int kChunkPairs = 256;
 inline int chunk_pairs(int k) { return k > 1024 ? 2 * kChunkPairs : kChunkPairs; }
-// A product's tile: up to 4 x 16 rows by 6 columns, 24 accumulators of the 32 registers; a
-// weight gradient's, whose A streams from L2, 2 x 16 rows by 12 (half the A loads).
+// An input gradient's tile: up to 4 x 16 rows by 6 columns, 24 accumulators of the 32
+// registers; a weight gradient's, whose A streams from L2, 2 x 16 rows by 12 (half the A loads).
 constexpr int kRowBlocks = 4, kCols = 6, kGradRowBlocks = 2, kGradCols = 12;
 
 // The tile's accumulators stay in registers only if its epilogue is inlined into it.
@@ -32,8 +32,6 @@ inline __m256i round_bf16(__m512 x) {
   rounded = _mm512_mask_or_epi32(rounded, nan, _mm512_srli_epi32(bits, 16), _mm512_set1_epi32(0x40));
   return _mm512_cvtepi32_epi16(rounded);
 }
-// As oneDNN rounds a bf16 destination (VCVTNEPS2BF16).
-inline __m256i convert_bf16(__m512 x) { return (__m256i)_mm512_cvtneps_pbh(x); }
 inline __m512 widen_bf16(__m256i x) { return _mm512_castsi512_ps(_mm512_slli_epi32(_mm512_cvtepu16_epi32(x), 16)); }
 
 // acc[i][c] = the sum over pairs p in [p0, p1), in order, of A's pair p of rows 16 i.. 16 i + 15
@@ -66,9 +64,8 @@ template <int MB, int NB, class Finish>
 [[gnu::always_inline]] inline void chunked_tile(const uint16_t* a, size_t a_step, const uint16_t* b, size_t b_step, size_t b_col, int kpairs, int chunk,
                                                 Finish&& finish) {
   __m512 acc[MB][NB];
-  if (kpairs == 24 || kpairs == 64) {  // the networks' commonest reductions (inputs near 47, 128 hidden) with a known trip count
-    if (kpairs == 24) dot_tile<MB, NB, 24>(a, a_step, b, b_step, b_col, 0, kpairs, acc);
-    else dot_tile<MB, NB, 64>(a, a_step, b, b_step, b_col, 0, kpairs, acc);
+  if (kpairs == 64) {  // the commonest reduction (128 wide) with its trip count known: 4% faster
+    dot_tile<MB, NB, 64>(a, a_step, b, b_step, b_col, 0, kpairs, acc);
     finish(acc);
     return;
   }
@@ -133,14 +130,12 @@ struct Rows {
   }
 };
 
-// Two columns' 16 bf16 rows, side by side in one vector ([left | right]) or apart, interleaved
-// as the pairs layout holds them.
-inline __m512i interleave_halves(__m512i both) {
+// Two columns' 16 bf16 rows, interleaved as the pairs layout holds them.
+inline __m512i interleaved(__m256i left, __m256i right) {
   alignas(64) static constexpr uint16_t kOrder[32] = {0, 16, 1, 17, 2, 18, 3, 19, 4, 20, 5, 21, 6, 22, 7, 23,
                                                       8, 24, 9, 25, 10, 26, 11, 27, 12, 28, 13, 29, 14, 30, 15, 31};
-  return _mm512_permutexvar_epi16(_mm512_load_si512(kOrder), both);
+  return _mm512_permutexvar_epi16(_mm512_load_si512(kOrder), _mm512_inserti64x4(_mm512_castsi256_si512(left), right, 1));
 }
-inline __m512i interleaved(__m256i left, __m256i right) { return interleave_halves(_mm512_inserti64x4(_mm512_castsi256_si512(left), right, 1)); }
 // Where rows r.. of columns j and j + 1 (j even) go in the pairs layout (rows padded to row_pad).
 inline uint16_t* pairs_at(uint16_t* pairs, size_t row_pad, int j, int r) { return pairs + (static_cast<size_t>(j / 2) * row_pad + r) * 2; }
 

@@ -1,17 +1,17 @@
 #pragma once
 // The bf16 networks' backward products in kernels of our own (AVX-512 BF16), with the passes
 // around them done in their loads and stores: the ReLU mask, rounding and bias sum of each
-// delta, and the interleaving the weight gradient's reduction over the batch reads (oneDNN
-// copies both operands of that product first). On a CPU whose oneDNN ISA is avx512_core_bf16
-// they replace oneDNN's brgemm and give its bits: each output is the sum, in
-// order, of from-zero dot products over 512-long chunks of the reduction (1024-long in a
-// forward or input gradient whose reduction is longer than 1024), two products at a time
-// (VDPBF16PS), which is what oneDNN 2.6 computes there (tests/bf16_kernels_test.cc).
-// Elsewhere (AMX, or no native bf16) the networks multiply through oneDNN (nn/matmul.h).
+// delta, and the interleaving that the weight gradient's reduction over the batch reads (where
+// oneDNN copies both operands of that product first). On a CPU whose oneDNN ISA is
+// avx512_core_bf16 they replace oneDNN's brgemm in the backward and give its bits: each output
+// is the sum, in order, of from-zero dot products over 512-long chunks of the reduction
+// (1024-long in an input gradient whose reduction is longer than 1024), two products at a time
+// (VDPBF16PS), which is what oneDNN 2.6 computes there (tests/bf16_kernels_test.cc). The
+// forward stays oneDNN's, as it is on every other CPU (AMX, or no native bf16: nn/matmul.h).
 //
 // Layouts (bf16, column-major):
-//  - columns: a (rows x n) matrix with an even leading dimension (a zero row pads an odd one),
-//    so the pair (k, k+1) of a column is one 32-bit word;
+//  - columns: a (rows x n) matrix; a delta's with an even leading dimension (a zero row pads an
+//    odd one), so the pair (k, k+1) of a column is one 32-bit word;
 //  - pairs: the same matrix as [ceil(n/2)][pad16(rows)][2], columns j and j + 1 interleaved
 //    (rows padded to 16 with zeros, a zero column after an odd n): what reductions over the
 //    batch read;
@@ -38,8 +38,8 @@ inline size_t packed_size(int m, int k) { return static_cast<size_t>(even(k)) * 
 // W (rows x cols, plain column-major bf16) packed as A = W, or A = W^T with `transpose`, into a
 // buffer zeroed once (each pack rewrites everything but the padding).
 void pack(const uint16_t* w, int rows, int cols, bool transpose, uint16_t* packed);
-// x (rows x n fp32, leading dimension ldx) rounded to bf16 as to_bf16 does, into columns
-// (leading dimension ld) and pairs.
+// An output layer's delta x (rows x n fp32, leading dimension ldx) rounded to bf16 as to_bf16
+// does, into columns (leading dimension ld) and pairs.
 void round_fp32(const float* x, int rows, int ldx, int n, uint16_t* columns, int ld, uint16_t* pairs);
 
 // The delta below: D = (W^T delta) where y > 0, else 0, in bf16 (rounded as to_bf16) into
