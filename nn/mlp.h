@@ -67,7 +67,9 @@ class Mlp {
         hidden_(hidden),
         bf16_(std::is_same_v<S, float> && default_precision() == Precision::kBf16 && hidden == Activation::kRelu),
         one_output_(bf16_ && sizes_.size() >= 2 && sizes_.back() == 1),
-        kernels_(bf16_ && kernels::enabled() && (!one_output_ || sizes_.size() > 2)) {  // (a one-output top above a hidden layer)
+        // our backward where it is the faster: no layer over 128 wide (the public configuration's
+        // 256- and 750-wide updates ran 3-5% slower on it: experiments/update-speed), a one-output top above a hidden layer
+        kernels_(bf16_ && kernels::enabled() && *std::max_element(sizes_.begin(), sizes_.end()) <= kKernelsWidest && (!one_output_ || sizes_.size() > 2)) {
     if (sizes_.size() < 2) throw Error("an MLP needs at least an input and an output size");
     size_t total = 0;
     for (size_t l = 0; l + 1 < sizes_.size(); ++l) {
@@ -406,6 +408,7 @@ class Mlp {
   }
 
   static constexpr int kBlockFloats = 65536;  // a block of dX's columns: 256 KiB of fp32
+  static constexpr int kKernelsWidest = 128;   // the widest layer a network on our kernels has
 
   std::vector<int> sizes_;
   Activation output_, hidden_;

@@ -242,19 +242,24 @@ TEST(Bf16, OneOutputNetworksAreProductsOfTheirBf16Operands) {
 
 // Our kernels give a network oneDNN's bits: the forward, every parameter gradient and the
 // input gradient, for critics (one output, odd inputs), a multi-output net with a tanh top, a
-// CVAE-wide one (reductions of 750, past one chunk), at batches with ragged tiles and weight
-// gradients over several 512-long chunks.
+// batch of one, at batches with ragged tiles and weight gradients over several 512-long chunks
+// (networks wider than 128 keep oneDNN's backward, where it measured the faster).
 TEST(Bf16, OurKernelsGiveOneDnnsBitsForWholeNetworks) {
   POCE_SKIP_WITHOUT_BF16();
   if (!kernels::available()) GTEST_SKIP() << "our kernels do not run on " << matmul_isa();
   Bf16Scope scope;
+  {
+    KernelsScope engine(true);
+    EXPECT_FALSE(Mlp<float>({47, 256, 1}).own_kernels());  // wider than 128: oneDNN's backward
+    EXPECT_FALSE(Mlp<float>({47, 1}).own_kernels());       // a one-output top with no layer below
+  }
   struct Case {
     std::vector<int> sizes;
     Activation output;
     int batch;
   };
   for (const Case& c : {Case{{47, 128, 128, 1}, Activation::kNone, 1100}, Case{{10, 128, 96, 3}, Activation::kNone, 257},
-                        Case{{33, 64, 64, 7}, Activation::kTanh, 600}, Case{{12, 750, 750, 5}, Activation::kNone, 37}, Case{{47, 256, 1}, Activation::kNone, 1}}) {
+                        Case{{33, 64, 64, 7}, Activation::kTanh, 600}, Case{{12, 128, 128, 5}, Activation::kNone, 37}, Case{{47, 128, 1}, Activation::kNone, 1}}) {
     Rng rng(11);
     std::optional<Mlp<float>> nets[2];
     for (int ours = 0; ours < 2; ++ours) {

@@ -47,12 +47,14 @@ void* realloc(void* p, size_t n) {
 namespace poce::nn {
 namespace {
 
+// A critic and an actor step at POCE's public sizes (256 wide), or the studies' (128).
 struct Steps {
-  explicit Steps(int threads) : workers(threads) { init(); }
+  explicit Steps(int threads, int width = 256) : workers(threads), hidden{width, width, width} { init(); }
   Workers workers;
   static constexpr int kBatch = 256, kObs = 45, kAct = 2;
-  TanhGaussianPolicy<float> actor{kObs, kAct, {256, 256, 256}};
-  TwinCritic<float> critic{kObs, kAct, {256, 256, 256}}, target{kObs, kAct, {256, 256, 256}};
+  std::vector<int> hidden;
+  TanhGaussianPolicy<float> actor{kObs, kAct, hidden};
+  TwinCritic<float> critic{kObs, kAct, hidden}, target{kObs, kAct, hidden};
   TanhGaussianPolicy<float>::Workspace actor_ws = actor.workspace(kBatch);
   TwinCritic<float>::Workspace critic_ws = critic.workspace(kBatch), target_ws = target.workspace(kBatch);
   Adam<float> actor_adam{5e-5, actor.net().params().size()};
@@ -160,7 +162,7 @@ TEST(NoAllocation, Bf16StepsAllocateOnlyInsideOneDnnsExecute) {
   for (bool ours : engines) {
     kernels::set_enabled(ours);
     for (int threads : {1, 2}) {
-      Steps steps(threads);
+      Steps steps(threads, ours ? 128 : 256);  // our kernels run networks up to 128 wide
       ASSERT_TRUE(steps.actor.net().bf16());
       ASSERT_EQ(steps.actor.net().own_kernels(), ours);
       const Counted c = allocations_in_steps(steps);
