@@ -64,7 +64,7 @@ template <int MB, int NB, class Finish>
 [[gnu::always_inline]] inline void chunked_tile(const uint16_t* a, size_t a_step, const uint16_t* b, size_t b_step, size_t b_col, int kpairs, int chunk,
                                                 Finish&& finish) {
   __m512 acc[MB][NB];
-  if (kpairs == 64) {  // the commonest reduction (128 wide) with its trip count known: 4% faster
+  if (kpairs == 64) {  // the commonest reduction (128 wide), its trip count known to the compiler
     dot_tile<MB, NB, 64>(a, a_step, b, b_step, b_col, 0, kpairs, acc);
     finish(acc);
     return;
@@ -206,23 +206,13 @@ void accumulate_chunk(const uint16_t* a, int m, size_t a_step, const uint16_t* b
 
 }  // namespace
 
-void pack(const uint16_t* w, int rows, int cols, bool transpose, uint16_t* packed) {
-  const int m = transpose ? cols : rows, k = transpose ? rows : cols;
-  if (!transpose) {  // W's columns, two at a time, are already the pairs
-    for (int j = 0; j < cols; j += 2)
-      for (int r = 0; r < rows; r += 16) {
-        const Rows at(r, rows);
-        const uint16_t* left = w + static_cast<size_t>(j) * rows;
-        _mm512_storeu_si512(pairs_at(packed, pad16(rows), j, r), interleaved(at.load(left), j + 1 < cols ? at.load(left + rows) : _mm256_setzero_si256()));
-      }
-    return;
-  }
+void pack_transposed(const uint16_t* w, int rows, int cols, uint16_t* packed) {
   // W^T's pair (i, p) is W's column i's elements 2p and 2p + 1: one 32-bit word
-  const size_t row_pad = static_cast<size_t>(pad16(m));
-  for (int i = 0; i < m; ++i) {
+  const size_t row_pad = static_cast<size_t>(pad16(cols));
+  for (int i = 0; i < cols; ++i) {
     const uint16_t* column = w + static_cast<size_t>(i) * rows;
-    for (int p = 0; p < k / 2; ++p) std::memcpy(packed + (p * row_pad + i) * 2, column + 2 * p, 4);
-    if (k % 2 == 1) packed[(k / 2 * row_pad + i) * 2] = column[k - 1];
+    for (int p = 0; p < rows / 2; ++p) std::memcpy(packed + (p * row_pad + i) * 2, column + 2 * p, 4);
+    if (rows % 2 == 1) packed[(rows / 2 * row_pad + i) * 2] = column[rows - 1];
   }
 }
 

@@ -35,9 +35,9 @@ inline int even(int n) { return (n + 1) / 2 * 2; }
 inline size_t pairs_size(int rows, int n) { return static_cast<size_t>(even(n)) * pad16(rows); }
 inline size_t packed_size(int m, int k) { return static_cast<size_t>(even(k)) * pad16(m); }
 
-// W (rows x cols, plain column-major bf16) packed as A = W, or A = W^T with `transpose`, into a
-// buffer zeroed once (each pack rewrites everything but the padding).
-void pack(const uint16_t* w, int rows, int cols, bool transpose, uint16_t* packed);
+// W (rows x cols, plain column-major bf16) packed as the input gradient's A = W^T (cols x rows),
+// into a buffer zeroed once (each pack rewrites everything but the padding).
+void pack_transposed(const uint16_t* w, int rows, int cols, uint16_t* packed);
 // An output layer's delta x (rows x n fp32, leading dimension ldx) rounded to bf16 as to_bf16
 // does, into columns (leading dimension ld) and pairs.
 void round_fp32(const float* x, int rows, int ldx, int n, uint16_t* columns, int ld, uint16_t* pairs);

@@ -124,22 +124,21 @@ struct PackedOperand::State {
   dnnl::reorder reorder;
   dnnl::stream stream;
   dnnl_exec_arg_t args[2];
-  std::vector<uint16_t> ours;  // our kernels' layout: packed by kernels::pack, no oneDNN objects
-  int rows = 0, cols = 0;
-  bool transpose = false;
+  std::vector<uint16_t> ours;  // our kernels' layout of a W^T: packed by kernels::pack_transposed, no oneDNN objects
+  int rows = 0, cols = 0;      // W's
   State(const dnnl::memory::desc& plain_desc, const dnnl::memory::desc& packed_desc)
       : plain(plain_desc, cpu_engine(), nullptr),
         packed((one_omp_thread_here(), packed_desc), cpu_engine()),  // oneDNN zeroes a blocked layout's padding in parallel
         reorder(plain, packed),
         stream(cpu_engine()),
         args{{DNNL_ARG_FROM, plain.get()}, {DNNL_ARG_TO, packed.get()}} {}
-  State(int rows, int cols, bool transpose)
-      : ours(kernels::packed_size(transpose ? cols : rows, transpose ? rows : cols)), rows(rows), cols(cols), transpose(transpose) {}
+  State(int rows, int cols) : ours(kernels::packed_size(cols, rows)), rows(rows), cols(cols) {}
 };
 
 PackedOperand::PackedOperand(int m, int k, bool trans_a, bool ours) {
-  if (ours) {  // A = W (m x k), or W^T for a k x m W
-    state_ = std::make_unique<State>(trans_a ? k : m, trans_a ? m : k, trans_a);
+  if (ours) {  // A = W^T for a k x m W: the input gradient's, the one our kernels multiply
+    if (!trans_a) throw Error("PackedOperand: our kernels' layout is for a transposed A");
+    state_ = std::make_unique<State>(k, m);
     return;
   }
   // The layout oneDNN's matmul picks for these weights when free to (any batch: the same one)
@@ -150,7 +149,7 @@ PackedOperand::PackedOperand(int m, int k, bool trans_a, bool ours) {
 PackedOperand::~PackedOperand() = default;
 PackedOperand::PackedOperand(const PackedOperand& other)
     : state_(other.state_->ours.empty() ? std::make_unique<State>(other.state_->plain.get_desc(), other.state_->packed.get_desc())
-                                        : std::make_unique<State>(other.state_->rows, other.state_->cols, other.state_->transpose)) {}
+                                        : std::make_unique<State>(other.state_->rows, other.state_->cols)) {}
 PackedOperand& PackedOperand::operator=(const PackedOperand& other) { return *this = PackedOperand(other); }
 PackedOperand::PackedOperand(PackedOperand&&) noexcept = default;
 PackedOperand& PackedOperand::operator=(PackedOperand&&) noexcept = default;
@@ -159,7 +158,7 @@ void PackedOperand::pack(const uint16_t* a) {
   State& s = *state_;
   ++g_packs;
   if (!s.ours.empty()) {
-    kernels::pack(a, s.rows, s.cols, s.transpose, s.ours.data());
+    kernels::pack_transposed(a, s.rows, s.cols, s.ours.data());
     return;
   }
   one_omp_thread_here();
@@ -182,19 +181,15 @@ struct Bf16Gemm::State {
   bool packed_a = false;
 };
 
-Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output, const PackedOperand* packed, int ldb, int ldc)
+Bf16Gemm::Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output, const PackedOperand* packed)
     : state_(std::make_unique<State>()) {
   // Column-major C = op(A) op(B) is row-major C^T = op(B)^T op(A)^T: the destination is a
   // plain row-major ("ab") matrix, the layout oneDNN's fast kernels write, and a transposed
   // operand is only a transposed ("ba") source or weights, which they read as fast. C's row
   // bias is then a bias per column of C^T, broadcast over its rows.
-  if ((ldb != 0 && (trans_b || ldb < k)) || (ldc != 0 && ldc < m)) throw Error("Bf16Gemm: a leading dimension below its matrix's rows");
-  const type c_type = output == GemmOutput::kBiasRelu ? type::bf16 : type::f32;
-  const dnnl::memory::desc src = ldb != 0 ? dnnl::memory::desc(dims{n, k}, type::bf16, dims{ldb, 1})
-                                          : dnnl::memory::desc(dims{n, k}, type::bf16, trans_b ? tag::ba : tag::ab),
-                           plain = plain_weights(m, k, trans_a),
-                           dst = ldc != 0 ? dnnl::memory::desc(dims{n, m}, c_type, dims{ldc, 1}) : dnnl::memory::desc(dims{n, m}, c_type, tag::ab),
-                           bias(dims{1, m}, type::f32, tag::ab);
+  const dnnl::memory::desc src(dims{n, k}, type::bf16, trans_b ? tag::ba : tag::ab), plain = plain_weights(m, k, trans_a),
+      dst(dims{n, m}, output == GemmOutput::kBiasRelu ? type::bf16 : type::f32, tag::ab),
+      bias(dims{1, m}, type::f32, tag::ab);
   if (packed != nullptr && (!packed->state_->ours.empty() || packed->state_->plain.get_desc() != plain))
     throw Error("Bf16Gemm: the packed A has another shape or our kernels' layout");
   const bool biased = output == GemmOutput::kBias || output == GemmOutput::kBiasRelu;

@@ -48,8 +48,8 @@ inline constexpr int kGemmOutputs = 4;
 
 // A GEMM's A operand (a weight matrix that many GEMMs multiply between two changes) in the
 // blocked layout oneDNN's kernels read, so that its operand copy runs once per change instead
-// of in every GEMM; or, `ours`, in the packed layout of our kernels (nn/bf16_kernels.h). The
-// layout depends on A's shape only, not on the batch.
+// of in every GEMM; or, `ours` (a transposed A only), in the packed layout of our kernels
+// (nn/bf16_kernels.h). The layout depends on A's shape only, not on the batch.
 class PackedOperand {
  public:
   PackedOperand(int m, int k, bool trans_a, bool ours = false);  // A as Bf16Gemm takes it: m x k (k x m when trans_a)
@@ -78,8 +78,7 @@ bool inside_onednn_execute();
 class Bf16Gemm {
  public:
   // With `packed` (of A's shape), A comes in its layout where reads_packed(): a PackedOperand's data().
-  // ldb, ldc: B's and C's leading dimensions where not k and m (B not transposed).
-  Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output, const PackedOperand* packed = nullptr, int ldb = 0, int ldc = 0);
+  Bf16Gemm(int m, int n, int k, bool trans_a, bool trans_b, GemmOutput output, const PackedOperand* packed = nullptr);
   ~Bf16Gemm();
   Bf16Gemm(Bf16Gemm&&) noexcept;
   Bf16Gemm& operator=(Bf16Gemm&&) noexcept;

@@ -42,9 +42,10 @@ std::vector<uint16_t> pairs(const std::vector<uint16_t>& m, int rows, int n, int
     for (int i = 0; i < rows; ++i) out[(static_cast<size_t>(j / 2) * kernels::pad16(rows) + i) * 2 + (j & 1)] = m[static_cast<size_t>(j) * ld + i];
   return out;
 }
-std::vector<uint16_t> packed(const std::vector<uint16_t>& w, int rows, int cols, bool transpose) {
-  std::vector<uint16_t> out(kernels::packed_size(transpose ? cols : rows, transpose ? rows : cols));
-  kernels::pack(w.data(), rows, cols, transpose, out.data());
+// W (rows x cols) packed as our kernels read W^T.
+std::vector<uint16_t> packed_transposed(const std::vector<uint16_t>& w, int rows, int cols) {
+  std::vector<uint16_t> out(kernels::packed_size(cols, rows));
+  kernels::pack_transposed(w.data(), rows, cols, out.data());
   return out;
 }
 // The index of the first element where two buffers differ, or -1.
@@ -73,7 +74,7 @@ TEST(Bf16Kernels, InputGradientsAreOneDnnsProductsAndTheMaskPass) {
     const int in = s.m, out = s.k, n = s.n;  // W is out x in
     const auto w = random_bf16(rng, static_cast<size_t>(out) * in, 0.2), delta = random_bf16(rng, static_cast<size_t>(out) * n, 1.0),
                y = random_bf16(rng, static_cast<size_t>(in) * n, 1.0);
-    const auto w_t = packed(w, out, in, true);
+    const auto w_t = packed_transposed(w, out, in);
     const int ld_delta = kernels::even(out), ld = kernels::even(in);
     const auto delta_columns = columns(delta, out, n, ld_delta), y_columns = columns(y, in, n, ld);
     std::vector<float> dx_onednn(static_cast<size_t>(in) * n), dx(dx_onednn.size());
