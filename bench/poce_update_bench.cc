@@ -124,9 +124,10 @@ int main(int argc, char** argv) {
       best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     }
     const double peak = threads * 2.0 * 256 * 256 * 2560 / best / 1e9;
-    if (precision == nn::Precision::kBf16) std::printf("[%s] ", engine == "ours" ? "our kernels" : "oneDNN");
-    std::printf("%s, threads %d: %.3f s per update, %.2f updates/s, %.1f GFLOP per update, %.0f GFLOP/s = %.0f%% of the %.0f GFLOP/s %s GEMM peak\n",
-                nn::precision_name(precision), threads, s, 1 / s, flops / 1e9, flops / s / 1e9, 100 * flops / s / 1e9 / peak, peak, nn::precision_name(precision));
+    std::printf("%s, threads %d: %.3f s per update, %.2f updates/s, %.1f GFLOP per update, %.0f GFLOP/s = %.0f%% of the %.0f GFLOP/s %s GEMM peak%s\n",
+                nn::precision_name(precision), threads, s, 1 / s, flops / 1e9, flops / s / 1e9, 100 * flops / s / 1e9 / peak, peak, nn::precision_name(precision),
+                // after the figures, which bench/poce_vs_torch.sh reads by position from the line's start
+                precision == nn::Precision::kFp32 ? "" : engine == "ours" ? "; backward: our kernels for networks up to 128 wide" : "; backward: oneDNN");
     // Per stage (the public code's components): mean time per update, its share, its GEMM peak share.
     const struct {
       const char* name;

@@ -138,6 +138,14 @@ inline __m512i interleaved(__m256i left, __m256i right) {
 }
 // Where rows r.. of columns j and j + 1 (j even) go in the pairs layout (rows padded to row_pad).
 inline uint16_t* pairs_at(uint16_t* pairs, size_t row_pad, int j, int r) { return pairs + (static_cast<size_t>(j / 2) * row_pad + r) * 2; }
+// Rows `at` of bf16 columns j and j + 1 (j even; none right of the last) into columns (leading
+// dimension ld) and pairs.
+inline void store_pair(const Rows& at, uint16_t* columns, int ld, uint16_t* pairs, size_t row_pad, int j, __m256i left, __m256i right, bool has_right) {
+  uint16_t* column = columns + static_cast<size_t>(j) * ld;
+  at.store(column, left);
+  if (has_right) at.store(column + ld, right);
+  _mm512_storeu_si512(pairs_at(pairs, row_pad, j, at.r), interleaved(left, right));
+}
 
 // C = A B over tiles of B's columns, A packed (m x k), B's columns at b (leading dimension
 // ldb): finish.template operator()<MB, NB>(j0, r0, acc) with the sums of rows r0.. of columns j0...
@@ -161,8 +169,8 @@ void product(const uint16_t* a, int m, int k, const uint16_t* b, int ldb, int n,
   }
 }
 
-// Columns [j0, j0 + count) of a column-major bf16 matrix (j0 even) in the pairs layout, from
-// its first column pair: a weight gradient's chunk of the batch, in L2 while its tiles read it.
+// Columns [j0, j0 + count) of a column-major bf16 matrix (j0 even), as a pairs-layout matrix of
+// its own: a weight gradient's chunk of the batch, in L2 while its tiles read it.
 void interleave_chunk(const uint16_t* columns, int rows, int ld, int j0, int count, uint16_t* pairs) {
   const size_t row_pad = pad16(rows);
   for (int j = 0; j < count; j += 2) {
@@ -204,6 +212,20 @@ void accumulate_chunk(const uint16_t* a, int m, size_t a_step, const uint16_t* b
     }
 }
 
+// A weight gradient over n columns of x (rows = in, columns, leading dimension ldx) a chunk at a
+// time: chunk(x's chunk in pairs, the chunk sums, its pairs [p0, p1), first, last), both in scratch.
+template <class Chunk>
+void over_chunks(const uint16_t* x, int ldx, int in, int n, float* scratch, Chunk&& chunk) {
+  uint16_t* x_pairs = reinterpret_cast<uint16_t*>(scratch);
+  float* sums = scratch + static_cast<size_t>(pad16(in)) * kChunkPairs;
+  const int kpairs = (n + 1) / 2;
+  for (int p0 = 0; p0 < kpairs; p0 += kChunkPairs) {
+    const int p1 = min(p0 + kChunkPairs, kpairs);
+    interleave_chunk(x, in, ldx, 2 * p0, min(2 * kChunkPairs, n - 2 * p0), x_pairs);
+    chunk(x_pairs, sums, p0, p1, p0 == 0, p1 == kpairs);
+  }
+}
+
 }  // namespace
 
 void pack_transposed(const uint16_t* w, int rows, int cols, uint16_t* packed) {
@@ -219,14 +241,10 @@ void pack_transposed(const uint16_t* w, int rows, int cols, uint16_t* packed) {
 void round_fp32(const float* x, int rows, int ldx, int n, uint16_t* columns, int ld, uint16_t* pairs) {
   for (int j = 0; j < n; j += 2) {
     const bool right = j + 1 < n;
+    const float* from = x + static_cast<size_t>(j) * ldx;
     for (int r = 0; r < rows; r += 16) {
       const Rows at(r, rows);
-      const float* from = x + static_cast<size_t>(j) * ldx;
-      uint16_t* to = columns + static_cast<size_t>(j) * ld;
-      const __m256i left_bf16 = round_bf16(at.load(from)), right_bf16 = right ? round_bf16(at.load(from + ldx)) : _mm256_setzero_si256();
-      at.store(to, left_bf16);
-      if (right) at.store(to + ld, right_bf16);
-      _mm512_storeu_si512(pairs_at(pairs, pad16(rows), j, r), interleaved(left_bf16, right_bf16));
+      store_pair(at, columns, ld, pairs, pad16(rows), j, round_bf16(at.load(from)), right ? round_bf16(at.load(from + ldx)) : _mm256_setzero_si256(), right);
     }
   }
 }
@@ -235,7 +253,8 @@ void input_grad_masked(const uint16_t* w_t, int m, int k, const uint16_t* delta,
                        uint16_t* d, int ldd, uint16_t* d_pairs, float* bias_grad) {
   const size_t pad = pad16(m);
   product(w_t, m, k, delta, ld_delta, n, [=]<int MB, int NB>(int j0, int r0, __m512 (&acc)[MB][NB]) POCE_INLINE {
-    const int rows = m, ld_y = ldy, ld = ldd;  // locals, as in forward_relu
+    // Locals, not the closure's members: a vector store may alias anything, and the members would be reloaded after each.
+    const int rows = m, ld_y = ldy, ld = ldd;
     const size_t row_pad = pad;
     const uint16_t* const relu_out = y;
     uint16_t *const out = d, *const out_pairs = d_pairs;
@@ -251,19 +270,11 @@ void input_grad_masked(const uint16_t* w_t, int m, int k, const uint16_t* delta,
       };
 #pragma GCC unroll 3
       for (int c = 0; c < NB; c += 2) {
-        const __m512 left = masked(c);
-        sum = _mm512_add_ps(sum, left);
-        __m256i right_bf16 = _mm256_setzero_si256();
-        const __m256i left_bf16 = round_bf16(left);
-        uint16_t* column = out + static_cast<size_t>(j0 + c) * ld;
-        at.store(column, left_bf16);
-        if (c + 1 < NB) {
-          const __m512 right = masked(c + 1);
-          sum = _mm512_add_ps(sum, right);
-          right_bf16 = round_bf16(right);
-          at.store(column + ld, right_bf16);
-        }
-        _mm512_storeu_si512(pairs_at(out_pairs, row_pad, j0 + c, at.r), interleaved(left_bf16, right_bf16));
+        const bool has_right = c + 1 < NB;
+        const __m512 left = masked(c), right = has_right ? masked(c + 1) : _mm512_setzero_ps();
+        sum = _mm512_add_ps(sum, left);  // in column order
+        if (has_right) sum = _mm512_add_ps(sum, right);
+        store_pair(at, out, ld, out_pairs, row_pad, j0 + c, round_bf16(left), round_bf16(right), has_right);
       }
       at.store(sums, sum);
     }
@@ -272,7 +283,7 @@ void input_grad_masked(const uint16_t* w_t, int m, int k, const uint16_t* delta,
 
 void input_grad(const uint16_t* w_t, int m, int k, const uint16_t* delta, int ld_delta, int n, float* dx) {
   product(w_t, m, k, delta, ld_delta, n, [=]<int MB, int NB>(int j0, int r0, __m512 (&acc)[MB][NB]) POCE_INLINE {
-    const int rows = m;  // locals, as in forward_relu
+    const int rows = m;  // a local, as in input_grad_masked
     float* const out = dx;
     for (int i = 0; i < MB; ++i) {
       const Rows at(r0 + 16 * i, rows);
@@ -287,27 +298,17 @@ size_t weight_grad_scratch(int out, int in) {
 }
 
 void weight_grad(const uint16_t* delta_pairs, int out, const uint16_t* x, int ldx, int in, int n, float* dw, float* scratch) {
-  uint16_t* x_pairs = reinterpret_cast<uint16_t*>(scratch);
-  float* sums = scratch + static_cast<size_t>(pad16(in)) * kChunkPairs;
-  const int kpairs = (n + 1) / 2;
   const size_t a_step = 2 * static_cast<size_t>(pad16(out)), b_step = 2 * static_cast<size_t>(pad16(in));
-  for (int p0 = 0; p0 < kpairs; p0 += kChunkPairs) {
-    const int p1 = min(p0 + kChunkPairs, kpairs);
-    interleave_chunk(x, in, ldx, 2 * p0, min(2 * kChunkPairs, n - 2 * p0), x_pairs);
-    accumulate_chunk(delta_pairs + p0 * a_step, out, a_step, x_pairs, b_step, in, p1 - p0, p0 == 0, p1 == kpairs, dw, out, sums);
-  }
+  over_chunks(x, ldx, in, n, scratch, [&](const uint16_t* x_pairs, float* sums, int p0, int p1, bool first, bool last) {
+    accumulate_chunk(delta_pairs + p0 * a_step, out, a_step, x_pairs, b_step, in, p1 - p0, first, last, dw, out, sums);
+  });
 }
 
 void weight_grad_one_output(const uint16_t* x, int ldx, int in, const uint16_t* d, int n, float* dw, float* scratch) {
-  uint16_t* x_pairs = reinterpret_cast<uint16_t*>(scratch);
-  float* sums = scratch + static_cast<size_t>(pad16(in)) * kChunkPairs;
-  const int kpairs = (n + 1) / 2;
   const size_t a_step = 2 * static_cast<size_t>(pad16(in));
-  for (int p0 = 0; p0 < kpairs; p0 += kChunkPairs) {
-    const int p1 = min(p0 + kChunkPairs, kpairs);
-    interleave_chunk(x, in, ldx, 2 * p0, min(2 * kChunkPairs, n - 2 * p0), x_pairs);
-    accumulate_chunk(x_pairs, in, a_step, d + 2 * static_cast<size_t>(p0), 2, 1, p1 - p0, p0 == 0, p1 == kpairs, dw, in, sums);
-  }
+  over_chunks(x, ldx, in, n, scratch, [&](const uint16_t* x_pairs, float* sums, int p0, int p1, bool first, bool last) {
+    accumulate_chunk(x_pairs, in, a_step, d + 2 * static_cast<size_t>(p0), 2, 1, p1 - p0, first, last, dw, in, sums);
+  });
 }
 
 void outer_masked(const uint16_t* w_top, int rows, const uint16_t* d_top, int n, const uint16_t* y, int ldy, uint16_t* d, int ldd,
@@ -332,19 +333,11 @@ void outer_masked(const uint16_t* w_top, int rows, const uint16_t* d_top, int n,
         const __mmask16 positive = _mm256_mask_cmpgt_epi16_mask(at.mask, at.load(y + static_cast<size_t>(column) * ldy), _mm256_setzero_si256());
         return _mm512_maskz_mul_ps(positive, w, top);
       };
-      const __m512 left = product(j, top_left);
-      __m512 sum = _mm512_add_ps(at.load(bias_grad), left);
-      const __m256i left_bf16 = round_bf16(left);
-      __m256i right_bf16 = _mm256_setzero_si256();
-      at.store(d + static_cast<size_t>(j) * ldd, left_bf16);
-      if (right) {
-        const __m512 right_value = product(j + 1, top_right);
-        sum = _mm512_add_ps(sum, right_value);
-        right_bf16 = round_bf16(right_value);
-        at.store(d + static_cast<size_t>(j + 1) * ldd, right_bf16);
-      }
+      const __m512 left = product(j, top_left), right_value = right ? product(j + 1, top_right) : _mm512_setzero_ps();
+      __m512 sum = _mm512_add_ps(at.load(bias_grad), left);  // in column order
+      if (right) sum = _mm512_add_ps(sum, right_value);
       at.store(bias_grad, sum);
-      _mm512_storeu_si512(pairs_at(d_pairs, row_pad, j, r), interleaved(left_bf16, right_bf16));
+      store_pair(at, d, ldd, d_pairs, row_pad, j, round_bf16(left), round_bf16(right_value), right);
     }
   }
 }
